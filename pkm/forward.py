@@ -1,0 +1,137 @@
+"""Closed-loop forward kinematics: Newton iterations on the closure residual.
+
+Generic for any loaded robot: the actuated coordinates are held, the passive
+ones are corrected by least-squares (rank-revealing) steps
+``dq_p = -J_c,p^+ r`` on the stacked closure residual r with the Pinocchio
+constraint Jacobian J_c, until ``|r| <= tol``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from .analytic import forward_c
+from .errors import UnreachableError
+from .frames import slider_axes_world
+
+__all__ = ["ACCEPT_TOL", "default_seed", "solve_closure"]
+
+#: Largest closure residual (m) ever returned by :func:`solve_closure`.
+ACCEPT_TOL = 1e-10
+_MAX_STEP = 0.5  # rad or m per Newton step on the passive joints
+
+
+def _paper_joint_ids(robot):
+    m = robot.model
+    names = ("joint_A", "joint_B")
+    if robot.design is None or not all(m.existJointName(n) for n in names):
+        return None
+    return [m.joints[m.getJointId(n)].idx_q for n in names]
+
+
+def _signed_angle(u, v) -> float:
+    return math.atan2(u[0] * v[1] - u[1] * v[0], u[0] * v[0] + u[1] * v[1])
+
+
+def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
+    """Seed for :func:`solve_closure`: the actuated values in the neutral configuration,
+    and for the paper's machine the passive angles of its working mode (analytic
+    circle intersection with sin(gamma2 + gamma3) > 0).
+
+    Raises:
+        UnreachableError: for the paper's machine, when the circles do not meet.
+    """
+    q = pin.neutral(robot.model)
+    q[robot.actuated_idx_q] = actuated
+    ids = _paper_joint_ids(robot)
+    if ids is not None:
+        d = robot.design
+        C = forward_c(d, actuated[0], actuated[1])
+        r1, r2, _ = slider_axes_world(d)
+        for idx, r, rho in ((ids[0], r1, actuated[0]), (ids[1], r2, actuated[1])):
+            q[idx] = _signed_angle(-r, (C - rho * r) / d.length)
+    return q
+
+
+def _wrap_and_check_passive(robot, q: np.ndarray) -> np.ndarray:
+    m = robot.model
+    act = set(robot.actuated_idx_q.tolist())
+    for j in range(1, m.njoints):
+        jm = m.joints[j]
+        if jm.nq != 1 or jm.idx_q in act:
+            continue
+        i = jm.idx_q
+        lo, hi = m.lowerPositionLimit[i], m.upperPositionLimit[i]
+        if "R" in jm.shortname() and hi - lo >= 2 * math.pi - 1e-9:
+            q[i] = lo + math.fmod(q[i] - lo, 2 * math.pi)
+            if q[i] < lo:
+                q[i] += 2 * math.pi
+            q[i] = min(q[i], hi)
+        elif q[i] < lo - 1e-9 or q[i] > hi + 1e-9:
+            raise UnreachableError(
+                f"the loop closes only with passive joint '{m.names[j]}' at {q[i]:.6g}, "
+                f"outside its limits [{lo:.6g}, {hi:.6g}]"
+            )
+    return q
+
+
+def solve_closure(robot, actuated_values, seed=None, *, tol: float = 1e-12, max_iter: int = 50) -> np.ndarray:
+    """Full configuration q closing every loop for the given actuated values.
+
+    Args:
+        robot: A :class:`pkm.robot.ClosedLoopRobot`.
+        actuated_values: Actuated values (m or rad) in ``robot.actuated`` order.
+        seed: Full configuration picking the assembly mode; default
+            ``robot.default_seed``.
+        tol: Target residual norm (m); results are always within
+            :data:`ACCEPT_TOL`.
+        max_iter: Newton iterations.
+
+    Returns:
+        New array q (nq,). The inputs are not modified.
+
+    Raises:
+        JointLimitError: an actuated value outside its limits.
+        UnreachableError: the loop does not close (residual stays above
+            ACCEPT_TOL), or only with a passive joint beyond its limits.
+        PkmError: wrong length, non-finite values, malformed seed.
+    """
+    a = robot.check_actuated(actuated_values)
+    q = default_seed(robot, a) if seed is None else robot.check_q(seed)
+    q[robot.actuated_idx_q] = a
+    if not robot.constraint_models:
+        return q
+    model, b = robot.model, robot.buffers()
+    rows, passive = robot.constraint_rows, robot.passive_idx_v
+    dv = np.zeros(model.nv)
+    best = math.inf
+    stall = 0
+    norm = math.inf
+    for it in range(max_iter + 1):
+        J = robot.constraint_jacobian(q, b)[rows]
+        r = np.concatenate([np.asarray(cd.constraint_position_error) for cd in b.constraint_datas])[rows]
+        norm = float(np.linalg.norm(r))
+        if norm <= tol or it == max_iter:
+            break
+        if norm < best * 0.5:
+            best, stall = norm, 0
+        else:
+            stall += 1
+            if stall >= 8:
+                break
+        step = -np.linalg.lstsq(J[:, passive], r, rcond=None)[0]
+        big = np.max(np.abs(step)) if step.size else 0.0
+        if big > _MAX_STEP:
+            step *= _MAX_STEP / big
+        dv[:] = 0.0
+        dv[passive] = step
+        q = pin.integrate(model, q, dv)
+    if not norm <= ACCEPT_TOL:
+        raise UnreachableError(
+            f"the loop cannot close for {', '.join(f'{n}={v:.6g}' for n, v in zip(robot.actuated, a))}: "
+            f"closure residual stays at {norm:.3g} m"
+        )
+    return _wrap_and_check_passive(robot, q)

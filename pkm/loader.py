@@ -1,0 +1,111 @@
+"""``pkm.load``: a URDF (+ closure sidecar) as a :class:`ClosedLoopRobot`."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pinocchio as pin
+
+from .assets import asset_path
+from .closures import ClosureSpec, build_constraint_models, parse_sidecar, sidecar_for
+from .design import Design
+from .errors import ClosureSpecError, PkmError
+from .robot import ClosedLoopRobot
+from .urdf_gen import ASSET_NAMES, design_for_asset, sidecar_text, urdf_text
+
+__all__ = ["load", "load_design"]
+
+_DESIGN_KEYS = ("gamma1_deg", "theta1_deg", "length", "rho_limits")
+
+
+def _build(urdf_xml: str, source: str, spec: ClosureSpec | None, package_dirs) -> ClosedLoopRobot:
+    try:
+        model = pin.buildModelFromXML(urdf_xml)
+    except (RuntimeError, ValueError, TypeError) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ClosureSpecError(f"{source}: Pinocchio cannot parse this URDF: {first}") from None
+    cms = build_constraint_models(model, spec) if spec is not None else ()
+    return ClosedLoopRobot(model, cms, spec, urdf_xml, package_dirs, source)
+
+
+def load_design(design: Design) -> ClosedLoopRobot:
+    """The paper's machine for any design, generated in memory (no files written)."""
+    xml = urdf_text(design)
+    spec = parse_sidecar(sidecar_text(design), source=f"<generated {design.as_dict()}>")
+    return _build(xml, f"<generated {xml.splitlines()[5].strip()}>", spec, None)
+
+
+def load(name_or_urdf_path, closures=None, package_dirs=None, **design) -> ClosedLoopRobot:
+    """Load a robot with its loop closures.
+
+    Args:
+        name_or_urdf_path: A bundled asset name (``"assisted_pkm"``,
+            ``"orthoglide_2dof"``) or a path to a URDF file.
+        closures: A closure sidecar (path, YAML text or mapping). Default: the
+            ``X.closures.yaml`` beside ``X.urdf``; without one the robot is
+            serial and every movable joint is actuated.
+        package_dirs: Folders to resolve mesh paths (kept for viewers).
+        **design: For a bundled asset, design parameters that regenerate it
+            in memory: ``gamma1_deg``, ``theta1_deg`` (deg), ``length`` (m),
+            ``rho_limits`` (((lo, hi),) * 3, m).
+
+    Returns:
+        A :class:`ClosedLoopRobot`.
+
+    Raises:
+        PkmError: unknown asset or missing file; DesignError for a bad design;
+            ClosureSpecError for a malformed URDF or sidecar (file named).
+
+    Example:
+        >>> robot = pkm.load("assisted_pkm", gamma1_deg=60, theta1_deg=30)
+        >>> q = robot.forward([0.5774, 0.5774, 0.0])
+    """
+    unknown = set(design) - set(_DESIGN_KEYS)
+    if unknown:
+        raise PkmError(f"unknown design option(s) {sorted(unknown)}; allowed: {', '.join(_DESIGN_KEYS)}")
+    if isinstance(name_or_urdf_path, str) and name_or_urdf_path in ASSET_NAMES:
+        name = name_or_urdf_path
+        if design:
+            base = design_for_asset(name)
+            d = Design.from_degrees(
+                design.get("gamma1_deg", base.gamma1_deg),
+                design.get("theta1_deg", base.theta1_deg),
+                design.get("length", base.length),
+                design.get("rho_limits", base.rho_limits),
+                table=base.table,
+            )
+            if closures is not None:
+                raise PkmError("give either design parameters or a closure sidecar, not both")
+            return load_design(d)
+        path = asset_path(name)
+    else:
+        if design:
+            raise PkmError("design parameters apply only to the bundled assets " + ", ".join(ASSET_NAMES))
+        if not isinstance(name_or_urdf_path, (str, os.PathLike)):
+            raise PkmError(f"expected an asset name or a URDF path, got {name_or_urdf_path!r}")
+        path = Path(name_or_urdf_path)
+        if not path.is_file():
+            raise PkmError(
+                f"no URDF file at '{path}' and no bundled asset of that name (bundled: {', '.join(ASSET_NAMES)})"
+            )
+    try:
+        xml = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ClosureSpecError(f"{path}: cannot read URDF: {exc}") from None
+    if closures is None:
+        side = sidecar_for(path)
+        spec = parse_sidecar(side) if side is not None else None
+    elif isinstance(closures, (dict, ClosureSpec)):
+        spec = closures if isinstance(closures, ClosureSpec) else parse_sidecar(closures)
+    elif isinstance(closures, (str, os.PathLike)):
+        p = Path(closures)
+        if isinstance(closures, str) and "\n" in closures:
+            spec = parse_sidecar(closures, "<text>")
+        elif not p.is_file():
+            raise ClosureSpecError(f"closure sidecar '{p}' does not exist")
+        else:
+            spec = parse_sidecar(p)
+    else:
+        raise ClosureSpecError(f"closures must be a path, YAML text or mapping, got {type(closures).__name__}")
+    return _build(xml, str(path), spec, package_dirs)

@@ -1,0 +1,257 @@
+"""The closed-loop robot: an immutable Pinocchio model plus its loop closures.
+
+Follows Pinocchio's model/data split: a :class:`ClosedLoopRobot` holds the
+``pin.Model`` and the constraint models and never changes after loading; the
+``pin.Data`` work buffers are created per thread (see :meth:`buffers`), so one
+robot can be used from several threads.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .closures import ClosureSpec
+from .design import Design
+from .errors import JointLimitError, PkmError
+
+__all__ = ["Buffers", "ClosedLoopRobot"]
+
+#: Entries below this (in any of the sampled configurations) mark structurally
+#: zero constraint rows, e.g. the z row of a planar point closure.
+_ZERO_ROW_TOL = 1e-12
+#: Relative singular-value threshold of the rank tests (mobility, singularities).
+RANK_RTOL = 1e-8
+
+
+@dataclass
+class Buffers:
+    """Per-thread Pinocchio work buffers of one robot."""
+
+    data: pin.Data
+    constraint_datas: tuple
+
+
+class ClosedLoopRobot:
+    """A robot with loop closures, loaded by :func:`pkm.load`.
+
+    Attributes:
+        name: Robot name (from the URDF).
+        model: The ``pin.Model`` of the open-chain tree (treat as read-only).
+        constraint_models: Pinocchio constraint models of the closures.
+        spec: The parsed closure sidecar (None for a serial robot).
+        actuated: Actuated joint names, in sidecar order (rho1, rho2, rho3 for
+            the paper's machine).
+        mobility: Degrees of freedom of the closed-loop mechanism, nv minus
+            the generic rank of the constraint Jacobian.
+        design: The paper machine's design, when the robot is one.
+        urdf_xml: The URDF text the model was built from.
+        package_dirs: Mesh search folders given to the loader.
+    """
+
+    def __init__(self, model: pin.Model, constraint_models, spec: ClosureSpec | None,
+                 urdf_xml: str, package_dirs=None, source: str = "<xml>"):
+        self.model = model
+        self.constraint_models = tuple(constraint_models)
+        self.spec = spec
+        self.name = model.name
+        self.urdf_xml = urdf_xml
+        self.package_dirs = list(package_dirs or [])
+        self.source = source
+        self.design: Design | None = spec.design if spec is not None else None
+        if spec is None:
+            self.actuated = tuple(
+                model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0
+            )
+        else:
+            self.actuated = spec.actuated
+        ids = [model.getJointId(n) for n in self.actuated]
+        self.actuated_idx_q = np.array([model.joints[j].idx_q for j in ids], dtype=int)
+        self.actuated_idx_v = np.array([model.joints[j].idx_v for j in ids], dtype=int)
+        act = set(self.actuated_idx_v.tolist())
+        self.passive_idx_v = np.array([i for i in range(model.nv) if i not in act], dtype=int)
+        self.lower = model.lowerPositionLimit[self.actuated_idx_q].copy()
+        self.upper = model.upperPositionLimit[self.actuated_idx_q].copy()
+        self._local = threading.local()
+        self.constraint_rows = self._structural_rows()
+        self.residual_size = sum(cm.residualSize() for cm in self.constraint_models)
+        rank = self._generic_rank()
+        self.mobility = model.nv - rank
+        for a in (self.actuated_idx_q, self.actuated_idx_v, self.passive_idx_v, self.lower, self.upper,
+                  self.constraint_rows):
+            a.setflags(write=False)
+
+    # -- buffers -----------------------------------------------------------------
+    def buffers(self) -> Buffers:
+        """This thread's work buffers (created on first use)."""
+        b = getattr(self._local, "buffers", None)
+        if b is None:
+            b = Buffers(self.model.createData(), tuple(cm.createData() for cm in self.constraint_models))
+            self._local.buffers = b
+        return b
+
+    # -- constraint evaluation -----------------------------------------------------
+    def constraint_residual(self, q: np.ndarray, buffers: Buffers | None = None) -> np.ndarray:
+        """Stacked closure residuals at q (m for '3d', m and rad for '6d')."""
+        b = buffers or self.buffers()
+        pin.forwardKinematics(self.model, b.data, q)
+        parts = []
+        for cm, cd in zip(self.constraint_models, b.constraint_datas):
+            cm.calc(self.model, b.data, cd)
+            parts.append(np.asarray(cd.constraint_position_error).copy())
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def constraint_jacobian(self, q: np.ndarray, buffers: Buffers | None = None) -> np.ndarray:
+        """Stacked constraint Jacobian at q, shape (residual_size, nv).
+
+        Runs ``computeJointJacobians`` and each constraint's ``calc`` first (a
+        Jacobian taken without ``calc`` is silently stale).
+        """
+        b = buffers or self.buffers()
+        pin.computeJointJacobians(self.model, b.data, q)
+        parts = []
+        for cm, cd in zip(self.constraint_models, b.constraint_datas):
+            cm.calc(self.model, b.data, cd)
+            parts.append(pin.getConstraintJacobian(self.model, b.data, cm, cd))
+        return np.vstack(parts) if parts else np.zeros((0, self.model.nv))
+
+    def _sample_configurations(self, n: int = 3) -> list[np.ndarray]:
+        rng = np.random.default_rng(12345)
+        lo, hi = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        out = []
+        for _ in range(n):
+            q = pin.neutral(self.model)
+            for j in range(1, self.model.njoints):
+                jm = self.model.joints[j]
+                if jm.nq == 1:
+                    a, b_ = lo[jm.idx_q], hi[jm.idx_q]
+                    a = a if math.isfinite(a) and a > -10 else -1.0
+                    b_ = b_ if math.isfinite(b_) and b_ < 10 else 1.0
+                    q[jm.idx_q] = rng.uniform(a, b_)
+            out.append(pin.normalize(self.model, q))
+        return out
+
+    def _structural_rows(self) -> np.ndarray:
+        if not self.constraint_models:
+            return np.zeros(0, dtype=int)
+        mags = sum(np.abs(self.constraint_jacobian(q)).max(axis=1) for q in self._sample_configurations())
+        return np.flatnonzero(mags > _ZERO_ROW_TOL)
+
+    def _generic_rank(self) -> int:
+        if not self.constraint_models:
+            return 0
+        best = 0
+        for q in self._sample_configurations():
+            s = np.linalg.svd(self.constraint_jacobian(q)[self.constraint_rows], compute_uv=False)
+            best = max(best, int(np.sum(s > RANK_RTOL * max(s[0], 1.0))) if s.size else 0)
+        return best
+
+    # -- validation --------------------------------------------------------------
+    def check_actuated(self, values) -> np.ndarray:
+        """Validated copy of actuated values (m or rad), in sidecar order.
+
+        Raises:
+            PkmError: wrong length or non-finite values.
+            JointLimitError: a value outside its joint limits (names the joint).
+        """
+        try:
+            a = np.array(values, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise PkmError(f"actuated values must be numbers, got {values!r}") from None
+        if a.size != len(self.actuated):
+            raise PkmError(
+                f"expected {len(self.actuated)} actuated values ({', '.join(self.actuated)}), got {a.size}"
+            )
+        for name, v, lo, hi in zip(self.actuated, a, self.lower, self.upper):
+            if not math.isfinite(v):
+                raise PkmError(f"joint '{name}': value {v} is not finite")
+            if v < lo - 1e-12 or v > hi + 1e-12:
+                raise JointLimitError(name, float(v), float(lo), float(hi))
+        return a
+
+    def check_q(self, q) -> np.ndarray:
+        """Validated copy of a full configuration (Pinocchio order, nq entries)."""
+        try:
+            q = np.array(q, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise PkmError(f"configuration must be numbers, got {q!r}") from None
+        if q.size != self.model.nq:
+            raise PkmError(f"configuration must have nq = {self.model.nq} entries, got {q.size}")
+        if not np.all(np.isfinite(q)):
+            raise PkmError(f"configuration has non-finite entries: {q}")
+        return q
+
+    def frame_id(self, frame: str) -> int:
+        """Id of a frame, or :class:`PkmError` naming it and the frames there are."""
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
+            names = sorted({f.name for f in self.model.frames})
+            raise PkmError(f"unknown frame {frame!r}; frames: {', '.join(names)}")
+        return self.model.getFrameId(frame)
+
+    # -- kinematics (delegates) ------------------------------------------------------
+    def default_seed(self, actuated) -> np.ndarray:
+        """The seed configuration used when ``forward`` gets none.
+
+        For the paper's machine: its analytic working-mode configuration
+        (PAPER.md section 2); otherwise the neutral configuration.
+        """
+        from .forward import default_seed
+
+        return default_seed(self, self.check_actuated(actuated))
+
+    def forward(self, actuated_values, seed=None, *, tol: float = 1e-12, max_iter: int = 50) -> np.ndarray:
+        """Closed-loop forward kinematics (generic Newton on the closure residual).
+
+        Args:
+            actuated_values: Actuated joint values, m or rad, in ``actuated`` order.
+            seed: Full configuration (Pinocchio order) selecting the assembly
+                mode; default :meth:`default_seed`.
+            tol: Residual norm to reach, m (<= 1e-10 is guaranteed).
+            max_iter: Newton iterations before giving up.
+
+        Returns:
+            The full configuration q (nq,), closures satisfied to ``tol``.
+
+        Raises:
+            JointLimitError, UnreachableError, PkmError.
+        """
+        from .forward import solve_closure
+
+        return solve_closure(self, actuated_values, seed=seed, tol=tol, max_iter=max_iter)
+
+    def jacobian(self, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
+        """Closed-loop Jacobian: velocity of ``frame`` relative to ``reference`` per actuated rate.
+
+        For the paper's machine with the defaults this is J_op (eq. 13), in the
+        table frame, m/s per m/s. See :func:`pkm.jacobian.closed_loop_jacobian`.
+        """
+        from .jacobian import closed_loop_jacobian
+
+        return closed_loop_jacobian(self, q, frame=frame, reference=reference, rows=rows)
+
+    def actuated_values(self, q) -> np.ndarray:
+        """The actuated coordinates of a full configuration q."""
+        return self.check_q(q)[self.actuated_idx_q]
+
+    def frame_position(self, q, frame: str = "tool", reference: str = "world") -> np.ndarray:
+        """Position (m) of ``frame`` in ``reference`` coordinates at configuration q."""
+        q = self.check_q(q)
+        fid = self.frame_id(frame)
+        rid = None if reference == "world" else self.frame_id(reference)
+        b = self.buffers()
+        pin.forwardKinematics(self.model, b.data, q)
+        p = pin.updateFramePlacement(self.model, b.data, fid).translation.copy()
+        if rid is None:
+            return p
+        M = pin.updateFramePlacement(self.model, b.data, rid)
+        return M.rotation.T @ (p - M.translation)
+
+    def __repr__(self) -> str:
+        return (
+            f"ClosedLoopRobot({self.name!r}, nq={self.model.nq}, actuated={list(self.actuated)}, "
+            f"closures={len(self.constraint_models)}, mobility={self.mobility})"
+        )
