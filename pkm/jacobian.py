@@ -15,6 +15,8 @@ paper's J_op (eq. 13), derived without the closed form.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -30,8 +32,29 @@ CLOSURE_TOL = 1e-8
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def _skew(p):
-    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+def _singular(kind_ratio: float):
+    raise SingularityError(
+        "parallel",
+        "the passive joints can move with the actuators locked "
+        f"(sigma_min/sigma_max of the passive constraint Jacobian = {kind_ratio:.3g}); "
+        "the Jacobian does not exist here",
+        distance=float(kind_ratio),
+    )
+
+
+def _passive_map_2x2(Jp: np.ndarray, Ja: np.ndarray) -> np.ndarray:
+    """-Jp^-1 Ja for a 2x2 Jp in closed form, with the singular-value ratio test."""
+    a, b, c, d = Jp.ravel().tolist()
+    det = a * d - b * c
+    # sigma_max^2 + sigma_min^2 = |Jp|_F^2 and sigma_max sigma_min = |det|
+    f2 = a * a + b * b + c * c + d * d
+    disc = math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0))
+    smax2 = 0.5 * (f2 + disc)
+    ratio = abs(det) / smax2 if smax2 > 0 else 0.0  # sigma_min / sigma_max
+    if ratio <= RANK_RTOL:
+        _singular(ratio)
+    k = -1.0 / det
+    return np.array([[d * k, -b * k], [-c * k, a * k]]) @ Ja
 
 
 def passive_map(robot, Jc: np.ndarray) -> np.ndarray:
@@ -42,23 +65,31 @@ def passive_map(robot, Jc: np.ndarray) -> np.ndarray:
             joints can move with the actuators locked), i.e. its smallest
             singular value is below ``RANK_RTOL`` times its largest.
     """
-    J = Jc[robot.constraint_rows]
-    Jp = J[:, robot.passive_idx_v]
-    Ja = J[:, robot.actuated_idx_v]
+    Jsel = Jc[robot._row_sel]
+    Jp = Jsel[:, robot.passive_idx_v]
+    Ja = Jsel[:, robot.actuated_idx_v]
     if Jp.shape[1] == 0:
         return np.zeros((0, Ja.shape[1]))
+    if Jp.shape == (2, 2):
+        return _passive_map_2x2(Jp, Ja)
     U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
     ratio = s[-1] / s[0] if s[0] > 0 else 0.0
     if Jp.shape[0] < Jp.shape[1] or ratio <= RANK_RTOL:
-        raise SingularityError(
-            "parallel",
-            f"the passive joints can move with the actuators locked "
-            f"(sigma_min/sigma_max of the passive constraint Jacobian = {ratio:.3g}); "
-            "the Jacobian does not exist here",
-            distance=float(ratio),
-        )
+        _singular(ratio)
     # pseudo-inverse through the SVD already computed
     return -(Vt.T @ ((U.T @ Ja) / s[:, None]))
+
+
+def _plan(robot, b, frame, reference, rows):
+    key = (frame, reference, rows)
+    plan = b.plans.get(key)
+    if plan is None:
+        if rows not in ROWS:
+            raise PkmError(f"rows must be one of {', '.join(ROWS)}, got {rows!r}")
+        fid = robot.frame_id(frame)
+        rid = None if reference == "world" else robot.frame_id(reference)
+        plan = b.plans[key] = (fid, rid, list(ROWS[rows]))
+    return plan
 
 
 def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
@@ -82,35 +113,42 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
         UnreachableError: q does not satisfy the closures (residual > CLOSURE_TOL).
         SingularityError: q is at a parallel singularity.
     """
-    if rows not in ROWS:
-        raise PkmError(f"rows must be one of {', '.join(ROWS)}, got {rows!r}")
-    q = robot.check_q(q)
-    fid = robot.frame_id(frame)
-    rid = None if reference == "world" else robot.frame_id(reference)
     model, b = robot.model, robot.buffers()
+    fid, rid, sel = _plan(robot, b, frame, reference, rows)
+    q = robot.check_q(q)
     data = b.data
+    pin.computeJointJacobians(model, data, q)
     if robot.constraint_models:
-        Jc = robot.constraint_jacobian(q, b)
-        res = max(float(np.linalg.norm(cd.constraint_position_error)) for cd in b.constraint_datas)
-        if res > CLOSURE_TOL:
-            raise UnreachableError(
-                f"configuration does not close the loops (residual {res:.3g} m > {CLOSURE_TOL:g} m); "
-                "use robot.forward() to get a closed configuration"
-            )
-        S_p = passive_map(robot, Jc)
-    else:
-        pin.computeJointJacobians(model, data, q)
-        S_p = np.zeros((0, len(robot.actuated)))
+        parts = []
+        for cm, cd in zip(robot.constraint_models, b.constraint_datas):
+            cm.calc(model, data, cd)
+            r = cd.constraint_position_error
+            if float(r @ r) > CLOSURE_TOL * CLOSURE_TOL:
+                raise UnreachableError(
+                    f"configuration does not close the loops (residual {float(np.linalg.norm(r)):.3g} m "
+                    f"> {CLOSURE_TOL:g} m); use robot.forward() to get a closed configuration"
+                )
+            parts.append(pin.getConstraintJacobian(model, data, cm, cd))
+        Jc = parts[0] if len(parts) == 1 else np.vstack(parts)
+        S = b.plans.get("S")
+        if S is None:  # dq/dq_a, identity on the actuated rows
+            S = b.plans["S"] = np.zeros((model.nv, len(robot.actuated)))
+            S[robot.actuated_idx_v, np.arange(len(robot.actuated))] = 1.0
+        S[robot.passive_idx_v] = passive_map(robot, Jc)
     Mf = pin.updateFramePlacement(model, data, fid)
     Jf = pin.getFrameJacobian(model, data, fid, _LWA)
     if rid is None:
-        Jrel = Jf
+        Jrel = Jf[sel]
     else:
         Mr = pin.updateFramePlacement(model, data, rid)
         Jr = pin.getFrameJacobian(model, data, rid, _LWA)
         Rt = Mr.rotation.T
-        lin = Jf[:3] - Jr[:3] + _skew(Mf.translation - Mr.translation) @ Jr[3:]
-        Jrel = np.vstack([Rt @ lin, Rt @ (Jf[3:] - Jr[3:])])
-    sel = list(ROWS[rows])
-    Jsel = Jrel[sel]
-    return Jsel[:, robot.actuated_idx_v] + Jsel[:, robot.passive_idx_v] @ S_p
+        lin = Jf[:3] - Jr[:3]
+        lin += pin.skew(Mf.translation - Mr.translation) @ Jr[3:]
+        if len(sel) > 3:
+            Jrel = np.vstack([Rt @ lin, Rt @ (Jf[3:] - Jr[3:])])
+        else:
+            Jrel = Rt[sel] @ lin
+    if not robot.constraint_models:
+        return Jrel[:, robot.actuated_idx_v]
+    return Jrel @ S

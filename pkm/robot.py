@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -34,6 +34,7 @@ class Buffers:
 
     data: pin.Data
     constraint_datas: tuple
+    plans: dict = field(default_factory=dict)
 
 
 class ClosedLoopRobot:
@@ -46,6 +47,8 @@ class ClosedLoopRobot:
         spec: The parsed closure sidecar (None for a serial robot).
         actuated: Actuated joint names, in sidecar order (rho1, rho2, rho3 for
             the paper's machine).
+        lower, upper: Limits of the actuated joints (m or rad); a joint whose
+            URDF limits are equal (often 0 = 0 for "none") is unlimited.
         mobility: Degrees of freedom of the closed-loop mechanism, nv minus
             the generic rank of the constraint Jacobian.
         design: The paper machine's design, when the robot is one.
@@ -76,8 +79,14 @@ class ClosedLoopRobot:
         self.passive_idx_v = np.array([i for i in range(model.nv) if i not in act], dtype=int)
         self.lower = model.lowerPositionLimit[self.actuated_idx_q].copy()
         self.upper = model.upperPositionLimit[self.actuated_idx_q].copy()
+        # URDFs often write lower = upper = 0 for "no limits": treat as unlimited
+        free = self.lower == self.upper
+        self.lower[free], self.upper[free] = -np.inf, np.inf
         self._local = threading.local()
         self.constraint_rows = self._structural_rows()
+        rows = self.constraint_rows
+        contiguous = rows.size > 0 and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size))
+        self._row_sel = slice(int(rows[0]), int(rows[0]) + rows.size) if contiguous else rows
         self.residual_size = sum(cm.residualSize() for cm in self.constraint_models)
         rank = self._generic_rank()
         self.mobility = model.nv - rank
@@ -175,13 +184,17 @@ class ClosedLoopRobot:
 
     def check_q(self, q) -> np.ndarray:
         """Validated copy of a full configuration (Pinocchio order, nq entries)."""
+        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.model.nq,):
+            if not np.isfinite(q).all():
+                raise PkmError(f"configuration has non-finite entries: {q}")
+            return q.copy()
         try:
-            q = np.array(q, dtype=float).reshape(-1)
+            q = np.array(q, dtype=float)
         except (TypeError, ValueError):
             raise PkmError(f"configuration must be numbers, got {q!r}") from None
-        if q.size != self.model.nq:
-            raise PkmError(f"configuration must have nq = {self.model.nq} entries, got {q.size}")
-        if not np.all(np.isfinite(q)):
+        if q.shape != (self.model.nq,):
+            raise PkmError(f"configuration must have nq = {self.model.nq} entries, got shape {q.shape}")
+        if not np.isfinite(q).all():
             raise PkmError(f"configuration has non-finite entries: {q}")
         return q
 

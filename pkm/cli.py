@@ -1,0 +1,100 @@
+"""Command-line interface: ``pkm-kinematics <command>``.
+
+Angles are given and printed in degrees, lengths in m. Bad input prints one
+line ``pkm-kinematics: error: ...`` on stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from .errors import PkmError
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, status 2
+        self.exit(2, f"pkm-kinematics: error: {message}\n")
+
+
+def _fmt(v: float, spec: str = ".4f") -> str:
+    """Format a number, printing -0.0000 as 0.0000."""
+    s = format(v, spec)
+    return format(0.0, spec) if float(s) == 0 else s
+
+
+def _design_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--gamma1", type=float, default=45.0, metavar="DEG",
+                   help="half the angle between the slider axes, deg (default 45)")
+    p.add_argument("--theta1", type=float, default=45.0, metavar="DEG",
+                   help="direction of the table axis from x0, deg (default 45)")
+
+
+def _cmd_jacobian(args) -> int:
+    from .cases import case
+    from .design import Design
+    from .report_jacobian import jacobian_report
+
+    if args.case is not None:
+        c = case(args.case)
+        design, rho = c.design, c.rho
+    else:
+        design, rho = Design.from_degrees(args.gamma1, args.theta1), args.rho
+    rep = jacobian_report(design, rho, args.method)
+    if args.json:
+        keys = ("J_op", "kappa_op", "kappa_o", "rho", "gamma_deg", "method", "c_world", "c_table", "q")
+        print(json.dumps({k: rep[k] for k in keys if k in rep}, indent=2))
+        return 0
+    J = np.array(rep["J_op"])
+    g1, g2, g3 = rep["gamma_deg"]
+    print(f"method: {rep['method']}")
+    print(f"design: gamma1 = {g1:.4f} deg, theta1 = {design.theta1_deg:.4f} deg, L = {design.length:g} m")
+    print("rho = (" + ", ".join(_fmt(v) for v in rep["rho"]) + ") m")
+    print(f"gamma2 = {g2:.4f} deg, gamma3 = {g3:.4f} deg")
+    print("C = (" + ", ".join(_fmt(v) for v in rep["c_world"]) + ") m in world, ("
+          + ", ".join(_fmt(v) for v in rep["c_table"]) + ") m on the table")
+    if "q" in rep:
+        print("q = [" + ", ".join(_fmt(v, ".6f") for v in rep["q"]) + "] (Pinocchio order)")
+    print("J_op (table frame, m/s per m/s) =")
+    for row in J:
+        print("  [" + ", ".join(_fmt(v, "8.4f") for v in row) + "]")
+    print(f"kappa_op = {rep['kappa_op']:.4f}")
+    print(f"kappa_o  = {rep['kappa_o']:.4f}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests)."""
+    p = _Parser(prog="pkm-kinematics", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", parser_class=_Parser, required=True)
+    j = sub.add_parser("jacobian", help="J_op, kappa_op and kappa_o at a configuration")
+    src = j.add_mutually_exclusive_group(required=True)
+    src.add_argument("--case", type=int, choices=(1, 2, 3), help="one of the paper's three cases")
+    src.add_argument("--rho", type=float, nargs=3, metavar=("R1", "R2", "R3"), help="slider positions, m")
+    _design_args(j)
+    j.add_argument("--method", choices=("generic", "closed_form"), default="generic")
+    j.add_argument("--json", action="store_true", help="print one JSON object")
+    j.set_defaults(func=_cmd_jacobian)
+    return p
+
+
+def main(argv=None) -> int:
+    """Entry point of ``pkm-kinematics``; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except PkmError as exc:
+        print(f"pkm-kinematics: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,81 @@
+"""Closed form (eqs. 11-14) against an independent build from the unit vectors and the paper's numbers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pkm import closed_form as cf
+
+rng = np.random.default_rng(0)
+
+
+def _from_vectors(g1, g2, g3):
+    """A_op and B_op built from dot products of r1..r5 (PAPER.md section 3), solved numerically."""
+    s1, c1 = math.sin(g1), math.cos(g1)
+    r1, r2, r3 = np.array([-s1, -c1]), np.array([s1, -c1]), np.array([0.0, 1.0])
+    r4 = np.array([math.sin(g3), math.cos(g3)])
+    r5 = np.array([-math.sin(g2), math.cos(g2)])
+    A = np.array([r4, r5])
+    B = np.array([[r1 @ r4, 0.0, -(r3 @ r4)], [0.0, r2 @ r5, -(r3 @ r5)]])
+    return A, B, np.linalg.solve(A, B)
+
+
+@pytest.mark.parametrize("k", range(50))
+def test_A_B_J_match_vector_construction(k):
+    g1 = rng.uniform(0.1, 1.4)
+    g2, g3 = rng.uniform(-1.2, 1.5, size=2)
+    if abs(math.sin(g2 + g3)) < 0.05:
+        g3 += 0.3
+    A, B, J = _from_vectors(g1, g2, g3)
+    np.testing.assert_allclose(cf.A_op(g2, g3), A, atol=1e-14)
+    np.testing.assert_allclose(cf.B_op(g1, g2, g3), B, atol=1e-14)
+    np.testing.assert_allclose(cf.J_op(g1, g2, g3), J, atol=1e-12)
+    np.testing.assert_allclose(cf.J_o(g1, g2, g3), np.linalg.solve(A, B[:, :2]), atol=1e-12)
+
+
+def test_row_order_does_not_matter():
+    g1, g2, g3 = 0.8, 0.4, 0.6
+    A, B = cf.A_op(g2, g3), cf.B_op(g1, g2, g3)
+    np.testing.assert_allclose(np.linalg.solve(A[::-1], B[::-1]), cf.J_op(g1, g2, g3), atol=1e-14)
+
+
+def test_third_column_is_minus_r3():
+    g = rng.uniform(0.1, 1.0, size=(20, 3))
+    J = cf.J_op(g[:, 0], g[:, 1], g[:, 2])
+    np.testing.assert_allclose(J[:, :, 2], np.tile([0.0, -1.0], (20, 1)), atol=1e-12)
+
+
+def test_broadcasting_matches_loop():
+    g = rng.uniform(0.1, 1.0, size=(7, 3))
+    J = cf.J_op(g[:, 0], g[:, 1], g[:, 2])
+    for i in range(7):
+        np.testing.assert_array_equal(J[i], cf.J_op(*g[i]))
+
+
+def test_kappa_against_svd_and_K():
+    for _ in range(20):
+        J = rng.normal(size=(2, 3))
+        s = np.linalg.svd(J, compute_uv=False)
+        assert cf.kappa(J) == pytest.approx(s[0] / s[1], rel=1e-12)
+        lam = np.linalg.eigvalsh(cf.K_matrix(J))
+        assert cf.kappa(J) == pytest.approx(math.sqrt(lam[1] / lam[0]), rel=1e-9)
+
+
+def test_kappa_rank_loss_is_inf():
+    assert cf.kappa(np.array([[1.0, 2.0, 0.0], [2.0, 4.0, 0.0]])) > 1e15
+    assert cf.kappa(np.zeros((2, 2))) == math.inf
+
+
+def test_printed_matrices_of_the_paper():
+    """Eqs. (19)-(21) and kappa 1.4142, 1, 1 (PAPER.md section 6), signs included."""
+    d = math.radians
+    J1 = cf.J_op(d(45), d(45), d(45))
+    np.testing.assert_array_equal(np.round(J1, 4), [[-0.7071, 0.7071, 0], [-0.7071, -0.7071, -1]])
+    assert round(cf.kappa(J1), 4) == 1.4142
+    J2 = cf.J_op(d(45), d(32.3049), d(32.3049))
+    np.testing.assert_array_equal(np.round(J2, 4), [[-0.9127, 0.9127, 0], [-0.5771, -0.5771, -1]])
+    assert round(cf.kappa(J2), 4) == 1.0
+    J3 = cf.J_op(d(60), d(30), d(30))
+    np.testing.assert_array_equal(np.round(J3, 4), [[-0.8660, 0.8660, 0], [-0.5, -0.5, -1]])
+    assert round(cf.kappa(J3), 4) == 1.0
