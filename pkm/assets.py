@@ -1,13 +1,13 @@
 """Locating the bundled URDF assets.
 
-In a built wheel the assets live in the package ``pkm.urdf`` (the checkout's
-``urdf/`` folder mapped by setuptools); in an editable install that package may
-not be importable, so the locator falls back to the checkout's ``urdf/``.
+In a built wheel the assets live in ``pkm/urdf/`` (the checkout's ``urdf/``
+folder mapped by setuptools to the data package ``pkm.urdf``); in an editable
+install that folder is absent, so the locator falls back to the checkout's
+``urdf/`` next to ``pkm/``.
 """
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 from .errors import PkmError
@@ -17,15 +17,10 @@ __all__ = ["asset_dir", "asset_path"]
 
 def asset_dir() -> Path:
     """Folder holding the bundled ``*.urdf`` and ``*.closures.yaml`` files."""
-    try:
-        d = Path(str(resources.files("pkm.urdf")))
+    here = Path(__file__).resolve().parent
+    for d in (here / "urdf", here.parent / "urdf"):  # wheel layout, then the checkout
         if (d / "assisted_pkm.urdf").is_file():
             return d
-    except (ModuleNotFoundError, TypeError):
-        pass
-    d = Path(__file__).resolve().parent.parent / "urdf"
-    if (d / "assisted_pkm.urdf").is_file():
-        return d
     raise PkmError("the bundled URDF assets are missing: reinstall pkm-kinematics")
 
 
