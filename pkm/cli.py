@@ -68,6 +68,27 @@ def _cmd_jacobian(args) -> int:
     return 0
 
 
+def _design_from(args):
+    from .design import Design
+
+    lims = tuple(
+        tuple(getattr(args, f"rho{i}_limits")) if getattr(args, f"rho{i}_limits") else d
+        for i, d in zip((1, 2, 3), ((0.0, 1.5), (0.0, 1.5), (-1.0, 1.0)))
+    )
+    return Design.from_degrees(args.gamma1, args.theta1, args.length, lims)
+
+
+def _cmd_reproduce(args) -> int:
+    from .reproduce import FIGURES, reproduce
+
+    rep = reproduce(args.out, design=_design_from(args), progress=not args.quiet)
+    bad = [c["quantity"] for c in rep["paper_checks"] if not c["agree"]]
+    print(f"wrote {len(FIGURES)} figures, report.json and report.md to {args.out} in {rep['seconds']:.1f} s")
+    print(f"paper checks: {len(rep['paper_checks']) - len(bad)}/{len(rep['paper_checks'])} agree"
+          + ("" if not bad else "; disagree: " + "; ".join(bad)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     p = _Parser(prog="pkm-kinematics", description=__doc__.splitlines()[0])
@@ -80,6 +101,16 @@ def build_parser() -> argparse.ArgumentParser:
     j.add_argument("--method", choices=("generic", "closed_form"), default="generic")
     j.add_argument("--json", action="store_true", help="print one JSON object")
     j.set_defaults(func=_cmd_jacobian)
+
+    r = sub.add_parser("reproduce", help="recompute the paper: figures, report.json, report.md")
+    r.add_argument("--out", default="paper-results", metavar="DIR", help="output folder (default ./paper-results)")
+    _design_args(r)
+    r.add_argument("--length", type=float, default=1.0, metavar="M", help="link length L, m (default 1)")
+    for i in (1, 2, 3):
+        r.add_argument(f"--rho{i}-limits", type=float, nargs=2, metavar=("LO", "HI"),
+                       help=f"limits of rho{i}, m (default the paper's)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_reproduce)
     return p
 
 
