@@ -105,15 +105,24 @@ def solve_closure(robot, actuated_values, seed=None, *, tol: float = 1e-12, max_
     if not robot.constraint_models:
         return q
     model, b = robot.model, robot.buffers()
-    rows, passive = robot.constraint_rows, robot.passive_idx_v
+    data, cms, cds = b.data, robot.constraint_models, b.constraint_datas
+    rows, passive = robot._row_sel, robot.passive_idx_v
+    square2 = len(passive) == 2 and robot.constraint_rows.size == 2
+    euclid = robot.euclidean
     dv = np.zeros(model.nv)
     best = math.inf
     stall = 0
     norm = math.inf
     for it in range(max_iter + 1):
-        J = robot.constraint_jacobian(q, b)[rows]
-        r = np.concatenate([np.asarray(cd.constraint_position_error) for cd in b.constraint_datas])[rows]
-        norm = float(np.linalg.norm(r))
+        pin.computeJointJacobians(model, data, q)
+        Js, rs = [], []
+        for cm, cd in zip(cms, cds):
+            cm.calc(model, data, cd)
+            Js.append(pin.getConstraintJacobian(model, data, cm, cd))
+            rs.append(cd.constraint_position_error)
+        J = (Js[0] if len(Js) == 1 else np.vstack(Js))[rows]
+        r = (rs[0] if len(rs) == 1 else np.concatenate(rs))[rows]
+        norm = math.sqrt(float(r @ r))
         if norm <= tol or it == max_iter:
             break
         if norm < best * 0.5:
@@ -122,13 +131,25 @@ def solve_closure(robot, actuated_values, seed=None, *, tol: float = 1e-12, max_
             stall += 1
             if stall >= 8:
                 break
-        step = -np.linalg.lstsq(J[:, passive], r, rcond=None)[0]
-        big = np.max(np.abs(step)) if step.size else 0.0
+        Jp = J[:, passive]
+        step = None
+        if square2:
+            j11, j12, j21, j22 = Jp.ravel().tolist()
+            det = j11 * j22 - j12 * j21
+            if abs(det) > 1e-10 * (j11 * j11 + j12 * j12 + j21 * j21 + j22 * j22):
+                r0, r1 = r.tolist()
+                step = np.array([(j12 * r1 - j22 * r0) / det, (j21 * r0 - j11 * r1) / det])
+        if step is None:  # rank-revealing least squares (non-square or near-singular)
+            step = -np.linalg.lstsq(Jp, r, rcond=None)[0]
+        big = float(np.abs(step).max()) if step.size else 0.0
         if big > _MAX_STEP:
             step *= _MAX_STEP / big
-        dv[:] = 0.0
-        dv[passive] = step
-        q = pin.integrate(model, q, dv)
+        if euclid:
+            q[passive] += step  # nq = nv, q_dot = v: integrate is a sum
+        else:
+            dv[:] = 0.0
+            dv[passive] = step
+            q = pin.integrate(model, q, dv)
     if not norm <= ACCEPT_TOL:
         raise UnreachableError(
             f"the loop cannot close for {', '.join(f'{n}={v:.6g}' for n, v in zip(robot.actuated, a))}: "

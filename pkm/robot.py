@@ -77,11 +77,17 @@ class ClosedLoopRobot:
         self.actuated_idx_v = np.array([model.joints[j].idx_v for j in ids], dtype=int)
         act = set(self.actuated_idx_v.tolist())
         self.passive_idx_v = np.array([i for i in range(model.nv) if i not in act], dtype=int)
+        self._passive_list = self.passive_idx_v.tolist()
+        self._actuated_list = self.actuated_idx_v.tolist()
         self.lower = model.lowerPositionLimit[self.actuated_idx_q].copy()
         self.upper = model.upperPositionLimit[self.actuated_idx_q].copy()
         # URDFs often write lower = upper = 0 for "no limits": treat as unlimited
         free = self.lower == self.upper
         self.lower[free], self.upper[free] = -np.inf, np.inf
+        #: True when every joint has nq = nv = 1 (q and v coordinates coincide)
+        self.euclidean = model.nq == model.nv and all(
+            model.joints[j].nq == 1 for j in range(1, model.njoints)
+        )
         self._local = threading.local()
         self.constraint_rows = self._structural_rows()
         rows = self.constraint_rows

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .batch import bounding_box, evaluate_points
+from .batch import bounding_box, kappa_points
 from .design import Design
 from .frames import table_rotation
 
@@ -101,7 +101,7 @@ def workspace(design: Design, cell: float = 0.005) -> Workspace:
     xmin, xmax, ymin, ymax = bounding_box(design)
     x = _centres(xmin, xmax, cell)
     y = _centres(ymin, ymax, cell)
-    Wo = Region(x, y, evaluate_points(design, np.stack(np.meshgrid(x, y), -1))["inside"], "world")
+    Wo = Region(x, y, kappa_points(design, np.stack(np.meshgrid(x, y), -1))["inside"], "world")
 
     # table frame grid: x_T across the table axis, y_T along it; the sweep moves
     # points by -rho3 along y_T
@@ -111,7 +111,7 @@ def workspace(design: Design, cell: float = 0.005) -> Workspace:
     tx = _centres(corners[:, 0].min(), corners[:, 0].max(), cell)
     ty = _centres(corners[:, 1].min() - hi3, corners[:, 1].max() - lo3, cell)
     P = np.stack(np.meshgrid(tx, ty), -1)
-    Wo_T = Region(tx, ty, evaluate_points(design, P @ R.T)["inside"], "table")
+    Wo_T = Region(tx, ty, kappa_points(design, P @ R.T)["inside"], "table")
     # dilation along y_T: p in W_op iff p + rho3 y_T in W_o for some rho3 in [lo3, hi3]
     k_lo = int(round(lo3 / cell))
     k_hi = int(round(hi3 / cell))

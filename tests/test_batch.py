@@ -1,0 +1,124 @@
+"""Batch paths: analytic vectorized kinematics and the generic batch Jacobian, against the per-point generic path."""
+
+import math
+
+import numpy as np
+import pytest
+
+import pkm
+from pkm import Design, PkmError, SingularityError, UnreachableError
+from pkm.batch import (
+    evaluate_points,
+    forward_points,
+    generic_jacobians,
+    inverse_points,
+    kappa_2rows,
+    kappa_map,
+    kappa_points,
+)
+
+from .conftest import sample_working_configurations
+
+rng = np.random.default_rng(7)
+
+
+@pytest.fixture(scope="module")
+def samples():
+    d = Design()
+    robot = pkm.load("assisted_pkm")
+    rhos = np.array(sample_working_configurations(d, 1000, rng, margin=0.02))
+    Q = np.array([robot.forward(r) for r in rhos])
+    return d, robot, rhos, Q
+
+
+def test_batch_agrees_with_generic_at_1000_points(samples):
+    d, robot, rhos, Q = samples
+    Jg = np.array([robot.jacobian(q) for q in Q])
+    # analytic batch from slider values
+    fp = forward_points(d, rhos)
+    assert fp["valid"].all()
+    assert np.abs(fp["J_op"] - Jg).max() <= 1e-9
+    kg = np.array([pkm.kappa(J) for J in Jg])
+    kog = np.array([pkm.kappa(J[:, :2]) for J in Jg])
+    np.testing.assert_allclose(fp["kappa_op"], kg, rtol=1e-9)
+    np.testing.assert_allclose(fp["kappa_o"], kog, rtol=1e-9)
+    # fast kernel from tool positions on the table
+    ip = inverse_points(d, fp["c_table"], rhos[:, 2])
+    assert ip["inside"].all()
+    np.testing.assert_allclose(ip["rho"], rhos, atol=1e-9)
+    np.testing.assert_allclose(ip["kappa_op"], kg, rtol=1e-9)
+    np.testing.assert_allclose(ip["kappa_o"], kog, rtol=1e-9)
+    # generic batch path
+    assert np.abs(generic_jacobians(robot, Q) - Jg).max() <= 1e-12
+
+
+@pytest.mark.parametrize("reference, rows", [("world", "full"), ("table", "full"), ("link_BC", "xyz"), ("table", "xyz")])
+def test_generic_batch_other_references(samples, reference, rows):
+    d, robot, rhos, Q = samples
+    Jb = generic_jacobians(robot, Q[:40], reference=reference, rows=rows)
+    for k in range(40):
+        np.testing.assert_allclose(Jb[k], robot.jacobian(Q[k], reference=reference, rows=rows), atol=1e-12)
+
+
+def test_generic_batch_errors_name_the_configuration(samples):
+    d, robot, rhos, Q = samples
+    Qb = Q[:5].copy()
+    Qb[3, 1] += 0.1
+    with pytest.raises(UnreachableError, match="configuration 3"):
+        generic_jacobians(robot, Qb)
+    Qn = Q[:5].copy()
+    Qn[2, 0] = np.nan
+    with pytest.raises(PkmError, match="configuration 2"):
+        generic_jacobians(robot, Qn)
+    with pytest.raises(PkmError, match="shape"):
+        generic_jacobians(robot, Q[:, :3])
+
+
+def test_generic_batch_parallel_singularity(samples):
+    d, robot, rhos, Q = samples
+    from pkm.forward import _signed_angle
+    from pkm.frames import slider_axes_world
+
+    r1, r2, _ = slider_axes_world(d)
+    rho1, rho2 = 1.2, math.sqrt(4 - 1.44)
+    C = (rho1 * r1 + rho2 * r2) / 2
+    q = np.array([rho1, _signed_angle(-r1, C - rho1 * r1), rho2, _signed_angle(-r2, C - rho2 * r2), 0.0])
+    with pytest.raises(SingularityError, match="configuration 1"):
+        generic_jacobians(robot, np.stack([Q[0], q]))
+
+
+def test_kappa_map_equals_evaluate_points_and_masks():
+    m = kappa_map(301)
+    ev = evaluate_points(m.design, np.stack(np.meshgrid(m.x, m.y), -1))
+    assert (ev["inside"] == m.inside).all()
+    np.testing.assert_allclose(m.kappa_op[m.inside], ev["kappa_op"][m.inside], rtol=1e-9)
+    np.testing.assert_allclose(m.kappa_o[m.inside], ev["kappa_o"][m.inside], rtol=1e-9)
+    assert np.isnan(m.kappa_op[~m.inside]).all()
+    assert not np.isnan(m.kappa_op[m.inside]).any()
+    assert m.x.shape == (301,) and m.kappa_op.shape == (301, 301)
+
+
+def test_kappa_map_other_design_and_bad_resolution():
+    m = kappa_map(101, gamma1_deg=60, theta1_deg=10, length=1.2, limits=((0, 1), (0, 1), (-1, 1)))
+    assert m.design.gamma1_deg == pytest.approx(60) and m.inside.any()
+    with pytest.raises(PkmError):
+        kappa_map(1)
+
+
+def test_singular_points_are_inf_not_nan():
+    # J with rank loss: kappa inf
+    J = np.array([[[1.0, 2.0, 0.0], [2.0, 4.0, 0.0]], [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    k = kappa_2rows(J)
+    assert k[0] == math.inf and k[1] == pytest.approx(1.0)
+    # a serial singular point (AC perpendicular to slider 1) in a widened design: kappa_o inf or huge, kappa_op finite
+    d = Design(rho_limits=((0, 1.5), (-1.5, 1.5), (-1, 1)))
+    C = np.array([[-0.5, 1.0]])  # A = (-0.5, 0): C - A = (0, 1), perpendicular to r1 = (-1, 0); exact in binary
+    ev = kappa_points(d, C)
+    assert ev["inside"][0]
+    assert ev["kappa_o"][0] > 1e8 and np.isfinite(ev["kappa_op"][0])
+
+
+def test_forward_points_masks_unreachable():
+    fp = forward_points(Design(), np.array([[1.5, 1.5, 0.0], [1.0, 1.0, 0.0]]))
+    assert fp["valid"].tolist() == [False, True]
+    assert np.isnan(fp["J_op"][0]).all() and np.isfinite(fp["J_op"][1]).all()
