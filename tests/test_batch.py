@@ -112,10 +112,12 @@ def test_singular_points_are_inf_not_nan():
     assert k[0] == math.inf and k[1] == pytest.approx(1.0)
     # a serial singular point (AC perpendicular to slider 1) in a widened design: kappa_o inf or huge, kappa_op finite
     d = Design(rho_limits=((0, 1.5), (-1.5, 1.5), (-1, 1)))
-    C = np.array([[-0.5, 1.0]])  # A = (-0.5, 0): C - A = (0, 1), perpendicular to r1 = (-1, 0); exact in binary
+    # A = (-0.5, 0), C - A = (0, 1) is perpendicular to r1 = (-1, 0): the locus is the edge of
+    # reach (discriminant 0), so sample just inside it
+    C = np.array([[-0.5, 1.0 - 1e-12]])
     ev = kappa_points(d, C)
     assert ev["inside"][0]
-    assert ev["kappa_o"][0] > 1e8 and np.isfinite(ev["kappa_op"][0])
+    assert ev["kappa_o"][0] > 1e5 and np.isfinite(ev["kappa_op"][0]) and ev["kappa_op"][0] < 10
 
 
 def test_forward_points_masks_unreachable():
