@@ -116,8 +116,10 @@ def kappa(J) -> np.ndarray | float:
     lost rank (sigma_min = 0) and ``nan`` only where J itself holds nan.
     """
     J = np.asarray(J, float)
-    s = np.linalg.svd(J, compute_uv=False)
+    finite = np.isfinite(J).all(axis=(-2, -1))
+    s = np.linalg.svd(np.where(finite[..., None, None], J, 0.0), compute_uv=False)
     with np.errstate(divide="ignore", invalid="ignore"):
         k = s[..., 0] / s[..., -1]
     k = np.where(s[..., -1] == 0.0, np.inf, k)
+    k = np.where(finite, k, np.nan)
     return float(k) if k.ndim == 0 else k

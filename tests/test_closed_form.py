@@ -79,3 +79,10 @@ def test_printed_matrices_of_the_paper():
     J3 = cf.J_op(d(60), d(30), d(30))
     np.testing.assert_array_equal(np.round(J3, 4), [[-0.8660, 0.8660, 0], [-0.5, -0.5, -1]])
     assert round(cf.kappa(J3), 4) == 1.0
+
+
+def test_kappa_of_nan_is_nan_not_an_exception():
+    J = np.stack([np.full((2, 3), np.nan), np.eye(2, 3)])
+    k = cf.kappa(J)
+    assert np.isnan(k[0]) and k[1] == 1.0
+    assert math.isnan(cf.kappa(np.full((2, 2), np.nan)))
