@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .errors import PkmError
 
-__all__ = ["asset_dir", "asset_path"]
+__all__ = ["asset_dir", "asset_path", "bundled_texts", "regenerate"]
 
 
 def asset_dir() -> Path:
@@ -30,3 +30,35 @@ def asset_path(name: str) -> Path:
     if not p.is_file():
         raise PkmError(f"no bundled asset '{name}' (looked for {p})")
     return p
+
+
+def bundled_texts() -> dict[str, str]:
+    """File name -> text of every bundled asset, as the generators write them."""
+    from .fivebar import FIVEBAR_NAME, fivebar_sidecar_text, fivebar_urdf_text
+    from .urdf_gen import ASSET_NAMES, design_for_asset, sidecar_text, urdf_text
+
+    out = {}
+    for name in ASSET_NAMES:
+        d = design_for_asset(name)
+        out[f"{name}.urdf"] = urdf_text(d, name)
+        out[f"{name}.closures.yaml"] = sidecar_text(d, name)
+    out[f"{FIVEBAR_NAME}.urdf"] = fivebar_urdf_text()
+    out[f"{FIVEBAR_NAME}.closures.yaml"] = fivebar_sidecar_text()
+    return out
+
+
+def regenerate(folder) -> list[Path]:
+    """Write every bundled asset into ``folder`` (``python -m pkm.assets urdf``)."""
+    folder = Path(folder)
+    paths = []
+    for fname, text in bundled_texts().items():
+        (folder / fname).write_text(text)
+        paths.append(folder / fname)
+    return paths
+
+
+if __name__ == "__main__":
+    import sys
+
+    for p in regenerate(sys.argv[1] if len(sys.argv) > 1 else "urdf"):
+        print(p)

@@ -78,6 +78,51 @@ def _design_from(args):
     return Design.from_degrees(args.gamma1, args.theta1, args.length, lims)
 
 
+def _design_options(p: argparse.ArgumentParser) -> None:
+    """--design preset plus overrides (used by urdf, mjcf)."""
+    p.add_argument("--design", choices=("orthoglide", "symmetric"), default="orthoglide",
+                   help="preset: orthoglide (gamma1 45 deg) or symmetric (case 3, gamma1 60 deg)")
+    p.add_argument("--gamma1", type=float, metavar="DEG", help="override gamma1, deg")
+    p.add_argument("--theta1", type=float, metavar="DEG", help="override theta1, deg")
+    p.add_argument("--length", type=float, metavar="M", help="link length L, m (default 1)")
+    for i in (1, 2, 3):
+        p.add_argument(f"--rho{i}-limits", type=float, nargs=2, metavar=("LO", "HI"), help=f"limits of rho{i}, m")
+    p.add_argument("--no-table", action="store_true", help="the Orthoglide alone (fixed table)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+
+
+def _preset_design(args):
+    from .design import PRESETS, Design
+
+    base = PRESETS[args.design]
+    lims = tuple(
+        tuple(getattr(args, f"rho{i}_limits")) if getattr(args, f"rho{i}_limits") else base.rho_limits[i - 1]
+        for i in (1, 2, 3)
+    )
+    return Design.from_degrees(
+        base.gamma1_deg if args.gamma1 is None else args.gamma1,
+        base.theta1_deg if args.theta1 is None else args.theta1,
+        base.length if args.length is None else args.length,
+        lims,
+        table=not args.no_table,
+    )
+
+
+def _cmd_urdf(args) -> int:
+    from .export import export_urdf
+
+    for p in export_urdf(_preset_design(args), args.out):
+        print(p)
+    return 0
+
+
+def _cmd_mjcf(args) -> int:
+    from .export import export_mjcf
+
+    print(export_mjcf(_preset_design(args), args.out))
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from .reproduce import FIGURES, reproduce
 
@@ -111,6 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"limits of rho{i}, m (default the paper's)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_reproduce)
+
+    u = sub.add_parser("urdf", help="write a design's URDF, closure sidecar and package.xml")
+    _design_options(u)
+    u.set_defaults(func=_cmd_urdf)
+    m = sub.add_parser("mjcf", help="write a design's MJCF (closure as equality/connect)")
+    _design_options(m)
+    m.set_defaults(func=_cmd_mjcf)
     return p
 
 

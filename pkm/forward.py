@@ -51,8 +51,13 @@ def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
         d = robot.design
         C = forward_c(d, actuated[0], actuated[1])
         r1, r2, _ = slider_axes_world(d)
-        for idx, r, rho in ((ids[0], r1, actuated[0]), (ids[1], r2, actuated[1])):
-            q[idx] = _signed_angle(-r, (C - rho * r) / d.length)
+        r4 = (C - actuated[0] * r1) / d.length
+        r5 = (C - actuated[1] * r2) / d.length
+        q[ids[0]] = _signed_angle(-r1, r4)
+        q[ids[1]] = _signed_angle(-r2, r5)
+        m = robot.model
+        if m.existJointName("joint_C"):  # explicit revolute C (6d closure): C_link aligned with BC
+            q[m.joints[m.getJointId("joint_C")].idx_q] = _signed_angle(r4, r5)
     return q
 
 

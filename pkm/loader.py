@@ -11,6 +11,7 @@ from .assets import asset_path
 from .closures import ClosureSpec, build_constraint_models, parse_sidecar, sidecar_for
 from .design import Design
 from .errors import ClosureSpecError, PkmError
+from .fivebar import FIVEBAR_NAME
 from .robot import ClosedLoopRobot
 from .urdf_gen import ASSET_NAMES, design_for_asset, sidecar_text, urdf_text
 
@@ -29,6 +30,43 @@ def _build(urdf_xml: str, source: str, spec: ClosureSpec | None, package_dirs) -
     return ClosedLoopRobot(model, cms, spec, urdf_xml, package_dirs, source)
 
 
+def _load_mjcf(path: Path, package_dirs) -> ClosedLoopRobot:
+    """An MJCF file: closures from its <equality> (Pinocchio's parser), actuated joints
+    from its <actuator> elements in order, the design from <custom><text name="pkm_design">."""
+    import json
+    import xml.etree.ElementTree as ET
+
+    try:
+        xml = path.read_text(encoding="utf-8")
+        root = ET.fromstring(xml)
+    except (OSError, UnicodeDecodeError, ET.ParseError) as exc:
+        raise ClosureSpecError(f"{path}: cannot read MJCF: {exc}") from None
+    try:
+        model, points, frames = pin.buildModelAndConstraintsFromMJCF(str(path))
+    except (RuntimeError, ValueError, TypeError) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ClosureSpecError(f"{path}: Pinocchio cannot parse this MJCF: {first}") from None
+    act = tuple(a.get("joint") for a in root.iter() if a.get("joint") and a.tag in
+                ("position", "motor", "velocity", "general", "intvelocity", "damper"))
+    design = None
+    for t in root.iter("text"):
+        if t.get("name") == "pkm_design":
+            try:
+                design = Design.from_dict(json.loads(t.get("data", "")))
+            except (ValueError, PkmError) as exc:
+                raise ClosureSpecError(f"{path}: custom text pkm_design: {exc}") from None
+    if not act:
+        act = tuple(model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0) if not (
+            len(points) or len(frames)) else ()
+    if not act:
+        raise ClosureSpecError(f"{path}: a closed-loop MJCF needs <actuator> elements naming the actuated joints")
+    spec = ClosureSpec((), (), act, design, str(path))
+    for j in act:
+        if not model.existJointName(j):
+            raise ClosureSpecError(f"{path}: actuator on unknown joint '{j}'")
+    return ClosedLoopRobot(model, list(points) + list(frames), spec, xml, package_dirs, str(path))
+
+
 def load_design(design: Design) -> ClosedLoopRobot:
     """The paper's machine for any design, generated in memory (no files written)."""
     xml = urdf_text(design)
@@ -41,7 +79,9 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, **design) -> Close
 
     Args:
         name_or_urdf_path: A bundled asset name (``"assisted_pkm"``,
-            ``"orthoglide_2dof"``) or a path to a URDF file.
+            ``"orthoglide_2dof"``, ``"fivebar"``), a path to a URDF file, or a
+            path to an MJCF file (``.xml``: closures from its ``<equality>``,
+            actuated joints from its ``<actuator>`` elements).
         closures: A closure sidecar (path, YAML text or mapping). Default: the
             ``X.closures.yaml`` beside ``X.urdf``; without one the robot is
             serial and every movable joint is actuated.
@@ -64,7 +104,11 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, **design) -> Close
     unknown = set(design) - set(_DESIGN_KEYS)
     if unknown:
         raise PkmError(f"unknown design option(s) {sorted(unknown)}; allowed: {', '.join(_DESIGN_KEYS)}")
-    if isinstance(name_or_urdf_path, str) and name_or_urdf_path in ASSET_NAMES:
+    if isinstance(name_or_urdf_path, str) and name_or_urdf_path == FIVEBAR_NAME:
+        if design:
+            raise PkmError("design parameters apply only to " + ", ".join(ASSET_NAMES))
+        path = asset_path(FIVEBAR_NAME)
+    elif isinstance(name_or_urdf_path, str) and name_or_urdf_path in ASSET_NAMES:
         name = name_or_urdf_path
         if design:
             base = design_for_asset(name)
@@ -82,6 +126,9 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, **design) -> Close
     else:
         if design:
             raise PkmError("design parameters apply only to the bundled assets " + ", ".join(ASSET_NAMES))
+        if isinstance(name_or_urdf_path, str) and "/" not in name_or_urdf_path and not name_or_urdf_path.endswith(
+                (".urdf", ".xml")):
+            raise PkmError(f"unknown asset '{name_or_urdf_path}'; bundled: {', '.join((*ASSET_NAMES, FIVEBAR_NAME))}")
         if not isinstance(name_or_urdf_path, (str, os.PathLike)):
             raise PkmError(f"expected an asset name or a URDF path, got {name_or_urdf_path!r}")
         path = Path(name_or_urdf_path)
@@ -89,6 +136,10 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, **design) -> Close
             raise PkmError(
                 f"no URDF file at '{path}' and no bundled asset of that name (bundled: {', '.join(ASSET_NAMES)})"
             )
+    if path.suffix.lower() == ".xml":
+        if closures is not None:
+            raise PkmError("an MJCF file carries its own closures: do not pass a sidecar")
+        return _load_mjcf(path, package_dirs)
     try:
         xml = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:

@@ -10,9 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -23,11 +20,11 @@ from .closed_form import J_o, kappa
 from .condition import condition_map, isotropic_continuum
 from .design import Design
 from .error_study import RHO_P, error_study
-from .errors import PkmError
 from .isotropy import GAMMA2_MAX, gamma1_isotropic, isotropy_residual
 from .loader import load_design
 from .progress import Progress
 from .singularity import classify, loci
+from .staging import staged_output
 from .workspace import area_by_jacobian, workspace
 
 __all__ = ["FIGURES", "reproduce"]
@@ -52,16 +49,6 @@ _PRINTED = {
     "2": {"J_op": [[-0.9127, 0.9127, 0], [-0.5771, -0.5771, -1]], "kappa_op": 1.0, "gamma": 32.3049, "rho": 0.7559},
     "3": {"J_op": [[-0.8660, 0.8660, 0], [-0.5, -0.5, -1]], "kappa_op": 1.0, "gamma": 30.0, "rho": 0.5774},
 }
-
-
-def _prepare_out(out) -> Path:
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = tempfile.mkdtemp(prefix=".partial-", dir=out)
-    except OSError as exc:
-        raise PkmError(f"cannot write to output folder '{out}': {exc.strerror or exc}") from None
-    return Path(probe)
 
 
 def _agree(printed, computed, decimals: int) -> bool:
@@ -108,19 +95,13 @@ def reproduce(out="paper-results", design: Design | None = None, progress: bool 
 
     design = design or Design()
     t_start = time.perf_counter()
-    stage = _prepare_out(out)
     bar = Progress(len(FIGURES) + 4, enabled=progress)
-    try:
+    with staged_output(out, [*FIGURES, "report.md", "report.json"]) as stage:
         report = _compute_and_draw(stage, design, bar, cell, map_resolution, F)
         report["seconds"] = round(time.perf_counter() - t_start, 2)
         (stage / "report.md").write_text(_markdown(report))
         (stage / "report.json").write_text(json.dumps(_finite(report), indent=2, allow_nan=False))
-        out = Path(out)
-        for name in (*FIGURES, "report.md", "report.json"):
-            os.replace(stage / name, out / name)
-        bar.step("report.json, report.md")
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+    bar.step("report.json, report.md")
     return report
 
 

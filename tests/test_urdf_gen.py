@@ -24,9 +24,21 @@ def test_committed_assets_equal_generator_output(name):
     assert (ROOT / "urdf" / f"{name}.closures.yaml").read_text() == sidecar_text(d, name)
 
 
+def test_every_committed_asset_is_generated_and_vice_versa():
+    from pkm.assets import bundled_texts
+
+    texts = bundled_texts()
+    on_disk = {p.name for p in (ROOT / "urdf").iterdir() if p.suffix in (".urdf", ".yaml")}
+    assert on_disk == set(texts), "regenerate with: python -m pkm.assets urdf"
+    for fname, text in texts.items():
+        assert (ROOT / "urdf" / fname).read_text() == text, fname
+
+
 def test_installed_asset_dir_holds_the_same_files():
-    for name in ASSET_NAMES:
-        assert (asset_dir() / f"{name}.urdf").read_text() == urdf_text(design_for_asset(name), name)
+    from pkm.assets import bundled_texts
+
+    for fname, text in bundled_texts().items():
+        assert (asset_dir() / fname).read_text() == text
 
 
 def _check_urdf() -> str | None:
@@ -34,7 +46,7 @@ def _check_urdf() -> str | None:
     return str(cand) if cand.exists() else shutil.which("check_urdf")
 
 
-@pytest.mark.parametrize("name", ASSET_NAMES)
+@pytest.mark.parametrize("name", [*ASSET_NAMES, "fivebar"])
 def test_check_urdf_accepts_assets(name):
     exe = _check_urdf()
     assert exe, "check_urdf (cmeel-urdfdom, installed with pin) not found"
