@@ -163,7 +163,21 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("mjcf", help="write a design's MJCF (closure as equality/connect)")
     _design_options(m)
     m.set_defaults(func=_cmd_mjcf)
+    _plugins(sub)
     return p
+
+
+def _plugins(sub) -> None:
+    """Subcommands registered by other packages (entry points ``pkm_kinematics.commands``;
+    ``viz`` registers ``view``). pkm itself imports no viewer."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group="pkm_kinematics.commands"):
+        try:
+            register = ep.load()
+        except ImportError:
+            continue
+        register(sub)
 
 
 def main(argv=None) -> int:
