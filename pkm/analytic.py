@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .design import Design
-from .errors import UnreachableError
+from .errors import PkmError, UnreachableError
 from .frames import slider_axes_world, table_rotation
 
 __all__ = [
@@ -42,6 +42,8 @@ def forward_c(design: Design, rho1, rho2, *, mode: int = +1, strict: bool = True
     """
     r1, r2, _ = slider_axes_world(design)
     rho1, rho2 = np.broadcast_arrays(np.asarray(rho1, float), np.asarray(rho2, float))
+    if strict and not (np.isfinite(rho1).all() and np.isfinite(rho2).all()):
+        raise PkmError(f"slider positions must be finite (m), got rho1={rho1.tolist()}, rho2={rho2.tolist()}")
     A = rho1[..., None] * r1
     B = rho2[..., None] * r2
     AB = B - A
@@ -79,6 +81,10 @@ def inverse_rho(design: Design, c_world, *, strict: bool = True):
     """
     r1, r2, _ = slider_axes_world(design)
     C = np.asarray(c_world, float)
+    if C.shape[-1:] != (2,):
+        raise PkmError(f"points must have shape (..., 2), got {C.shape}")
+    if strict and not np.isfinite(C).all():
+        raise PkmError("points C must be finite (m)")
     L = design.length
     cc = np.einsum("...i,...i->...", C, C)
     out = []

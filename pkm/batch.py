@@ -198,7 +198,7 @@ def evaluate_points(design: Design, c_world: np.ndarray) -> dict:
     rho = np.stack(rhos, -1)
     g2, g3 = gammas(design, rho[..., 0], rho[..., 1], C)
     ok &= np.sin(g2 + g3) > 0  # assembly mode of PAPER.md section 2
-    J = J_op(design.gamma1, g2, g3)
+    J = J_op(design.gamma1, g2, g3, strict=False)
     Jm = np.where(ok[..., None, None], J, 0.0)
     k_op = np.where(ok, kappa_2rows(Jm), np.nan)
     k_o = np.where(ok, kappa_2rows(Jm[..., :2]), np.nan)
@@ -277,7 +277,7 @@ def forward_points(design: Design, rho) -> dict:
     valid = np.all(np.isfinite(C), -1) & np.all(np.isfinite(rho), -1)
     C = np.where(valid[:, None], C, 0.0)
     g2, g3 = gammas(design, rho[:, 0], rho[:, 1], C)
-    J = J_op(design.gamma1, g2, g3)
+    J = J_op(design.gamma1, g2, g3, strict=False)
     nan = np.where(valid, 0.0, np.nan)
     Jm = np.where(valid[:, None, None], J, 0.0)
     return {

@@ -20,14 +20,54 @@ __all__ = ["load", "load_design"]
 _DESIGN_KEYS = ("gamma1_deg", "theta1_deg", "length", "rho_limits")
 
 
+def _validate_model(model: pin.Model, source: str) -> None:
+    """Reject what Pinocchio accepts but no mechanism has: NaN placements, lower > upper
+    limits, negative or non-finite masses, zero joint axes."""
+    import numpy as np
+
+    for j in range(1, model.njoints):
+        name = model.names[j]
+        if not np.all(np.isfinite(model.jointPlacements[j].homogeneous)):
+            raise ClosureSpecError(f"{source}: joint '{name}' has a non-finite placement")
+        jm = model.joints[j]
+        for i in range(jm.idx_q, jm.idx_q + jm.nq):
+            lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+            if np.isnan(lo) or np.isnan(hi) or lo > hi:
+                raise ClosureSpecError(f"{source}: joint '{name}' has lower limit {lo} above upper limit {hi}")
+        I = model.inertias[j]
+        if not (np.isfinite(I.mass) and I.mass >= 0 and np.all(np.isfinite(I.inertia))):
+            raise ClosureSpecError(f"{source}: the body of joint '{name}' has mass {I.mass} (must be finite, >= 0)")
+    for f in model.frames:
+        if not np.all(np.isfinite(f.placement.homogeneous)):
+            raise ClosureSpecError(f"{source}: frame '{f.name}' has a non-finite placement")
+    if model.nv:
+        data = model.createData()
+        pin.computeJointJacobians(model, data, pin.neutral(model))
+        dead = np.flatnonzero(np.abs(data.J).max(axis=0) == 0)
+        if dead.size:
+            j = next(k for k in range(1, model.njoints) if model.joints[k].idx_v <= dead[0] < model.joints[k].idx_v + model.joints[k].nv)
+            raise ClosureSpecError(f"{source}: joint '{model.names[j]}' has a zero axis")
+
+
 def _build(urdf_xml: str, source: str, spec: ClosureSpec | None, package_dirs) -> ClosedLoopRobot:
     try:
         model = pin.buildModelFromXML(urdf_xml)
     except (RuntimeError, ValueError, TypeError) as exc:
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise ClosureSpecError(f"{source}: Pinocchio cannot parse this URDF: {first}") from None
+    _validate_model(model, source)
     cms = build_constraint_models(model, spec) if spec is not None else ()
-    return ClosedLoopRobot(model, cms, spec, urdf_xml, package_dirs, source)
+    return _checked(ClosedLoopRobot(model, cms, spec, urdf_xml, package_dirs, source))
+
+
+def _checked(robot: ClosedLoopRobot) -> ClosedLoopRobot:
+    """A closed-loop robot must be exactly actuated: as many actuators as degrees of freedom."""
+    if robot.constraint_models and len(robot.actuated) != robot.mobility:
+        raise ClosureSpecError(
+            f"{robot.source}: name_mot lists {len(robot.actuated)} actuated joint(s) but the closed-loop "
+            f"mechanism has {robot.mobility} degree(s) of freedom; forward kinematics would not be unique"
+        )
+    return robot
 
 
 def _load_mjcf(path: Path, package_dirs) -> ClosedLoopRobot:
@@ -46,6 +86,7 @@ def _load_mjcf(path: Path, package_dirs) -> ClosedLoopRobot:
     except (RuntimeError, ValueError, TypeError) as exc:
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise ClosureSpecError(f"{path}: Pinocchio cannot parse this MJCF: {first}") from None
+    _validate_model(model, str(path))
     act = tuple(a.get("joint") for a in root.iter() if a.get("joint") and a.tag in
                 ("position", "motor", "velocity", "general", "intvelocity", "damper"))
     design = None
@@ -64,7 +105,7 @@ def _load_mjcf(path: Path, package_dirs) -> ClosedLoopRobot:
     for j in act:
         if not model.existJointName(j):
             raise ClosureSpecError(f"{path}: actuator on unknown joint '{j}'")
-    return ClosedLoopRobot(model, list(points) + list(frames), spec, xml, package_dirs, str(path))
+    return _checked(ClosedLoopRobot(model, list(points) + list(frames), spec, xml, package_dirs, str(path)))
 
 
 def load_design(design: Design) -> ClosedLoopRobot:

@@ -81,7 +81,7 @@ def _J(design: Design, rho: np.ndarray, C: np.ndarray) -> np.ndarray:
     from .analytic import gammas
 
     g2, g3 = gammas(design, rho[..., 0], rho[..., 1], C)
-    return J_op(design.gamma1, g2, g3)
+    return J_op(design.gamma1, g2, g3, strict=False)
 
 
 def _why(design, p, rho3) -> str:

@@ -13,7 +13,7 @@ from .analytic import forward_c, gammas
 from .closed_form import J_op as J_op_closed
 from .closed_form import kappa
 from .design import Design
-from .errors import PkmError, SingularityError
+from .errors import PkmError
 from .frames import world_to_table
 from .loader import load, load_design
 
@@ -54,10 +54,7 @@ def jacobian_report(design: Design, rho, method: str = "generic") -> dict:
         C = forward_c(design, a[0], a[1])
     g2, g3 = (float(v) for v in gammas(design, a[0], a[1], C))
     if method == "closed_form":
-        dist = abs(math.sin(g2 + g3))
-        if dist < 1e-8:
-            raise SingularityError("parallel", f"links AC and BC are parallel (|sin(gamma2+gamma3)| = {dist:.3g})", dist)
-        J = J_op_closed(design.gamma1, g2, g3)
+        J = J_op_closed(design.gamma1, g2, g3)  # SingularityError at a parallel singularity
         out["c_table"] = world_to_table(design, C, a[2]).tolist()
     out.update(
         J_op=np.asarray(J).tolist(),

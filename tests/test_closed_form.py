@@ -81,8 +81,27 @@ def test_printed_matrices_of_the_paper():
     assert round(cf.kappa(J3), 4) == 1.0
 
 
-def test_kappa_of_nan_is_nan_not_an_exception():
+def test_kappa_of_non_finite_J_raises_or_is_nan_when_asked():
+    from pkm import PkmError
+
     J = np.stack([np.full((2, 3), np.nan), np.eye(2, 3)])
-    k = cf.kappa(J)
+    with pytest.raises(PkmError, match="non-finite"):
+        cf.kappa(J)
+    k = cf.kappa(J, strict=False)
     assert np.isnan(k[0]) and k[1] == 1.0
-    assert math.isnan(cf.kappa(np.full((2, 2), np.nan)))
+    for bad in ("abc", np.zeros(3), np.zeros((0, 2))):
+        with pytest.raises(PkmError):
+            cf.kappa(bad)
+
+
+def test_strict_closed_form_rejects_nan_and_parallel_singularity():
+    from pkm import PkmError, SingularityError
+
+    with pytest.raises(PkmError, match="finite"):
+        cf.J_op(0.5, np.nan, 0.3)
+    with pytest.raises(SingularityError, match="parallel") as e:
+        cf.J_op(0.7, 0.4, -0.4 + 1e-9)
+    assert e.value.kind == "parallel"
+    J = cf.J_op(0.7, 0.4, -0.4, strict=False)
+    assert not np.isfinite(J).all()
+    assert np.isfinite(cf.J_op(0.7, 0.4, -0.4 + 1e-6)).all()

@@ -60,6 +60,11 @@ def test_unknown_names_against_model(change, match):
 def test_six_d_closure_welds_the_links():
     """A '6d' closure between the two link ends also locks the relative rotation at C
     (the revolute C is no longer free): the mechanism loses one degree of freedom."""
-    r6 = pkm.load(asset_path("assisted_pkm"), closures={**GOOD, "type": ["6d"]})
-    assert r6.mobility == 2
+    with pytest.raises(ClosureSpecError, match="3 actuated joint.*2 degree"):
+        pkm.load(asset_path("assisted_pkm"), closures={**GOOD, "type": ["6d"]})
     assert pkm.load(asset_path("assisted_pkm"), closures=GOOD).mobility == 3
+
+
+def test_actuator_count_must_match_mobility():
+    with pytest.raises(ClosureSpecError, match="1 actuated joint.*3 degree"):
+        pkm.load(asset_path("assisted_pkm"), closures={**GOOD, "name_mot": ["rho1"]})
