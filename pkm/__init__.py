@@ -7,7 +7,21 @@ with a 1-dof table, analysed through the condition number of J_op.
 
 from __future__ import annotations
 
-from . import analytic, closed_form, errors
+from . import (
+    analytic,
+    batch,
+    cases,
+    closed_form,
+    condition,
+    error_study,
+    errors,
+    isotropy,
+    planner,
+    redundancy,
+    singularity,
+    toolpath,
+    workspace,
+)
 from .closed_form import A_op, B_op, J_o, J_op, K_matrix, kappa
 from .closures import ClosureSpec, parse_sidecar
 from .design import PRESETS, Design
@@ -41,6 +55,16 @@ __all__ = [
     "SingularityError",
     "UnreachableError",
     "analytic",
+    "batch",
+    "cases",
+    "condition",
+    "error_study",
+    "isotropy",
+    "planner",
+    "redundancy",
+    "singularity",
+    "toolpath",
+    "workspace",
     "closed_form",
     "errors",
     "kappa",

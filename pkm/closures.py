@@ -137,6 +137,9 @@ def build_constraint_models(model: pin.Model, spec: ClosureSpec) -> tuple:
         for f in (fa, fb):
             if not model.existFrame(f):
                 raise ClosureSpecError(f"{spec.source}: closed_loop[{i}] names unknown frame '{f}'")
+            n = sum(1 for fr in model.frames if fr.name == f)
+            if n > 1:
+                raise ClosureSpecError(f"{spec.source}: closed_loop[{i}]: frame name '{f}' is ambiguous ({n} frames)")
             ids.append(model.getFrameId(f))
         fa_, fb_ = (model.frames[k] for k in ids)
         if fa_.parentJoint == fb_.parentJoint:

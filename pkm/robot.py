@@ -209,7 +209,11 @@ class ClosedLoopRobot:
         if not isinstance(frame, str) or not self.model.existFrame(frame):
             names = sorted({f.name for f in self.model.frames})
             raise PkmError(f"unknown frame {frame!r}; frames: {', '.join(names)}")
-        return self.model.getFrameId(frame)
+        try:
+            return self.model.getFrameId(frame)
+        except ValueError:  # several frames of that name (a link and a joint, say)
+            same = [i for i, f in enumerate(self.model.frames) if f.name == frame]
+            return next((i for i in same if self.model.frames[i].type == pin.FrameType.BODY), same[0])
 
     # -- kinematics (delegates) ------------------------------------------------------
     def default_seed(self, actuated) -> np.ndarray:
