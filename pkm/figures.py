@@ -86,18 +86,9 @@ def plot_workspace_Wop(ws, path) -> Path:
     ax.imshow(ws.W_op.mask, origin="lower", extent=_extent(ws.W_op), cmap="Oranges", alpha=0.5, vmin=0, vmax=1.5)
     ax.imshow(np.where(ws.W_o_table.mask, 1.0, np.nan), origin="lower", extent=_extent(ws.W_o_table),
               cmap="Blues", alpha=0.7, vmin=0, vmax=1.5)
-    rows = ws.W_o_table.mask
-    best, where = 0, None
-    for i, row in enumerate(rows):
-        d = np.diff(np.concatenate([[0], row.astype(np.int8), [0]]))
-        s, e = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-        if s.size and (e - s).max() > best:
-            k = int(np.argmax(e - s))
-            best, where = int((e - s).max()), (i, s[k], e[k] - 1)
-    if where:
-        i, a, b = where
-        y = ws.W_o_table.y[i]
-        ax.plot([ws.W_o_table.x[a], ws.W_o_table.x[b]], [y, y], "k-", lw=2, label=f"l_t = {ws.l_t:.4f} m")
+    if ws.l_t_segment is not None:
+        (xa, ya), (xb, yb) = ws.l_t_segment
+        ax.plot([xa, xb], [ya, yb], "k-", lw=2, label=f"l_t = {ws.l_t:.4f} m")
     ax.plot([], [], "s", color="tab:orange", alpha=0.5, label=f"W_op, area {ws.W_op.area:.4f} m²")
     ax.plot([], [], "s", color="tab:blue", alpha=0.7, label=f"W_o (ρ3 = 0), area {ws.W_o.area:.4f} m²")
     ax.annotate("", xy=(0, 0.6), xytext=(0, 0), arrowprops=dict(arrowstyle="->", lw=2))
@@ -125,29 +116,26 @@ def plot_isotropic_designs(gamma2_deg, g1_plus_deg, g1_minus_deg, gamma2_max_deg
     return _save(fig, path)
 
 
-def plot_error_ratio(studies, path) -> Path:
-    """Fig. 11 (left): ratio of relative errors against alpha, per case."""
+def _plot_vs_alpha(studies, attr: str, ylabel: str, title: str, path) -> Path:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for name, st in studies.items():
-        ax.plot(np.degrees(st.alpha), st.ratio, label=name)
-    ax.set(xlabel="α (deg)", ylabel="(|x_r−x_e|/|x_r|) / (|ρ̇_e−ρ̇_r|/|ρ̇_r|)",
-           title="Ratio of relative errors (Fig. 11)")
+        ax.plot(np.degrees(st.alpha), getattr(st, attr), label=name)
+    ax.set(xlabel="α (deg)", ylabel=ylabel, title=title)
     ax.legend()
     ax.grid(alpha=0.3)
     return _save(fig, path)
+
+
+def plot_error_ratio(studies, path) -> Path:
+    """Fig. 11 (left): ratio of relative errors against alpha, per case."""
+    return _plot_vs_alpha(studies, "ratio", "(|x_r−x_e|/|x_r|) / (|ρ̇_e−ρ̇_r|/|ρ̇_r|)",
+                          "Ratio of relative errors (Fig. 11)", path)
 
 
 def plot_abs_error(studies, path) -> Path:
     """Fig. 11 (right): absolute velocity error eps_x against alpha, per case."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    for name, st in studies.items():
-        ax.plot(np.degrees(st.alpha), st.abs_error, label=name)
-    ax.set(xlabel="α (deg)", ylabel="ε_x = |x_r − x_e| (m/s)", title="Absolute velocity error (Fig. 11)")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return _plot_vs_alpha(studies, "abs_error", "ε_x = |x_r − x_e| (m/s)", "Absolute velocity error (Fig. 11)", path)
 
 
 def plot_kappa_map(kmap, which, loci, case_points, segment, path) -> Path:

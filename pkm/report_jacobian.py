@@ -50,9 +50,10 @@ def jacobian_report(design: Design, rho, method: str = "generic") -> dict:
         C = robot.frame_position(q, "tool", "world")[:2]
         out["q"] = q.tolist()
         out["c_table"] = robot.frame_position(q, "tool", "table")[:2].tolist()
+        g2, g3 = robot.pose_angles(q)
     else:
         C = forward_c(design, a[0], a[1])
-    g2, g3 = (float(v) for v in gammas(design, a[0], a[1], C))
+        g2, g3 = (float(v) for v in gammas(design, a[0], a[1], C))
     if method == "closed_form":
         J = J_op_closed(design.gamma1, g2, g3)  # SingularityError at a parallel singularity
         out["c_table"] = world_to_table(design, C, a[2]).tolist()

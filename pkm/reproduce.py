@@ -25,7 +25,7 @@ from .loader import load_design
 from .progress import Progress
 from .singularity import classify, loci
 from .staging import staged_output
-from .workspace import area_by_jacobian, workspace
+from .workspace import area_by_jacobian, grid_error, workspace
 
 __all__ = ["FIGURES", "reproduce"]
 
@@ -148,11 +148,7 @@ def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, r
 
     # -- workspace ------------------------------------------------------------------
     ws = workspace(design, cell)
-    ws2 = workspace(design, 2 * cell)
-    # grid error: Richardson-style difference to the run on a twice coarser grid,
-    # plus the quantisation of l_t to whole cells (one cell times delta_rho3)
-    grid_err = (abs(ws.W_op.area - ws2.W_op.area) + abs(ws.formula_area - ws2.formula_area)
-                + cell * ws.delta_rho3)
+    grid_err = grid_error(design, cell, ws)
     rep["workspace"] = {
         "area_Wo": ws.W_o.area,
         "area_Wop": ws.W_op.area,

@@ -273,6 +273,23 @@ class ClosedLoopRobot:
         M = pin.updateFramePlacement(self.model, b.data, rid)
         return M.rotation.T @ (p - M.translation)
 
+    def pose_angles(self, q) -> tuple[float, float]:
+        """The paper's pose angles (gamma2, gamma3) in rad read off a configuration q
+        (directions of links BC and AC from the table axis; the paper's machine only).
+
+        Raises:
+            PkmError: the robot is not the paper's machine (no design).
+        """
+        from .analytic import gammas
+
+        if self.design is None:
+            raise PkmError(f"{self.name}: pose angles exist only for the paper's machine (no design)")
+        q = self.check_q(q)
+        a = q[self.actuated_idx_q]
+        C = self.frame_position(q, "tool", "world")[:2]
+        g2, g3 = gammas(self.design, a[0], a[1], C)
+        return float(g2), float(g3)
+
     def __repr__(self) -> str:
         return (
             f"ClosedLoopRobot({self.name!r}, nq={self.model.nq}, actuated={list(self.actuated)}, "

@@ -23,7 +23,7 @@ from .batch import bounding_box, kappa_points
 from .design import Design
 from .frames import table_rotation
 
-__all__ = ["Region", "Workspace", "area_by_jacobian", "workspace"]
+__all__ = ["Region", "Workspace", "area_by_jacobian", "grid_error", "workspace"]
 
 
 @dataclass(frozen=True)
@@ -70,13 +70,11 @@ class Workspace:
         W_o_table: W_o in table coordinates at rho3 = 0 (same area).
         W_op: W_op in table coordinates.
         l_t: Longest chord of W_o perpendicular to the table axis, m.
+        l_t_segment: Its end points in table coordinates (m), or None.
         width: Extent of W_o across the table axis (its projection on x_T), m.
         delta_rho3: rho3_max - rho3_min, m.
         formula_area: area(W_o) + l_t * delta_rho3, m^2.
         formula_error: area(W_op) - formula_area, m^2.
-        grid_error: Crude bound on the sampling error of area(W_op), m^2
-            (boundary cells times the cell area, plus one cell times
-            delta_rho3 for l_t).
     """
 
     design: Design
@@ -84,11 +82,11 @@ class Workspace:
     W_o_table: Region
     W_op: Region
     l_t: float
+    l_t_segment: tuple | None
     width: float
     delta_rho3: float
     formula_area: float
     formula_error: float
-    grid_error: float
 
 
 def _centres(lo: float, hi: float, h: float) -> np.ndarray:
@@ -126,17 +124,31 @@ def workspace(design: Design, cell: float = 0.005) -> Workspace:
     width = float(Wo_T.mask.any(axis=0).sum()) * cell
     # l_t: the longest chord across the table axis, i.e. the longest run of
     # contiguous inside cells along x_T
-    best = 0
-    for row in Wo_T.mask:
+    best, seg = 0, None
+    for i, row in enumerate(Wo_T.mask):
         if row.any():
             d = np.diff(np.concatenate([[0], row.astype(np.int8), [0]]))
             starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-            best = max(best, int((ends - starts).max()))
+            k = int(np.argmax(ends - starts))
+            if ends[k] - starts[k] > best:
+                best = int(ends[k] - starts[k])
+                seg = ((float(tx[starts[k]]), float(ty[i])), (float(tx[ends[k] - 1]), float(ty[i])))
     l_t = best * cell
     delta = hi3 - lo3
     formula = Wo.area + l_t * delta
-    grid_err = (len(Wop.boundary()) + len(Wo.boundary())) * Wop.cell_area + cell * delta
-    return Workspace(design, Wo, Wo_T, Wop, l_t, width, delta, formula, Wop.area - formula, grid_err)
+    return Workspace(design, Wo, Wo_T, Wop, l_t, seg, width, delta, formula, Wop.area - formula)
+
+
+def grid_error(design: Design, cell: float, ws: Workspace | None = None) -> float:
+    """Estimated sampling error (m^2) of area(W_op) and of the formula at ``cell``.
+
+    The differences to a grid twice as coarse (Richardson-style), plus the
+    quantisation of l_t to whole cells (one cell times delta_rho3).
+    """
+    ws = ws or workspace(design, cell)
+    ws2 = workspace(design, 2 * cell)
+    return (abs(ws.W_op.area - ws2.W_op.area) + abs(ws.formula_area - ws2.formula_area)
+            + cell * ws.delta_rho3)
 
 
 def area_by_jacobian(design: Design, n: int = 1000) -> float:

@@ -101,3 +101,14 @@ def test_inputs_not_mutated(assisted):
     assisted.forward(rho, seed=seed)
     np.testing.assert_array_equal(seed, seed_copy)
     np.testing.assert_array_equal(rho, rho_copy)
+
+
+def test_pose_angles_read_off_a_configuration(assisted):
+    from pkm.analytic import gammas as gam
+
+    for rho in sample_working_configurations(assisted.design, 10, rng):
+        q = assisted.forward(rho)
+        C = forward_c(assisted.design, rho[0], rho[1])
+        np.testing.assert_allclose(assisted.pose_angles(q), gam(assisted.design, rho[0], rho[1], C), atol=1e-12)
+    with pytest.raises(PkmError):
+        pkm.load("fivebar").pose_angles([0.0] * 4)

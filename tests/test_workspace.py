@@ -26,11 +26,15 @@ def test_area_matches_the_jacobian_integral(grids):
 
 
 def test_W_op_formula_holds_within_grid_error(grids):
+    from pkm.workspace import grid_error
+
     for c, w in grids.items():
-        assert abs(w.formula_error) <= 2 * c * w.delta_rho3 + 4 * c * c * 1000, (c, w.formula_error)
+        assert abs(w.formula_error) <= grid_error(Design(), c, w), (c, w.formula_error)
     w = grids[0.01]
     assert w.delta_rho3 == 2.0
     assert w.l_t == pytest.approx(2.0, abs=0.02)
+    (xa, ya), (xb, yb) = w.l_t_segment
+    assert ya == yb and xb - xa == pytest.approx(w.l_t - 0.01, abs=1e-9)
     assert w.W_o_table.area == pytest.approx(w.W_o.area, rel=5e-3)
 
 
