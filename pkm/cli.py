@@ -28,23 +28,41 @@ def _fmt(v: float, spec: str = ".4f") -> str:
     return format(0.0, spec) if float(s) == 0 else s
 
 
-def _design_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--gamma1", type=float, default=45.0, metavar="DEG",
-                   help="half the angle between the slider axes, deg (default 45)")
-    p.add_argument("--theta1", type=float, default=45.0, metavar="DEG",
-                   help="direction of the table axis from x0, deg (default 45)")
+def _design_args(p: argparse.ArgumentParser, presets: bool = False) -> None:
+    """Design options (defaults: the paper's Orthoglide, or the ``--design`` preset)."""
+    if presets:
+        p.add_argument("--design", choices=("orthoglide", "symmetric"), default="orthoglide",
+                       help="preset: orthoglide (gamma1 45 deg) or symmetric (case 3, gamma1 60 deg)")
+    p.add_argument("--gamma1", type=float, metavar="DEG", help="half the angle between the slider axes, deg (default 45)")
+    p.add_argument("--theta1", type=float, metavar="DEG", help="direction of the table axis from x0, deg (default 45)")
+    p.add_argument("--length", type=float, metavar="M", help="link length L, m (default 1)")
+    for i in (1, 2, 3):
+        p.add_argument(f"--rho{i}-limits", type=float, nargs=2, metavar=("LO", "HI"),
+                       help=f"limits of rho{i}, m (default the paper's)")
+    if presets:
+        p.add_argument("--no-table", action="store_true", help="the Orthoglide alone (fixed table)")
+
+
+def _design_from(args):
+    """The design the options describe: a preset (or the paper's) with the given overrides."""
+    from .design import PRESETS, Design
+
+    base = PRESETS[getattr(args, "design", "orthoglide")]
+    lims = tuple(tuple(getattr(args, f"rho{i}_limits") or base.rho_limits[i - 1]) for i in (1, 2, 3))
+    pick = lambda v, d: d if v is None else v  # noqa: E731
+    return Design.from_degrees(pick(args.gamma1, base.gamma1_deg), pick(args.theta1, base.theta1_deg),
+                               pick(args.length, base.length), lims, table=not getattr(args, "no_table", False))
 
 
 def _cmd_jacobian(args) -> int:
     from .cases import case
-    from .design import Design
     from .report_jacobian import jacobian_report
 
     if args.case is not None:
         c = case(args.case)
         design, rho = c.design, c.rho
     else:
-        design, rho = Design.from_degrees(args.gamma1, args.theta1), args.rho
+        design, rho = _design_from(args), args.rho
     rep = jacobian_report(design, rho, args.method)
     if args.json:
         keys = ("J_op", "kappa_op", "kappa_o", "rho", "gamma_deg", "method", "c_world", "c_table", "q")
@@ -68,50 +86,10 @@ def _cmd_jacobian(args) -> int:
     return 0
 
 
-def _design_from(args):
-    from .design import Design
-
-    lims = tuple(
-        tuple(getattr(args, f"rho{i}_limits")) if getattr(args, f"rho{i}_limits") else d
-        for i, d in zip((1, 2, 3), ((0.0, 1.5), (0.0, 1.5), (-1.0, 1.0)))
-    )
-    return Design.from_degrees(args.gamma1, args.theta1, args.length, lims)
-
-
-def _design_options(p: argparse.ArgumentParser) -> None:
-    """--design preset plus overrides (used by urdf, mjcf)."""
-    p.add_argument("--design", choices=("orthoglide", "symmetric"), default="orthoglide",
-                   help="preset: orthoglide (gamma1 45 deg) or symmetric (case 3, gamma1 60 deg)")
-    p.add_argument("--gamma1", type=float, metavar="DEG", help="override gamma1, deg")
-    p.add_argument("--theta1", type=float, metavar="DEG", help="override theta1, deg")
-    p.add_argument("--length", type=float, metavar="M", help="link length L, m (default 1)")
-    for i in (1, 2, 3):
-        p.add_argument(f"--rho{i}-limits", type=float, nargs=2, metavar=("LO", "HI"), help=f"limits of rho{i}, m")
-    p.add_argument("--no-table", action="store_true", help="the Orthoglide alone (fixed table)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-
-
-def _preset_design(args):
-    from .design import PRESETS, Design
-
-    base = PRESETS[args.design]
-    lims = tuple(
-        tuple(getattr(args, f"rho{i}_limits")) if getattr(args, f"rho{i}_limits") else base.rho_limits[i - 1]
-        for i in (1, 2, 3)
-    )
-    return Design.from_degrees(
-        base.gamma1_deg if args.gamma1 is None else args.gamma1,
-        base.theta1_deg if args.theta1 is None else args.theta1,
-        base.length if args.length is None else args.length,
-        lims,
-        table=not args.no_table,
-    )
-
-
 def _cmd_urdf(args) -> int:
     from .export import export_urdf
 
-    for p in export_urdf(_preset_design(args), args.out):
+    for p in export_urdf(_design_from(args), args.out):
         print(p)
     return 0
 
@@ -119,7 +97,7 @@ def _cmd_urdf(args) -> int:
 def _cmd_mjcf(args) -> int:
     from .export import export_mjcf
 
-    print(export_mjcf(_preset_design(args), args.out))
+    print(export_mjcf(_design_from(args), args.out))
     return 0
 
 
@@ -211,10 +189,6 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="recompute the paper: figures, report.json, report.md")
     r.add_argument("--out", default="paper-results", metavar="DIR", help="output folder (default ./paper-results)")
     _design_args(r)
-    r.add_argument("--length", type=float, default=1.0, metavar="M", help="link length L, m (default 1)")
-    for i in (1, 2, 3):
-        r.add_argument(f"--rho{i}-limits", type=float, nargs=2, metavar=("LO", "HI"),
-                       help=f"limits of rho{i}, m (default the paper's)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_reproduce)
 
@@ -227,18 +201,17 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--rho3-start", type=float, metavar="M", help="initial table position, m")
     pl.add_argument("--kappa-max", type=float, default=100.0, help="largest kappa_op allowed (default 100)")
     _design_args(pl)
-    pl.add_argument("--length", type=float, default=1.0, metavar="M", help="link length L, m (default 1)")
-    for i in (1, 2, 3):
-        pl.add_argument(f"--rho{i}-limits", type=float, nargs=2, metavar=("LO", "HI"), help=f"limits of rho{i}, m")
     pl.add_argument("--no-animation", action="store_true", help="skip the MeshCat animation pages")
     pl.add_argument("--out", required=True, metavar="DIR", help="output folder")
     pl.set_defaults(func=_cmd_plan)
 
     u = sub.add_parser("urdf", help="write a design's URDF, closure sidecar and package.xml")
-    _design_options(u)
+    _design_args(u, presets=True)
+    u.add_argument("--out", required=True, metavar="DIR", help="output folder")
     u.set_defaults(func=_cmd_urdf)
     m = sub.add_parser("mjcf", help="write a design's MJCF (closure as equality/connect)")
-    _design_options(m)
+    _design_args(m, presets=True)
+    m.add_argument("--out", required=True, metavar="DIR", help="output folder")
     m.set_defaults(func=_cmd_mjcf)
     _plugins(sub)
     return p
