@@ -121,3 +121,16 @@ def test_view_cli_static(tmp_path):
     r = subprocess.run([sys.executable, "-m", "pkm.cli", "view", "--rho", "1.5", "1.5", "0"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "cannot close" in r.stderr and "Traceback" not in r.stderr
+
+
+@needs_browser
+def test_mjcf_robot_in_the_viewer(tmp_path):
+    from pkm.export import export_mjcf
+
+    robot = pkm.load(export_mjcf(pkm.Design(), tmp_path))
+    with viz.Viewer(robot) as v:
+        v.display([0.8, 0.9, 0.1])
+        page = tmp_path / "m.html"
+        v.save_static(page)
+    img = screenshot(page.as_uri(), tmp_path / "m.png")
+    assert colour_pixels(img, ORANGE) > 200 and colour_pixels(img, GREEN) > 200
