@@ -85,7 +85,7 @@ def _J(design: Design, rho: np.ndarray, C: np.ndarray) -> np.ndarray:
 
 
 def _why(design, p, rho3) -> str:
-    ev = _eval(design, p[None], np.array([rho3]))
+    """Why sample p cannot be reached at table position rho3 (m)."""
     lo3, hi3 = design.rho_limits[2]
     if not lo3 - 1e-12 <= rho3 <= hi3 + 1e-12:
         return f"rho3 = {rho3:.6g} m is outside its limits [{lo3:g}, {hi3:g}]"
@@ -95,7 +95,6 @@ def _why(design, p, rho3) -> str:
     rho = inverse_rho(design, C, strict=False)
     if not np.all(np.isfinite(rho)):
         return "the point is out of the Orthoglide's reach (farther than L from a slider axis)"
-    del ev
     for i, (lo, hi) in enumerate(design.rho_limits[:2]):
         if not lo <= rho[i] <= hi:
             return f"rho{i + 1} would be {rho[i]:.6g} m, outside [{lo:g}, {hi:g}]"

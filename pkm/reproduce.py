@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from .cases import cases
-from .closed_form import J_o, kappa
 from .condition import condition_map, isotropic_continuum
 from .design import Design
 from .error_study import RHO_P, error_study

@@ -10,7 +10,7 @@ import pytest
 
 import pkm
 from pkm import JointLimitError, PkmError, SingularityError, UnreachableError
-from pkm.analytic import forward_c, gammas, inverse_rho, joint_values_from_gammas
+from pkm.analytic import forward_c, inverse_rho, joint_values_from_gammas
 from pkm.closed_form import J_op, kappa
 
 NAN, INF = float("nan"), float("inf")
@@ -102,17 +102,14 @@ def _near_parallel(delta):
 
 
 def _closed_q(wide, rho, g2, g3):
+    """The closed configuration with these angles (C from the angles: across the singularity
+    the analytic assembly-mode choice would flip)."""
     from pkm.forward import _signed_angle
-    from pkm.frames import slider_axes_world
+    from pkm.frames import slider_axes_world, table_rotation
 
     r1, r2, _ = slider_axes_world(WIDE)
-    C = forward_c(WIDE, rho[0], rho[1], strict=False)
     A, B = rho[0] * r1, rho[1] * r2
-    # the analytic assembly mode flips sign across the singularity: build C from the angles instead
-    from pkm.frames import table_rotation
-
-    R = table_rotation(WIDE)
-    C = A + R @ np.array([math.sin(g3), math.cos(g3)])
+    C = A + table_rotation(WIDE) @ np.array([math.sin(g3), math.cos(g3)])
     q = np.zeros(5)
     q[[0, 2, 4]] = rho
     q[1] = _signed_angle(-r1, C - A)

@@ -3,7 +3,6 @@
 import math
 
 import numpy as np
-import pytest
 
 from pkm import Design
 from pkm.singularity import classify, distances, loci
