@@ -175,7 +175,9 @@ def _cmd_reproduce(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
-    p = _Parser(prog="pkm-kinematics", description=__doc__.splitlines()[0])
+    p = _Parser(prog="pkm-kinematics",
+                description="Kinematic design of the 2-PRR Orthoglide with a translational table "
+                            "(Moreno & Pamanes, 2011) on Pinocchio. Angles in deg, lengths in m.")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, required=True)
     j = sub.add_parser("jacobian", help="J_op, kappa_op and kappa_o at a configuration")
     src = j.add_mutually_exclusive_group(required=True)
