@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 
@@ -32,6 +33,12 @@ def _cmd_view(args) -> int:
             print(f"wrote {args.static} (kappa_op = {v.kappa:.4f})")
             return 0
         print(f"serving {v.url} (kappa_op = {v.kappa:.4f}); Ctrl-C to stop", flush=True)
+
+        def _stop(*_):
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGINT, _stop)  # also when started with SIGINT ignored (background job)
+        signal.signal(signal.SIGTERM, _stop)
         try:
             while v.server.running:
                 time.sleep(0.5)
