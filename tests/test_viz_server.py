@@ -24,6 +24,20 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except (FileNotFoundError, ProcessLookupError):
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(d))
+    return out
+
+
 def test_start_close_idempotent():
     s = viz.MeshcatServer()
     assert s.running and s.web_url.startswith("http://127.0.0.1:") and s.zmq_url.startswith("tcp://127.0.0.1:")
@@ -47,7 +61,7 @@ def test_view_serves_until_interrupted_and_leaves_no_process(sig):
     try:
         line = p.stdout.readline()
         assert line.startswith("serving http://127.0.0.1:"), line + p.stderr.read()
-        children = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
+        children = _children(p.pid)
         assert children, "no MeshCat server process found under the view command"
         time.sleep(0.5)
         p.send_signal(sig)
@@ -58,4 +72,4 @@ def test_view_serves_until_interrupted_and_leaves_no_process(sig):
         p.stdout.close()
         p.stderr.close()
     for c in children:
-        assert not _alive(int(c)), "the MeshCat server outlived the view command"
+        assert not _alive(c), "the MeshCat server outlived the view command"
