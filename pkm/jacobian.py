@@ -30,6 +30,8 @@ ROWS = {"xy": (0, 1), "xyz": (0, 1, 2), "full": (0, 1, 2, 3, 4, 5)}
 #: Largest closure residual (m) a configuration may have for a Jacobian to be taken.
 CLOSURE_TOL = 1e-8
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Joints that only translate (a reference frame behind only these has a constant rotation).
+_TRANSLATIONAL = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned", "JointModelTranslation"}
 
 
 def _singular(kind_ratio: float):
@@ -104,7 +106,7 @@ class _Plan:
         if self.rid is not None:
             j = model.frames[self.rid].parentJoint
             chain = [k for k in model.supports[j] if k > 0]
-            if all(model.joints[k].shortname().startswith("JointModelP") for k in chain) and len(self.sel) <= 3:
+            if all(model.joints[k].shortname() in _TRANSLATIONAL for k in chain) and len(self.sel) <= 3:
                 data = model.createData()
                 pin.framesForwardKinematics(model, data, pin.neutral(model))
                 self.translational = True

@@ -61,7 +61,16 @@ def _build(urdf_xml: str, source: str, spec: ClosureSpec | None, package_dirs) -
 
 
 def _checked(robot: ClosedLoopRobot) -> ClosedLoopRobot:
-    """A closed-loop robot must be exactly actuated: as many actuators as degrees of freedom."""
+    """Actuated joints must be 1-dof (nq = nv = 1), and a closed-loop robot must be exactly
+    actuated: as many actuators as degrees of freedom."""
+    m = robot.model
+    for name in robot.actuated:
+        jm = m.joints[m.getJointId(name)]
+        if jm.nq != 1 or jm.nv != 1:
+            raise ClosureSpecError(
+                f"{robot.source}: actuated joint '{name}' is a {jm.shortname()} (nq={jm.nq}, nv={jm.nv}); "
+                "pkm-kinematics drives 1-dof prismatic or bounded revolute joints only"
+            )
     if robot.constraint_models and len(robot.actuated) != robot.mobility:
         raise ClosureSpecError(
             f"{robot.source}: name_mot lists {len(robot.actuated)} actuated joint(s) but the closed-loop "

@@ -162,3 +162,27 @@ def test_serial_singularity_gives_infinite_kappa():
     assert np.abs(J[:, 0]).max() < 1e-9
     assert pkm.kappa(J[:, :2]) > 1e8
     assert pkm.kappa(J) < 1e3
+
+
+def test_rotating_reference_frame_against_finite_differences():
+    """The general relative-velocity path (reference frame that rotates): five-bar tool seen from prox_1."""
+    from pkm.fivebar import FiveBar
+
+    r = pkm.load("fivebar")
+    fb = FiveBar()
+    q1, q2 = 1.9, 1.2
+    P = fb.forward(q1, q2, +1)
+    p1, p2 = fb.passive_angles(q1, q2, P)
+    q = r.forward([q1, q2], seed=[q1, p1, q2, p2])
+    J = r.jacobian(q, frame="tool", reference="prox_1", rows="full")
+    h = 1e-6
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = h
+        qp = r.forward(np.array([q1, q2]) + e, seed=q)
+        qm = r.forward(np.array([q1, q2]) - e, seed=q)
+        fd = (r.frame_position(qp, "tool", "prox_1") - r.frame_position(qm, "tool", "prox_1")) / (2 * h)
+        np.testing.assert_allclose(J[:3, k], fd, atol=1e-7)
+    # relative rotation rate about z: d(angle of dist_1 relative to prox_1)/dq = dp1/dq
+    dp = (r.forward([q1 + h, q2], seed=q)[1] - r.forward([q1 - h, q2], seed=q)[1]) / (2 * h)
+    assert J[5, 0] == pytest.approx(dp, abs=1e-7)

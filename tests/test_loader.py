@@ -83,3 +83,10 @@ def test_loaded_robot_is_not_changed_by_calls(assisted):
         assisted.lower[0] = 5.0
     np.testing.assert_array_equal(assisted.lower, lo)
     assert math.isfinite(assisted.model.upperPositionLimit[0])
+
+
+def test_multi_dof_actuated_joints_are_refused():
+    """A continuous joint is nq = 2 in Pinocchio: refused as an actuated joint, not half-supported."""
+    urdf = _erd_share() / "example-robot-data/robots/double_pendulum_description/urdf/double_pendulum_continuous.urdf"
+    with pytest.raises(ClosureSpecError, match="nq=2"):
+        pkm.load(urdf)
