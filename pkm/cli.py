@@ -199,7 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--strategy", choices=("fixed", "least_norm", "gradient", "optimal", "all"), default="optimal")
     pl.add_argument("--feed", type=float, metavar="MM_PER_MIN", help="feed rate, mm/min (overrides F; default F or 1200)")
     pl.add_argument("--dt", type=float, default=0.05, metavar="S", help="sampling period, s (default 0.05)")
-    pl.add_argument("--vmax", type=float, nargs=3, metavar=("V1", "V2", "V3"), help="actuator speed limits, m/s (default 0.5)")
+    pl.add_argument("--vmax", type=float, nargs=3, metavar=("V1", "V2", "V3"), help="actuator speed limits, m/s (default the URDF's: 2 2 1)")
     pl.add_argument("--rho3-start", type=float, metavar="M", help="initial table position, m")
     pl.add_argument("--kappa-max", type=float, default=100.0, help="largest kappa_op allowed (default 100)")
     _design_args(pl)

@@ -34,7 +34,7 @@ from .errors import PkmError, UnreachableError
 from .frames import slider_axes_world, table_rotation
 from .toolpath import ToolPath
 
-__all__ = ["STRATEGIES", "Plan", "plan", "plan_all"]
+__all__ = ["STRATEGIES", "Plan", "plan", "plan_all", "velocity_limits"]
 
 STRATEGIES = ("fixed", "least_norm", "gradient", "optimal")
 _RHO_P = np.array([0.5, 0.5, 0.5])
@@ -241,6 +241,14 @@ def _optimal(design, t, p, vmax, kappa_max, levels):
     return grid[idx]
 
 
+def velocity_limits(design: Design) -> np.ndarray:
+    """The actuators' velocity limits (m/s) written in the design's URDF (rho1, rho2, rho3)."""
+    from .description import describe
+
+    lim = {j.name: j.limits[3] for j in describe(design).joints if j.limits is not None}
+    return np.array([lim["rho1"], lim["rho2"], lim["rho3"]], float)
+
+
 def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed: float = 0.02, dt: float = 0.05,
          vmax=None, rho3_start=None, kappa_max: float = 100.0, gain: float = 0.05, levels: int = 401,
          rapid: float | None = None) -> Plan:
@@ -252,7 +260,8 @@ def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed: float 
         strategy: One of :data:`STRATEGIES`.
         feed: Default feed, m/s (segments may carry their own).
         dt: Sampling period, s.
-        vmax: Actuator velocity limits (3,), m/s; default 0.5 m/s each.
+        vmax: Actuator velocity limits (3,), m/s; default the design's URDF
+            velocity limits (:func:`velocity_limits`: 2, 2 and 1 m/s).
         rho3_start: Initial (and, for ``fixed``, constant) table position, m;
             default the best-conditioned one at the first sample (0 for fixed).
         kappa_max: Largest kappa_op allowed (distance from singularities).
@@ -268,7 +277,7 @@ def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed: float 
         raise PkmError(f"strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
     if not design.table:
         raise PkmError("planning needs the table (rho3): the design has none")
-    vmax = np.array([0.5, 0.5, 0.5] if vmax is None else vmax, float)
+    vmax = velocity_limits(design) if vmax is None else np.array(vmax, float)
     if vmax.shape != (3,) or not np.all(vmax > 0) or not np.all(np.isfinite(vmax)):
         raise PkmError(f"vmax must be three positive speeds in m/s, got {vmax}")
     t, p = path.sample(feed, dt, rapid)

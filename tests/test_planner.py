@@ -51,12 +51,16 @@ def test_forward_kinematics_of_every_plan_reproduces_the_path(all_plans):
 
 
 def test_limits_respected_at_every_sample(all_plans):
+    from pkm.planner import velocity_limits
+
     lims = np.array(D.rho_limits)
+    vmax = velocity_limits(D)
+    assert vmax.tolist() == [2.0, 2.0, 1.0]  # as written in the URDF
     for p in all_plans.values():
         if isinstance(p, Exception):
             continue
         assert np.all(p.rho >= lims[:, 0] - 1e-12) and np.all(p.rho <= lims[:, 1] + 1e-12)
-        assert np.all(np.abs(p.rho_dot) <= 0.5 + 1e-9)
+        assert np.all(np.abs(p.rho_dot) <= vmax + 1e-9)
         assert np.all(p.kappa_op >= 1.0) and np.all(p.kappa_op <= 100.0)
 
 
@@ -155,3 +159,11 @@ def test_plan_cli_bad_gcode(tmp_path):
     r = subprocess.run([sys.executable, "-m", "pkm.cli", "plan", str(src), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "line 2: unsupported word 'G18'" in r.stderr
+
+
+def test_velocity_limits_are_enforced():
+    """A fast feed along the table axis with a slow table: refused by every strategy, naming the rate."""
+    path = from_description({"polyline": [[0.0, -1.2], [0.0, 1.0]]})
+    for s in ("least_norm", "optimal"):
+        with pytest.raises(UnreachableError, match="velocity limit|no table motion"):
+            plan(D, path, s, feed=0.5, dt=0.05, vmax=[0.05, 0.05, 0.05])
