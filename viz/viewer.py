@@ -181,11 +181,6 @@ class Viewer:
             self._overlays(self.q)
 
     # -- overlays -----------------------------------------------------------------------
-    def _placement(self, name: str) -> pin.SE3:
-        data = self.robot.model.createData()
-        pin.framesForwardKinematics(self.robot.model, data, self.q)
-        return data.oMf[self.robot.model.getFrameId(name)]
-
     def _overlays(self, q: np.ndarray) -> None:
         g = self._g
         model = self.robot.model
