@@ -89,12 +89,11 @@ class ClosedLoopRobot:
             model.joints[j].nq == 1 for j in range(1, model.njoints)
         )
         self._local = threading.local()
-        self.constraint_rows = self._structural_rows()
+        self.constraint_rows, rank = self._structure()
         rows = self.constraint_rows
         contiguous = rows.size > 0 and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size))
         self._row_sel = slice(int(rows[0]), int(rows[0]) + rows.size) if contiguous else rows
         self.residual_size = sum(cm.residualSize() for cm in self.constraint_models)
-        rank = self._generic_rank()
         self.mobility = model.nv - rank
         for a in (self.actuated_idx_q, self.actuated_idx_v, self.passive_idx_v, self.lower, self.upper,
                   self.constraint_rows):
@@ -150,20 +149,18 @@ class ClosedLoopRobot:
             out.append(pin.normalize(self.model, q))
         return out
 
-    def _structural_rows(self) -> np.ndarray:
+    def _structure(self) -> tuple[np.ndarray, int]:
+        """Structurally nonzero constraint rows and the generic rank of the constraint
+        Jacobian, from one set of sampled (not closed) configurations."""
         if not self.constraint_models:
-            return np.zeros(0, dtype=int)
-        mags = sum(np.abs(self.constraint_jacobian(q)).max(axis=1) for q in self._sample_configurations())
-        return np.flatnonzero(mags > _ZERO_ROW_TOL)
-
-    def _generic_rank(self) -> int:
-        if not self.constraint_models:
-            return 0
-        best = 0
-        for q in self._sample_configurations():
-            s = np.linalg.svd(self.constraint_jacobian(q)[self.constraint_rows], compute_uv=False)
-            best = max(best, int(np.sum(s > RANK_RTOL * max(s[0], 1.0))) if s.size else 0)
-        return best
+            return np.zeros(0, dtype=int), 0
+        Js = [self.constraint_jacobian(q) for q in self._sample_configurations()]
+        rows = np.flatnonzero(sum(np.abs(J).max(axis=1) for J in Js) > _ZERO_ROW_TOL)
+        rank = 0
+        for J in Js:
+            sv = np.linalg.svd(J[rows], compute_uv=False)
+            rank = max(rank, int(np.sum(sv > RANK_RTOL * max(sv[0], 1.0))) if sv.size else 0)
+        return rows, rank
 
     # -- validation --------------------------------------------------------------
     def check_actuated(self, values) -> np.ndarray:
