@@ -2,9 +2,9 @@
 
 - kappa_map(resolution=1000): 10^6 points, IK + J_op + kappa for the PKM and the
   assisted PKM [<= 0.3 s, <= 400 MB]; baselines: the trig-based numpy path
-  (pkm.batch.evaluate_points on the same grid) and a per-point closed-form loop
+  (pkm.paper.batch.evaluate_points on the same grid) and a per-point closed-form loop
   (timed on 2000 points, extrapolated).
-- generic J_op per configuration [<= 10 us]: pkm.batch.generic_jacobians vs
+- generic J_op per configuration [<= 10 us]: pkm.paper.batch.generic_jacobians vs
   robot.jacobian per call vs the straightforward version of bench_jacobian.py.
 - closed-loop FK from a nearby seed [<= 60 us]: robot.forward vs a
   straightforward Newton (vstack, lstsq, pin.integrate).
@@ -30,9 +30,9 @@ from bench_jacobian import straightforward_jacobian  # noqa: E402
 from common import machine, median_time, peak_memory_mb  # noqa: E402
 
 import pkm  # noqa: E402
-from pkm.batch import bounding_box, evaluate_points, generic_jacobians, kappa_map  # noqa: E402
-from pkm.closed_form import J_op, kappa  # noqa: E402
-from pkm.analytic import gammas, inverse_rho  # noqa: E402
+from pkm.paper.batch import bounding_box, evaluate_points, generic_jacobians, kappa_map  # noqa: E402
+from pkm.paper.closed_form import J_op, kappa  # noqa: E402
+from pkm.paper.analytic import gammas, inverse_rho  # noqa: E402
 
 
 def straightforward_forward(robot, rho, seed, tol=1e-12, max_iter=50):

@@ -28,7 +28,7 @@ _BASE_BUFFERS: dict = {}  # the baseline reuses its Data too: only the algorithm
 
 
 def straightforward_jacobian(robot, q, frame="tool", reference="table"):
-    """Baseline J_op: no cached plans, pinv, vstack (same maths as pkm.jacobian)."""
+    """Baseline J_op: no cached plans, pinv, vstack (same maths as pkm.core.jacobian)."""
     model = robot.model
     data, cds = _BASE_BUFFERS.setdefault(id(robot), (model.createData(), [cm.createData() for cm in robot.constraint_models]))
     pin.computeJointJacobians(model, data, q)
@@ -64,7 +64,7 @@ def main(argv=None):
     t_fast = median_time(lambda: robot.jacobian(next(it)), args.number)
     t_base = median_time(lambda: straightforward_jacobian(robot, next(it)), args.number)
     rows = [
-        ("generic J_op (pkm.jacobian)", t_fast, t_base / t_fast),
+        ("generic J_op (pkm.core.jacobian)", t_fast, t_base / t_fast),
         ("straightforward baseline", t_base, 1.0),
     ]
     print(f"machine: {machine()}")

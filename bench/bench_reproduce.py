@@ -27,7 +27,7 @@ def main(argv=None):
     for _ in range(args.runs):
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "pkm.cli", "reproduce", "--quiet", "--out", d], check=True,
+            subprocess.run([sys.executable, "-m", "pkm.cli.main", "reproduce", "--quiet", "--out", d], check=True,
                            stdout=subprocess.DEVNULL)
             times.append(time.perf_counter() - t0)
     med = statistics.median(times)

@@ -3,29 +3,27 @@
 Implements Moreno & Pamanes (2011), "Isotropic Design of a 2 dof Parallel
 Kinematic Machine with a Translational Workpiece Table": the 2-PRR Orthoglide
 with a 1-dof table, analysed through the condition number of J_op.
+
+Layers (each imports only those below it):
+
+- ``pkm.errors``, ``pkm.util``: errors and small helpers;
+- ``pkm.core``: the generic closed-loop core (sidecar, loader, robot,
+  constraints, forward, jacobian);
+- ``pkm.paper``: the paper's machine (design, frames, analytic and closed forms);
+- ``pkm.describe``: descriptions, URDF/MJCF exports, bundled assets;
+- ``pkm.analysis``, ``pkm.reproduction``, ``pkm.planning``: analyses, the
+  paper's reproduction, the machining planner;
+- ``pkm.cli``: the command line.
+
+The names below are loaded on first use, so ``import pkm.core`` loads the core alone.
 """
 
 from __future__ import annotations
 
-from . import (
-    analytic,
-    batch,
-    cases,
-    closed_form,
-    condition,
-    error_study,
-    errors,
-    isotropy,
-    planner,
-    redundancy,
-    singularity,
-    toolpath,
-    workspace,
-)
-from .closed_form import A_op, B_op, J_o, J_op, K_matrix, kappa
-from .closures import ClosureSpec, parse_sidecar
-from .design import PRESETS, Design
-from .errors import (
+import importlib
+
+from pkm import _compat
+from pkm.errors import (
     ClosureSpecError,
     DesignError,
     JointLimitError,
@@ -33,10 +31,37 @@ from .errors import (
     SingularityError,
     UnreachableError,
 )
-from .loader import load, load_design
-from .robot import ClosedLoopRobot
+
+_compat.install()
 
 __version__ = "0.1.0"
+
+#: public name -> "module:attribute" (or "module" for a module)
+_LAZY = {
+    "A_op": "pkm.paper.closed_form:A_op",
+    "B_op": "pkm.paper.closed_form:B_op",
+    "J_o": "pkm.paper.closed_form:J_o",
+    "J_op": "pkm.paper.closed_form:J_op",
+    "K_matrix": "pkm.paper.closed_form:K_matrix",
+    "kappa": "pkm.paper.closed_form:kappa",
+    "ClosureSpec": "pkm.core.sidecar:ClosureSpec",
+    "parse_sidecar": "pkm.core.sidecar:parse_sidecar",
+    "ClosedLoopRobot": "pkm.core.robot:ClosedLoopRobot",
+    "Design": "pkm.paper.design:Design",
+    "PRESETS": "pkm.paper.design:PRESETS",
+    "load": "pkm.core.loader:load",
+    "load_design": "pkm.core.loader:load_design",
+    "analysis": "pkm.analysis",
+    "core": "pkm.core",
+    "describe": "pkm.describe",
+    "paper": "pkm.paper",
+    "planning": "pkm.planning",
+    "reproduction": "pkm.reproduction",
+    "util": "pkm.util",
+    "batch": "pkm.paper.batch",
+    "planner": "pkm.planning.planner",
+    "toolpath": "pkm.planning.toolpath",
+}
 
 __all__ = [
     "A_op",
@@ -54,21 +79,38 @@ __all__ = [
     "PkmError",
     "SingularityError",
     "UnreachableError",
-    "analytic",
+    "__version__",
+    "analysis",
     "batch",
-    "cases",
-    "condition",
-    "error_study",
-    "isotropy",
-    "planner",
-    "redundancy",
-    "singularity",
-    "toolpath",
-    "workspace",
-    "closed_form",
+    "core",
+    "describe",
     "errors",
     "kappa",
     "load",
     "load_design",
+    "paper",
     "parse_sidecar",
+    "planner",
+    "planning",
+    "reproduction",
+    "toolpath",
+    "util",
 ]
+
+
+def __getattr__(name: str):
+    target = _LAZY.get(name)
+    if target is None:
+        if name in _compat.ALIASES:  # old flat module paths, e.g. pkm.closed_form
+            return importlib.import_module(f"pkm.{name}")
+        raise AttributeError(f"module 'pkm' has no attribute {name!r}")
+    mod, _, attr = target.partition(":")
+    value = importlib.import_module(mod)
+    if attr:
+        value = getattr(value, attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

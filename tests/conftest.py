@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import pkm
-from pkm.analytic import forward_c, gammas
+from pkm.paper.analytic import forward_c, gammas
 
 
 @pytest.fixture(scope="session")

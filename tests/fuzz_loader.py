@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 
 import pkm
-from pkm.assets import asset_dir
+from pkm.describe.assets import asset_dir
 
 JUNK_VALUES = ["abc", "nan", "", "1e999", "-1", "0", "inf", "1 2", "-1e-300", "0x10", "\u00e9", "3.14159 0 0 0"]
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pkm import Design, UnreachableError
-from pkm.analytic import forward_c, gammas, inverse_rho, joint_values_from_gammas, link_directions
-from pkm.frames import slider_axes_world, table_to_world, world_to_table
+from pkm.paper.analytic import forward_c, gammas, inverse_rho, joint_values_from_gammas, link_directions
+from pkm.paper.frames import slider_axes_world, table_to_world, world_to_table
 
 from .conftest import sample_working_configurations
 

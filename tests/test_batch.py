@@ -7,7 +7,7 @@ import pytest
 
 import pkm
 from pkm import Design, PkmError, SingularityError, UnreachableError
-from pkm.batch import (
+from pkm.paper.batch import (
     evaluate_points,
     forward_points,
     generic_jacobians,
@@ -76,8 +76,8 @@ def test_generic_batch_errors_name_the_configuration(samples):
 
 def test_generic_batch_parallel_singularity(samples):
     d, robot, rhos, Q = samples
-    from pkm.forward import _signed_angle
-    from pkm.frames import slider_axes_world
+    from pkm.core.forward import _signed_angle
+    from pkm.paper.frames import slider_axes_world
 
     r1, r2, _ = slider_axes_world(d)
     rho1, rho2 = 1.2, math.sqrt(4 - 1.44)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import pkm
-from pkm.cases import case, cases
+from pkm.reproduction.cases import case, cases
 
 PRINTED = {
     1: ([45, 45, 45], 1.0, [[-0.7071, 0.7071, 0], [-0.7071, -0.7071, -1]], 1.4142),

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from pkm.cli import main
+from pkm.cli.main import main
 
 
 def run(*args):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pkm import closed_form as cf
+from pkm.paper import closed_form as cf
 
 rng = np.random.default_rng(0)
 

@@ -4,8 +4,8 @@ import pytest
 
 import pkm
 from pkm import ClosureSpecError
-from pkm.closures import parse_sidecar
-from pkm.assets import asset_path
+from pkm.core.sidecar import parse_sidecar
+from pkm.describe.assets import asset_path
 
 GOOD = {"closed_loop": [["tool", "C_BC"]], "type": ["3d"], "name_mot": ["rho1", "rho2", "rho3"]}
 

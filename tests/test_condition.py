@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pkm import Design
-from pkm.closed_form import J_o, J_op, kappa
-from pkm.condition import condition_map, isotropic_continuum
+from pkm.paper.closed_form import J_o, J_op, kappa
+from pkm.reproduction.condition import condition_map, isotropic_continuum
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,7 @@ def test_isotropic_continuum_is_the_segment_y_equals_minus_x(kmap):
     assert seg.length == pytest.approx(2.0, abs=0.05)
     # the links are perpendicular there
     for x, y in seg.points[::20]:
-        from pkm.analytic import gammas, inverse_rho
+        from pkm.paper.analytic import gammas, inverse_rho
 
         rho = inverse_rho(Design(), np.array([x, y]))
         g2, g3 = gammas(Design(), rho[0], rho[1], np.array([x, y]))

@@ -4,7 +4,7 @@ import pytest
 
 import pkm
 from pkm import DesignError
-from pkm.description import describe
+from pkm.describe.description import describe
 
 
 def test_tree_is_a_tree_and_names_are_unique():

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from pkm import PkmError
-from pkm.cases import case
-from pkm.error_study import RHO_P, error_study
+from pkm.reproduction.cases import case
+from pkm.reproduction.error_study import RHO_P, error_study
 
 
 @pytest.mark.parametrize("n", [1, 2, 3])

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import pkm
-from pkm.export import export_mjcf, export_urdf
+from pkm.describe.export import export_mjcf, export_urdf
 
 
 def cli(*args):

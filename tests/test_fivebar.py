@@ -7,7 +7,7 @@ import pytest
 
 import pkm
 from pkm import DesignError, UnreachableError
-from pkm.fivebar import FiveBar
+from pkm.describe.fivebar import FiveBar
 
 rng = np.random.default_rng(9)
 

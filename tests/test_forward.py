@@ -7,7 +7,7 @@ import pytest
 
 import pkm
 from pkm import JointLimitError, PkmError, UnreachableError
-from pkm.analytic import forward_c
+from pkm.paper.analytic import forward_c
 
 from .conftest import sample_working_configurations
 
@@ -38,8 +38,8 @@ def test_other_assembly_mode_through_the_seed(assisted):
     d = assisted.design
     Cm = forward_c(d, rho[0], rho[1], mode=-1)
     # seed: passive angles of the other intersection
-    from pkm.forward import _signed_angle
-    from pkm.frames import slider_axes_world
+    from pkm.core.forward import _signed_angle
+    from pkm.paper.frames import slider_axes_world
 
     r1, r2, _ = slider_axes_world(d)
     seed = assisted.forward(rho).copy()
@@ -51,7 +51,7 @@ def test_other_assembly_mode_through_the_seed(assisted):
 
 def test_generic_newton_without_analytic_seed():
     """A robot loaded without the design extension: neutral seed, pure Newton."""
-    from pkm.assets import asset_path
+    from pkm.describe.assets import asset_path
 
     spec = {"closed_loop": [["tool", "C_BC"]], "type": ["3d"], "name_mot": ["rho1", "rho2", "rho3"]}
     r = pkm.load(asset_path("assisted_pkm"), closures=spec)
@@ -66,7 +66,7 @@ def test_unreachable(assisted):
     with pytest.raises(UnreachableError):
         assisted.forward([1.5, 1.5, 0.0])
     spec = {"closed_loop": [["tool", "C_BC"]], "type": ["3d"], "name_mot": ["rho1", "rho2", "rho3"]}
-    from pkm.assets import asset_path
+    from pkm.describe.assets import asset_path
 
     r = pkm.load(asset_path("assisted_pkm"), closures=spec)
     with pytest.raises(UnreachableError, match="cannot close"):
@@ -104,7 +104,7 @@ def test_inputs_not_mutated(assisted):
 
 
 def test_pose_angles_read_off_a_configuration(assisted):
-    from pkm.analytic import gammas as gam
+    from pkm.paper.analytic import gammas as gam
 
     for rho in sample_working_configurations(assisted.design, 10, rng):
         q = assisted.forward(rho)

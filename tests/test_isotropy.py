@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pkm import Design, DesignError
-from pkm.closed_form import J_op, K_matrix, kappa
-from pkm.isotropy import (
+from pkm.paper.closed_form import J_op, K_matrix, kappa
+from pkm.reproduction.isotropy import (
     GAMMA2_MAX,
     K_entries,
     eq17_residual,

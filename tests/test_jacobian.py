@@ -7,8 +7,8 @@ import pytest
 
 import pkm
 from pkm import PkmError, SingularityError, UnreachableError
-from pkm.analytic import forward_c, gammas
-from pkm.closed_form import J_op
+from pkm.paper.analytic import forward_c, gammas
+from pkm.paper.closed_form import J_op
 
 from .conftest import sample_working_configurations
 
@@ -95,8 +95,8 @@ def test_rotation_rate_of_the_tool_by_finite_differences(assisted):
 
 def _closed_q(d, rho1, rho2, C):
     """Full configuration of the bundled assets' tree placing C (world) for sliders rho1, rho2."""
-    from pkm.forward import _signed_angle
-    from pkm.frames import slider_axes_world
+    from pkm.core.forward import _signed_angle
+    from pkm.paper.frames import slider_axes_world
 
     r1, r2, _ = slider_axes_world(d)
     q = np.zeros(5)
@@ -108,7 +108,7 @@ def _closed_q(d, rho1, rho2, C):
 
 def test_parallel_singularity_raises(assisted):
     """Links AC and BC aligned (|AB| = 2L, C the midpoint): J_op does not exist."""
-    from pkm.frames import slider_axes_world
+    from pkm.paper.frames import slider_axes_world
 
     d = assisted.design
     r1, r2, _ = slider_axes_world(d)
@@ -145,7 +145,7 @@ def test_serial_singularity_gives_infinite_kappa():
     """At a serial singularity (AC perpendicular to its slider) J_op exists, kappa_o blows up,
     and the table column keeps J_op full rank. With the paper's limits (rho2 >= 0) this is
     not reachable in the working mode, so rho2 may go negative here."""
-    from pkm.analytic import joint_values_from_gammas
+    from pkm.paper.analytic import joint_values_from_gammas
 
     d = pkm.Design(rho_limits=((0, 1.5), (-1.5, 1.5), (-1, 1)))
     robot = pkm.load_design(d)
@@ -166,7 +166,7 @@ def test_serial_singularity_gives_infinite_kappa():
 
 def test_rotating_reference_frame_against_finite_differences():
     """The general relative-velocity path (reference frame that rotates): five-bar tool seen from prox_1."""
-    from pkm.fivebar import FiveBar
+    from pkm.describe.fivebar import FiveBar
 
     r = pkm.load("fivebar")
     fb = FiveBar()

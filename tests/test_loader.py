@@ -10,7 +10,7 @@ import pytest
 
 import pkm
 from pkm import ClosureSpecError, DesignError, PkmError
-from pkm.assets import asset_path
+from pkm.describe.assets import asset_path
 
 
 def test_bundled_assets(assisted, orthoglide):

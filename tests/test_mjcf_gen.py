@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 import pkm
-from pkm.mjcf_gen import mjcf_text, rpy_to_quat
+from pkm.describe.mjcf_gen import mjcf_text, rpy_to_quat
 
 
 @pytest.mark.parametrize("rpy", [(0, 0, 0), (0, 0, math.pi), (0.3, -0.2, 1.1), (1.0, 0.5, -2.0)])

@@ -9,8 +9,8 @@ import pytest
 
 import pkm
 from pkm import PkmError, UnreachableError
-from pkm.planner import STRATEGIES, plan, plan_all
-from pkm.toolpath import from_description, parse_gcode
+from pkm.planning.planner import STRATEGIES, plan, plan_all
+from pkm.planning.toolpath import from_description, parse_gcode
 
 from .test_toolpath import GCODE
 
@@ -21,7 +21,7 @@ KW = dict(feed=0.05, dt=0.05)
 @pytest.fixture(scope="module")
 def long_line():
     """A straight line along the table axis longer than W_o's diameter."""
-    from pkm.workspace import workspace
+    from pkm.reproduction.workspace import workspace
 
     w = workspace(D, 0.02)
     b = w.W_o.boundary()
@@ -51,7 +51,7 @@ def test_forward_kinematics_of_every_plan_reproduces_the_path(all_plans):
 
 
 def test_limits_respected_at_every_sample(all_plans):
-    from pkm.planner import velocity_limits
+    from pkm.planning.planner import velocity_limits
 
     lims = np.array(D.rho_limits)
     vmax = velocity_limits(D)
@@ -85,9 +85,9 @@ def test_a_path_inside_W_o_works_with_the_table_fixed():
     p = plan(D, path, "fixed", **KW)
     assert np.all(p.rho[:, 2] == 0.0) and p.summary["table_travel_m"] == 0.0
     # the summary's error amplification matches the section 8 study at a sample
-    from pkm.analytic import forward_c, gammas
-    from pkm.closed_form import J_op
-    from pkm.error_study import error_study
+    from pkm.paper.analytic import forward_c, gammas
+    from pkm.paper.closed_form import J_op
+    from pkm.reproduction.error_study import error_study
 
     k = 3
     C = forward_c(D, p.rho[k, 0], p.rho[k, 1])

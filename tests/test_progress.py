@@ -2,7 +2,7 @@
 
 import io
 
-from pkm.progress import Progress
+from pkm.util.progress import Progress
 
 
 class _Tty(io.StringIO):

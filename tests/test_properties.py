@@ -8,10 +8,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import pkm
-from pkm.analytic import forward_c, gammas, inverse_rho
-from pkm.batch import forward_points, inverse_points
-from pkm.closed_form import J_op, kappa
-from pkm.redundancy import least_norm_rates, null_space_projector, resolve_rates
+from pkm.paper.analytic import forward_c, gammas, inverse_rho
+from pkm.paper.batch import forward_points, inverse_points
+from pkm.paper.closed_form import J_op, kappa
+from pkm.analysis.redundancy import least_norm_rates, null_space_projector, resolve_rates
 
 SETTINGS = settings(max_examples=200, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
@@ -117,4 +117,4 @@ def test_batch_and_generic_agree(cfg):
     if ip["inside"][0]:
         np.testing.assert_allclose(ip["kappa_op"][0], kappa(J), rtol=1e-9)
         np.testing.assert_allclose(ip["rho"][0], rho, atol=1e-9)
-    np.testing.assert_allclose(pkm.batch.generic_jacobians(r, q[None])[0], J, atol=1e-12)
+    np.testing.assert_allclose(pkm.paper.batch.generic_jacobians(r, q[None])[0], J, atol=1e-12)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from pkm import PkmError, SingularityError
-from pkm.cases import case
-from pkm.redundancy import hold_table_z, kappa_gradient_z, least_norm_rates, null_space_projector, resolve_rates
+from pkm.reproduction.cases import case
+from pkm.analysis.redundancy import hold_table_z, kappa_gradient_z, least_norm_rates, null_space_projector, resolve_rates
 
 rng = np.random.default_rng(6)
 
@@ -45,7 +45,7 @@ def test_kappa_gradient_steers_down():
     from pkm import Design, load_design
 
     robot = load_design(Design())
-    from pkm.closed_form import kappa
+    from pkm.paper.closed_form import kappa
 
     def k(rho):
         return kappa(robot.jacobian(robot.forward(rho)))

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from pkm.reproduce import FIGURES
+from pkm.reproduction.reproduce import FIGURES
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +72,7 @@ def test_unwritable_out_exits_2(tmp_path):
 
 
 def test_failure_midway_leaves_no_report(tmp_path, monkeypatch):
-    from pkm import figures, reproduce
+    from pkm.reproduction import figures, reproduce
 
     def boom(*a, **k):
         raise RuntimeError("disk full")

@@ -10,8 +10,8 @@ import pytest
 
 import pkm
 from pkm import JointLimitError, PkmError, SingularityError, UnreachableError
-from pkm.analytic import forward_c, inverse_rho, joint_values_from_gammas
-from pkm.closed_form import J_op, kappa
+from pkm.paper.analytic import forward_c, inverse_rho, joint_values_from_gammas
+from pkm.paper.closed_form import J_op, kappa
 
 NAN, INF = float("nan"), float("inf")
 WIDE = pkm.Design(rho_limits=((-3, 3), (-3, 3), (-1, 1)))
@@ -54,7 +54,7 @@ def test_unreachable_poses(robot):
     with pytest.raises(UnreachableError):
         inverse_rho(robot.design, np.array([5.0, 5.0]))
     with pytest.raises(UnreachableError):
-        pkm.batch.generic_jacobians(robot, [np.array([1.0, 0.3, 1.0, 0.3, 0.0])])
+        pkm.paper.batch.generic_jacobians(robot, [np.array([1.0, 0.3, 1.0, 0.3, 0.0])])
 
 
 @pytest.mark.parametrize(
@@ -68,17 +68,17 @@ def test_unreachable_poses(robot):
         lambda: inverse_rho(pkm.Design(), np.array([0.0, 0.0, 0.0])),
         lambda: pkm.Design.from_degrees(NAN, 45),
         lambda: pkm.Design(length=INF),
-        lambda: pkm.batch.kappa_map(0),
-        lambda: pkm.batch.forward_points(pkm.Design(), np.zeros(3)),
-        lambda: pkm.redundancy.resolve_rates(J_op(0.7, 0.5, 0.5), [NAN, 0]),
-        lambda: pkm.redundancy.resolve_rates(J_op(0.7, 0.5, 0.5), [1, 2, 3]),
-        lambda: pkm.error_study.error_study(np.full((2, 3), NAN)),
-        lambda: pkm.isotropy.isotropic_gamma(math.radians(10)),
-        lambda: pkm.cases.case(7),
+        lambda: pkm.paper.batch.kappa_map(0),
+        lambda: pkm.paper.batch.forward_points(pkm.Design(), np.zeros(3)),
+        lambda: pkm.analysis.redundancy.resolve_rates(J_op(0.7, 0.5, 0.5), [NAN, 0]),
+        lambda: pkm.analysis.redundancy.resolve_rates(J_op(0.7, 0.5, 0.5), [1, 2, 3]),
+        lambda: pkm.reproduction.error_study.error_study(np.full((2, 3), NAN)),
+        lambda: pkm.reproduction.isotropy.isotropic_gamma(math.radians(10)),
+        lambda: pkm.reproduction.cases.case(7),
         lambda: pkm.load("no_such_asset"),
         lambda: pkm.load("assisted_pkm", gamma1_deg=NAN),
-        lambda: pkm.planner.plan(pkm.Design(), pkm.toolpath.from_description([[0, 0.3], [0.1, 0.3]]), dt=NAN),
-        lambda: pkm.toolpath.parse_gcode("G1 X1 F100\nT2\n"),
+        lambda: pkm.planning.planner.plan(pkm.Design(), pkm.planning.toolpath.from_description([[0, 0.3], [0.1, 0.3]]), dt=NAN),
+        lambda: pkm.planning.toolpath.parse_gcode("G1 X1 F100\nT2\n"),
     ],
 )
 def test_public_functions_raise_pkm_errors(call):
@@ -87,7 +87,7 @@ def test_public_functions_raise_pkm_errors(call):
 
 
 def test_batch_masks_instead_of_nan():
-    ev = pkm.batch.kappa_points(pkm.Design(), np.array([[NAN, 0.0], [0.1, 0.3], [9.0, 9.0]]))
+    ev = pkm.paper.batch.kappa_points(pkm.Design(), np.array([[NAN, 0.0], [0.1, 0.3], [9.0, 9.0]]))
     assert ev["inside"].tolist() == [False, True, False]
     assert np.isnan(ev["kappa_op"][~ev["inside"]]).all() and np.isfinite(ev["kappa_op"][ev["inside"]]).all()
 
@@ -104,8 +104,8 @@ def _near_parallel(delta):
 def _closed_q(wide, rho, g2, g3):
     """The closed configuration with these angles (C from the angles: across the singularity
     the analytic assembly-mode choice would flip)."""
-    from pkm.forward import _signed_angle
-    from pkm.frames import slider_axes_world, table_rotation
+    from pkm.core.forward import _signed_angle
+    from pkm.paper.frames import slider_axes_world, table_rotation
 
     r1, r2, _ = slider_axes_world(WIDE)
     A, B = rho[0] * r1, rho[1] * r2
@@ -125,7 +125,7 @@ def test_parallel_singularity_within_1e_9_is_a_clear_error(wide, delta):
     with pytest.raises(SingularityError, match="parallel"):
         wide.jacobian(q)
     with pytest.raises(SingularityError, match="parallel"):
-        pkm.batch.generic_jacobians(wide, q[None])
+        pkm.paper.batch.generic_jacobians(wide, q[None])
     with pytest.raises(SingularityError, match="parallel"):
         J_op(WIDE.gamma1, g2, g3)
 
@@ -211,12 +211,12 @@ def test_no_call_mutates_its_inputs(robot):
     robot.jacobian(q)
     robot.frame_position(q)
     robot.constraint_residual(q)
-    pkm.batch.generic_jacobians(robot, Q)
-    pkm.batch.kappa_points(robot.design, C)
-    pkm.batch.inverse_points(robot.design, C, np.zeros(2))
-    pkm.redundancy.resolve_rates(J, t, z)
-    pkm.redundancy.hold_table_z(J, t)
-    pkm.error_study.error_study(J)
+    pkm.paper.batch.generic_jacobians(robot, Q)
+    pkm.paper.batch.kappa_points(robot.design, C)
+    pkm.paper.batch.inverse_points(robot.design, C, np.zeros(2))
+    pkm.analysis.redundancy.resolve_rates(J, t, z)
+    pkm.analysis.redundancy.hold_table_z(J, t)
+    pkm.reproduction.error_study.error_study(J)
     kappa(J)
     for a, b in zip((rho, q, seed, Q, J, t, z, C), copies):
         np.testing.assert_array_equal(a, b)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from pkm import Design
-from pkm.singularity import classify, distances, loci
+from pkm.reproduction.singularity import classify, distances, loci
 
 
 def test_classify_kinds():
@@ -20,7 +20,7 @@ def test_classify_kinds():
 
 
 def test_distances_match_closed_form_determinants():
-    from pkm.closed_form import A_op, B_op
+    from pkm.paper.closed_form import A_op, B_op
 
     g = np.random.default_rng(5).uniform(0.1, 1.2, (30, 3))
     dist = distances(g[:, 0], g[:, 1], g[:, 2])
@@ -35,8 +35,8 @@ def test_parallel_locus_is_where_AB_is_2L_or_0():
     X, Y = np.meshgrid(lo["x"], lo["y"])
     f = lo["signed_parallel"]
     # sign changes between neighbours along x mark the locus; check |AB| ~ 2L there
-    from pkm.analytic import inverse_rho
-    from pkm.frames import slider_axes_world
+    from pkm.paper.analytic import inverse_rho
+    from pkm.paper.frames import slider_axes_world
 
     r1, r2, _ = slider_axes_world(Design())
     s = np.sign(f)

@@ -3,7 +3,7 @@
 import pytest
 
 from pkm import PkmError
-from pkm.staging import staged_output
+from pkm.util.staging import staged_output
 
 
 def test_files_appear_only_on_success(tmp_path):

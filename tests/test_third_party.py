@@ -69,7 +69,7 @@ def test_planar_2r_kappa_equals_the_analytic_formula():
 
 def test_mujoco_loads_the_bundled_urdf_trees(tmp_path):
     mujoco = pytest.importorskip("mujoco")
-    from pkm.assets import asset_dir
+    from pkm.describe.assets import asset_dir
 
     for name in ("assisted_pkm", "orthoglide_2dof", "fivebar"):
         m = mujoco.MjModel.from_xml_path(str(asset_dir() / f"{name}.urdf"))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pkm import PkmError
-from pkm.toolpath import from_description, parse_gcode
+from pkm.planning.toolpath import from_description, parse_gcode
 
 GCODE = """% (a small part, mm)
 N10 G21 G90 G17

@@ -11,8 +11,8 @@ import pinocchio as pin
 import pytest
 
 import pkm
-from pkm.assets import asset_dir
-from pkm.urdf_gen import ASSET_NAMES, design_for_asset, sidecar_text, urdf_text, write_assets
+from pkm.describe.assets import asset_dir
+from pkm.describe.urdf_gen import ASSET_NAMES, design_for_asset, sidecar_text, urdf_text, write_assets
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -25,17 +25,17 @@ def test_committed_assets_equal_generator_output(name):
 
 
 def test_every_committed_asset_is_generated_and_vice_versa():
-    from pkm.assets import bundled_texts
+    from pkm.describe.assets import bundled_texts
 
     texts = bundled_texts()
     on_disk = {p.name for p in (ROOT / "urdf").iterdir() if p.suffix in (".urdf", ".yaml")}
-    assert on_disk == set(texts), "regenerate with: python -m pkm.assets urdf"
+    assert on_disk == set(texts), "regenerate with: python -m pkm.describe.assets urdf"
     for fname, text in texts.items():
         assert (ROOT / "urdf" / fname).read_text() == text, fname
 
 
 def test_installed_asset_dir_holds_the_same_files():
-    from pkm.assets import bundled_texts
+    from pkm.describe.assets import bundled_texts
 
     for fname, text in bundled_texts().items():
         assert (asset_dir() / fname).read_text() == text

@@ -125,7 +125,7 @@ def test_view_cli_static(tmp_path):
 
 @needs_browser
 def test_mjcf_robot_in_the_viewer(tmp_path):
-    from pkm.export import export_mjcf
+    from pkm.describe.export import export_mjcf
 
     robot = pkm.load(export_mjcf(pkm.Design(), tmp_path))
     with viz.Viewer(robot) as v:

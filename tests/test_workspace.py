@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from pkm import Design
-from pkm.analytic import forward_c
-from pkm.workspace import area_by_jacobian, workspace
+from pkm.paper.analytic import forward_c
+from pkm.reproduction.workspace import area_by_jacobian, workspace
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ def test_area_matches_the_jacobian_integral(grids):
 
 
 def test_W_op_formula_holds_within_grid_error(grids):
-    from pkm.workspace import grid_error
+    from pkm.reproduction.workspace import grid_error
 
     for c, w in grids.items():
         assert abs(w.formula_error) <= grid_error(Design(), c, w), (c, w.formula_error)
@@ -43,7 +43,7 @@ def test_sampled_inside_points_are_really_reachable(grids):
     w = grids[0.04]
     X, Y = np.meshgrid(w.W_o.x, w.W_o.y)
     P = np.stack([X[w.W_o.mask], Y[w.W_o.mask]], -1)
-    from pkm.analytic import inverse_rho
+    from pkm.paper.analytic import inverse_rho
 
     rho = inverse_rho(Design(), P)
     assert np.all((rho >= 0) & (rho <= 1.5))

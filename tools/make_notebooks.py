@@ -18,13 +18,13 @@ def nb(cells):
 
 PAPER = [
     "md:# 1. Reproducing Moreno & Pámanes (2011)\n\nThe three cases of the paper, their J_op and condition numbers, and the main figures, recomputed by `pkm`.",
-    "import math\nimport tempfile\nfrom pathlib import Path\n\nimport numpy as np\nfrom IPython.display import Image, Markdown, display\n\nimport pkm\nfrom pkm.cases import cases",
+    "import math\nimport tempfile\nfrom pathlib import Path\n\nimport numpy as np\nfrom IPython.display import Image, Markdown, display\n\nimport pkm\nfrom pkm.reproduction.cases import cases",
     "md:## The three cases\n\nCase 2 comes out of a minimum-κ_op search over the workspace; case 3 out of a search over the isotropic designs of eq. (18).",
     "rows = ['| case | γ1, γ2, γ3 (deg) | ρ (m) | J_op | κ_op | κ_o |', '|---|---|---|---|---|---|']\nfor c in cases():\n    rows.append(f'| {c.number} | {np.round(c.gamma_deg, 4).tolist()} | {np.round(c.rho, 4).tolist()} | '\n                f'{np.round(c.J_op, 4).tolist()} | {c.kappa_op:.4f} | {c.kappa_o:.4f} |')\ndisplay(Markdown('\\n'.join(rows)))",
     "md:The generic J_op (Pinocchio constraint Jacobians on the URDF + closure sidecar) equals the closed form:",
     "for c in cases():\n    robot = pkm.load_design(c.design)\n    J = robot.jacobian(robot.forward(c.rho))\n    print(c.number, np.abs(J - c.J_op).max())",
-    "md:## Figures\n\n`pkm.reproduce.reproduce` writes every figure and `report.json` / `report.md`.",
-    "from pkm.reproduce import reproduce\n\nout = Path(tempfile.mkdtemp())\nreport = reproduce(out, progress=False)\nprint('all printed numbers agree:', report['all_agree'])",
+    "md:## Figures\n\n`pkm.reproduction.reproduce.reproduce` writes every figure and `report.json` / `report.md`.",
+    "from pkm.reproduction.reproduce import reproduce\n\nout = Path(tempfile.mkdtemp())\nreport = reproduce(out, progress=False)\nprint('all printed numbers agree:', report['all_agree'])",
     "for name in ('fig4a_workspace_Wo.png', 'fig4b_workspace_Wop.png', 'fig6_isotropic_designs.png',\n             'fig11_abs_error.png', 'kappa_o_map.png', 'kappa_op_map.png'):\n    display(Image(filename=str(out / name), width=480))",
     "display(Markdown((out / 'report.md').read_text()))",
 ]
@@ -51,8 +51,8 @@ OWN = [
     "seed = np.array([2.0, -1.2, 1.1, 1.2])\nq = robot.forward([2.0, 1.1], seed=seed)\nJ = robot.jacobian(q, frame='tip1', reference='world')\nprint('tool at', robot.frame_position(q, 'tip1')[:2].round(4), 'm')\nprint('J (m/rad) =\\n', J.round(4), '\\nkappa =', round(pkm.kappa(J), 4))",
     "md:Check against central finite differences of the closed-loop forward kinematics:",
     "h = 1e-6\ncols = []\nfor k in range(2):\n    e = np.zeros(2); e[k] = h\n    pp = robot.frame_position(robot.forward(np.array([2.0, 1.1]) + e, seed=q), 'tip1')[:2]\n    pm = robot.frame_position(robot.forward(np.array([2.0, 1.1]) - e, seed=q), 'tip1')[:2]\n    cols.append((pp - pm) / (2 * h))\nprint('max |J - FD| =', np.abs(J - np.column_stack(cols)).max())",
-    "md:## κ over the actuator space\n\nThe batch path (`pkm.batch.generic_jacobians`) evaluates J at every closed configuration of a grid.",
-    "from pkm.batch import generic_jacobians\n\nm1 = np.linspace(1.2, 2.8, 60)\nm2 = np.linspace(0.3, 1.9, 60)\nK = np.full((m2.size, m1.size), np.nan)\nfor i, b in enumerate(m2):\n    prev = q\n    for j, a in enumerate(m1):\n        try:\n            qq = robot.forward([a, b], seed=prev)\n            K[i, j] = pkm.kappa(generic_jacobians(robot, qq[None], frame='tip1', reference='world')[0])\n            prev = qq\n        except pkm.PkmError:\n            pass\nplt.figure(figsize=(5, 4))\nplt.pcolormesh(m1, m2, np.log10(K), shading='auto')\nplt.colorbar(label='log10 κ')\nplt.xlabel('m1 (rad)'); plt.ylabel('m2 (rad)'); plt.title('κ of the five-bar')\nplt.show()",
+    "md:## κ over the actuator space\n\nThe batch path (`pkm.paper.batch.generic_jacobians`) evaluates J at every closed configuration of a grid.",
+    "from pkm.paper.batch import generic_jacobians\n\nm1 = np.linspace(1.2, 2.8, 60)\nm2 = np.linspace(0.3, 1.9, 60)\nK = np.full((m2.size, m1.size), np.nan)\nfor i, b in enumerate(m2):\n    prev = q\n    for j, a in enumerate(m1):\n        try:\n            qq = robot.forward([a, b], seed=prev)\n            K[i, j] = pkm.kappa(generic_jacobians(robot, qq[None], frame='tip1', reference='world')[0])\n            prev = qq\n        except pkm.PkmError:\n            pass\nplt.figure(figsize=(5, 4))\nplt.pcolormesh(m1, m2, np.log10(K), shading='auto')\nplt.colorbar(label='log10 κ')\nplt.xlabel('m1 (rad)'); plt.ylabel('m2 (rad)'); plt.title('κ of the five-bar')\nplt.show()",
     "md:## In MeshCat",
     "with viz.Viewer(robot, frame='tip1') as v:\n    v.display_q(q)\n    v.show_frames('tip1')\n    print('closed:', v.closed, ' kappa:', round(v.kappa, 4))\n    display(v.vis.render_static())",
 ]

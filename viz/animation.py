@@ -19,7 +19,7 @@ __all__ = ["plan_animation_html", "write_plan_animation"]
 
 
 def plan_animation_html(design, plan, max_frames: int = 150, fps: int = 20) -> str:
-    """HTML page animating ``plan`` (a :class:`pkm.planner.Plan`) on ``design``'s machine,
+    """HTML page animating ``plan`` (a :class:`pkm.planning.planner.Plan`) on ``design``'s machine,
     with the path drawn on the table."""
     meshcat = import_meshcat()
     from meshcat.animation import Animation

@@ -11,7 +11,7 @@ __all__ = ["register"]
 
 def _cmd_view(args) -> int:
     import pkm
-    from pkm.cases import case
+    from pkm.reproduction.cases import case
 
     from .viewer import Viewer, import_meshcat
 

@@ -265,7 +265,7 @@ class Viewer:
         Returns:
             The configurations shown.
         """
-        from pkm.redundancy import resolve_rates
+        from pkm.analysis.redundancy import resolve_rates
 
         rho = np.array(rho0, float)
         q = self.display(rho)
@@ -319,7 +319,7 @@ class Viewer:
 
 def case_viewer(number: int, server: MeshcatServer | None = None) -> Viewer:
     """A viewer showing one of the paper's three cases."""
-    from pkm.cases import case
+    from pkm.reproduction.cases import case
 
     c = case(number)
     v = Viewer(pkm.load_design(c.design), server=server)

@@ -1,0 +1,5 @@
+"""Analyses of any loaded closed-loop robot (generic; imports nothing about the paper)."""
+
+from __future__ import annotations
+
+__all__ = ["redundancy"]

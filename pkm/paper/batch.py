@@ -1,0 +1,321 @@
+"""Vectorized (numpy) kinematics of the paper's machine for N points at once.
+
+Analytic inverse kinematics, pose angles, J_op, J_o and kappa over arrays;
+singular points give kappa = inf, points outside the workspace are masked
+(``inside`` False, values nan), never an unmasked nan.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pkm.paper.analytic import gammas
+from pkm.paper.closed_form import J_op
+from pkm.paper.design import Design
+from pkm.errors import PkmError
+from pkm.paper.frames import slider_axes_world
+
+__all__ = [
+    "KappaMap",
+    "bounding_box",
+    "evaluate_points",
+    "forward_points",
+    "generic_jacobians",
+    "inverse_points",
+    "kappa_2rows",
+    "kappa_map",
+    "kappa_points",
+]
+
+
+def kappa_2rows(J: np.ndarray) -> np.ndarray:
+    """Condition number of stacked 2 x n matrices, closed form (no SVD).
+
+    kappa = lambda_max / sqrt(det K) with K = J J^T, lambda_max its largest
+    eigenvalue and det K by Cauchy-Binet (sum of squared 2x2 minors), which
+    stays accurate near rank loss. ``inf`` where det K = 0.
+    """
+    J = np.asarray(J, float)
+    a, b = J[..., 0, :], J[..., 1, :]
+    k11 = np.einsum("...i,...i->...", a, a)
+    k22 = np.einsum("...i,...i->...", b, b)
+    k12 = np.einsum("...i,...i->...", a, b)
+    n = J.shape[-1]
+    det = np.zeros(J.shape[:-2])
+    for i in range(n):
+        for j in range(i + 1, n):
+            m = a[..., i] * b[..., j] - a[..., j] * b[..., i]
+            det = det + m * m
+    lam = 0.5 * (k11 + k22 + np.sqrt((k11 - k22) ** 2 + 4.0 * k12 * k12))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = lam / np.sqrt(det)
+    return np.where(det > 0, k, np.inf)
+
+
+_CHUNK = 1 << 16  # points per kernel call: keeps temporaries in cache and memory flat
+
+
+def _kappa_kernel(design: Design, cx: np.ndarray, cy: np.ndarray, inside, k_o, k_op, rho1=None, rho2=None):
+    """Working-mode IK, mask and kappa_o/kappa_op for flat arrays of C (world, m), in place.
+
+    No trigonometry: with r4 = (C - A)/L, r5 = (C - B)/L in world coordinates,
+    s = sin(g2 + g3) = r4 x r5, ca = cos(g1 - g3) = -r1.r4, cb = cos(g1 - g2) = -r2.r5,
+    and the columns of J_op are (ca/s) rot90(r5), (cb/s) rot-90(r4) and -r3
+    (eq. 13 rotated from T to the world; kappa does not change under a rotation).
+    """
+    r1, r2, r3 = slider_axes_world(design)
+    L = design.length
+    (lo1, hi1), (lo2, hi2) = design.rho_limits[:2]
+    cc = cx * cx + cy * cy
+    ok = np.ones(cx.shape, bool)
+    rhos = []
+    for r, lo, hi in ((r1, lo1, hi1), (r2, lo2, hi2)):
+        cr = cx * r[0] + cy * r[1]
+        disc = L * L - cc + cr * cr
+        ok &= disc >= 0
+        np.maximum(disc, 0.0, out=disc)
+        rho = cr + np.sqrt(disc)
+        ok &= (rho >= lo) & (rho <= hi)
+        rhos.append(rho)
+    p1, p2 = rhos
+    inv_L = 1.0 / L
+    r4x, r4y = (cx - p1 * r1[0]) * inv_L, (cy - p1 * r1[1]) * inv_L
+    r5x, r5y = (cx - p2 * r2[0]) * inv_L, (cy - p2 * r2[1]) * inv_L
+    s = r4x * r5y - r4y * r5x
+    ok &= s > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ds = 1.0 / np.where(ok, s, 1.0)
+    ca = -(r1[0] * r4x + r1[1] * r4y) * ds
+    cb = -(r2[0] * r5x + r2[1] * r5y) * ds
+    a1, b1 = -r5y * ca, r5x * ca  # (ca/s) rot90(r5)
+    a2, b2 = r4y * cb, -r4x * cb  # (cb/s) rot-90(r4)
+    p, q = -r3[0], -r3[1]
+    # kappa_o: 2x2 [[a1, a2], [b1, b2]]; kappa_op adds the column (p, q)
+    m12 = a1 * b2 - a2 * b1
+    ko = a1 * a1 + a2 * a2 + b1 * b1 + b2 * b2  # trace of K_o
+    k11, k22, k12 = a1 * a1 + a2 * a2, b1 * b1 + b2 * b2, a1 * b1 + a2 * b2
+    det_o = m12 * m12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = 0.5 * (ko + np.sqrt((k11 - k22) ** 2 + 4.0 * k12 * k12))
+        kap_o = np.where(det_o > 0, lam / np.abs(m12), np.inf)
+        k11 += p * p
+        k22 += q * q
+        k12 += p * q
+        m13, m23 = a1 * q - p * b1, a2 * q - p * b2
+        det_op = det_o + m13 * m13 + m23 * m23
+        lam = 0.5 * (k11 + k22 + np.sqrt((k11 - k22) ** 2 + 4.0 * k12 * k12))
+        kap_op = np.where(det_op > 0, lam / np.sqrt(det_op), np.inf)
+    inside[:] = ok
+    k_o[:] = np.where(ok, kap_o, np.nan)
+    k_op[:] = np.where(ok, kap_op, np.nan)
+    if rho1 is not None:
+        rho1[:] = np.where(ok, p1, np.nan)
+        rho2[:] = np.where(ok, p2, np.nan)
+
+
+class KappaMap:
+    """kappa_o and kappa_op sampled over the workspace's bounding box.
+
+    Attributes:
+        x, y: Grid coordinates of C in the world frame (m), 1-D arrays.
+        inside: Mask (len(y), len(x)): C reachable in the working mode within
+            the slider limits.
+        kappa_o, kappa_op: Condition numbers (nan outside, inf at singularities).
+        design: The design mapped.
+        rho, gamma2, gamma3: Slider positions (len(y), len(x), 2) in m and pose
+            angles in rad (nan outside), computed on first access.
+    """
+
+    def __init__(self, x, y, inside, kappa_o, kappa_op, design):
+        self.x, self.y, self.inside, self.kappa_o, self.kappa_op, self.design = x, y, inside, kappa_o, kappa_op, design
+        self._ev = None
+
+    def _evaluated(self) -> dict:
+        if self._ev is None:
+            self._ev = evaluate_points(self.design, np.stack(np.meshgrid(self.x, self.y), -1))
+        return self._ev
+
+    @property
+    def rho(self) -> np.ndarray:
+        return self._evaluated()["rho"]
+
+    @property
+    def gamma2(self) -> np.ndarray:
+        return self._evaluated()["gamma2"]
+
+    @property
+    def gamma3(self) -> np.ndarray:
+        return self._evaluated()["gamma3"]
+
+    @property
+    def cell_area(self) -> float:
+        """Area of one grid cell, m^2."""
+        return float((self.x[1] - self.x[0]) * (self.y[1] - self.y[0]))
+
+
+def kappa_points(design: Design, c_world: np.ndarray) -> dict:
+    """Fast mask, rho, kappa_o and kappa_op for points C (..., 2), world, m (no angles, no J).
+
+    Same values as :func:`evaluate_points` (tested), computed in chunks without
+    trigonometry.
+    """
+    C = np.asarray(c_world, float)
+    shape = C.shape[:-1]
+    cx, cy = C[..., 0].ravel(), C[..., 1].ravel()
+    n = cx.size
+    inside = np.empty(n, bool)
+    ko, kop, r1, r2 = (np.empty(n) for _ in range(4))
+    for a in range(0, n, _CHUNK):
+        b = min(a + _CHUNK, n)
+        _kappa_kernel(design, cx[a:b], cy[a:b], inside[a:b], ko[a:b], kop[a:b], r1[a:b], r2[a:b])
+    return {
+        "inside": inside.reshape(shape),
+        "rho": np.stack([r1, r2], -1).reshape(*shape, 2),
+        "kappa_o": ko.reshape(shape),
+        "kappa_op": kop.reshape(shape),
+    }
+
+
+def evaluate_points(design: Design, c_world: np.ndarray) -> dict:
+    """IK, working-mode mask, pose angles, J_op and kappa for points C (..., 2), world, m.
+
+    Returns:
+        dict with ``inside`` (bool mask), ``rho`` (..., 2), ``gamma2``, ``gamma3``,
+        ``J_op`` (..., 2, 3), ``kappa_o``, ``kappa_op`` (nan where not inside).
+    """
+    r1, r2, _ = slider_axes_world(design)
+    C = np.asarray(c_world, float)
+    L = design.length
+    cc = np.einsum("...i,...i->...", C, C)
+    rhos, ok = [], np.ones(C.shape[:-1], bool)
+    for r, (lo, hi) in zip((r1, r2), design.rho_limits[:2]):
+        cr = C @ r
+        disc = L * L - cc + cr * cr
+        ok &= disc >= 0
+        rho = cr + np.sqrt(np.maximum(disc, 0.0))
+        ok &= (rho >= lo) & (rho <= hi)
+        rhos.append(rho)
+    rho = np.stack(rhos, -1)
+    g2, g3 = gammas(design, rho[..., 0], rho[..., 1], C)
+    ok &= np.sin(g2 + g3) > 0  # assembly mode of PAPER.md section 2
+    J = J_op(design.gamma1, g2, g3, strict=False)
+    Jm = np.where(ok[..., None, None], J, 0.0)
+    k_op = np.where(ok, kappa_2rows(Jm), np.nan)
+    k_o = np.where(ok, kappa_2rows(Jm[..., :2]), np.nan)
+    nan = np.where(ok, 0.0, np.nan)
+    return {
+        "inside": ok,
+        "rho": rho + nan[..., None],
+        "gamma2": g2 + nan,
+        "gamma3": g3 + nan,
+        "J_op": J + nan[..., None, None],
+        "kappa_o": k_o,
+        "kappa_op": k_op,
+    }
+
+
+def bounding_box(design: Design) -> tuple[float, float, float, float]:
+    """World bounding box (xmin, xmax, ymin, ymax) in m containing W_o."""
+    r1, r2, _ = slider_axes_world(design)
+    pts = [lim * r for r, lims in zip((r1, r2), design.rho_limits[:2]) for lim in lims]
+    pts = np.array(pts)
+    L = design.length
+    return (pts[:, 0].min() - L, pts[:, 0].max() + L, pts[:, 1].min() - L, pts[:, 1].max() + L)
+
+
+def kappa_map(resolution: int = 1000, gamma1_deg: float = 45.0, theta1_deg: float = 45.0,
+              length: float = 1.0, limits=None, design: Design | None = None) -> KappaMap:
+    """kappa_o and kappa_op over resolution x resolution points of W_o's bounding box.
+
+    Args:
+        resolution: Points per axis.
+        gamma1_deg, theta1_deg: Design angles, deg.
+        length: Link length L, m.
+        limits: rho limits ((lo, hi),) * 3 in m; default the paper's.
+        design: A :class:`Design` instead of the four parameters above.
+    """
+    if design is None:
+        kw = {} if limits is None else {"rho_limits": tuple(limits)}
+        design = Design.from_degrees(gamma1_deg, theta1_deg, length, **kw)
+    n = int(resolution)
+    if n < 2:
+        raise PkmError(f"resolution must be >= 2, got {resolution!r}")
+    xmin, xmax, ymin, ymax = bounding_box(design)
+    x = np.linspace(xmin, xmax, n)
+    y = np.linspace(ymin, ymax, n)
+    inside = np.empty((n, n), bool)
+    ko, kop = np.empty((n, n)), np.empty((n, n))
+    rows = max(1, _CHUNK // n)
+    for a in range(0, n, rows):
+        b = min(a + rows, n)
+        cx = np.broadcast_to(x, (b - a, n)).ravel()
+        cy = np.repeat(y[a:b], n)
+        _kappa_kernel(design, cx, cy, inside[a:b].reshape(-1), ko[a:b].reshape(-1), kop[a:b].reshape(-1))
+    return KappaMap(x, y, inside, ko, kop, design)
+
+
+def forward_points(design: Design, rho) -> dict:
+    """Analytic forward kinematics + J_op + kappa for N slider triples at once.
+
+    Args:
+        design: The design.
+        rho: (N, 3) or (N, 2) slider values, m (rho3 = 0 when absent).
+
+    Returns:
+        dict with ``valid`` (loop closes, det A_op > 0; joint limits are not
+        applied), ``c_world`` (N, 2), ``c_table`` (N, 2), ``gamma2``, ``gamma3``
+        (rad), ``J_op`` (N, 2, 3), ``kappa_o``, ``kappa_op``; nan where not valid.
+    """
+    from pkm.paper.analytic import forward_c
+    from pkm.paper.frames import world_to_table
+
+    rho = np.asarray(rho, float)
+    if rho.ndim != 2 or rho.shape[1] not in (2, 3):
+        raise PkmError(f"rho must have shape (N, 2) or (N, 3), got {rho.shape}")
+    r3 = rho[:, 2] if rho.shape[1] == 3 else np.zeros(rho.shape[0])
+    C = forward_c(design, rho[:, 0], rho[:, 1], strict=False)
+    valid = np.all(np.isfinite(C), -1) & np.all(np.isfinite(rho), -1)
+    C = np.where(valid[:, None], C, 0.0)
+    g2, g3 = gammas(design, rho[:, 0], rho[:, 1], C)
+    J = J_op(design.gamma1, g2, g3, strict=False)
+    nan = np.where(valid, 0.0, np.nan)
+    Jm = np.where(valid[:, None, None], J, 0.0)
+    return {
+        "valid": valid,
+        "c_world": C + nan[:, None],
+        "c_table": world_to_table(design, C, r3) + nan[:, None],
+        "gamma2": g2 + nan,
+        "gamma3": g3 + nan,
+        "J_op": J + nan[:, None, None],
+        "kappa_o": np.where(valid, kappa_2rows(Jm[:, :, :2]), np.nan),
+        "kappa_op": np.where(valid, kappa_2rows(Jm), np.nan),
+    }
+
+
+def inverse_points(design: Design, c_table, rho3) -> dict:
+    """Working-mode inverse kinematics for N tool positions on the table at once.
+
+    Args:
+        design: The design.
+        c_table: (N, 2) positions of C in the table frame T, m.
+        rho3: (N,) table positions, m.
+
+    Returns:
+        dict with ``inside`` (reachable in the working mode within the slider
+        limits), ``rho`` (N, 3) in m, ``kappa_o``, ``kappa_op``; nan where not inside.
+    """
+    from pkm.paper.frames import table_to_world
+
+    c_table = np.asarray(c_table, float)
+    rho3 = np.broadcast_to(np.asarray(rho3, float), c_table.shape[:-1])
+    Cw = table_to_world(design, c_table, rho3)
+    ev = kappa_points(design, Cw)
+    rho = np.concatenate([ev["rho"], np.where(ev["inside"], rho3, np.nan)[..., None]], -1)
+    return {"inside": ev["inside"], "rho": rho, "kappa_o": ev["kappa_o"], "kappa_op": ev["kappa_op"]}
+
+
+def generic_jacobians(robot, Q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
+    """J of any loaded robot at N configurations (see :func:`pkm.core.jacobian.closed_loop_jacobians`)."""
+    from pkm.core.jacobian import closed_loop_jacobians
+
+    return closed_loop_jacobians(robot, Q, frame, reference, rows)

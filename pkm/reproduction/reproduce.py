@@ -1,0 +1,308 @@
+"""``pkm-kinematics reproduce``: every number and figure of the paper, recomputed.
+
+Writes PNG figures, ``report.json`` and ``report.md`` into an output folder.
+Files are written into a staging folder first and moved into place only when
+everything succeeded, ``report.json`` last, so a failed run never leaves a
+report that looks complete.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pkm.reproduction.cases import cases
+from pkm.reproduction.condition import condition_map, isotropic_continuum
+from pkm.paper.design import Design
+from pkm.reproduction.error_study import RHO_P, error_study
+from pkm.reproduction.isotropy import GAMMA2_MAX, gamma1_isotropic, isotropy_residual
+from pkm.core.loader import load_design
+from pkm.util.progress import Progress
+from pkm.reproduction.singularity import classify, loci
+from pkm.util.staging import staged_output
+from pkm.reproduction.workspace import area_by_jacobian, grid_error, workspace
+
+__all__ = ["FIGURES", "reproduce"]
+
+#: The PNG files written, in order.
+FIGURES = (
+    "fig4a_workspace_Wo.png",
+    "fig4b_workspace_Wop.png",
+    "fig6_isotropic_designs.png",
+    "fig11_error_ratio.png",
+    "fig11_abs_error.png",
+    "kappa_o_map.png",
+    "kappa_op_map.png",
+    "case1.png",
+    "case2.png",
+    "case3.png",
+)
+
+# numbers printed in the paper (PAPER.md section 6 and 5)
+_PRINTED = {
+    "1": {"J_op": [[-0.7071, 0.7071, 0], [-0.7071, -0.7071, -1]], "kappa_op": 1.4142, "gamma": 45.0, "rho": 1.0},
+    "2": {"J_op": [[-0.9127, 0.9127, 0], [-0.5771, -0.5771, -1]], "kappa_op": 1.0, "gamma": 32.3049, "rho": 0.7559},
+    "3": {"J_op": [[-0.8660, 0.8660, 0], [-0.5, -0.5, -1]], "kappa_op": 1.0, "gamma": 30.0, "rho": 0.5774},
+}
+
+
+def _agree(printed, computed, decimals: int) -> bool:
+    return bool(np.array_equal(np.round(np.asarray(computed, float), decimals) + 0.0, np.asarray(printed, float)))
+
+
+def _finite(x):
+    """JSON-safe: nan/inf become None (documented in the report)."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _finite(x.tolist())
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def reproduce(out="paper-results", design: Design | None = None, progress: bool = True,
+              cell: float = 0.005, map_resolution: int = 401) -> dict:
+    """Recompute the paper and write figures and reports into ``out``.
+
+    Args:
+        out: Output folder (created if needed).
+        design: Design whose workspace and condition maps are studied (default
+            the paper's: gamma1 = theta1 = 45 deg, L = 1 m, its limits). The
+            three cases are always the paper's.
+        progress: Draw a progress bar on stderr.
+        cell: Workspace grid cell, m.
+        map_resolution: Points per axis of the condition maps.
+
+    Returns:
+        The report (the content of ``report.json``).
+
+    Raises:
+        PkmError: unwritable ``out`` (nothing is left behind).
+    """
+    from pkm.reproduction import figures as F
+
+    design = design or Design()
+    t_start = time.perf_counter()
+    bar = Progress(len(FIGURES) + 4, enabled=progress)
+    with staged_output(out, [*FIGURES, "report.md", "report.json"]) as stage:
+        report = _compute_and_draw(stage, design, bar, cell, map_resolution, F)
+        report["seconds"] = round(time.perf_counter() - t_start, 2)
+        (stage / "report.md").write_text(_markdown(report))
+        (stage / "report.json").write_text(json.dumps(_finite(report), indent=2, allow_nan=False))
+    bar.step("report.json, report.md")
+    return report
+
+
+def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, res: int, F) -> dict:
+    rep: dict = {"design": design.as_dict()}
+
+    # -- cases, both methods --------------------------------------------------------
+    cs = cases()
+    rep["cases"] = {}
+    for c in cs:
+        robot = load_design(c.design)
+        Jg = robot.jacobian(robot.forward(c.rho))
+        sing = classify(c.design, c.gamma2, c.gamma3)
+        rep["cases"][str(c.number)] = {
+            "title": c.title,
+            "gamma_deg": c.gamma_deg,
+            "rho": list(c.rho),
+            "J_op": c.J_op.tolist(),
+            "J_op_generic": Jg.tolist(),
+            "generic_minus_closed_form_max": float(np.abs(Jg - c.J_op).max()),
+            "kappa_op": c.kappa_op,
+            "kappa_o": c.kappa_o,
+            "K_isotropy_residual": float(isotropy_residual(c.design.gamma1, c.gamma2, c.gamma3)),
+            "singularity": {"kind": sing.kind, "distances": sing.distances},
+        }
+    bar.step("cases 1-3 (closed form and generic)")
+
+    # -- isotropy -------------------------------------------------------------------
+    g = np.linspace(1e-3, GAMMA2_MAX, 200)
+    gp, gm = gamma1_isotropic(g)
+    rep["isotropy"] = {
+        "gamma2_max_deg": math.degrees(GAMMA2_MAX),
+        "gamma2_deg": np.degrees(g).tolist(),
+        "gamma1_plus_deg": np.degrees(gp).tolist(),
+        "gamma1_minus_deg": np.degrees(gm).tolist(),
+        "curve_max_K_residual": float(np.nanmax(isotropy_residual(gp, g, g))),
+        "case2_from_min_kappa_search_deg": cs[1].gamma_deg,
+        "case3_from_isotropic_design_search_deg": cs[2].gamma_deg,
+    }
+    F.plot_isotropic_designs(np.degrees(g), np.degrees(gp), np.degrees(gm), math.degrees(GAMMA2_MAX),
+                             {"case 2": (cs[1].gamma_deg[1], 45.0), "case 3": (cs[2].gamma_deg[1], cs[2].gamma_deg[0])},
+                             stage / "fig6_isotropic_designs.png")
+    bar.step("isotropic designs (Fig. 6)")
+
+    # -- workspace ------------------------------------------------------------------
+    ws = workspace(design, cell)
+    grid_err = grid_error(design, cell, ws)
+    rep["workspace"] = {
+        "area_Wo": ws.W_o.area,
+        "area_Wop": ws.W_op.area,
+        "l_t": ws.l_t,
+        "width_across_table_axis": ws.width,
+        "delta_rho3": ws.delta_rho3,
+        "formula_area": ws.formula_area,
+        "formula_error": ws.formula_error,
+        "grid_error_bound": grid_err,
+        "area_Wo_by_jacobian_integral": area_by_jacobian(design, 1000),
+        "cell": cell,
+    }
+    bar.step("workspaces W_o, W_op")
+    F.plot_workspace_Wo(ws, stage / "fig4a_workspace_Wo.png")
+    bar.step("fig4a_workspace_Wo.png")
+    F.plot_workspace_Wop(ws, stage / "fig4b_workspace_Wop.png")
+    bar.step("fig4b_workspace_Wop.png")
+
+    # -- error study ------------------------------------------------------------------
+    studies = {f"case {c.number}": error_study(c.J_op) for c in cs}
+    rep["error_study"] = {}
+    for c in cs:
+        st = studies[f"case {c.number}"]
+        rep["error_study"][str(c.number)] = {
+            "abs_error_min": float(st.abs_error.min()),
+            "abs_error_max": float(st.abs_error.max()),
+            "ratio_min": float(st.ratio.min()),
+            "ratio_max": float(st.ratio.max()),
+            "J_rho_p_norm": float(np.linalg.norm(c.J_op @ np.array(RHO_P))),
+        }
+    e = {k: studies[f"case {k}"].abs_error for k in (1, 2, 3)}
+    rep["error_study"]["ordering"] = {
+        "case3_lowest_at_every_alpha": bool(np.all(e[3] < e[2]) and np.all(e[3] < e[1])),
+        "case2_second_at_every_alpha": bool(np.all(e[2] < e[1])),
+        "cases_2_3_closer_than_2_1": bool(np.all(np.abs(e[2] - e[3]) < np.abs(e[2] - e[1]))),
+        "rho_p_norm": float(np.linalg.norm(RHO_P)),
+        "n_alpha": int(studies["case 1"].alpha.size),
+    }
+    F.plot_error_ratio(studies, stage / "fig11_error_ratio.png")
+    bar.step("fig11_error_ratio.png")
+    F.plot_abs_error(studies, stage / "fig11_abs_error.png")
+    bar.step("fig11_abs_error.png")
+
+    # -- condition maps, singularity loci ------------------------------------------------
+    km = condition_map(design, res)
+    seg = isotropic_continuum(km) if abs(design.gamma1 - math.pi / 4) < 1e-12 else None
+    lo = loci(design, res)
+    bar.step("condition maps, singularity loci")
+    from pkm.paper.analytic import forward_c
+
+    pts = {}
+    for c in cs:
+        if c.design.gamma1 == design.gamma1 and c.design.theta1 == design.theta1:
+            pts[f"case {c.number}"] = forward_c(design, c.rho[0], c.rho[1])
+    rep["condition_maps"] = {
+        "resolution": res,
+        "kappa_o_min": float(np.nanmin(km.kappa_o)),
+        "kappa_op_min": float(np.nanmin(km.kappa_op)),
+        "isotropic_segment": None if seg is None else {
+            "angle_deg": seg.angle_deg,
+            "endpoints": seg.endpoints.tolist(),
+            "length": seg.length,
+            "max_offset": seg.max_offset,
+            "points": int(len(seg.points)),
+        },
+    }
+    F.plot_kappa_map(km, "kappa_o", lo, pts, seg, stage / "kappa_o_map.png")
+    bar.step("kappa_o_map.png")
+    F.plot_kappa_map(km, "kappa_op", lo, pts, seg, stage / "kappa_op_map.png")
+    bar.step("kappa_op_map.png")
+    for c in cs:
+        F.plot_case(c, stage / f"case{c.number}.png")
+        bar.step(f"case{c.number}.png")
+
+    rep["paper_checks"] = _checks(rep, cs)
+    rep["all_agree"] = all(chk["agree"] for chk in rep["paper_checks"])
+    return rep
+
+
+def _checks(rep: dict, cs) -> list[dict]:
+    out = []
+
+    def add(what, printed, computed, agree, note=""):
+        out.append({"quantity": what, "paper": printed, "computed": computed, "agree": bool(agree), "note": note})
+
+    for k, eq in (("1", "19"), ("2", "20"), ("3", "21")):
+        c = rep["cases"][k]
+        p = _PRINTED[k]
+        add(f"J_op of case {k} (eq. {eq})", p["J_op"], np.round(c["J_op"], 4).tolist(), _agree(p["J_op"], c["J_op"], 4))
+        add(f"kappa_op of case {k}", p["kappa_op"], round(c["kappa_op"], 4), _agree(p["kappa_op"], c["kappa_op"], 4))
+        add(f"gamma2 = gamma3 of case {k} (deg)", p["gamma"], round(c["gamma_deg"][1], 4),
+            _agree(p["gamma"], c["gamma_deg"][1], 4) and abs(c["gamma_deg"][1] - c["gamma_deg"][2]) < 1e-9)
+        r = c["rho"][0]
+        ok4 = _agree(p["rho"], r, 4)
+        add(f"rho1 = rho2 of case {k} (m)", p["rho"], round(r, 5), ok4 or abs(r - p["rho"]) <= 1.5e-4,
+            "" if ok4 else "last printed digit differs: sin(32.3049°)/sin(45°) = %.5f" % r)
+    c1 = rep["cases"]["1"]
+    add("Orthoglide's isotropic configuration: kappa_o = 1 but not isotropic with the table (kappa_op != 1)",
+        "kappa_o = 1, kappa_op = 1.4142", f"kappa_o = {c1['kappa_o']:.4f}, kappa_op = {c1['kappa_op']:.4f}",
+        abs(c1["kappa_o"] - 1) < 1e-9 and abs(c1["kappa_op"] - math.sqrt(2)) < 1e-9)
+    g2max = rep["isotropy"]["gamma2_max_deg"]
+    add("isotropy domain: gamma2 = gamma3 <= (deg)", 32.765, round(g2max, 3), _agree(32.765, g2max, 3))
+    add("|rho_p| (m/s)", 0.866, round(rep["error_study"]["ordering"]["rho_p_norm"], 3),
+        _agree(0.866, rep["error_study"]["ordering"]["rho_p_norm"], 3))
+    o = rep["error_study"]["ordering"]
+    add("Fig. 11: case 3 has the lowest eps_x at every alpha", True, o["case3_lowest_at_every_alpha"],
+        o["case3_lowest_at_every_alpha"])
+    add("Fig. 11: case 2 is second", True, o["case2_second_at_every_alpha"], o["case2_second_at_every_alpha"])
+    add("Fig. 11: cases 2 and 3 closer together than cases 2 and 1", True, o["cases_2_3_closer_than_2_1"],
+        o["cases_2_3_closer_than_2_1"])
+    w = rep["workspace"]
+    add("W_op = W_o + l_t * delta_rho3 (m²)", round(w["formula_area"], 4), round(w["area_Wop"], 4),
+        abs(w["formula_error"]) <= w["grid_error_bound"], f"difference {w['formula_error']:.2e} m² "
+        f"within the grid's error {w['grid_error_bound']:.2e} m²")
+    seg = rep["condition_maps"]["isotropic_segment"]
+    if seg is not None:
+        ang = seg["angle_deg"]
+        add("Orthoglide's isotropic continuum: kappa_o = 1 on a straight segment at 45° in x0-y0",
+            "45° segment", f"{ang:.4f}° (i.e. {abs(ang):.1f}°, across the table axis), length {seg['length']:.3f} m",
+            abs(abs(ang) - 45) < 1e-6 and seg["max_offset"] < 1e-9)
+    return out
+
+
+def _fmt(v):
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+def _markdown(rep: dict) -> str:
+    L = ["# Reproduction of Moreno & Pámanes (2011)", "",
+         "Every number the paper prints, recomputed by pkm-kinematics (closed form, eqs. 11–18, and the generic "
+         "Pinocchio closed-loop Jacobian).", "",
+         "| quantity | paper | computed | agree | note |", "|---|---|---|---|---|"]
+    for c in rep["paper_checks"]:
+        L.append(f"| {c['quantity']} | {_fmt(c['paper'])} | {_fmt(c['computed'])} | "
+                 f"{'yes' if c['agree'] else '**no**'} | {c['note']} |")
+    L += ["", "## Cases", "", "| case | γ1, γ2, γ3 (deg) | ρ (m) | J_op | κ_op | κ_o | generic − closed form |",
+          "|---|---|---|---|---|---|---|"]
+    for k, c in rep["cases"].items():
+        L.append(f"| {k} | {_fmt([round(x, 4) for x in c['gamma_deg']])} | {_fmt([round(x, 4) for x in c['rho']])} | "
+                 f"{_fmt(np.round(c['J_op'], 4).tolist())} | {c['kappa_op']:.4f} | {c['kappa_o']:.4f} | "
+                 f"{c['generic_minus_closed_form_max']:.1e} |")
+    w = rep["workspace"]
+    L += ["", "## Workspace", "",
+          f"- area(W_o) = {w['area_Wo']:.4f} m² (grid), {w['area_Wo_by_jacobian_integral']:.4f} m² (integral of |det J_o| over the sliders)",
+          f"- area(W_op) = {w['area_Wop']:.4f} m², l_t = {w['l_t']:.4f} m, Δρ3 = {w['delta_rho3']:.4f} m",
+          f"- area(W_o) + l_t Δρ3 = {w['formula_area']:.4f} m² (difference {w['formula_error']:.2e} m², grid error ≤ {w['grid_error_bound']:.2e} m²)",
+          "", "## Velocity-error study (Fig. 11)", "", "| case | ε_x min (m/s) | ε_x max (m/s) | ratio min | ratio max |",
+          "|---|---|---|---|---|"]
+    for k in ("1", "2", "3"):
+        s = rep["error_study"][k]
+        L.append(f"| {k} | {s['abs_error_min']:.4f} | {s['abs_error_max']:.4f} | {s['ratio_min']:.4f} | {s['ratio_max']:.4f} |")
+    L += ["", "ε_x does not depend on α: x_e − x_r = J ρ̇_p because J J⁺ = I.", "",
+          f"All checks agree: {'yes' if rep['all_agree'] else 'no'}. Run time {rep.get('seconds', 0):.1f} s.", ""]
+    return "\n".join(L)
