@@ -3,4 +3,13 @@ kinematics, the closed forms of A_op, B_op and J_op (eqs. 11-13) and their vecto
 
 from __future__ import annotations
 
+import importlib
+
 __all__ = ["analytic", "batch", "closed_form", "design", "frames"]
+
+
+def __getattr__(name: str):
+    """Submodules load on first attribute access (``pkm.paper.batch``)."""
+    if name in __all__:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
