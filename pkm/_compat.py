@@ -18,7 +18,7 @@ __all__ = ["ALIASES", "PUBLIC", "install"]
 
 #: old module name (below ``pkm``) -> new module path (below ``pkm``)
 ALIASES = {
-    "closures": "core.sidecar", "loader": "core.loader", "robot": "core.robot", "forward": "core.forward",
+    "closures": "core.sidecar", "loader": "describe.bundled", "robot": "core.robot", "forward": "core.forward",
     "jacobian": "core.jacobian",
     "design": "paper.design", "frames": "paper.frames", "analytic": "paper.analytic",
     "closed_form": "paper.closed_form", "batch": "paper.batch",

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["forward", "jacobian", "loader", "robot", "sidecar"]
+__all__ = ["conversions", "forward", "hooks", "jacobian", "loader", "robot", "sidecar", "xmlcheck"]
 
 
 def __getattr__(name: str):

@@ -13,9 +13,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from pkm.paper.analytic import forward_c
 from pkm.errors import UnreachableError
-from pkm.paper.frames import slider_axes_world
+from pkm.core import hooks
 
 __all__ = ["ACCEPT_TOL", "default_seed", "solve_closure"]
 
@@ -24,41 +23,15 @@ ACCEPT_TOL = 1e-10
 _MAX_STEP = 0.5  # rad or m per Newton step on the passive joints
 
 
-def _paper_joint_ids(robot):
-    m = robot.model
-    names = ("joint_A", "joint_B")
-    if robot.design is None or not all(m.existJointName(n) for n in names):
-        return None
-    return [m.joints[m.getJointId(n)].idx_q for n in names]
-
-
-def _signed_angle(u, v) -> float:
-    return math.atan2(u[0] * v[1] - u[1] * v[0], u[0] * v[0] + u[1] * v[1])
-
-
 def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
-    """Seed for :func:`solve_closure`: the actuated values in the neutral configuration,
-    and for the paper's machine the passive angles of its working mode (analytic
-    circle intersection with sin(gamma2 + gamma3) > 0).
+    """Seed for :func:`solve_closure`: the first registered seed function's answer
+    (:func:`pkm.core.hooks.register_seed`; the paper's machine registers its working
+    mode), else the actuated values in the neutral configuration.
 
     Raises:
-        UnreachableError: for the paper's machine, when the circles do not meet.
+        UnreachableError: from a seed function (e.g. the paper's circles do not meet).
     """
-    q = pin.neutral(robot.model)
-    q[robot.actuated_idx_q] = actuated
-    ids = _paper_joint_ids(robot)
-    if ids is not None:
-        d = robot.design
-        C = forward_c(d, actuated[0], actuated[1])
-        r1, r2, _ = slider_axes_world(d)
-        r4 = (C - actuated[0] * r1) / d.length
-        r5 = (C - actuated[1] * r2) / d.length
-        q[ids[0]] = _signed_angle(-r1, r4)
-        q[ids[1]] = _signed_angle(-r2, r5)
-        m = robot.model
-        if m.existJointName("joint_C"):  # explicit revolute C (6d closure): C_link aligned with BC
-            q[m.joints[m.getJointId("joint_C")].idx_q] = _signed_angle(r4, r5)
-    return q
+    return hooks.default_seed(robot, actuated)
 
 
 def _wrap_and_check_passive(robot, q: np.ndarray) -> np.ndarray:

@@ -16,7 +16,6 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.core.sidecar import ClosureSpec
-from pkm.paper.design import Design
 from pkm.errors import JointLimitError, PkmError
 
 __all__ = ["Buffers", "ClosedLoopRobot"]
@@ -51,10 +50,14 @@ class ClosedLoopRobot:
             URDF limits are equal (often 0 = 0 for "none") is unlimited.
         mobility: Degrees of freedom of the closed-loop mechanism, nv minus
             the generic rank of the constraint Jacobian.
-        design: The paper machine's design, when the robot is one.
+        design: A machine description set by a layer above the core (the paper's
+            :class:`pkm.paper.robot.PaperRobot` sets its Design); None here.
         urdf_xml: The URDF text the model was built from.
         package_dirs: Mesh search folders given to the loader.
     """
+
+    #: Set by subclasses of layers above the core (see ``pkm.paper.robot``).
+    design = None
 
     def __init__(self, model: pin.Model, constraint_models, spec: ClosureSpec | None,
                  urdf_xml: str, package_dirs=None, source: str = "<xml>"):
@@ -65,7 +68,6 @@ class ClosedLoopRobot:
         self.urdf_xml = urdf_xml
         self.package_dirs = list(package_dirs or [])
         self.source = source
-        self.design: Design | None = spec.design if spec is not None else None
         if spec is None:
             self.actuated = tuple(
                 model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0
@@ -269,23 +271,6 @@ class ClosedLoopRobot:
             return p
         M = pin.updateFramePlacement(self.model, b.data, rid)
         return M.rotation.T @ (p - M.translation)
-
-    def pose_angles(self, q) -> tuple[float, float]:
-        """The paper's pose angles (gamma2, gamma3) in rad read off a configuration q
-        (directions of links BC and AC from the table axis; the paper's machine only).
-
-        Raises:
-            PkmError: the robot is not the paper's machine (no design).
-        """
-        from pkm.paper.analytic import gammas
-
-        if self.design is None:
-            raise PkmError(f"{self.name}: pose angles exist only for the paper's machine (no design)")
-        q = self.check_q(q)
-        a = q[self.actuated_idx_q]
-        C = self.frame_position(q, "tool", "world")[:2]
-        g2, g3 = gammas(self.design, a[0], a[1], C)
-        return float(g2), float(g3)
 
     def __repr__(self) -> str:
         return (

@@ -4,11 +4,13 @@ The format (Gepetto example-parallel-robots; "Extended URDF", Batto et al. 2025)
 sits beside an unchanged URDF::
 
     closed_loop: [[frameA, frameB], ...]   # frame names in the URDF
-    type: ['3d', ...]                      # '3d' point or '6d' rigid closure, per pair
+    type: ['3d', ...]                      # '3d' point or '6d' rigid closure, per pair (any case)
     name_mot: [joint names of the actuators]
+    joint_name: [URDF joint names]         # optional, same length as joint_type
+    joint_type: [SPHERICAL | UJOINT_ab | FIXED, ...]   # a, b in X, Y, Z
 
-This package adds an optional ``design`` mapping (the paper machine's design
-parameters, see :class:`pkm.paper.design.Design`); other tools ignore it.
+Other top-level keys are kept unparsed in :attr:`ClosureSpec.extras` (the paper
+layer reads its ``design`` there); the core gives them no meaning.
 
 '3d' closures become ``pin.PointAnchorConstraintModel`` and '6d' ones
 ``pin.FrameAnchorConstraintModel``: their Jacobians are +d(residual)/dq.
@@ -16,18 +18,37 @@ parameters, see :class:`pkm.paper.design.Design`); other tools ignore it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import os
+import re
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
+from typing import Mapping
 
 import pinocchio as pin
 import yaml
 
-from pkm.paper.design import Design
-from pkm.errors import ClosureSpecError, PkmError
+from pkm.errors import ClosureSpecError
+from pkm.util.text import brief
 
-__all__ = ["ClosureSpec", "build_constraint_models", "parse_sidecar", "sidecar_for"]
+__all__ = [
+    "CONVERSIONS",
+    "MAX_SIDECAR_BYTES",
+    "ClosureSpec",
+    "build_constraint_models",
+    "find_frame",
+    "parse_sidecar",
+    "sidecar_for",
+]
 
 _TYPES = ("3d", "6d")
+_KNOWN = ("closed_loop", "type", "name_mot", "joint_name", "joint_type")
+#: Joint conversions of the format: SPHERICAL, FIXED, UJOINT_ab with a != b in X/Y/Z.
+CONVERSIONS = re.compile(r"^(SPHERICAL|FIXED|UJOINT_[XYZ][XYZ])$")
+#: Largest sidecar accepted, bytes (the community's files are < 1 kB).
+MAX_SIDECAR_BYTES = 1_000_000
+#: Most closures, actuators or conversions one sidecar may list.
+MAX_ENTRIES = 10_000
 
 
 @dataclass(frozen=True)
@@ -36,55 +57,105 @@ class ClosureSpec:
 
     Attributes:
         pairs: Frame-name pairs closed by a constraint.
-        types: '3d' or '6d' per pair.
+        types: '3d' or '6d' per pair (lower case).
         actuated: Actuated joint names (``name_mot``), in order.
-        design: The paper machine's design when the sidecar carries one.
+        joint_names: URDF joints converted at load time (``joint_name``).
+        joint_types: Their conversions (``SPHERICAL``, ``FIXED``, ``UJOINT_ab``; upper case).
+        extras: Other top-level keys, unparsed (read-only mapping).
         source: Where the sidecar came from (for messages).
     """
 
     pairs: tuple[tuple[str, str], ...]
     types: tuple[str, ...]
     actuated: tuple[str, ...]
-    design: Design | None = None
+    joint_names: tuple[str, ...] = ()
+    joint_types: tuple[str, ...] = ()
+    extras: Mapping = field(default_factory=lambda: MappingProxyType({}))
     source: str = "<dict>"
 
+    @property
+    def conversions(self) -> dict[str, str]:
+        """``joint_name`` -> ``joint_type``."""
+        return dict(zip(self.joint_names, self.joint_types))
 
-def sidecar_for(urdf_path: Path) -> Path | None:
-    """``X.closures.yaml`` beside ``X.urdf``, if it exists."""
+
+def sidecar_for(urdf_path) -> Path | None:
+    """The sidecar found beside a URDF ``X.urdf``: ``X.closures.yaml``, else ``X.yaml``
+    (the community names it ``robot.yaml`` beside ``robot.urdf``); None without one."""
     p = Path(urdf_path)
-    cand = p.with_name(p.stem + ".closures.yaml")
-    return cand if cand.is_file() else None
+    for cand in (p.with_name(p.stem + ".closures.yaml"), p.with_name(p.stem + ".yaml")):
+        if cand.is_file():
+            return cand
+    return None
 
 
 def _names(value, key: str, source: str) -> list[str]:
     if not isinstance(value, list):
         raise ClosureSpecError(f"{source}: '{key}' must be a list, got {type(value).__name__}")
+    if len(value) > MAX_ENTRIES:
+        raise ClosureSpecError(f"{source}: '{key}' has {len(value)} entries (at most {MAX_ENTRIES})")
     for i, v in enumerate(value):
         if not isinstance(v, str) or not v:
-            raise ClosureSpecError(f"{source}: {key}[{i}] must be a non-empty name, got {v!r}")
+            raise ClosureSpecError(f"{source}: {key}[{i}] must be a non-empty name, got {brief(v)}")
     return list(value)
+
+
+def _no_aliases(text: str, source: str) -> None:
+    """Refuse YAML anchors/aliases (a few hundred bytes of aliases expand to gigabytes)."""
+    try:
+        for ev in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(ev, yaml.AliasEvent) or getattr(ev, "anchor", None) is not None:
+                raise ClosureSpecError(f"{source}: YAML anchors and aliases are not supported in a closure sidecar")
+    except yaml.YAMLError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ClosureSpecError(f"{source}: malformed YAML: {brief(first, 200)}") from None
+
+
+def _read(doc, source: str):
+    """The sidecar as a Python object, from a path, YAML text/bytes or a mapping."""
+    if isinstance(doc, os.PathLike) or (
+        isinstance(doc, str) and "\n" not in doc and doc.strip().endswith((".yaml", ".yml"))
+    ):
+        path = Path(doc)
+        source = str(path)
+        try:
+            if path.stat().st_size > MAX_SIDECAR_BYTES:
+                raise ClosureSpecError(f"{source}: closure sidecar larger than {MAX_SIDECAR_BYTES} bytes")
+            doc = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ClosureSpecError(f"{source}: cannot read closure sidecar: {exc}") from None
+    if isinstance(doc, bytes):
+        try:
+            doc = doc.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ClosureSpecError(f"{source}: closure sidecar is not UTF-8: {exc}") from None
+    if isinstance(doc, str):
+        if len(doc) > MAX_SIDECAR_BYTES:
+            raise ClosureSpecError(f"{source}: closure sidecar larger than {MAX_SIDECAR_BYTES} bytes")
+        _no_aliases(doc, source)
+        try:
+            doc = yaml.safe_load(doc)
+        except yaml.YAMLError as exc:
+            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise ClosureSpecError(f"{source}: malformed YAML: {brief(first, 200)}") from None
+    return doc, source
 
 
 def parse_sidecar(doc, source: str = "<dict>") -> ClosureSpec:
     """Parse a sidecar given as a mapping, YAML text or a file path.
 
+    Args:
+        doc: A mapping, YAML text (str/bytes), or a path (str ending in .yaml/.yml, or PathLike).
+        source: Name used in messages when ``doc`` is not a path.
+
+    Returns:
+        The :class:`ClosureSpec`.
+
     Raises:
         ClosureSpecError: malformed YAML, missing keys, lists of unequal length,
-            unknown closure type, duplicate names; the message names the entry.
+            unknown closure type or conversion, duplicate names; the message names the entry.
     """
-    if isinstance(doc, Path) or (isinstance(doc, str) and "\n" not in doc and doc.endswith((".yaml", ".yml"))):
-        path = Path(doc)
-        source = str(path)
-        try:
-            doc = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ClosureSpecError(f"{source}: cannot read closure sidecar: {exc}") from None
-    if isinstance(doc, (str, bytes)):
-        try:
-            doc = yaml.safe_load(doc)
-        except yaml.YAMLError as exc:
-            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise ClosureSpecError(f"{source}: malformed YAML: {first}") from None
+    doc, source = _read(doc, source)
     if not isinstance(doc, dict):
         raise ClosureSpecError(f"{source}: a closure sidecar must be a mapping, got {type(doc).__name__}")
     for key in ("closed_loop", "type", "name_mot"):
@@ -93,69 +164,87 @@ def parse_sidecar(doc, source: str = "<dict>") -> ClosureSpec:
     loops = doc["closed_loop"]
     if not isinstance(loops, list):
         raise ClosureSpecError(f"{source}: 'closed_loop' must be a list of frame pairs")
+    if len(loops) > MAX_ENTRIES:
+        raise ClosureSpecError(f"{source}: 'closed_loop' has {len(loops)} entries (at most {MAX_ENTRIES})")
     pairs = []
     for i, pair in enumerate(loops):
         if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(x, str) and x for x in pair)):
-            raise ClosureSpecError(f"{source}: closed_loop[{i}] must be a pair of frame names, got {pair!r}")
+            raise ClosureSpecError(f"{source}: closed_loop[{i}] must be a pair of frame names, got {brief(pair)}")
         if pair[0] == pair[1]:
-            raise ClosureSpecError(f"{source}: closed_loop[{i}] closes frame '{pair[0]}' on itself")
+            raise ClosureSpecError(f"{source}: closed_loop[{i}] closes frame {brief(pair[0])} on itself")
         pairs.append((pair[0], pair[1]))
     types = _names(doc["type"], "type", source)
     if len(types) != len(pairs):
-        raise ClosureSpecError(
-            f"{source}: 'type' has {len(types)} entries but 'closed_loop' has {len(pairs)}"
-        )
+        raise ClosureSpecError(f"{source}: 'type' has {len(types)} entries but 'closed_loop' has {len(pairs)}")
     for i, t in enumerate(types):
         if t.lower() not in _TYPES:
-            raise ClosureSpecError(f"{source}: type[{i}] = {t!r} is not one of '3d', '6d'")
+            raise ClosureSpecError(f"{source}: type[{i}] = {brief(t)} is not one of '3d', '6d'")
     types = [t.lower() for t in types]
     act = _names(doc["name_mot"], "name_mot", source)
     if len(set(act)) != len(act):
         dup = next(a for a in act if act.count(a) > 1)
-        raise ClosureSpecError(f"{source}: name_mot lists joint '{dup}' twice")
-    design = None
-    if doc.get("design") is not None:
-        if not isinstance(doc["design"], dict):
-            raise ClosureSpecError(f"{source}: 'design' must be a mapping")
-        try:
-            design = Design.from_dict(doc["design"])
-        except PkmError as exc:
-            raise ClosureSpecError(f"{source}: design: {exc}") from None
-    return ClosureSpec(tuple(pairs), tuple(types), tuple(act), design, source)
+        raise ClosureSpecError(f"{source}: name_mot lists joint {brief(dup)} twice")
+    jn = _names(doc.get("joint_name") or [], "joint_name", source)
+    jt = _names(doc.get("joint_type") or [], "joint_type", source)
+    if len(jn) != len(jt):
+        raise ClosureSpecError(f"{source}: 'joint_name' has {len(jn)} entries but 'joint_type' has {len(jt)}")
+    if len(set(jn)) != len(jn):
+        dup = next(a for a in jn if jn.count(a) > 1)
+        raise ClosureSpecError(f"{source}: joint_name lists joint {brief(dup)} twice")
+    jt = [t.upper() for t in jt]
+    for i, t in enumerate(jt):
+        if not CONVERSIONS.match(t) or (t.startswith("UJOINT_") and t[7] == t[8]):
+            raise ClosureSpecError(
+                f"{source}: joint_type[{i}] = {brief(t)} is not SPHERICAL, FIXED or UJOINT_ab "
+                "(a != b in X, Y, Z)"
+            )
+    for i, j in enumerate(jn):
+        if j in act:
+            raise ClosureSpecError(f"{source}: joint_name[{i}] = {brief(j)} is an actuated joint (name_mot)")
+    extras = MappingProxyType({k: v for k, v in doc.items() if k not in _KNOWN})
+    return ClosureSpec(tuple(pairs), tuple(types), tuple(act), tuple(jn), tuple(jt), extras, source)
+
+
+def find_frame(model: pin.Model, name: str) -> int | None:
+    """Id of the frame called ``name``; when a body and a joint (or other frames) share the
+    name, the body's frame (MJCF often names a body and its joint alike). None if absent."""
+    same = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not same:
+        return None
+    bodies = [i for i in same if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or same)[0]
 
 
 def build_constraint_models(model: pin.Model, spec: ClosureSpec) -> tuple:
     """Pinocchio constraint models for the closures of ``spec`` on ``model``.
 
     Raises:
-        ClosureSpecError: a frame or an actuated joint is not in the model, or an
-            actuated joint is not a 1-dof joint.
+        ClosureSpecError: a frame or an actuated joint is not in the model, both frames
+            of a pair are on one body, or an actuated joint is not a 1-dof joint.
     """
     out = []
     for i, ((fa, fb), t) in enumerate(zip(spec.pairs, spec.types)):
         ids = []
         for f in (fa, fb):
-            if not model.existFrame(f):
-                raise ClosureSpecError(f"{spec.source}: closed_loop[{i}] names unknown frame '{f}'")
-            n = sum(1 for fr in model.frames if fr.name == f)
-            if n > 1:
-                raise ClosureSpecError(f"{spec.source}: closed_loop[{i}]: frame name '{f}' is ambiguous ({n} frames)")
-            ids.append(model.getFrameId(f))
+            k = find_frame(model, f)
+            if k is None:
+                raise ClosureSpecError(f"{spec.source}: closed_loop[{i}] names unknown frame {brief(f)}")
+            ids.append(k)
         fa_, fb_ = (model.frames[k] for k in ids)
         if fa_.parentJoint == fb_.parentJoint:
             raise ClosureSpecError(
-                f"{spec.source}: closed_loop[{i}]: frames '{fa}' and '{fb}' are on the same body"
+                f"{spec.source}: closed_loop[{i}]: frames {brief(fa)} and {brief(fb)} are on the same body"
             )
         cls = pin.PointAnchorConstraintModel if t == "3d" else pin.FrameAnchorConstraintModel
         cm = cls(model, fa_.parentJoint, fa_.placement, fb_.parentJoint, fb_.placement)
         cm.name = f"{fa}={fb}"
         out.append(cm)
     for j in spec.actuated:
-        if not model.existJointName(j):
-            raise ClosureSpecError(f"{spec.source}: name_mot names unknown joint '{j}'")
+        if not model.existJointName(j) or j == "universe":
+            raise ClosureSpecError(f"{spec.source}: name_mot names unknown joint {brief(j)}")
         jm = model.joints[model.getJointId(j)]
         if jm.nq != 1 or jm.nv != 1:
             raise ClosureSpecError(
-                f"{spec.source}: actuated joint '{j}' must be a 1-dof prismatic or revolute joint"
+                f"{spec.source}: actuated joint {brief(j)} must be a 1-dof prismatic or revolute joint"
             )
     return tuple(out)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["assets", "description", "export", "fivebar", "mjcf_gen", "urdf_gen"]
+__all__ = ["assets", "bundled", "description", "export", "fivebar", "mjcf_gen", "urdf_gen"]
 
 
 def __getattr__(name: str):

@@ -15,7 +15,7 @@ from pkm.paper.closed_form import kappa
 from pkm.paper.design import Design
 from pkm.errors import PkmError
 from pkm.paper.frames import world_to_table
-from pkm.core.loader import load, load_design
+from pkm.describe.bundled import load, load_design
 
 __all__ = ["METHODS", "jacobian_report"]
 

@@ -20,7 +20,7 @@ from pkm.reproduction.condition import condition_map, isotropic_continuum
 from pkm.paper.design import Design
 from pkm.reproduction.error_study import RHO_P, error_study
 from pkm.reproduction.isotropy import GAMMA2_MAX, gamma1_isotropic, isotropy_residual
-from pkm.core.loader import load_design
+from pkm.describe.bundled import load_design
 from pkm.util.progress import Progress
 from pkm.reproduction.singularity import classify, loci
 from pkm.util.staging import staged_output

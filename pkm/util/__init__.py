@@ -1,10 +1,10 @@
-"""Small shared helpers: all-or-nothing output folders and progress reporting."""
+"""Small shared helpers: all-or-nothing output folders and progress reporting, bounded reprs for messages."""
 
 from __future__ import annotations
 
 import importlib
 
-__all__ = ["progress", "staging"]
+__all__ = ["progress", "staging", "text"]
 
 
 def __getattr__(name: str):
