@@ -29,30 +29,29 @@ from pkm.util.text import brief
 
 __all__ = ["apply_conversions", "convert_joints", "lock_joints"]
 
-#: Per-coordinate model arrays copied for unconverted joints (q- or v-sized, told by their length).
+#: Per-coordinate model arrays copied for unconverted joints (the first three are q-sized, the others v-sized).
 _ARRAYS = ("lowerPositionLimit", "upperPositionLimit", "positionLimitMargin", "lowerEffortLimit", "upperEffortLimit",
            "lowerVelocityLimit", "upperVelocityLimit", "lowerDryFrictionLimit", "upperDryFrictionLimit",
            "armature", "damping", "rotorInertia", "rotorGearRatio")
+_Q_SIZED = ("lowerPositionLimit", "upperPositionLimit", "positionLimitMargin")
 
 
-def _copy_limits(src: pin.Model, dst: pin.Model, pairs) -> None:
-    """Copy per-joint q- and v-sized arrays from src joints to dst joints of the same kind."""
+def _copy_limits(src: pin.Model, dst: pin.Model, pairs, converted) -> None:
+    """Copy per-coordinate arrays of the joints copied unchanged (``pairs`` of old, new
+    joint ids); the converted joints (new ids) get position limits -inf/+inf (no limit)."""
     for attr in _ARRAYS:
-        if not hasattr(src, attr):
-            continue
         a, b = np.array(getattr(src, attr)), np.array(getattr(dst, attr))
-        if a.shape not in ((src.nq,), (src.nv,)) or src.nq == src.nv and attr not in _ARRAYS[:3]:
-            sized_q = False
-        else:
-            sized_q = a.shape == (src.nq,) and attr in _ARRAYS[:3]
-        if b.shape != ((dst.nq,) if sized_q else (dst.nv,)):
-            continue
+        on_q = attr in _Q_SIZED
         for js, jd in pairs:
             ms, md = src.joints[js], dst.joints[jd]
-            if sized_q:
+            if on_q:
                 b[md.idx_q:md.idx_q + md.nq] = a[ms.idx_q:ms.idx_q + ms.nq]
             else:
                 b[md.idx_v:md.idx_v + md.nv] = a[ms.idx_v:ms.idx_v + ms.nv]
+        if attr in ("lowerPositionLimit", "upperPositionLimit"):
+            for jd in converted:
+                md = dst.joints[jd]
+                b[md.idx_q:md.idx_q + md.nq] = -np.inf if attr.startswith("lower") else np.inf
         setattr(dst, attr, b)
 
 
@@ -94,6 +93,7 @@ def convert_joints(model: pin.Model, kinds: dict[str, str]) -> pin.Model:
     jmap = {0: 0}
     same = []  # (old joint, new joint) copied unchanged
     extra_frames = []  # joint frames of the first revolute of each U-joint
+    converted = []  # new ids of the joints that replace converted ones
     for j in range(1, model.njoints):
         name = model.names[j]
         parent = jmap[model.parents[j]]
@@ -101,18 +101,20 @@ def convert_joints(model: pin.Model, kinds: dict[str, str]) -> pin.Model:
         kind = kinds.get(name)
         if kind == "SPHERICAL":
             nj = new.addJoint(parent, pin.JointModelSpherical(), M, name)
+            converted.append(nj)
         elif kind is not None and kind.startswith("UJOINT_"):
             a, b = kind[7], kind[8]
             first = f"{name}_{a}"
             j1 = new.addJoint(parent, getattr(pin, f"JointModelR{a}")(), M, first)
             nj = new.addJoint(j1, getattr(pin, f"JointModelR{b}")(), pin.SE3.Identity(), name)
             extra_frames.append((first, j1, name))
+            converted += [j1, nj]
         else:
             nj = new.addJoint(parent, model.joints[j], M, name)
             same.append((j, nj))
         new.appendBodyToJoint(nj, model.inertias[j], pin.SE3.Identity())
         jmap[j] = nj
-    _copy_limits(model, new, same)
+    _copy_limits(model, new, same, converted)
     for f in list(model.frames)[1:]:  # frame 0 is the universe, already in new
         new.addFrame(
             pin.Frame(f.name, jmap[f.parentJoint], f.parentFrame, f.placement, f.type, f.inertia), False
