@@ -76,7 +76,7 @@ def test_generic_batch_errors_name_the_configuration(samples):
 
 def test_generic_batch_parallel_singularity(samples):
     d, robot, rhos, Q = samples
-    from pkm.core.forward import _signed_angle
+    from pkm.paper.seed import _signed_angle
     from pkm.paper.frames import slider_axes_world
 
     r1, r2, _ = slider_axes_world(d)

@@ -38,7 +38,7 @@ def test_other_assembly_mode_through_the_seed(assisted):
     d = assisted.design
     Cm = forward_c(d, rho[0], rho[1], mode=-1)
     # seed: passive angles of the other intersection
-    from pkm.core.forward import _signed_angle
+    from pkm.paper.seed import _signed_angle
     from pkm.paper.frames import slider_axes_world
 
     r1, r2, _ = slider_axes_world(d)
@@ -110,5 +110,7 @@ def test_pose_angles_read_off_a_configuration(assisted):
         q = assisted.forward(rho)
         C = forward_c(assisted.design, rho[0], rho[1])
         np.testing.assert_allclose(assisted.pose_angles(q), gam(assisted.design, rho[0], rho[1], C), atol=1e-12)
+    from pkm.paper.robot import pose_angles
+
     with pytest.raises(PkmError):
-        pkm.load("fivebar").pose_angles([0.0] * 4)
+        pose_angles(pkm.load("fivebar"), [0.0] * 4)

@@ -95,7 +95,7 @@ def test_rotation_rate_of_the_tool_by_finite_differences(assisted):
 
 def _closed_q(d, rho1, rho2, C):
     """Full configuration of the bundled assets' tree placing C (world) for sliders rho1, rho2."""
-    from pkm.core.forward import _signed_angle
+    from pkm.paper.seed import _signed_angle
     from pkm.paper.frames import slider_axes_world
 
     r1, r2, _ = slider_axes_world(d)

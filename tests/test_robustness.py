@@ -104,7 +104,7 @@ def _near_parallel(delta):
 def _closed_q(wide, rho, g2, g3):
     """The closed configuration with these angles (C from the angles: across the singularity
     the analytic assembly-mode choice would flip)."""
-    from pkm.core.forward import _signed_angle
+    from pkm.paper.seed import _signed_angle
     from pkm.paper.frames import slider_axes_world, table_rotation
 
     r1, r2, _ = slider_axes_world(WIDE)

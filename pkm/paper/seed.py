@@ -28,8 +28,8 @@ def working_mode_seed(robot, actuated: np.ndarray) -> np.ndarray | None:
     """Working-mode configuration of the paper's machine, None for any other robot.
 
     Args:
-        robot: A loaded robot; used only when it carries a paper design and has the
-            passive joints ``joint_A`` and ``joint_B``.
+        robot: A loaded robot; used only when it carries a paper design, has the
+            passive joints ``joint_A`` and ``joint_B`` and at least two actuators.
         actuated: Slider positions (rho1, rho2[, rho3]), m.
 
     Returns:
@@ -40,7 +40,7 @@ def working_mode_seed(robot, actuated: np.ndarray) -> np.ndarray | None:
     """
     d = getattr(robot, "design", None)
     m = robot.model
-    if d is None or not (m.existJointName("joint_A") and m.existJointName("joint_B")):
+    if d is None or len(actuated) < 2 or not (m.existJointName("joint_A") and m.existJointName("joint_B")):
         return None
     q = pin.neutral(m)
     q[robot.actuated_idx_q] = actuated
