@@ -90,3 +90,320 @@ def test_multi_dof_actuated_joints_are_refused():
     urdf = _erd_share() / "example-robot-data/robots/double_pendulum_description/urdf/double_pendulum_continuous.urdf"
     with pytest.raises(ClosureSpecError, match="nq=2"):
         pkm.load(urdf)
+
+
+# -- the generic core loader: format, discovery, limits, guards ----------------------------------
+
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import textwrap  # noqa: E402
+
+from pkm.core import loader as core  # noqa: E402
+from pkm.core import xmlcheck  # noqa: E402
+from pkm.errors import PkmWarning  # noqa: E402
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "robots"
+#: nq, nv after conversions (shared/robots/README.md)
+SHARED_TABLE = {"5bar_linkage": (6, 6), "robot_delta": (14, 14), "cassie_like": (19, 19),
+                "digit_like_2legs_6D": (48, 48)}
+
+
+def _loop_urdf(limit_b='<limit effort="1" velocity="20"/>', limit_a='<limit effort="1" velocity="20"/>',
+               extra_joint="", extra_link=""):
+    """A planar four-bar as an open tree: a (actuated), b, c from the base; d from the base;
+    closure frames closedloop1_A (end of c) and closedloop1_B (end of d)."""
+    def j(name, parent, child, xyz, lim):
+        return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+                f'<origin xyz="{xyz}"/><axis xyz="0 0 1"/>{lim}</joint>')
+    lk = '<inertial><mass value="1"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial>'
+    return "".join([
+        '<robot name="fourbar">', '<link name="base"/>',
+        *(f'<link name="{n}">{lk}</link>' for n in ("la", "lb", "ld")), '<link name="closedloop1_A"/>',
+        '<link name="closedloop1_B"/>', extra_link,
+        j("a", "base", "la", "0 0 0", limit_a), j("b", "la", "lb", "0.2 0 0", limit_b),
+        '<joint name="fa" type="fixed"><parent link="lb"/><child link="closedloop1_A"/><origin xyz="0.5 0 0"/></joint>',
+        j("d", "base", "ld", "0.5 0 0", limit_b),
+        '<joint name="fb" type="fixed"><parent link="ld"/><child link="closedloop1_B"/><origin xyz="0.2 0 0"/></joint>',
+        extra_joint, "</robot>",
+    ])
+
+
+LOOP_YAML = "closed_loop: [[closedloop1_A, closedloop1_B]]\ntype: ['3D']\nname_mot: [a]\n"
+
+
+def test_urdf_text_and_robot_yaml_discovery(tmp_path):
+    u = tmp_path / "robot.urdf"
+    u.write_text(_loop_urdf())
+    with pytest.warns(PkmWarning, match="closedloop1_A.*no closure sidecar"):
+        serial = pkm.load(u)
+    assert serial.constraint_models == ()
+    (tmp_path / "robot.yaml").write_text(LOOP_YAML)
+    with warnings_as_errors():
+        r = pkm.load(u)
+    assert len(r.constraint_models) == 1 and r.actuated == ("a",) and r.mobility == 1
+    assert r.package_dirs == [str(tmp_path.resolve())]  # default: the URDF's folder
+    with warnings_as_errors():
+        t = core.load(_loop_urdf(), closures=LOOP_YAML)  # URDF text and YAML text
+    assert t.source == "<urdf text>" and t.mobility == 1
+    with pytest.warns(PkmWarning, match="pass closures="):
+        core.load(_loop_urdf())
+    # any file name through closures=
+    (tmp_path / "loops.anything").write_text(LOOP_YAML)
+    assert core.load(u, closures=tmp_path / "loops.anything").mobility == 1
+
+
+class warnings_as_errors:
+    def __enter__(self):
+        import warnings
+
+        self._c = warnings.catch_warnings()
+        self._c.__enter__()
+        warnings.simplefilter("error")
+
+    def __exit__(self, *exc):
+        return self._c.__exit__(*exc)
+
+
+def test_limits_without_lower_upper_mean_no_limit():
+    r = core.load(_loop_urdf(limit_a='<limit effort="1" velocity="2" lower="-1" upper="2"/>'), closures=LOOP_YAML)
+    m = r.model
+    for name in ("b", "d"):  # passive, no lower/upper
+        i = m.joints[m.getJointId(name)].idx_q
+        assert m.lowerPositionLimit[i] == -math.inf and m.upperPositionLimit[i] == math.inf
+    i = m.joints[m.getJointId("a")].idx_q
+    assert (m.lowerPositionLimit[i], m.upperPositionLimit[i]) == (-1.0, 2.0)
+    # the actuated joint too, when it has none
+    r2 = core.load(_loop_urdf(), closures=LOOP_YAML)
+    i = r2.model.joints[r2.model.getJointId("a")].idx_q
+    assert r2.model.lowerPositionLimit[i] == -math.inf and r2.model.upperPositionLimit[i] == math.inf
+    # URDF says [0, 0] for an explicit lower="0" upper="0": kept as written
+    r3 = core.load(_loop_urdf(limit_b='<limit effort="1" velocity="2" lower="0" upper="0"/>'), closures=LOOP_YAML)
+    i = r3.model.joints[r3.model.getJointId("b")].idx_q
+    assert (r3.model.lowerPositionLimit[i], r3.model.upperPositionLimit[i]) == (0.0, 0.0)
+
+
+def test_package_dirs_forms():
+    assert core.package_dirs_list("abc") == ["abc"]  # one folder, never split into characters
+    assert core.package_dirs_list(Path("/x")) == ["/x"]
+    assert core.package_dirs_list(["/a", Path("/b")]) == ["/a", "/b"]
+    assert core.package_dirs_list(None) == []
+    for bad in (5, 2.5, {"a": 1}, [5], ["a", None]):
+        with pytest.raises(PkmError, match="package_dirs"):
+            pkm.load("fivebar", package_dirs=bad)
+    assert pkm.load("fivebar", package_dirs="abc").package_dirs == ["abc"]
+
+
+@pytest.mark.parametrize("change, match", [
+    ("name_mot: [universe]", "'universe'"),
+    ("name_mot: [fa]", "'fa', a fixed joint"),
+    ("name_mot: [nope]", "unknown joint 'nope'"),
+])
+def test_name_mot_must_name_a_movable_joint(change, match):
+    with pytest.raises(ClosureSpecError, match=match):
+        core.load(_loop_urdf(), closures=LOOP_YAML.replace("name_mot: [a]", change))
+
+
+def test_mimic_is_refused_clearly():
+    mimic = _loop_urdf().replace('<joint name="d" type="revolute">', '<joint name="d" type="revolute"><mimic joint="a"/>')
+    with pytest.raises(ClosureSpecError, match="mimic joints are not supported: joint 'd' mimics 'a'"):
+        core.load(mimic, closures=LOOP_YAML)
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf", "-inf", "abc", "1e309", "1_0", "0x10", ""])
+def test_non_finite_urdf_numbers_are_refused(bad):
+    with pytest.raises(ClosureSpecError, match=r"<mass value> of link 'la'"):
+        core.load(_loop_urdf().replace('<mass value="1"/>', f'<mass value="{bad}"/>', 1), closures=LOOP_YAML)
+    with pytest.raises(ClosureSpecError, match=r"<origin xyz>"):
+        core.load(_loop_urdf().replace('xyz="0.2 0 0"', f'xyz="{bad} 0 0"', 1), closures=LOOP_YAML)
+
+
+def test_wrong_number_count_is_refused():
+    with pytest.raises(ClosureSpecError, match="must have 3 number"):
+        core.load(_loop_urdf().replace('xyz="0.2 0 0"', 'xyz="1 2"', 1), closures=LOOP_YAML)
+
+
+def test_doctype_and_entities_are_refused():
+    bomb = ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;">]>'
+            '<robot name="&b;"><link name="x"/></robot>')
+    with pytest.raises(ClosureSpecError, match="DOCTYPE"):
+        core.load(bomb)
+
+
+def test_xml_size_and_nesting_limits(monkeypatch):
+    deep = "<robot name='r'>" + "<a>" * (xmlcheck.MAX_XML_DEPTH + 5) + "</a>" * (xmlcheck.MAX_XML_DEPTH + 5) + "</robot>"
+    with pytest.raises(ClosureSpecError, match="nested deeper than"):
+        core.load(deep)
+    monkeypatch.setattr(xmlcheck, "MAX_XML_BYTES", 1000)
+    with pytest.raises(ClosureSpecError, match="larger than 1000 bytes"):
+        core.load(_loop_urdf())
+
+
+def _chain(n, kind):
+    parts = ['<robot name="c"><link name="l0"/>']
+    for i in range(n):
+        parts.append(f'<link name="l{i + 1}"/><joint name="j{i}" type="{kind}"><parent link="l{i}"/>'
+                     f'<child link="l{i + 1}"/><origin xyz="0.1 0 0"/><axis xyz="0 0 1"/>'
+                     '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+    return "".join(parts) + "</robot>"
+
+
+def _in_child(code: str):
+    """Run code in a child process limited to 2 GB of address space: a crash or an
+    allocation inside Pinocchio fails the test instead of the test run."""
+    pre = "import resource; resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))\n"
+    return subprocess.run([sys.executable, "-c", pre + textwrap.dedent(code)], capture_output=True, text=True,
+                          timeout=120)
+
+
+@pytest.mark.parametrize("n, kind, match", [
+    (5000, "fixed", "5000 joints; at most 2000"),  # segfaults Pinocchio's parser unguarded
+    (1500, "fixed", "chain of more than 1000 links"),
+    (500, "revolute", "500 movable joints; at most 128"),  # gigabytes in createData unguarded
+])
+def test_big_trees_are_refused_before_pinocchio(n, kind, match):
+    r = _in_child(f"""
+        import sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from test_loader import _chain
+        import pkm.core.loader as core
+        from pkm.errors import ClosureSpecError
+        try:
+            core.load(_chain({n}, {kind!r}))
+        except ClosureSpecError as e:
+            print("REFUSED", e)
+    """)
+    assert r.returncode == 0, r.stderr[-1500:]
+    assert "REFUSED" in r.stdout and match in r.stdout, r.stdout
+
+
+def test_a_chain_within_the_limits_loads():
+    r = core.load(_chain(xmlcheck.MAX_TREE_DEPTH, "fixed"))
+    assert r.model.nv == 0
+    r = core.load(_chain(40, "revolute"))
+    assert r.model.nv == 40
+
+
+def test_load_flags_that_do_not_apply():
+    with pytest.raises(PkmError, match="MJCF files only"):
+        core.load(_loop_urdf(), closures=LOOP_YAML, actuated=["a"])
+
+
+# -- MJCF ---------------------------------------------------------------------------------------
+
+FOURBAR_MJCF = """<mujoco model="fb">
+  <worldbody>
+    <body name="root">
+      <body name="crank">
+        <joint name="crank" type="hinge" axis="0 0 1"/>
+        <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.01" mass="1"/>
+        <body name="coupler" pos="0.2 0 0">
+          <joint name="c1" type="hinge" axis="0 0 1"/>
+          <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.01" mass="1"/>
+        </body>
+      </body>
+      <body name="rocker" pos="0.5 0 0">
+        <joint name="rocker" type="hinge" axis="0 0 1"/>
+        <geom type="capsule" fromto="0 0 0 0.1 0 0" size="0.01" mass="1"/>
+        <body name="rtip" pos="0.1 0 0">
+          <joint name="flex" type="hinge" axis="0 0 1" stiffness="50" springref="SPRINGREF"/>
+          <geom type="capsule" fromto="0 0 0 0.1 0 0" size="0.01" mass="1"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <equality><connect body1="coupler" body2="rtip" anchor="0.5 0 0"/></equality>
+  ACTUATORS
+</mujoco>
+"""
+
+
+def _mjcf(tmp_path, actuators='<actuator><motor joint="crank"/></actuator>', springref="0", name="fb.xml", **subs):
+    text = FOURBAR_MJCF.replace("ACTUATORS", actuators).replace("SPRINGREF", springref)
+    for a, b in subs.items():
+        text = text.replace(a, b)
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_mjcf_actuators_springs_and_shared_names(tmp_path):
+    r = pkm.load(_mjcf(tmp_path))
+    assert r.actuated == ("crank",) and len(r.constraint_models) == 1
+    assert not r.model.existJointName("flex") and r.model.nq == 3  # the spring is held
+    assert r.mobility == 1
+    # a body and its joint share the name 'crank': the frame means the body
+    assert r.model.frames[r.frame_id("crank")].type == pin.FrameType.BODY
+    from pkm.core.sidecar import find_frame
+
+    assert r.model.frames[find_frame(r.model, "crank")].type == pin.FrameType.BODY
+    # named free, the spring stays a joint
+    f = core.load(_mjcf(tmp_path), free=["flex"])
+    assert f.model.existJointName("flex") and f.model.nq == 4 and f.mobility == 2
+    with pytest.raises(PkmError, match="free names unknown joint 'nope'"):
+        core.load(_mjcf(tmp_path), free=["nope"])
+
+
+def test_mjcf_spring_held_at_its_reference_keeps_the_closure(tmp_path):
+    """The closure on the body of a locked spring joint is moved onto its parent: its residual
+    equals the original model's with the spring at springref, at random configurations."""
+    path = _mjcf(tmp_path, springref="0.3")
+    held = core.load(path)
+    full = core.load(path, free=["flex"])
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        crank, c1, rocker = rng.uniform(-1, 1, 3)
+        qh = np.zeros(held.model.nq)
+        qf = np.zeros(full.model.nq)
+        for m, q, vals in ((held.model, qh, {}), (full.model, qf, {"flex": 0.3})):
+            for n, v in {"crank": crank, "c1": c1, "rocker": rocker, **vals}.items():
+                q[m.joints[m.getJointId(n)].idx_q] = v
+        np.testing.assert_allclose(held.constraint_residual(qh), full.constraint_residual(qf), atol=1e-12)
+        assert np.linalg.norm(held.constraint_residual(qh)) > 1e-3  # a real, non-trivial comparison
+
+
+def test_mjcf_without_actuators_takes_them_from_an_argument_or_a_sidecar(tmp_path):
+    p = _mjcf(tmp_path, actuators="")
+    with pytest.raises(ClosureSpecError, match="needs actuated joints"):
+        core.load(p)
+    assert core.load(p, actuated=["c1"]).actuated == ("c1",)
+    side = {"closed_loop": [], "type": [], "name_mot": ["rocker"]}
+    assert core.load(p, closures=side).actuated == ("rocker",)
+    with pytest.raises(PkmError, match="names its actuators"):
+        core.load(_mjcf(tmp_path, name="b.xml"), actuated=["c1"])
+    with pytest.raises(ClosureSpecError, match="unknown joint 'zz'"):
+        core.load(p, actuated=["zz"])
+
+
+@pytest.mark.parametrize("bad", ["nan 0 0", "inf 0 0", "abc 0 0", "1 2", "1e309 0 0", "0 0 0 0"])
+def test_mjcf_numbers_are_checked_before_pinocchio(tmp_path, bad):
+    p = _mjcf(tmp_path, **{'<body name="coupler" pos="0.2 0 0">': f'<body name="coupler" pos="{bad}">'})
+    with pytest.raises(ClosureSpecError, match=r"<body 'coupler'> attribute 'pos'"):
+        core.load(p)
+
+
+def test_mjcf_mass_must_be_finite(tmp_path):
+    p = _mjcf(tmp_path, **{'size="0.01" mass="1"/>': 'size="0.01" mass="nan"/>'})
+    with pytest.raises(ClosureSpecError, match="attribute 'mass'"):
+        core.load(p)
+
+
+def test_mjcf_joint_coupling_is_refused(tmp_path):
+    p = _mjcf(tmp_path, **{"</equality>": '<joint joint1="rocker" joint2="crank"/></equality>'})
+    with pytest.raises(ClosureSpecError, match="mimic joints are not supported: joint 'rocker' mimics 'crank'"):
+        core.load(p)
+
+
+# -- the community's robots ---------------------------------------------------------------------
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} is absent (CI keeps a copy of shared/ beside the clone)")
+@pytest.mark.parametrize("name", sorted(SHARED_TABLE))
+def test_shared_robots_load_with_their_sidecar(name):
+    d = SHARED / name
+    with warnings_as_errors():
+        r = pkm.load(d / "robot.urdf", package_dirs=d)
+    assert (r.model.nq, r.model.nv) == SHARED_TABLE[name]
+    assert len(r.constraint_models) == len(r.spec.pairs) > 0
+    for j in range(1, r.model.njoints):  # every revolute of these files has no lower/upper but one
+        i = r.model.joints[j].idx_q
+        lo, hi = r.model.lowerPositionLimit[i], r.model.upperPositionLimit[i]
+        assert (lo, hi) == (-math.inf, math.inf) or (name, r.model.names[j], hi) == ("robot_delta", "mot1_rod1", pytest.approx(math.pi / 2)) or hi == pytest.approx(math.pi / 2)

@@ -8,8 +8,7 @@ convert at load time:
 - ``UJOINT_ab`` (a, b in X, Y, Z, a != b): two revolutes at the joint's placement,
   about its axis a then about axis b of the first; the second keeps the joint's
   name and carries its body, children and frames; the first is ``<name>_<a>``;
-- ``FIXED``: the joint is locked at 0 (``pin.buildReducedModel``); its frame stays,
-  as a fixed-joint frame.
+- ``FIXED``: the joint is locked at 0; its frame stays, as a fixed-joint frame.
 
 Every frame (links, joints, ``closedloop*`` frames) keeps its name, parent body and
 placement, so the placement of every frame at a configuration is unchanged when the
@@ -56,8 +55,8 @@ def _copy_limits(src: pin.Model, dst: pin.Model, pairs, converted) -> None:
 
 
 def lock_joints(model: pin.Model, names, q_ref=None) -> pin.Model:
-    """A copy of ``model`` with the named joints locked (fixed frames) at ``q_ref``
-    (default: the neutral configuration, 0 for revolute and prismatic joints).
+    """A copy of ``model`` with the named joints locked at ``q_ref`` (default: the neutral
+    configuration, 0 for revolute and prismatic joints); see :func:`convert_joints`.
 
     Args:
         model: The open-tree model.
@@ -65,40 +64,53 @@ def lock_joints(model: pin.Model, names, q_ref=None) -> pin.Model:
         q_ref: Configuration (nq,) giving the locked values.
 
     Returns:
-        The reduced model (a new object; ``model`` is unchanged).
+        A new model (``model`` itself when ``names`` is empty).
     """
-    ids = sorted({model.getJointId(n) for n in names})
-    if not ids:
-        return model
-    q = pin.neutral(model) if q_ref is None else np.asarray(q_ref, dtype=float)
-    return pin.buildReducedModel(model, ids, q)
+    return convert_joints(model, {n: "FIXED" for n in names}, q_ref)
 
 
-def convert_joints(model: pin.Model, kinds: dict[str, str]) -> pin.Model:
-    """A copy of ``model`` with the named joints replaced by ball joints
-    (``"SPHERICAL"``) or U-joints (``"UJOINT_ab"``); others are copied unchanged.
+def convert_joints(model: pin.Model, kinds: dict[str, str], q_ref=None) -> pin.Model:
+    """A copy of ``model`` with the named joints replaced by ball joints (``"SPHERICAL"``),
+    U-joints (``"UJOINT_ab"``) or locked (``"FIXED"``, at their value in ``q_ref``,
+    default neutral); other joints are copied unchanged.
+
+    (``pin.buildReducedModel`` is not used: it refuses models where a body and a joint
+    share a name, as MJCF files often do.)
 
     Args:
         model: The open-tree model.
-        kinds: Joint name -> ``"SPHERICAL"`` or ``"UJOINT_ab"`` (names in the model).
+        kinds: Joint name -> conversion (names in the model).
+        q_ref: Configuration of ``model`` giving the locked values.
 
     Returns:
-        A new model; frames keep their names, parents and placements.
+        A new model; frames keep their names, parent bodies and placements; a locked
+        joint's own frame becomes a fixed-joint frame.
     """
     if not kinds:
         return model
+    q_ref = pin.neutral(model) if q_ref is None else np.asarray(q_ref, dtype=float)
     new = pin.Model()
     new.name = model.name
     new.gravity = model.gravity
-    jmap = {0: 0}
+    # old joint id -> (new joint id, placement of the old joint frame in the new joint frame)
+    where = {0: (0, pin.SE3.Identity())}
     same = []  # (old joint, new joint) copied unchanged
     extra_frames = []  # joint frames of the first revolute of each U-joint
     converted = []  # new ids of the joints that replace converted ones
+    locked = set()
     for j in range(1, model.njoints):
         name = model.names[j]
-        parent = jmap[model.parents[j]]
-        M = model.jointPlacements[j]
+        parent, pre = where[model.parents[j]]
+        M = pre * model.jointPlacements[j]
         kind = kinds.get(name)
+        if kind == "FIXED":
+            jm = model.joints[j]
+            jd = jm.createData()
+            jm.calc(jd, q_ref)
+            where[j] = (parent, M * pin.SE3(jd.M))
+            new.appendBodyToJoint(parent, model.inertias[j], where[j][1])
+            locked.add(j)
+            continue
         if kind == "SPHERICAL":
             nj = new.addJoint(parent, pin.JointModelSpherical(), M, name)
             converted.append(nj)
@@ -113,12 +125,14 @@ def convert_joints(model: pin.Model, kinds: dict[str, str]) -> pin.Model:
             nj = new.addJoint(parent, model.joints[j], M, name)
             same.append((j, nj))
         new.appendBodyToJoint(nj, model.inertias[j], pin.SE3.Identity())
-        jmap[j] = nj
+        where[j] = (nj, pin.SE3.Identity())
     _copy_limits(model, new, same, converted)
     for f in list(model.frames)[1:]:  # frame 0 is the universe, already in new
-        new.addFrame(
-            pin.Frame(f.name, jmap[f.parentJoint], f.parentFrame, f.placement, f.type, f.inertia), False
-        )
+        nj, pre = where[f.parentJoint]
+        kind = f.type
+        if f.parentJoint in locked and kind == pin.FrameType.JOINT and f.name == model.names[f.parentJoint]:
+            kind = pin.FrameType.FIXED_JOINT
+        new.addFrame(pin.Frame(f.name, nj, f.parentFrame, pre * f.placement, kind, f.inertia), False)
     for first, j1, name in extra_frames:  # appended last: the other frame ids stay as they were
         own = [f for f in new.frames if f.name == name and f.type == pin.FrameType.JOINT]
         parent_frame = own[0].parentFrame if own else 0
@@ -172,5 +186,4 @@ def apply_conversions(model: pin.Model, names, kinds, source: str = "<sidecar>")
             PkmWarning,
             stacklevel=3,
         )
-    model = convert_joints(model, other)
-    return lock_joints(model, fixed)
+    return convert_joints(model, {**other, **{n: "FIXED" for n in fixed}})

@@ -25,14 +25,15 @@ import pinocchio as pin
 from pkm.core.conversions import apply_conversions, lock_joints
 from pkm.core.robot import ClosedLoopRobot
 from pkm.core.sidecar import ClosureSpec, build_constraint_models, find_frame, parse_sidecar, sidecar_for
-from pkm.core.xmlcheck import MAX_JOINTS, check_mjcf, check_urdf, parse_xml
+from pkm.core.xmlcheck import MAX_MOVABLE, check_mjcf, check_urdf, parse_xml
 from pkm.errors import ClosureSpecError, PkmError, PkmWarning
 from pkm.util.text import brief
 
 __all__ = ["MAX_NV", "load", "load_mjcf", "load_urdf", "package_dirs_list"]
 
-#: Most velocity coordinates of a loaded model (after conversions).
-MAX_NV = MAX_JOINTS
+#: Most joints and velocity coordinates of a loaded model (after conversions), checked
+#: before any ``createData`` (see :data:`pkm.core.xmlcheck.MAX_MOVABLE`).
+MAX_NV = MAX_MOVABLE
 _ACTUATOR_TAGS = ("position", "motor", "velocity", "general", "intvelocity", "damper", "cylinder", "muscle")
 
 
@@ -60,9 +61,9 @@ def package_dirs_list(package_dirs) -> list[str]:
 def _validate_model(model: pin.Model, source: str) -> None:
     """Reject what Pinocchio accepts but no mechanism has: too many joints, NaN
     placements, lower > upper limits, negative or non-finite masses, zero joint axes."""
-    if model.njoints - 1 > MAX_JOINTS or model.nv > MAX_NV:
+    if model.njoints - 1 > MAX_NV or model.nv > MAX_NV:
         raise ClosureSpecError(
-            f"{source}: {model.njoints - 1} joints, nv = {model.nv}; at most {MAX_JOINTS} joints and nv = {MAX_NV}"
+            f"{source}: {model.njoints - 1} joints, nv = {model.nv}; at most {MAX_NV} joints and nv = {MAX_NV}"
         )
     for j in range(1, model.njoints):
         name = model.names[j]

@@ -21,6 +21,7 @@ from pkm.util.text import brief
 
 __all__ = [
     "MAX_JOINTS",
+    "MAX_MOVABLE",
     "MAX_TREE_DEPTH",
     "MAX_XML_BYTES",
     "MAX_XML_DEPTH",
@@ -36,12 +37,15 @@ __all__ = [
 MAX_XML_BYTES = 20_000_000
 #: Deepest XML element nesting accepted (MJCF bodies nest; URDF is about 5 deep).
 MAX_XML_DEPTH = 200
-#: Longest chain of links from the root accepted (Pinocchio's URDF parser recurses per
-#: link and crashes on a 5000-link chain).
-MAX_TREE_DEPTH = 500
-#: Most joints (of any type, fixed included) in one file; movable joints are bounded by
-#: the same number (a 500-joint chain takes gigabytes in Pinocchio's createData).
-MAX_JOINTS = 300
+#: Longest chain of links from the root accepted (Pinocchio 4.1's URDF parser recurses
+#: per link: a 2000-link chain parses, a 5000-link chain segfaults).
+MAX_TREE_DEPTH = 1000
+#: Most joints of any type (fixed included) in one file.
+MAX_JOINTS = 2000
+#: Most movable joints in one file (and velocity coordinates nv of the model): Pinocchio
+#: 4.1's ``createData`` grows about as nv^3 (measured: nv 100 -> 0.15 GB, 200 -> 0.6 GB,
+#: 300 -> 1.8 GB, 500 -> MemoryError under a 4 GB limit).
+MAX_MOVABLE = 128
 
 _NUM = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
 
@@ -144,7 +148,8 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
     Raises:
         ClosureSpecError: root is not ``<robot>``; a numeric attribute is not finite
             numbers of the right count (names element and attribute); a ``<mimic>``
-            joint; more than :data:`MAX_JOINTS` joints; a chain deeper than
+            joint; more than :data:`MAX_JOINTS` joints or :data:`MAX_MOVABLE` movable
+            ones; a chain deeper than
             :data:`MAX_TREE_DEPTH` links; a link with two parents.
     """
     if root.tag != "robot":
@@ -152,16 +157,16 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
     joints = root.findall("joint")
     if len(joints) > MAX_JOINTS:
         raise ClosureSpecError(f"{source}: {len(joints)} joints; at most {MAX_JOINTS} are supported")
-    for parent in root.iter():
-        for el in parent:
-            spec = URDF_NUMBERS.get(el.tag)
-            if not spec:
-                continue
-            owner = parent.get("name") or parent.tag
-            for attr, counts in spec.items():
+    movable = sum(1 for j in joints if j.get("type") != "fixed")
+    if movable > MAX_MOVABLE:
+        raise ClosureSpecError(f"{source}: {movable} movable joints; at most {MAX_MOVABLE} are supported")
+    for top in root:  # <link>, <joint>, ...: the owner named in messages
+        owner = f"{top.tag} {brief(top.get('name', ''), 60)}"
+        for el in top.iter():
+            for attr, counts in URDF_NUMBERS.get(el.tag, {}).items():
                 v = el.get(attr)
                 if v is not None:
-                    _numbers(v, f"{source}: <{el.tag} {attr}> of {brief(owner, 60)}", counts)
+                    _numbers(v, f"{source}: <{el.tag} {attr}> of {owner}", counts)
     fixed, unlimited, parent_of = set(), set(), {}
     for j in joints:
         name = j.get("name", "")
@@ -211,7 +216,7 @@ def check_mjcf(root: ET.Element, source: str) -> None:
     Raises:
         ClosureSpecError: root is not ``<mujoco>``; a numeric attribute (``pos``,
             ``quat``, ``mass``, ``range``, ...) is not finite numbers of the right
-            count (names element and attribute); more than :data:`MAX_JOINTS`
+            count (names element and attribute); more than :data:`MAX_MOVABLE`
             joints; a ``<equality><joint>`` coupling (not supported).
     """
     if root.tag != "mujoco":
@@ -227,8 +232,8 @@ def check_mjcf(root: ET.Element, source: str) -> None:
             if v is not None:
                 owner = el.get("name") or el.get("joint") or ""
                 _numbers(v, f"{source}: <{el.tag}{' ' + brief(owner, 60) if owner else ''}> attribute '{attr}'", counts)
-    if n > MAX_JOINTS:
-        raise ClosureSpecError(f"{source}: {n} joints; at most {MAX_JOINTS} are supported")
+    if n > MAX_MOVABLE:
+        raise ClosureSpecError(f"{source}: {n} joints; at most {MAX_MOVABLE} are supported")
     for eq in root.iter("equality"):
         for c in eq.findall("joint"):
             raise ClosureSpecError(
