@@ -23,7 +23,26 @@ __all__ = [
     "inverse_rho",
     "joint_values_from_gammas",
     "link_directions",
+    "working_mode_rho",
 ]
+
+
+def working_mode_rho(L: float, cc, cr):
+    """The working-mode slider position along one axis, the one formula of the inverse
+    kinematics (PAPER.md section 2): ``rho = C.r + sqrt(L^2 - |C|^2 + (C.r)^2)``.
+
+    Args:
+        L: Link length, m.
+        cc: ``|C|^2`` (m^2), array.
+        cr: ``C.r`` for the slider axis r (m), array of the same shape.
+
+    Returns:
+        ``(rho, reachable)``: rho (m; where unreachable, computed with the square root
+        clipped at 0) and the boolean mask ``L^2 - |C|^2 + (C.r)^2 >= 0``.
+    """
+    disc = L * L - cc + cr * cr
+    reachable = disc >= 0
+    return cr + np.sqrt(np.maximum(disc, 0.0)), reachable
 
 
 def forward_c(design: Design, rho1, rho2, *, mode: int = +1, strict: bool = True):
@@ -89,15 +108,14 @@ def inverse_rho(design: Design, c_world, *, strict: bool = True):
     cc = np.einsum("...i,...i->...", C, C)
     out = []
     for r in (r1, r2):
-        cr = C @ r
-        disc = L * L - cc + cr * cr
-        if strict and np.any(disc < 0):
+        cr = np.asarray(C @ r, float)
+        rho, ok = working_mode_rho(L, np.asarray(cc, float), cr)
+        if strict and not np.all(ok):
             raise UnreachableError(
-                f"point C={np.asarray(C).reshape(-1, 2)[np.argmax(np.ravel(disc < 0))]} m is farther "
+                f"point C={np.asarray(C).reshape(-1, 2)[np.argmax(~np.ravel(ok))]} m is farther "
                 f"than L = {L} m from a slider axis"
             )
-        with np.errstate(invalid="ignore"):
-            out.append(cr + np.sqrt(np.where(disc < 0, np.nan, disc)))
+        out.append(np.where(ok, rho, np.nan))
     return np.stack(out, axis=-1)
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pkm.paper.analytic import gammas
+from pkm.paper.analytic import gammas, working_mode_rho
 from pkm.paper.closed_form import J_op
 from pkm.paper.design import Design
 from pkm.errors import PkmError
@@ -70,11 +70,8 @@ def _kappa_kernel(design: Design, cx: np.ndarray, cy: np.ndarray, inside, k_o, k
     ok = np.ones(cx.shape, bool)
     rhos = []
     for r, lo, hi in ((r1, lo1, hi1), (r2, lo2, hi2)):
-        cr = cx * r[0] + cy * r[1]
-        disc = L * L - cc + cr * cr
-        ok &= disc >= 0
-        np.maximum(disc, 0.0, out=disc)
-        rho = cr + np.sqrt(disc)
+        rho, reach = working_mode_rho(L, cc, cx * r[0] + cy * r[1])
+        ok &= reach
         ok &= (rho >= lo) & (rho <= hi)
         rhos.append(rho)
     p1, p2 = rhos

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pkm.analysis.redundancy import least_norm_rates
 from pkm.errors import PkmError
 
 __all__ = ["ErrorStudy", "RHO_P", "V_R", "error_study"]
@@ -50,12 +51,11 @@ def error_study(J, n_alpha: int = 361, v_r: float = V_R, rho_p=RHO_P) -> ErrorSt
     if J.ndim != 2 or J.shape[0] != 2 or rho_p.size != J.shape[1] or not np.all(np.isfinite(J)):
         raise PkmError(f"J must be a finite 2 x n matrix matching rho_p, got {J.shape}")
     alpha = np.linspace(0.0, 2 * np.pi, n_alpha)
-    Jp = np.linalg.pinv(J)
     abs_err = np.empty(n_alpha)
     ratio = np.empty(n_alpha)
     for i, a in enumerate(alpha):  # the paper's loop, literally
         x_r = v_r * np.array([np.cos(a), np.sin(a)])
-        rho_r = Jp @ x_r
+        rho_r = least_norm_rates(J, x_r)
         rho_e = rho_r + rho_p
         x_e = J @ rho_e
         eps = np.linalg.norm(x_r - x_e)
