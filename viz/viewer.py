@@ -148,6 +148,29 @@ class Viewer:
         self.vis["/Grid"].set_property("visible", False)
         self.vis["/Axes"].set_property("visible", False)
 
+    def frame_robot(self, q=None, direction=(1.0, -1.0, 0.7), margin: float = 4.0) -> None:
+        """Point the camera at the robot, from ``direction`` (world, any length), at
+        ``margin`` times the radius (m) of its body frames at q (default the shown one):
+        for robots of any size (a community five-bar is 0.3 m across, the paper's
+        machine 2 m).
+
+        meshcat 0.3.2: the camera rig ``/Cameras/default`` is translated to the centre
+        (the orbit target); the camera object sits in its rotated frame, whose axes are
+        world (x, z, -y).
+        """
+        model = self.robot.model
+        q = self.q if q is None else self.robot.check_q(q)
+        q = pin.neutral(model) if q is None else q
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        pts = np.array([data.oMf[i].translation for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY])
+        centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        radius = max(float(np.linalg.norm(pts - centre, axis=1).max()), 0.05)
+        d = np.asarray(direction, float)
+        d = d / np.linalg.norm(d) * margin * radius
+        self.vis["/Cameras/default"].set_transform(self._tf.translation_matrix(centre))
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [float(d[0]), float(d[2]), float(-d[1])])
+
     # -- configurations ------------------------------------------------------------------
     def display(self, actuated_values, seed=None) -> np.ndarray:
         """Close the loop for these actuated values (m or rad) and show it.
@@ -186,8 +209,8 @@ class Viewer:
         model = self.robot.model
         data = model.createData()
         pin.framesForwardKinematics(model, data, q)
-        tool = data.oMf[model.getFrameId(self.frame)]
-        ref = pin.SE3.Identity() if self.reference == "world" else data.oMf[model.getFrameId(self.reference)]
+        tool = data.oMf[self.robot.frame_id(self.frame)]
+        ref = pin.SE3.Identity() if self.reference == "world" else data.oMf[self.robot.frame_id(self.reference)]
         # conditioning of J at the tool
         try:
             J = self.robot.jacobian(q, frame=self.frame, reference=self.reference, rows="xy")
@@ -220,8 +243,8 @@ class Viewer:
             res = self.robot.constraint_residual(q)
             closed = float(np.linalg.norm(res)) <= 1e-9
             for i, (fa, fb) in enumerate(self.robot.spec.pairs):
-                pa = data.oMf[model.getFrameId(fa)].translation
-                pb = data.oMf[model.getFrameId(fb)].translation
+                pa = data.oMf[self.robot.frame_id(fa)].translation  # body frame when names are shared
+                pb = data.oMf[self.robot.frame_id(fb)].translation
                 pts = np.stack([pa, pb], -1).astype(np.float32)
                 if not closed:
                     pts[2] += 0.1
@@ -230,7 +253,7 @@ class Viewer:
             self.closed = closed
         for n in self.frames_shown:
             self.vis[f"overlays/frames/{n}"].set_object(g.triad(0.15))
-            self.vis[f"overlays/frames/{n}"].set_transform(data.oMf[model.getFrameId(n)].homogeneous)
+            self.vis[f"overlays/frames/{n}"].set_transform(data.oMf[self.robot.frame_id(n)].homogeneous)
 
     # -- motion -------------------------------------------------------------------------
     def animate(self, actuated_sequence, dt: float = 0.05, sleep: bool = True) -> list[np.ndarray]:
