@@ -407,3 +407,20 @@ def test_shared_robots_load_with_their_sidecar(name):
         i = r.model.joints[j].idx_q
         lo, hi = r.model.lowerPositionLimit[i], r.model.upperPositionLimit[i]
         assert (lo, hi) == (-math.inf, math.inf) or (name, r.model.names[j], hi) == ("robot_delta", "mot1_rod1", pytest.approx(math.pi / 2)) or hi == pytest.approx(math.pi / 2)
+
+
+def test_mjcf_floating_base_ball_joint_and_degrees(tmp_path):
+    """The shape of Pinocchio's closed_chain.xml (a Cassie): a free-flyer root, a ball joint,
+    hinge ranges in degrees, no <actuator> (actuated joints given), springs held."""
+    p = _mjcf(tmp_path, actuators="", **{
+        '<body name="root">': '<body name="root" pos="0 0 1"><freejoint/>',
+        '<joint name="rocker" type="hinge" axis="0 0 1"/>': '<joint name="rocker" type="ball"/>',
+        '<joint name="c1" type="hinge" axis="0 0 1"/>': '<joint name="c1" type="hinge" axis="0 0 1" range="-15 22.5"/>',
+    })
+    r = core.load(p, actuated=["crank"])
+    m = r.model
+    assert m.joints[1].shortname() == "JointModelFreeFlyer" and (m.nq, m.nv) == (7 + 1 + 1 + 4, 6 + 1 + 1 + 3)
+    assert m.joints[m.getJointId("rocker")].shortname() == "JointModelSpherical"
+    assert not m.existJointName("flex") and len(r.constraint_models) == 1
+    i = m.joints[m.getJointId("c1")].idx_q
+    np.testing.assert_allclose([m.lowerPositionLimit[i], m.upperPositionLimit[i]], np.radians([-15, 22.5]))
