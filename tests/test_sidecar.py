@@ -138,3 +138,15 @@ def test_sidecar_discovery(tmp_path):
     assert sidecar_for(u) == tmp_path / "robot.yaml"
     (tmp_path / "robot.closures.yaml").write_text("x: 1")
     assert sidecar_for(u) == tmp_path / "robot.closures.yaml"  # the explicit name first
+
+
+def test_frame_lookup_prefers_the_body():
+    import pinocchio as pin
+
+    from pkm.core.sidecar import find_frame
+
+    m = pin.Model()
+    j = m.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "x")
+    m.addFrame(pin.Frame("x", j, 0, pin.SE3.Identity(), pin.FrameType.JOINT))
+    body = m.addFrame(pin.Frame("x", j, 0, pin.SE3.Identity(), pin.FrameType.BODY))
+    assert find_frame(m, "x") == body and find_frame(m, "nope") is None

@@ -207,12 +207,19 @@ def parse_sidecar(doc, source: str = "<dict>") -> ClosureSpec:
 
 def find_frame(model: pin.Model, name: str) -> int | None:
     """Id of the frame called ``name``; when a body and a joint (or other frames) share the
-    name, the body's frame (MJCF often names a body and its joint alike). None if absent."""
+    name, the body's frame (MJCF often names a body and its joint alike). None if absent.
+
+    Raises:
+        ClosureSpecError: several frames of that name and none, or several, are bodies.
+    """
     same = [i for i, f in enumerate(model.frames) if f.name == name]
     if not same:
         return None
     bodies = [i for i in same if model.frames[i].type == pin.FrameType.BODY]
-    return (bodies or same)[0]
+    pick = bodies or same
+    if len(pick) > 1:
+        raise ClosureSpecError(f"frame name {brief(name)} is ambiguous ({len(pick)} frames of one kind)")
+    return pick[0]
 
 
 def build_constraint_models(model: pin.Model, spec: ClosureSpec) -> tuple:
