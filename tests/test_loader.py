@@ -424,3 +424,23 @@ def test_mjcf_floating_base_ball_joint_and_degrees(tmp_path):
     assert not m.existJointName("flex") and len(r.constraint_models) == 1
     i = m.joints[m.getJointId("c1")].idx_q
     np.testing.assert_allclose([m.lowerPositionLimit[i], m.upperPositionLimit[i]], np.radians([-15, 22.5]))
+
+
+def test_mjcf_spring_stiffness_from_default_classes(tmp_path):
+    p = _mjcf(tmp_path, **{
+        "<worldbody>": '<default><default class="spring"><joint stiffness="10" springref="0.2"/></default>'
+                       '<default class="stiff"><joint stiffness="5"/></default></default><worldbody>',
+        'stiffness="50" springref="0"': 'class="spring"',
+    })
+    r = core.load(p)
+    assert not r.model.existJointName("flex") and r.model.nq == 3
+    # a childclass on a body reaches its joints
+    p2 = _mjcf(tmp_path, name="c.xml", **{
+        "<worldbody>": '<default><default class="stiff"><joint stiffness="5"/></default></default><worldbody>',
+        'stiffness="50" springref="0"': "",
+        '<body name="rtip" pos="0.1 0 0">': '<body name="rtip" pos="0.1 0 0" childclass="stiff">',
+    })
+    assert not core.load(p2).model.existJointName("flex")
+    # no stiffness anywhere: a free joint
+    p3 = _mjcf(tmp_path, name="d.xml", **{'stiffness="50" springref="0"': ""})
+    assert core.load(p3).model.existJointName("flex")

@@ -247,6 +247,43 @@ def _remap_constraints(old: pin.Model, new: pin.Model, cms) -> list:
     return out
 
 
+def _mjcf_joint_attributes(root, attrs) -> dict:
+    """Joint name -> {attr: value or None}, with MJCF defaults resolved: the joint's own
+    attribute, else its ``class`` (or the nearest ``childclass`` of its bodies), else that
+    class's ancestors up to the top-level ``<default>`` ("main")."""
+    classes = {}  # class -> (parent class, {tag: attributes})
+
+    def walk(d, parent):
+        name = d.get("class", "main")
+        classes[name] = (parent, {c.tag: dict(c.attrib) for c in d if c.tag != "default"})
+        stack.extend((c, name) for c in d.findall("default"))
+
+    stack = [(d, None) for d in root.findall("default")]
+    while stack:
+        walk(*stack.pop())
+
+    def lookup(cls, attr):
+        seen = 0
+        while cls in classes and seen <= len(classes):
+            parent, own = classes[cls]
+            if attr in own.get("joint", {}):
+                return own["joint"][attr]
+            cls, seen = parent, seen + 1
+        return None
+
+    out = {}
+    stack = [(wb, "main") for wb in root.findall("worldbody")]
+    while stack:
+        el, active = stack.pop()
+        for c in el:
+            if c.tag == "body":
+                stack.append((c, c.get("childclass", active)))
+            elif c.tag == "joint" and c.get("name"):
+                cls = c.get("class", active)
+                out[c.get("name")] = {a: c.get(a) if c.get(a) is not None else lookup(cls, a) for a in attrs}
+    return out
+
+
 def load_mjcf(path, closures=None, package_dirs=None, *, actuated=None, free=(),
               robot_class=ClosedLoopRobot) -> ClosedLoopRobot:
     """Load an MJCF file: closures from its ``<equality>`` (``<connect>``, ``<weld>``).
@@ -306,10 +343,9 @@ def load_mjcf(path, closures=None, package_dirs=None, *, actuated=None, free=(),
     if isinstance(free, str) or not all(isinstance(a, str) for a in free):
         raise PkmError("free must be a list of joint names")
     springs = {}
-    for j in root.iter("joint"):
-        name, k = j.get("name"), float(j.get("stiffness", "0") or 0)
-        if name and k > 0 and name not in act and name not in free:
-            springs[name] = float(j.get("springref", "0") or 0)
+    for name, attrs in _mjcf_joint_attributes(root, ("stiffness", "springref")).items():
+        if float(attrs["stiffness"] or 0) > 0 and name not in act and name not in free:
+            springs[name] = float(attrs["springref"] or 0)
     for n in free:
         if n not in {j.get("name") for j in root.iter("joint")}:
             raise PkmError(f"free names unknown joint {brief(n)}")
