@@ -444,3 +444,14 @@ def test_mjcf_spring_stiffness_from_default_classes(tmp_path):
     # no stiffness anywhere: a free joint
     p3 = _mjcf(tmp_path, name="d.xml", **{'stiffness="50" springref="0"': ""})
     assert core.load(p3).model.existJointName("flex")
+
+
+def test_public_load_passes_mjcf_options_and_urdf_text(tmp_path):
+    p = _mjcf(tmp_path, actuators="")
+    assert pkm.load(p, actuated=["crank"], free=["flex"]).model.existJointName("flex")
+    with pytest.raises(PkmError, match="MJCF files only"):
+        pkm.load("fivebar", actuated=["q1"])
+    with pytest.raises(PkmError, match="MJCF files only"):
+        pkm.load(_loop_urdf(), closures=LOOP_YAML, free=["b"])
+    r = pkm.load(_loop_urdf(), closures=LOOP_YAML)
+    assert r.source == "<urdf text>" and r.mobility == 1

@@ -1,5 +1,11 @@
-"""The generic closed-loop core: closure sidecars, loading, the robot, constraints,
-forward kinematics and the closed-loop Jacobian. It knows nothing of the paper's machine."""
+"""The generic closed-loop core: closure sidecars (the community format, ``sidecar``),
+joint conversions (``conversions``), checks of XML before Pinocchio (``xmlcheck``),
+loading URDF and MJCF (``loader``), the robot and its constraints, forward kinematics,
+the closed-loop Jacobian, and extension points for the layers above (``hooks``).
+
+It imports nothing of ``pkm.paper``, ``pkm.describe`` or any layer above
+(tests/test_layering.py); bundled assets and designs are resolved in
+:mod:`pkm.describe.bundled`."""
 
 from __future__ import annotations
 

@@ -18,6 +18,7 @@ import json
 import os
 import warnings
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 import pinocchio as pin
@@ -366,7 +367,7 @@ def load_mjcf(path, closures=None, package_dirs=None, *, actuated=None, free=(),
         except ValueError as exc:
             raise ClosureSpecError(f"{source}: custom text pkm_design is not JSON: {exc}") from None
     pairs, types = (side.pairs, side.types) if side is not None else ((), ())
-    spec = ClosureSpec(pairs, types, act, extras=extras, source=source)
+    spec = ClosureSpec(pairs, types, act, extras=MappingProxyType(extras), source=source)
     if pairs:
         cms += list(build_constraint_models(model, spec))
     for name in act:

@@ -53,7 +53,8 @@ def load_design(design: Design) -> PaperRobot:
                                        robot_class=PaperRobot)
 
 
-def load(name_or_urdf_path, closures=None, package_dirs=None, **design) -> ClosedLoopRobot:
+def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, free=(),
+         **design) -> ClosedLoopRobot:
     """Load a robot with its loop closures.
 
     Args:
@@ -66,6 +67,9 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, **design) -> Close
             robot is serial and every movable joint is actuated.
         package_dirs: Folder(s) to resolve mesh paths (a str/PathLike or a list of
             them; default the file's folder). Kinematics never needs the meshes.
+        actuated: MJCF only: actuated joint names when the file has no ``<actuator>``.
+        free: MJCF only: spring joints (with stiffness) to leave free instead of
+            holding them at their ``springref``.
         **design: For a bundled asset, design parameters that regenerate it
             in memory: ``gamma1_deg``, ``theta1_deg`` (deg), ``length`` (m),
             ``rho_limits`` (((lo, hi),) * 3, m).
@@ -86,6 +90,8 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, **design) -> Close
         shown = brief(sorted(unknown), 200)
         raise PkmError(f"unknown design option(s) {shown}; allowed: {', '.join(DESIGN_KEYS)}")
     src = name_or_urdf_path
+    if isinstance(src, str) and src in (*ASSET_NAMES, FIVEBAR_NAME) and (actuated is not None or tuple(free)):
+        raise PkmError("actuated= and free= apply to MJCF files only")
     if isinstance(src, str) and src == FIVEBAR_NAME:
         if design:
             raise PkmError("design parameters apply only to " + ", ".join(ASSET_NAMES))
@@ -117,4 +123,4 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, **design) -> Close
                 f"no URDF file at {brief(str(src), 200)} and no bundled asset of that name "
                 f"(bundled: {', '.join((*ASSET_NAMES, FIVEBAR_NAME))})"
             )
-    return core_loader.load(src, closures, package_dirs, robot_class=_AutoRobot)
+    return core_loader.load(src, closures, package_dirs, actuated=actuated, free=free, robot_class=_AutoRobot)
