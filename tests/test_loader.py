@@ -238,6 +238,18 @@ def test_xml_size_and_nesting_limits(monkeypatch):
         core.load(_loop_urdf())
 
 
+def test_big_files_are_refused_before_reading(tmp_path, monkeypatch):
+    monkeypatch.setattr(xmlcheck, "MAX_XML_BYTES", 1000)
+    u = tmp_path / "big.urdf"
+    u.write_text(_loop_urdf())
+    with pytest.raises(ClosureSpecError, match="big.urdf: URDF larger than 1000 bytes"):
+        core.load(u)
+    m = _mjcf(tmp_path)
+    monkeypatch.setattr(xmlcheck, "MAX_XML_BYTES", m.stat().st_size - 1)
+    with pytest.raises(ClosureSpecError, match="MJCF larger than"):
+        core.load(m)
+
+
 def _chain(n, kind):
     parts = ['<robot name="c"><link name="l0"/>']
     for i in range(n):

@@ -59,6 +59,18 @@ def package_dirs_list(package_dirs) -> list[str]:
     raise PkmError(f"package_dirs must be a folder path or a list of them, got {type(package_dirs).__name__}")
 
 
+def _read_text(path: Path, kind: str) -> str:
+    """The file's text, refused before reading when larger than the XML size limit."""
+    from pkm.core import xmlcheck
+
+    try:
+        if path.stat().st_size > xmlcheck.MAX_XML_BYTES:
+            raise ClosureSpecError(f"{path}: {kind} larger than {xmlcheck.MAX_XML_BYTES} bytes")
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ClosureSpecError(f"{path}: cannot read {kind}: {exc}") from None
+
+
 def _validate_model(model: pin.Model, source: str) -> None:
     """Reject what Pinocchio accepts but no mechanism has: too many joints, NaN
     placements, lower > upper limits, negative or non-finite masses, zero joint axes."""
@@ -195,10 +207,7 @@ def load_urdf(urdf, closures=None, package_dirs=None, *, robot_class=ClosedLoopR
         source = str(path)
         if not path.is_file():
             raise PkmError(f"no URDF file at {brief(source, 200)}")
-        try:
-            xml = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ClosureSpecError(f"{source}: cannot read URDF: {exc}") from None
+        xml = _read_text(path, "URDF")
         if not dirs:
             dirs = [str(path.resolve().parent)]
     spec = _spec_of(closures, path)
@@ -313,10 +322,7 @@ def load_mjcf(path, closures=None, package_dirs=None, *, actuated=None, free=(),
     if not path.is_file():
         raise PkmError(f"no MJCF file at {brief(source, 200)}")
     dirs = package_dirs_list(package_dirs) or [str(path.resolve().parent)]
-    try:
-        xml = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ClosureSpecError(f"{source}: cannot read MJCF: {exc}") from None
+    xml = _read_text(path, "MJCF")
     root = parse_xml(xml, source)
     check_mjcf(root, source)
     try:
