@@ -467,3 +467,23 @@ def test_public_load_passes_mjcf_options_and_urdf_text(tmp_path):
         pkm.load(_loop_urdf(), closures=LOOP_YAML, free=["b"])
     r = pkm.load(_loop_urdf(), closures=LOOP_YAML)
     assert r.source == "<urdf text>" and r.mobility == 1
+
+
+#: rank of the constraint Jacobian at closure, mobility (shared/robots/README.md)
+SHARED_CLOSED = {"5bar_linkage": (3, 3), "robot_delta": (9, 5), "cassie_like": (12, 7), "digit_like_2legs_6D": (36, 12)}
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} is absent (CI keeps a copy of shared/ beside the clone)")
+@pytest.mark.parametrize("name", sorted(SHARED_TABLE))
+def test_shared_robots_close_at_motors_zero_with_the_readme_rank(name):
+    """The loaded model (conversions applied, limits open) closes at motors = 0 with the
+    README's constraint rank: the test's own solver, not robot.forward."""
+    from .closing import closed_configuration
+
+    d = SHARED / name
+    r = pkm.load(d / "robot.urdf", package_dirs=d)
+    q = closed_configuration(r, np.zeros(len(r.actuated)))
+    assert np.linalg.norm(r.constraint_residual(q)) <= 1e-10
+    sv = np.linalg.svd(r.constraint_jacobian(q), compute_uv=False)
+    rank = int(np.sum(sv > 1e-8 * sv[0]))
+    assert (rank, r.model.nv - rank) == SHARED_CLOSED[name]

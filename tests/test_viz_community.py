@@ -12,35 +12,12 @@ import pytest
 import pkm
 
 from .browser import chromium, screenshot
+from .closing import closed_configuration
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "robots"
 FIVEBAR = SHARED / "5bar_linkage"
 needs_shared = pytest.mark.skipif(not FIVEBAR.is_dir(),
                                   reason=f"{FIVEBAR} is absent (CI keeps a copy of shared/ beside the clone)")
-
-
-def closed_configuration(robot, actuated, seed=0):
-    """A configuration closing every loop, by the test's own Levenberg-Marquardt on the passive
-    coordinates (independent of robot.forward), from neutral then random starts."""
-    rng = np.random.default_rng(seed)
-    pv = robot.passive_idx_v
-    for k in range(30):
-        q = np.zeros(robot.model.nq) if k == 0 else rng.uniform(-np.pi, np.pi, robot.model.nq)
-        q[robot.actuated_idx_q] = actuated
-        lam = 1e-3
-        for _ in range(300):
-            r = robot.constraint_residual(q)
-            n = np.linalg.norm(r)
-            if n < 1e-12:
-                return q
-            J = robot.constraint_jacobian(q)[:, pv]
-            trial = q.copy()
-            trial[pv] += np.linalg.solve(J.T @ J + lam * np.eye(pv.size), -J.T @ r)
-            if np.linalg.norm(robot.constraint_residual(trial)) < n:
-                q, lam = trial, lam * 0.3
-            else:
-                lam *= 10
-    raise AssertionError("the test's solver found no closed configuration")
 
 
 @needs_shared
