@@ -14,7 +14,6 @@ import threading
 from typing import Callable
 
 import numpy as np
-import pinocchio as pin
 
 __all__ = ["SeedFn", "default_seed", "register_seed", "seed_functions", "unregister_seed"]
 
@@ -69,6 +68,8 @@ def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
             q = np.array(q, dtype=float)
             q[robot.actuated_idx_q] = actuated
             return q
+    import pinocchio as pin  # here: registering a hook must not load Pinocchio
+
     q = pin.neutral(robot.model)
     q[robot.actuated_idx_q] = actuated
     return q

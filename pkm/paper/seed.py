@@ -11,10 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
-
-from pkm.paper.analytic import forward_c
-from pkm.paper.frames import slider_axes_world
 
 __all__ = ["working_mode_seed"]
 
@@ -42,6 +38,11 @@ def working_mode_seed(robot, actuated: np.ndarray) -> np.ndarray | None:
     m = robot.model
     if d is None or len(actuated) < 2 or not (m.existJointName("joint_A") and m.existJointName("joint_B")):
         return None
+    import pinocchio as pin  # here: importing pkm.paper (e.g. for its Design) stays light
+
+    from pkm.paper.analytic import forward_c
+    from pkm.paper.frames import slider_axes_world
+
     q = pin.neutral(m)
     q[robot.actuated_idx_q] = actuated
     C = forward_c(d, actuated[0], actuated[1])
