@@ -353,6 +353,8 @@ def test_mjcf_actuators_springs_and_shared_names(tmp_path):
     assert f.model.existJointName("flex") and f.model.nq == 4 and f.mobility == 2
     with pytest.raises(PkmError, match="free names unknown joint 'nope'"):
         core.load(_mjcf(tmp_path), free=["nope"])
+    with pytest.raises(PkmError, match="'c1', which is not an unactuated spring"):
+        core.load(_mjcf(tmp_path), free=["c1"])
 
 
 def test_mjcf_spring_held_at_its_reference_keeps_the_closure(tmp_path):

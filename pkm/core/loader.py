@@ -350,12 +350,15 @@ def load_mjcf(path, closures=None, package_dirs=None, *, actuated=None, free=(),
     if isinstance(free, str) or not all(isinstance(a, str) for a in free):
         raise PkmError("free must be a list of joint names")
     springs = {}
-    for name, attrs in _mjcf_joint_attributes(root, ("stiffness", "springref")).items():
+    joints = _mjcf_joint_attributes(root, ("stiffness", "springref"))
+    for name, attrs in joints.items():
         if float(attrs["stiffness"] or 0) > 0 and name not in act and name not in free:
             springs[name] = float(attrs["springref"] or 0)
     for n in free:
-        if n not in {j.get("name") for j in root.iter("joint")}:
+        if n not in joints:
             raise PkmError(f"free names unknown joint {brief(n)}")
+        if not float(joints[n]["stiffness"] or 0) > 0 or n in act:
+            raise PkmError(f"free names {brief(n)}, which is not an unactuated spring joint (stiffness > 0)")
     _check_actuated_names(model, act, (), source)
     if springs:
         q = pin.neutral(model)
