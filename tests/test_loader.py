@@ -357,10 +357,12 @@ def test_mjcf_actuators_springs_and_shared_names(tmp_path):
         core.load(_mjcf(tmp_path), free=["c1"])
 
 
-def test_mjcf_spring_held_at_its_reference_keeps_the_closure(tmp_path):
+@pytest.mark.parametrize("compiler, springref", [("", "17.188733853924695"), ('<compiler angle="radian"/>', "0.3")])
+def test_mjcf_spring_held_at_its_reference_keeps_the_closure(tmp_path, compiler, springref):
     """The closure on the body of a locked spring joint is moved onto its parent: its residual
-    equals the original model's with the spring at springref, at random configurations."""
-    path = _mjcf(tmp_path, springref="0.3")
+    equals the original model's with the spring at springref (0.3 rad, written in degrees by
+    default or in radians), at random configurations."""
+    path = _mjcf(tmp_path, springref=springref, **{"<worldbody>": compiler + "<worldbody>"})
     held = core.load(path)
     full = core.load(path, free=["flex"])
     rng = np.random.default_rng(3)

@@ -305,7 +305,8 @@ def load_mjcf(path, closures=None, package_dirs=None, *, actuated=None, free=(),
         package_dirs: Mesh search folder(s) (default the file's folder).
         actuated: Actuated joint names, when the file has no ``<actuator>``.
         free: Unactuated joints with stiffness (springs) to leave free; the other
-            springs are held (locked) at their reference ``springref`` (default 0).
+            springs are held (locked) at their reference ``springref`` (default 0; in the
+            compiler's angle unit, degrees by default, for hinges).
         robot_class: The robot class to build.
 
     Returns:
@@ -350,10 +351,15 @@ def load_mjcf(path, closures=None, package_dirs=None, *, actuated=None, free=(),
     if isinstance(free, str) or not all(isinstance(a, str) for a in free):
         raise PkmError("free must be a list of joint names")
     springs = {}
-    joints = _mjcf_joint_attributes(root, ("stiffness", "springref"))
+    joints = _mjcf_joint_attributes(root, ("stiffness", "springref", "type"))
+    comp = root.find("compiler")
+    per_unit = 1.0 if comp is not None and comp.get("angle", "degree") == "radian" else np.pi / 180.0
     for name, attrs in joints.items():
         if float(attrs["stiffness"] or 0) > 0 and name not in act and name not in free:
-            springs[name] = float(attrs["springref"] or 0)
+            # MuJoCo's springref: in the compiler's angle unit (degrees by default) for hinges;
+            # Pinocchio's hinge coordinate is MuJoCo's qpos (its ref is folded into the placement)
+            unit = per_unit if (attrs["type"] or "hinge") == "hinge" else 1.0
+            springs[name] = float(attrs["springref"] or 0) * unit
     for n in free:
         if n not in joints:
             raise PkmError(f"free names unknown joint {brief(n)}")
