@@ -28,6 +28,7 @@ from pkm.errors import (
     DesignError,
     JointLimitError,
     PkmError,
+    PkmWarning,
     SingularityError,
     UnreachableError,
 )
@@ -77,6 +78,7 @@ __all__ = [
     "K_matrix",
     "PRESETS",
     "PkmError",
+    "PkmWarning",
     "SingularityError",
     "UnreachableError",
     "__version__",
