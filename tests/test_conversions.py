@@ -38,10 +38,11 @@ def _robot(middle: str) -> str:
     'tip' link on l3 and a closedloop-named link on l2."""
     return "".join([
         '<robot name="conv">', _link("base", 0), _link("l1"), _link("l2", 2.0), _link("l3"), _link("tip", 0.5),
-        _link("closedloop1_A", 0),
+        _link("closedloop1_A", 0), _link("l4", 0.3),
         _joint("j1", "revolute", "base", "l1", "0 0 0.1", "0 0 0", "0 0 1"),
         middle,
-        _joint("j3", "revolute", "l2", "l3", "0.3 0 0", "0 0.2 0", "0 1 0"),
+        _joint("j3", "revolute", "l2", "l3", "0.3 0 0", "0 0.2 0", "0 0.6 0.8"),  # unaligned axis
+        _joint("j4", "continuous", "l3", "l4", "0.1 0 0", axis="1 0 0", limit=False),  # nq = 2
         _joint("tipj", "fixed", "l3", "tip", "0.2 0.05 0"),
         _joint("cl", "fixed", "l2", "closedloop1_A", "0.1 0.1 0"),
         "</robot>",
@@ -74,7 +75,7 @@ def _q(model, **vals):
 def test_spherical_matches_three_revolutes_about_one_point():
     _, conv = _converted("SPHERICAL")
     jm = conv.joints[conv.getJointId("jb")]
-    assert jm.shortname() == "JointModelSpherical" and (conv.nq, conv.nv) == (6, 5)
+    assert jm.shortname() == "JointModelSpherical" and (conv.nq, conv.nv) == (8, 6)
     # independent: the ball written as revolutes z, y, x at jb's placement (massless links between)
     middle = "".join([
         _link("m1", 0), _link("m2", 0),
@@ -88,9 +89,10 @@ def test_spherical_matches_three_revolutes_about_one_point():
         a, b, c, q1, q3 = RNG.uniform(-1.5, 1.5, 5)
         R = pin.utils.rotate("z", a) @ pin.utils.rotate("y", b) @ pin.utils.rotate("x", c)
         quat = pin.Quaternion(R).coeffs()  # x, y, z, w
-        fa = _frames(conv, _q(conv, j1=q1, jb=quat, j3=q3))
-        fb = _frames(ref, _q(ref, j1=q1, bz=a, by=b, bx=c, j3=q3))
-        for name in ("l1", "l2", "l3", "tip", "closedloop1_A"):
+        j4 = [math.cos(q3 + 1), math.sin(q3 + 1)]
+        fa = _frames(conv, _q(conv, j1=q1, jb=quat, j3=q3, j4=j4))
+        fb = _frames(ref, _q(ref, j1=q1, bz=a, by=b, bx=c, j3=q3, j4=j4))
+        for name in ("l1", "l2", "l3", "l4", "tip", "closedloop1_A"):
             np.testing.assert_allclose(fa[name], fb[name], atol=1e-12, err_msg=name)
     # mass and centre of mass are carried over
     qa, qb = _q(conv, jb=quat), _q(ref, bz=a, by=b, bx=c)
@@ -114,9 +116,10 @@ def test_ujoint_matches_two_revolutes(a, b):
     ref = pin.buildModelFromXML(_robot(middle))
     for _ in range(10):
         t1, t2, q1, q3 = RNG.uniform(-1.5, 1.5, 4)
-        fa = _frames(conv, _q(conv, j1=q1, **{f"jb_{a}": t1, "jb": t2}, j3=q3))
-        fb = _frames(ref, _q(ref, j1=q1, ua=t1, ub=t2, j3=q3))
-        for name in ("l1", "l2", "l3", "tip", "closedloop1_A"):
+        j4 = [math.cos(q1 - 1), math.sin(q1 - 1)]
+        fa = _frames(conv, _q(conv, j1=q1, **{f"jb_{a}": t1, "jb": t2}, j3=q3, j4=j4))
+        fb = _frames(ref, _q(ref, j1=q1, ua=t1, ub=t2, j3=q3, j4=j4))
+        for name in ("l1", "l2", "l3", "l4", "tip", "closedloop1_A"):
             np.testing.assert_allclose(fa[name], fb[name], atol=1e-12, err_msg=name)
     assert pin.computeTotalMass(conv) == pytest.approx(pin.computeTotalMass(ref))
     # the converted joints have no position limits
@@ -135,7 +138,7 @@ def test_fixed_matches_a_urdf_fixed_joint():
     for _ in range(10):
         q1, q3 = RNG.uniform(-1.5, 1.5, 2)
         fa, fb = _frames(conv, _q(conv, j1=q1, j3=q3)), _frames(ref, _q(ref, j1=q1, j3=q3))
-        for name in ("l1", "l2", "l3", "tip", "closedloop1_A"):
+        for name in ("l1", "l2", "l3", "l4", "tip", "closedloop1_A"):
             np.testing.assert_allclose(fa[name], fb[name], atol=1e-12, err_msg=name)
         # and the locked joint sits at 0: same frames as the original with jb = 0
         fo = _frames(orig, _q(orig, j1=q1, jb=0.0, j3=q3))
@@ -181,5 +184,5 @@ def test_loader_applies_sidecar_conversions_and_closes_nothing_else(tmp_path):
     )
     r = pkm.core.loader.load(u)
     assert r.model.joints[r.model.getJointId("jb")].shortname() == "JointModelSpherical"
-    assert (r.model.nq, r.model.nv) == (6, 5) and r.actuated == ("j1",)
+    assert (r.model.nq, r.model.nv) == (8, 6) and r.actuated == ("j1",)
     assert {f.name for f in pin.buildModelFromXML(_robot(JB)).frames} <= {f.name for f in r.model.frames}
