@@ -491,3 +491,32 @@ def test_shared_robots_close_at_motors_zero_with_the_readme_rank(name):
     sv = np.linalg.svd(r.constraint_jacobian(q), compute_uv=False)
     rank = int(np.sum(sv > 1e-8 * sv[0]))
     assert (rank, r.model.nv - rank) == SHARED_CLOSED[name]
+
+
+_J = ('<joint name="{n}" type="revolute"><parent link="{p}"/><child link="{c}"/><axis xyz="0 0 1"/>'
+      '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+
+
+@pytest.mark.parametrize("text, match", [
+    ('<robot name="r"></robot>', "at least one <link>"),
+    ('<robot name="r"><link name="a"/><link name="b"/></robot>', "one root link; this one has 2: 'a', 'b'"),
+    ('<robot name="r"><link name="a"/><link name="a"/></robot>', "two <link> elements named 'a'"),
+    ('<robot name="r"><link name="a"/><link name="b"/><link name="c"/>' + _J.format(n="j", p="a", c="b")
+     + _J.format(n="j", p="b", c="c") + "</robot>", "two <joint> elements named 'j'"),
+    ('<robot name="r"><link name="a"/>' + _J.format(n="j", p="a", c="zz") + "</robot>",
+     "joint 'j': child link 'zz' is not a <link>"),
+    ('<robot name="r"><link name="a"/><link name="b"/>' + _J.format(n="j", p="a", c="b")
+     + _J.format(n="k", p="b", c="a") + "</robot>", "loop of links"),
+    ('<robot name="r"><link name="a"/><link name="b"/><link name="c"/>' + _J.format(n="j", p="a", c="b")
+     + _J.format(n="k", p="c", c="b") + "</robot>", "link 'b' has two parent joints"),
+    ("<mujoco/>", "root element must be <robot>, got 'mujoco'"),
+])
+def test_urdf_structure_is_checked_before_pinocchio(text, match):
+    """Refused with a message naming what is wrong (urdfdom would print to stderr or misparse)."""
+    with pytest.raises(ClosureSpecError, match=match):
+        core.load(text)
+
+
+def test_a_robot_without_joints_loads():
+    r = core.load('<robot name="r"><link name="a"/></robot>')
+    assert r.model.nq == 0 and r.actuated == ()

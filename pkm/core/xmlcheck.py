@@ -142,18 +142,29 @@ class UrdfFacts:
     link_frames: frozenset
 
 
+def _unique(names, kind: str, source: str) -> None:
+    seen = set()
+    for n in names:
+        if not n:
+            raise ClosureSpecError(f"{source}: a <{kind}> without a name")
+        if n in seen:
+            raise ClosureSpecError(f"{source}: two <{kind}> elements named {brief(n, 60)}")
+        seen.add(n)
+
+
 def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
     """Check a parsed URDF before Pinocchio reads it.
 
     Raises:
         ClosureSpecError: root is not ``<robot>``; a numeric attribute is not finite
             numbers of the right count (names element and attribute); a ``<mimic>``
-            joint; more than :data:`MAX_JOINTS` joints or :data:`MAX_MOVABLE` movable
-            ones; a chain deeper than
+            joint; no link, unnamed or duplicate links/joints, a joint naming a missing
+            link, not exactly one root link, a loop of links; more than
+            :data:`MAX_JOINTS` joints or :data:`MAX_MOVABLE` movable ones; a chain deeper than
             :data:`MAX_TREE_DEPTH` links; a link with two parents.
     """
     if root.tag != "robot":
-        raise ClosureSpecError(f"{source}: a URDF's root element must be <robot>, got <{brief(root.tag, 40)}>")
+        raise ClosureSpecError(f"{source}: a URDF's root element must be <robot>, got {brief(root.tag, 40)}")
     joints = root.findall("joint")
     if len(joints) > MAX_JOINTS:
         raise ClosureSpecError(f"{source}: {len(joints)} joints; at most {MAX_JOINTS} are supported")
@@ -167,9 +178,20 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
                 v = el.get(attr)
                 if v is not None:
                     _numbers(v, f"{source}: <{el.tag} {attr}> of {owner}", counts)
+    link_names = [el.get("name") for el in root.findall("link")]
+    if not link_names:
+        raise ClosureSpecError(f"{source}: a URDF needs at least one <link>")
+    _unique(link_names, "link", source)
+    _unique([j.get("name") for j in joints], "joint", source)
+    known = set(link_names)
     fixed, unlimited, parent_of = set(), set(), {}
     for j in joints:
         name = j.get("name", "")
+        for end in ("parent", "child"):
+            e = j.find(end)
+            if e is None or e.get("link") not in known:
+                got = "none" if e is None else brief(e.get("link"), 60)
+                raise ClosureSpecError(f"{source}: joint {brief(name, 60)}: {end} link {got} is not a <link> of the file")
         mimic = j.find("mimic")
         if mimic is not None:
             raise ClosureSpecError(
@@ -189,13 +211,19 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
             parent_of[child] = p.get("link")
     depth: dict = {}
     for start in parent_of:
-        chain, node = [], start
+        chain, node, seen = [], start, set()
         while node in parent_of and node not in depth:
+            if node in seen:
+                raise ClosureSpecError(
+                    f"{source}: the joints make a loop of links through {brief(node, 60)}; a URDF is a tree "
+                    "(write loop closures in the closure sidecar)"
+                )
+            seen.add(node)
             chain.append(node)
             if len(chain) > MAX_TREE_DEPTH:
                 raise ClosureSpecError(
-                    f"{source}: a chain of more than {MAX_TREE_DEPTH} links (or a loop of links) "
-                    f"through {brief(start, 60)}; at most {MAX_TREE_DEPTH} are supported"
+                    f"{source}: a chain of more than {MAX_TREE_DEPTH} links through {brief(start, 60)}; "
+                    f"at most {MAX_TREE_DEPTH} are supported"
                 )
             node = parent_of[node]
         d = depth.get(node, 0)
@@ -206,8 +234,11 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
                 raise ClosureSpecError(
                     f"{source}: a chain of more than {MAX_TREE_DEPTH} links; at most {MAX_TREE_DEPTH} are supported"
                 )
-    links = frozenset(el.get("name", "") for el in root.findall("link"))
-    return UrdfFacts(frozenset(fixed), frozenset(unlimited), links)
+    roots = sorted(known - set(parent_of))
+    if len(roots) != 1:
+        shown = ", ".join(brief(r, 40) for r in roots[:4])
+        raise ClosureSpecError(f"{source}: a URDF tree has one root link; this one has {len(roots)}: {shown}")
+    return UrdfFacts(frozenset(fixed), frozenset(unlimited), frozenset(known))
 
 
 def check_mjcf(root: ET.Element, source: str) -> None:
@@ -220,7 +251,7 @@ def check_mjcf(root: ET.Element, source: str) -> None:
             joints; a ``<equality><joint>`` coupling (not supported).
     """
     if root.tag != "mujoco":
-        raise ClosureSpecError(f"{source}: an MJCF's root element must be <mujoco>, got <{brief(root.tag, 40)}>")
+        raise ClosureSpecError(f"{source}: an MJCF's root element must be <mujoco>, got {brief(root.tag, 40)}")
     n = 0
     for el in root.iter():
         if el.tag in ("joint", "freejoint"):
