@@ -13,6 +13,7 @@ __all__ = [
     "DesignError",
     "JointLimitError",
     "PkmError",
+    "PkmWarning",
     "SingularityError",
     "UnreachableError",
 ]
@@ -66,3 +67,8 @@ class ClosureSpecError(PkmError):
 
 class DesignError(PkmError):
     """Design parameters are invalid (e.g. gamma1 outside (0, 90) deg, L <= 0)."""
+
+
+class PkmWarning(UserWarning):
+    """A warning about an input that loads but is probably not what was meant
+    (a URDF with closure frames and no sidecar, a conversion naming an unknown joint)."""

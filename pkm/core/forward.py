@@ -1,9 +1,26 @@
-"""Closed-loop forward kinematics: Newton iterations on the closure residual.
+"""Closed-loop forward kinematics: damped least squares on the stacked closure residual.
 
-Generic for any loaded robot: the actuated coordinates are held, the passive
-ones are corrected by least-squares (rank-revealing) steps
-``dq_p = -J_c,p^+ r`` on the stacked closure residual r with the Pinocchio
-constraint Jacobian J_c, until ``|r| <= tol``.
+Generic for any loaded robot. The actuated coordinates (and a floating base's pose)
+are held; the passive ones are moved by Levenberg-Marquardt steps on the full
+stacked residual r (every row of every closure, :mod:`pkm.core.constraints`) with
+its exact Jacobian J:
+
+    dq_p = -V diag(s / (s^2 + lambda)) U^T r,    J_p = U diag(s) V^T,
+
+so every step lies in the row space of J_p (minimum norm: idle motions stay where
+the seed put them). lambda = 0 (Gauss-Newton, singular values below
+``RANK_RTOL * s_max`` cut) while the residual norm decreases; on a rejected step
+lambda grows (Nielsen's rule) and the step shrinks towards steepest descent, so the
+iteration converges from far away (metres, rotations near pi). Each step is also
+capped to ``_MAX_STEP`` (rad or m) per coordinate. When an attempt stalls (lambda
+exhausted, or ``max_iter`` iterations) it restarts from the seed perturbed at random
+(fixed random seeds: results are reproducible), at most :data:`RESTARTS` times.
+The seed picks the assembly mode: the first attempt starts there.
+
+A result is returned only when the full residual norm is <= :data:`ACCEPT_TOL` and
+every passive joint with finite limits is inside them (a revolute one is moved by
+2 pi k into its range when that puts it inside); joints without limits (infinite,
+or URDF's [0, 0]) are left as solved.
 """
 
 from __future__ import annotations
@@ -13,15 +30,24 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from pkm.core.constraints import RANK_RTOL
 from pkm.paper.analytic import forward_c
-from pkm.errors import UnreachableError
+from pkm.errors import PkmError, UnreachableError
 from pkm.paper.frames import slider_axes_world
+from pkm.util.text import brief
 
-__all__ = ["ACCEPT_TOL", "default_seed", "solve_closure"]
+__all__ = ["ACCEPT_TOL", "MAX_ITER", "RESTARTS", "default_seed", "solve_closure"]
 
 #: Largest closure residual (m) ever returned by :func:`solve_closure`.
 ACCEPT_TOL = 1e-10
-_MAX_STEP = 0.5  # rad or m per Newton step on the passive joints
+#: Largest ``max_iter`` accepted.
+MAX_ITER = 10000
+#: Restarts from perturbed seeds after a stalled attempt.
+RESTARTS = 6
+_MAX_STEP = 0.5  # rad or m per step and passive coordinate
+_RESTART_SPREAD = (0.3, 1.0, 2.0, 3.0, 3.0, 3.0)  # rad or m, std of the restart perturbations
+_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+_TWO_PI = 2.0 * math.pi
 
 
 def _paper_joint_ids(robot):
@@ -61,29 +87,154 @@ def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
     return q
 
 
-def _wrap_and_check_passive(robot, q: np.ndarray) -> np.ndarray:
+
+def passive_limits(robot) -> tuple:
+    """(idx_q, lower, upper, revolute, name) of each passive 1-dof joint with finite
+    limits (infinite limits and URDF's lower = upper = 0 mean none)."""
+    cached = robot.__dict__.get("_passive_limits")
+    if cached is not None:
+        return cached
     m = robot.model
-    act = set(robot.actuated_idx_q.tolist())
+    held = set(robot.actuated_idx_q.tolist()) | set(robot.base_idx_q.tolist())
+    out = []
     for j in range(1, m.njoints):
         jm = m.joints[j]
-        if jm.nq != 1 or jm.idx_q in act:
+        if jm.nq != 1 or jm.idx_q in held:
             continue
-        i = jm.idx_q
-        lo, hi = m.lowerPositionLimit[i], m.upperPositionLimit[i]
-        if "R" in jm.shortname() and hi - lo >= 2 * math.pi - 1e-9:
-            q[i] = lo + math.fmod(q[i] - lo, 2 * math.pi)
-            if q[i] < lo:
-                q[i] += 2 * math.pi
-            q[i] = min(q[i], hi)
-        elif q[i] < lo - 1e-9 or q[i] > hi + 1e-9:
-            raise UnreachableError(
-                f"the loop closes only with passive joint '{m.names[j]}' at {q[i]:.6g}, "
-                f"outside its limits [{lo:.6g}, {hi:.6g}]"
-            )
-    return q
+        lo, hi = float(m.lowerPositionLimit[jm.idx_q]), float(m.upperPositionLimit[jm.idx_q])
+        if lo == hi or not (math.isfinite(lo) and math.isfinite(hi)):
+            continue
+        out.append((jm.idx_q, lo, hi, jm.shortname() in _REVOLUTE, m.names[j]))
+    robot.__dict__["_passive_limits"] = out = tuple(out)
+    return out
 
 
-def solve_closure(robot, actuated_values, seed=None, *, tol: float = 1e-12, max_iter: int = 50) -> np.ndarray:
+def _fit_limits(limits, q: np.ndarray):
+    """Bring q into the passive limits in place (revolutes by 2 pi k); the first
+    violation (name, value, lo, hi) that cannot be fixed, else None."""
+    for i, lo, hi, revolute, name in limits:
+        v = q[i]
+        if lo - 1e-9 <= v <= hi + 1e-9:
+            continue
+        if revolute:
+            w = lo + math.fmod(v - lo, _TWO_PI)
+            if w < lo:
+                w += _TWO_PI
+            if w <= hi + 1e-9:
+                q[i] = min(w, hi)
+                continue
+            if w - _TWO_PI >= lo - 1e-9:
+                q[i] = max(w - _TWO_PI, lo)
+                continue
+        return name, float(v), lo, hi
+    return None
+
+
+def _options(tol, max_iter) -> float:
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or not 1 <= max_iter <= MAX_ITER:
+        raise PkmError(f"max_iter must be an integer in [1, {MAX_ITER}], got {brief(max_iter)}")
+    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)) or not (
+            math.isfinite(tol) and tol > 0):
+        raise PkmError(f"tol must be a positive number (m), got {brief(tol)}")
+    return min(float(tol), ACCEPT_TOL)
+
+
+def base_configuration(robot, base_pose) -> np.ndarray | None:
+    """The 7 coordinates [x, y, z, qx, qy, qz, qw] of a floating base's pose (identity
+    when ``base_pose`` is None), or None for a fixed-base robot.
+
+    Raises:
+        PkmError: ``base_pose`` given for a fixed-base robot; not an SE3 or 7 finite
+            numbers with a unit quaternion (|q| within 1e-6 of 1; normalized).
+    """
+    if not robot.floating:
+        if base_pose is not None:
+            raise PkmError(f"base_pose applies only to robots with a free-flyer root; '{robot.name}' has a fixed base")
+        return None
+    if base_pose is None:
+        return np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    if isinstance(base_pose, pin.SE3):
+        v = np.array(pin.SE3ToXYZQUAT(base_pose), dtype=float)
+    else:
+        v = robot._floats(base_pose, "base_pose").reshape(-1)
+        if v.size != 7:
+            raise PkmError(f"base_pose must be a pin.SE3 or 7 numbers [x, y, z, qx, qy, qz, qw], got {v.size}")
+    if not np.isfinite(v).all():
+        raise PkmError(f"base_pose has non-finite entries: {brief(v)}")
+    n = float(np.linalg.norm(v[3:]))
+    if abs(n - 1.0) > 1e-6:
+        raise PkmError(f"base_pose quaternion must have norm 1, got {n:.6g}")
+    v[3:] /= n
+    return v
+
+
+def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray, float]:
+    """The damped least-squares step on the passive coordinates and s_max^2."""
+    passive = robot.passive_idx_v
+    if lam == 0.0 and robot._square2 and (robot._zero_sel is None or not J[robot._zero_sel].any()):
+        # two passive joints and two rows that are not zero here: 2 x 2 closed form
+        p0, p1 = robot._passive_list
+        (a, b), (c, d) = J[robot._row_sel][:, passive].tolist()
+        det = a * d - b * c
+        f2 = a * a + b * b + c * c + d * d
+        if abs(det) > 1e-10 * f2:
+            r0, r1 = r[robot._row_sel].tolist()
+            return np.array([(b * r1 - d * r0) / det, (c * r0 - a * r1) / det]), f2
+    Jp = J[:, passive]
+    U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
+    if not s.size or s[0] == 0.0:
+        return np.zeros(passive.size), 0.0
+    smax2 = float(s[0] * s[0])
+    if lam == 0.0:
+        inv = np.where(s > RANK_RTOL * s[0], 1.0 / np.where(s > 0, s, 1.0), 0.0)
+    else:
+        inv = s / (s * s + lam)
+    return -(Vt.T @ (inv * (U.T @ r))), smax2
+
+
+def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.ndarray, float]:
+    """One Levenberg-Marquardt run from q; (best q, its squared residual norm)."""
+    model, stack = robot.model, robot.constraints
+    data, cds = b.data, b.constraint_datas
+    passive = robot.passive_idx_v
+    euclid = robot.euclidean
+    r, J, r2, J2 = b.r, b.J, b.r2, b.J2
+    stack.residual_jacobian(model, data, cds, q, r, J)
+    f2 = float(r @ r)
+    lam, nu = 0.0, 2.0
+    dv = None if euclid else np.zeros(model.nv)
+    for _ in range(max_iter):
+        if f2 <= tol2:
+            break
+        step, smax2 = _step(robot, J, r, lam)
+        if smax2 == 0.0:
+            break
+        big = float(np.abs(step).max())
+        if big > _MAX_STEP:
+            step *= _MAX_STEP / big
+        if euclid:
+            qn = q.copy()
+            qn[passive] += step  # nq = nv, q_dot = v: integrate is a sum
+        else:
+            dv[passive] = step
+            qn = pin.integrate(model, q, dv)
+        stack.residual_jacobian(model, data, cds, qn, r2, J2)
+        fn = float(r2 @ r2)
+        if fn < f2:
+            q, f2 = qn, fn
+            r, J, r2, J2 = r2, J2, r, J
+            lam = lam / 3.0 if lam > 1e-14 * smax2 else 0.0
+            nu = 2.0
+        else:
+            lam = max(lam * nu, 1e-6 * smax2)
+            nu *= 2.0
+            if lam > 1e12 * smax2:
+                break  # stalled: a local minimum of |r|^2
+    return q, f2
+
+
+def solve_closure(robot, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100,
+                  _analyze: bool = True) -> np.ndarray:
     """Full configuration q closing every loop for the given actuated values.
 
     Args:
@@ -91,9 +242,12 @@ def solve_closure(robot, actuated_values, seed=None, *, tol: float = 1e-12, max_
         actuated_values: Actuated values (m or rad) in ``robot.actuated`` order.
         seed: Full configuration picking the assembly mode; default
             ``robot.default_seed``.
+        base_pose: A floating base's pose (``pin.SE3`` or [x, y, z, qx, qy, qz, qw]);
+            identity by default; an error for a fixed-base robot.
         tol: Target residual norm (m); results are always within
             :data:`ACCEPT_TOL`.
-        max_iter: Newton iterations.
+        max_iter: Iterations per attempt (int in [1, MAX_ITER]); at most
+            ``RESTARTS`` more attempts follow a stalled one.
 
     Returns:
         New array q (nq,). The inputs are not modified.
@@ -102,62 +256,60 @@ def solve_closure(robot, actuated_values, seed=None, *, tol: float = 1e-12, max_
         JointLimitError: an actuated value outside its limits.
         UnreachableError: the loop does not close (residual stays above
             ACCEPT_TOL), or only with a passive joint beyond its limits.
-        PkmError: wrong length, non-finite values, malformed seed.
+        PkmError: wrong length, non-finite or complex values, malformed seed,
+            base_pose or options.
     """
+    tol2 = _options(tol, max_iter) ** 2
     a = robot.check_actuated(actuated_values)
+    base = base_configuration(robot, base_pose)
     q = default_seed(robot, a) if seed is None else robot.check_q(seed)
     q[robot.actuated_idx_q] = a
-    if not robot.constraint_models:
+    if base is not None:
+        q[robot.base_idx_q] = base
+    if not robot.constraint_models or robot.model.nv == 0:
         return q
-    model, b = robot.model, robot.buffers()
-    data, cms, cds = b.data, robot.constraint_models, b.constraint_datas
-    rows, passive = robot._row_sel, robot.passive_idx_v
-    square2 = len(passive) == 2 and robot.constraint_rows.size == 2
-    euclid = robot.euclidean
-    dv = np.zeros(model.nv)
+    b = robot.buffers()
+    limits = passive_limits(robot)
+    seed_q = q
     best = math.inf
-    stall = 0
-    norm = math.inf
-    for it in range(max_iter + 1):
-        pin.computeJointJacobians(model, data, q)
-        Js, rs = [], []
-        for cm, cd in zip(cms, cds):
-            cm.calc(model, data, cd)
-            Js.append(pin.getConstraintJacobian(model, data, cm, cd))
-            rs.append(cd.constraint_position_error)
-        J = (Js[0] if len(Js) == 1 else np.vstack(Js))[rows]
-        r = (rs[0] if len(rs) == 1 else np.concatenate(rs))[rows]
-        norm = math.sqrt(float(r @ r))
-        if norm <= tol or it == max_iter:
-            break
-        if norm < best * 0.5:
-            best, stall = norm, 0
-        else:
-            stall += 1
-            if stall >= 8:
-                break
-        Jp = J[:, passive]
-        step = None
-        if square2:
-            j11, j12, j21, j22 = Jp.ravel().tolist()
-            det = j11 * j22 - j12 * j21
-            if abs(det) > 1e-10 * (j11 * j11 + j12 * j12 + j21 * j21 + j22 * j22):
-                r0, r1 = r.tolist()
-                step = np.array([(j12 * r1 - j22 * r0) / det, (j21 * r0 - j11 * r1) / det])
-        if step is None:  # rank-revealing least squares (non-square or near-singular)
-            step = -np.linalg.lstsq(Jp, r, rcond=None)[0]
-        big = float(np.abs(step).max()) if step.size else 0.0
-        if big > _MAX_STEP:
-            step *= _MAX_STEP / big
-        if euclid:
-            q[passive] += step  # nq = nv, q_dot = v: integrate is a sum
-        else:
-            dv[:] = 0.0
-            dv[passive] = step
-            q = pin.integrate(model, q, dv)
-    if not norm <= ACCEPT_TOL:
+    violation = None
+    for attempt in range(RESTARTS + 1):
+        if attempt:
+            rng = np.random.default_rng(attempt)
+            v = np.zeros(robot.model.nv)
+            v[robot.passive_idx_v] = rng.normal(0.0, _RESTART_SPREAD[attempt - 1], robot.passive_idx_v.size)
+            q = pin.integrate(robot.model, seed_q, v)
+            if violation is not None:  # draw the limited passive joints inside their limits
+                for i, lo, hi, _, _ in limits:
+                    q[i] = rng.uniform(lo, hi)
+        qs, f2 = _attempt(robot, q, tol2, max_iter, b)
+        best = min(best, f2)
+        if f2 <= ACCEPT_TOL * ACCEPT_TOL:
+            qs = qs.copy() if qs is seed_q else qs
+            bad = _fit_limits(limits, qs) if limits else None
+            if bad is None:
+                if _analyze and not robot.mobility_info.closed:
+                    _first_closure(robot, qs)
+                return qs
+            violation = bad
+    if violation is not None:
+        name, v, lo, hi = violation
         raise UnreachableError(
-            f"the loop cannot close for {', '.join(f'{n}={v:.6g}' for n, v in zip(robot.actuated, a))}: "
-            f"closure residual stays at {norm:.3g} m"
+            f"the loop closes only with passive joint '{name}' at {v:.6g}, outside its limits [{lo:.6g}, {hi:.6g}]"
         )
-    return _wrap_and_check_passive(robot, q)
+    raise UnreachableError(
+        f"the loop cannot close for {brief(', '.join(f'{n}={v:.6g}' for n, v in zip(robot.actuated, a)), 300)}: "
+        f"closure residual stays at {math.sqrt(best):.3g} (m, rad)"
+    )
+
+
+def _first_closure(robot, q: np.ndarray) -> None:
+    """The mobility of a robot that did not close at load, measured at its first closure."""
+    from pkm.core.mobility import analyze, check_actuation
+
+    with robot._lock:
+        if robot.mobility_info.closed:
+            return
+        info = analyze(robot, q)
+        check_actuation(robot, info)
+        robot.mobility_info = info

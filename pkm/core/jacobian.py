@@ -1,9 +1,14 @@
 """Generic closed-loop Jacobian from Pinocchio frame and constraint Jacobians.
 
-With the constraint Jacobian J_c split into passive and actuated columns,
-closure at velocity level gives ``qdot_p = -J_c,p^+ J_c,a qdot_a`` and the
-full joint velocity ``qdot = S qdot_a``. The velocity of ``frame`` relative to
-``reference`` expressed in ``reference`` is
+With the constraint Jacobian J_c (every row, :mod:`pkm.core.constraints`) split into
+passive and actuated columns, closure at velocity level gives the minimum-norm
+
+    qdot_p = -J_c,p^+ J_c,a qdot_a,
+
+the pseudo-inverse cutting singular values <= ``RANK_RTOL * sigma_max`` (relative,
+:data:`pkm.core.constraints.RANK_RTOL` = 1e-8), and the full joint velocity
+``qdot = S qdot_a`` (a floating base held still). The velocity of ``frame``
+relative to ``reference`` expressed in ``reference`` is
 
     v_rel = R_ref^T (J_v,frame - J_v,ref + [p_frame - p_ref]x J_w,ref) qdot
     w_rel = R_ref^T (J_w,frame - J_w,ref) qdot
@@ -11,6 +16,11 @@ full joint velocity ``qdot = S qdot_a``. The velocity of ``frame`` relative to
 from LOCAL_WORLD_ALIGNED frame Jacobians, so the result is ``J_rel S``. For the
 paper's machine (frame ``tool``, reference ``table``, rows ``xy``) this is the
 paper's J_op (eq. 13), derived without the closed form.
+
+Passive motions left with the actuators locked (the cut null space of J_c,p) are
+idle when they do not move the requested rows of ``frame``: they are left out (the
+minimum-norm solution). Where they do move it, the frame's velocity is not
+determined by the actuators: :class:`pkm.errors.SingularityError` ``"parallel"``.
 """
 
 from __future__ import annotations
@@ -20,33 +30,38 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from pkm.core.constraints import RANK_RTOL
 from pkm.errors import PkmError, SingularityError, UnreachableError
-from pkm.core.robot import RANK_RTOL
+from pkm.util.text import brief
 
-__all__ = ["CLOSURE_TOL", "ROWS", "closed_loop_jacobian", "closed_loop_jacobians", "passive_map"]
+__all__ = ["CLOSURE_TOL", "FRAME_TOL", "ROWS", "closed_loop_jacobian", "closed_loop_jacobians", "passive_map"]
 
 #: Rows of the relative twist (linear x, y, z, angular x, y, z) by name.
 ROWS = {"xy": (0, 1), "xyz": (0, 1, 2), "full": (0, 1, 2, 3, 4, 5)}
 #: Largest closure residual (m) a configuration may have for a Jacobian to be taken.
 CLOSURE_TOL = 1e-8
+#: A locked-actuator motion moves the frame when its velocity exceeds this
+#: (relative to max(1, largest frame Jacobian entry); m/s or rad/s per unit rate).
+FRAME_TOL = 1e-7
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Joints that only translate (a reference frame behind only these has a constant rotation).
 _TRANSLATIONAL = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned", "JointModelTranslation"}
 
 
-def _singular(kind_ratio: float):
+def _singular(ratio: float, k: int | None = None):
+    where = f"configuration {k}: " if k is not None else ""
     raise SingularityError(
         "parallel",
-        "the passive joints can move with the actuators locked "
-        f"(sigma_min/sigma_max of the passive constraint Jacobian = {kind_ratio:.3g}); "
+        f"{where}the passive joints can move the frame with the actuators locked "
+        f"(sigma_min/sigma_max of the passive constraint Jacobian = {ratio:.3g}); "
         "the Jacobian does not exist here",
-        distance=float(kind_ratio),
+        distance=float(ratio),
     )
 
 
-def _passive_map_2x2(Jsel: np.ndarray, p0: int, p1: int, act) -> np.ndarray:
+def _passive_map_2x2(Jsel: np.ndarray, p0: int, p1: int, act):
     """-Jp^-1 Ja for a 2 x 2 passive block, in closed form on Python floats (no numpy
-    call per entry), with the singular-value ratio test."""
+    call per entry); None when sigma_min/sigma_max <= RANK_RTOL (the general path decides)."""
     r0, r1 = Jsel.tolist()
     a, b, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
     det = a * d - b * c
@@ -55,7 +70,7 @@ def _passive_map_2x2(Jsel: np.ndarray, p0: int, p1: int, act) -> np.ndarray:
     smax2 = 0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0)))
     ratio = abs(det) / smax2 if smax2 > 0 else 0.0  # sigma_min / sigma_max
     if ratio <= RANK_RTOL:
-        _singular(ratio)
+        return None
     k = -1.0 / det
     return np.array([
         [k * (d * r0[j] - b * r1[j]) for j in act],
@@ -63,28 +78,33 @@ def _passive_map_2x2(Jsel: np.ndarray, p0: int, p1: int, act) -> np.ndarray:
     ])
 
 
-def passive_map(robot, Jc: np.ndarray) -> np.ndarray:
-    """``dq_p/dq_a = -J_c,p^+ J_c,a`` from a constraint Jacobian (structural zero rows dropped).
+def _passive_map_svd(robot, Jc: np.ndarray):
+    """(Sp, N, ratio): the minimum-norm map -Jp^+ Ja with the relative cut, an
+    orthonormal basis N of the cut null space of Jp (columns), sigma ratio of the
+    smallest kept or first cut singular value."""
+    pas = robot.passive_idx_v
+    Jp = Jc[:, pas]
+    Ja = Jc[:, robot.actuated_idx_v]
+    U, s, Vt = np.linalg.svd(Jp, full_matrices=True)
+    if not s.size or s[0] == 0.0:
+        return np.zeros((pas.size, Ja.shape[1])), Vt.T, 0.0
+    k = int(np.sum(s > RANK_RTOL * s[0]))
+    Sp = -(Vt[:k].T @ ((U[:, :k].T @ Ja) / s[:k, None]))
+    ratio = float(s[k] / s[0]) if k < s.size else (0.0 if k < pas.size else float(s[-1] / s[0]))
+    return Sp, Vt[k:].T, ratio
 
-    Raises:
-        SingularityError: ``parallel`` when J_c,p has lost rank (the passive
-            joints can move with the actuators locked), i.e. its smallest
-            singular value is below ``RANK_RTOL`` times its largest.
+
+def passive_map(robot, Jc: np.ndarray) -> np.ndarray:
+    """``dq_p/dq_a = -J_c,p^+ J_c,a`` (minimum norm, singular values <= RANK_RTOL *
+    sigma_max cut) from a constraint Jacobian at a closed configuration.
+
+    Locked-actuator (idle) motions are left out; whether they move a frame is
+    decided by :func:`closed_loop_jacobian`.
     """
-    Jsel = Jc[robot._row_sel]
     pas = robot.passive_idx_v
     if pas.size == 0:
         return np.zeros((0, robot.actuated_idx_v.size))
-    if pas.size == 2 and Jsel.shape[0] == 2:
-        return _passive_map_2x2(Jsel, robot._passive_list[0], robot._passive_list[1], robot._actuated_list)
-    Jp = Jsel[:, pas]
-    Ja = Jsel[:, robot.actuated_idx_v]
-    U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
-    ratio = s[-1] / s[0] if s[0] > 0 else 0.0
-    if Jp.shape[0] < Jp.shape[1] or ratio <= RANK_RTOL:
-        _singular(ratio)
-    # pseudo-inverse through the SVD already computed
-    return -(Vt.T @ ((U.T @ Ja) / s[:, None]))
+    return _passive_map_svd(robot, np.asarray(Jc, dtype=float))[0]
 
 
 class _Plan:
@@ -92,15 +112,20 @@ class _Plan:
     whether the reference frame only translates (its support chain is prismatic
     or empty), in which case its rotation is constant and its angular Jacobian zero."""
 
-    __slots__ = ("fid", "rid", "sel", "translational", "Rt_sel", "S")
+    __slots__ = ("fid", "rid", "sel", "translational", "Rt_sel", "S", "one")
 
     def __init__(self, robot, frame, reference, rows):
-        if rows not in ROWS:
-            raise PkmError(f"rows must be one of {', '.join(ROWS)}, got {rows!r}")
+        if not isinstance(rows, str) or rows not in ROWS:
+            raise PkmError(f"rows must be one of {', '.join(ROWS)}, got {brief(rows)}")
+        if not isinstance(reference, str):
+            raise PkmError(f"reference must be a frame name or 'world', got {brief(reference)}")
         model = robot.model
         self.fid = robot.frame_id(frame)
         self.rid = None if reference == "world" else robot.frame_id(reference)
+        if model.nv == 0:  # Pinocchio crashes in computeJointJacobians of a model without joints
+            raise PkmError(f"'{robot.name}' has no joints: it has no Jacobian")
         self.sel = list(ROWS[rows])
+        self.one = model.nv == 1  # Pinocchio returns 1-D Jacobians then
         self.translational = False
         self.Rt_sel = None
         if self.rid is not None:
@@ -117,35 +142,84 @@ class _Plan:
 
 
 def _plan(robot, b, frame, reference, rows) -> _Plan:
-    key = (frame, reference, rows)
-    plan = b.plans.get(key)
+    try:
+        plan = b.plans.get((frame, reference, rows))
+    except TypeError:  # unhashable (a list as frame): _Plan says what is wrong
+        plan = None
     if plan is None:
-        plan = b.plans[key] = _Plan(robot, frame, reference, rows)
+        plan = _Plan(robot, frame, reference, rows)
+        b.plans[(frame, reference, rows)] = plan
     return plan
 
 
-def _core(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
+def _frame_jacobian(model, data, fid: int, one: bool) -> np.ndarray:
+    J = pin.getFrameJacobian(model, data, fid, _LWA)
+    return J.reshape(6, 1) if one else J
+
+
+def _relative(robot, b, plan: _Plan) -> np.ndarray:
+    """The relative frame Jacobian J_rel (selected rows x nv) at the placed configuration."""
+    model, data = robot.model, b.data
+    Jf = _frame_jacobian(model, data, plan.fid, plan.one)
+    if plan.rid is None:
+        return Jf[plan.sel]
+    Jr = _frame_jacobian(model, data, plan.rid, plan.one)
+    if plan.translational:
+        return plan.Rt_sel @ (Jf[:3] - Jr[:3])
+    Mf = pin.updateFramePlacement(model, data, plan.fid)
+    Mr = pin.updateFramePlacement(model, data, plan.rid)
+    Rt = Mr.rotation.T
+    lin = Jf[:3] - Jr[:3] + pin.skew(Mf.translation - Mr.translation) @ Jr[3:]
+    return np.vstack([Rt @ lin, Rt @ (Jf[3:] - Jr[3:])])[plan.sel]
+
+
+def _check_closed(r: np.ndarray, k: int | None = None) -> None:
+    if not float(r @ r) <= CLOSURE_TOL * CLOSURE_TOL:
+        where = f"configuration {k} " if k is not None else "configuration "
+        raise UnreachableError(
+            f"{where}does not close the loops (residual {float(np.linalg.norm(r)):.3g} m "
+            f"> {CLOSURE_TOL:g} m); use robot.forward() to get a closed configuration"
+        )
+
+
+def _general(robot, b, plan: _Plan, Jc: np.ndarray, k: int | None = None) -> np.ndarray:
+    """J by the SVD path: minimum-norm passive map; parallel singularity only when the
+    cut null space moves the requested rows of the frame."""
+    Sp, N, ratio = _passive_map_svd(robot, Jc)
+    Jrel = _relative(robot, b, plan)
+    pas = robot.passive_idx_v
+    if N.shape[1]:
+        moved = Jrel[:, pas] @ N
+        if moved.size and float(np.abs(moved).max()) > FRAME_TOL * max(1.0, float(np.abs(Jrel).max())):
+            _singular(ratio, k)
+    return Jrel[:, robot.actuated_idx_v] + Jrel[:, pas] @ Sp
+
+
+def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndarray:
     """J for a validated q: closure check, passive map, relative frame Jacobian."""
     model, data = robot.model, b.data
-    pin.computeJointJacobians(model, data, q)
+    stack = robot.constraints
     S = plan.S
-    if robot.constraint_models:
-        parts = []
-        for cm, cd in zip(robot.constraint_models, b.constraint_datas):
-            cm.calc(model, data, cd)
-            r = cd.constraint_position_error
-            if not float(r @ r) <= CLOSURE_TOL * CLOSURE_TOL:
-                raise UnreachableError(
-                    f"configuration does not close the loops (residual {float(np.linalg.norm(r)):.3g} m "
-                    f"> {CLOSURE_TOL:g} m); use robot.forward() to get a closed configuration"
-                )
-            parts.append(pin.getConstraintJacobian(model, data, cm, cd))
-        S[robot.passive_idx_v] = passive_map(robot, parts[0] if len(parts) == 1 else np.vstack(parts))
+    if stack.size:
+        r, J = b.r, b.J
+        stack.residual_jacobian(model, data, b.constraint_datas, q, r, J, exact=False)
+        _check_closed(r, k)
+        pas = robot.passive_idx_v
+        if pas.size:
+            Sp = None
+            if robot._square2 and (robot._zero_sel is None or not J[robot._zero_sel].any()):
+                Sp = _passive_map_2x2(J[robot._row_sel], robot._passive_list[0], robot._passive_list[1],
+                                      robot._actuated_list)
+            if Sp is None:
+                return _general(robot, b, plan, J, k)
+            S[pas] = Sp
+    else:
+        pin.computeJointJacobians(model, data, q)
     fid, rid, sel = plan.fid, plan.rid, plan.sel
-    Jf = pin.getFrameJacobian(model, data, fid, _LWA)
+    Jf = _frame_jacobian(model, data, fid, plan.one)
     if rid is None:
         return Jf[sel] @ S
-    Jr = pin.getFrameJacobian(model, data, rid, _LWA)
+    Jr = _frame_jacobian(model, data, rid, plan.one)
     if plan.translational:
         return plan.Rt_sel @ ((Jf[:3] - Jr[:3]) @ S)
     Mf = pin.updateFramePlacement(model, data, fid)
@@ -172,12 +246,14 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
 
     Returns:
         Array (len(rows), n_actuated). For the paper's machine and the defaults,
-        J_op of eq. (13).
+        J_op of eq. (13). A floating base is held still (relative to a body of the
+        robot the result does not depend on its pose).
 
     Raises:
-        PkmError: unknown frame, bad rows, malformed q.
+        PkmError: unknown frame, bad rows, malformed q, a robot without joints.
         UnreachableError: q does not satisfy the closures (residual > CLOSURE_TOL).
-        SingularityError: q is at a parallel singularity.
+        SingularityError: ``parallel`` where passive motions with the actuators
+            locked move the requested rows of the frame.
     """
     b = robot.buffers()
     plan = _plan(robot, b, frame, reference, rows)
@@ -194,8 +270,10 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
     """:func:`closed_loop_jacobian` for many configurations (the batch path).
 
     The loop over configurations only calls Pinocchio and copies its Jacobians
-    into preallocated stacks; the closure check, singularity test, passive map
-    and relative Jacobian are then computed for all configurations at once.
+    into preallocated stacks; the closure check, passive map and relative Jacobian
+    are then computed for all configurations at once. Configurations whose passive
+    block is rank-deficient (idle motions, singularities) go through the
+    single-configuration path, with the same results and errors.
 
     Args:
         robot: A :class:`pkm.core.robot.ClosedLoopRobot`.
@@ -208,7 +286,7 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
         As :func:`closed_loop_jacobian`, for the first offending configuration,
         whose index the message names.
     """
-    Q = np.array(Q, dtype=float)
+    Q = robot._floats(Q, "configurations")
     if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
         raise PkmError(f"configurations must have shape (N, nq = {robot.model.nq}), got {Q.shape}")
     if not np.isfinite(Q).all():
@@ -216,49 +294,50 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
     model = robot.model
     b = robot.buffers()
     plan = _plan(robot, b, frame, reference, rows)
-    data, cms, cds = b.data, robot.constraint_models, b.constraint_datas
+    data, cds, stack = b.data, b.constraint_datas, robot.constraints
     N, nv = Q.shape[0], model.nv
-    fid, rid = plan.fid, plan.rid
+    fid, rid, one = plan.fid, plan.rid, plan.one
     general = rid is not None and not plan.translational
-    offs = np.cumsum([0] + [cm.residualSize() for cm in cms])
-    R = np.empty((N, offs[-1]))
-    JC = np.empty((N, offs[-1], nv))
+    R = np.empty((N, stack.size))
+    JC = np.empty((N, stack.size, nv))
     JF = np.empty((N, 6, nv))
     JR = np.empty((N, 6, nv)) if rid is not None else None
     if general:
         PD, RR = np.empty((N, 3)), np.empty((N, 3, 3))
-    cjj, calc_jac, frame_jac, ufp = pin.computeJointJacobians, pin.getConstraintJacobian, pin.getFrameJacobian, pin.updateFramePlacement
+    cjj, ufp = pin.computeJointJacobians, pin.updateFramePlacement
+    rj = stack.residual_jacobian
     for k in range(N):
-        cjj(model, data, Q[k])
-        for c, (cm, cd) in enumerate(zip(cms, cds)):
-            cm.calc(model, data, cd)
-            R[k, offs[c]:offs[c + 1]] = cd.constraint_position_error
-            JC[k, offs[c]:offs[c + 1]] = calc_jac(model, data, cm, cd)
-        JF[k] = frame_jac(model, data, fid, _LWA)
+        if stack.size:
+            rj(model, data, cds, Q[k], R[k], JC[k], exact=False)
+        else:
+            cjj(model, data, Q[k])
+        JF[k] = _frame_jacobian(model, data, fid, one)
         if rid is not None:
-            JR[k] = frame_jac(model, data, rid, _LWA)
+            JR[k] = _frame_jacobian(model, data, rid, one)
         if general:
             Mr = ufp(model, data, rid)
             PD[k] = ufp(model, data, fid).translation - Mr.translation
             RR[k] = Mr.rotation
     act, pas = robot.actuated_idx_v, robot.passive_idx_v
-    if cms:
+    slow = np.zeros(N, dtype=bool)
+    if stack.size:
         res = np.sqrt(np.einsum("ij,ij->i", R, R))
         bad = np.flatnonzero(~(res <= CLOSURE_TOL))
         if bad.size:
-            k = int(bad[0])
-            raise UnreachableError(f"configuration {k} does not close the loops (residual {res[k]:.3g} m > "
-                                   f"{CLOSURE_TOL:g} m); use robot.forward() to get a closed configuration")
-        Jsel = JC[:, robot._row_sel]
-        Jp, Ja = Jsel[:, :, pas], Jsel[:, :, act]
-        sv = np.linalg.svd(Jp, compute_uv=False)
-        ratio = np.where(sv[:, 0] > 0, sv[:, -1] / np.where(sv[:, 0] > 0, sv[:, 0], 1.0), 0.0)
-        bad = np.flatnonzero((ratio <= RANK_RTOL) | (Jp.shape[1] < Jp.shape[2]))
-        if bad.size:
-            k = int(bad[0])
-            raise SingularityError("parallel", f"configuration {k}: the passive joints can move with the actuators "
-                                   f"locked (sigma_min/sigma_max = {ratio[k]:.3g})", distance=float(ratio[k]))
-        Sp = -(np.linalg.solve(Jp, Ja) if Jp.shape[1] == Jp.shape[2] else np.linalg.pinv(Jp) @ Ja)
+            _check_closed(R[int(bad[0])], int(bad[0]))
+        if pas.size:
+            drop = robot._zero_sel is not None and not JC[:, robot._zero_sel].any()
+            Jsel = JC[:, robot._row_sel] if drop else JC
+            Jp, Ja = Jsel[:, :, pas], Jsel[:, :, act]
+            sv = np.linalg.svd(Jp, compute_uv=False)
+            s0 = np.where(sv[:, 0] > 0, sv[:, 0], 1.0)
+            ratio = np.where(sv[:, 0] > 0, sv[:, -1] / s0, 0.0)
+            slow = (ratio <= RANK_RTOL) | (Jp.shape[1] < Jp.shape[2])
+            ok = ~slow
+            Sp = np.zeros((N, pas.size, act.size))
+            if ok.any():
+                Sp[ok] = -(np.linalg.solve(Jp[ok], Ja[ok]) if Jp.shape[1] == Jp.shape[2]
+                           else np.linalg.pinv(Jp[ok]) @ Ja[ok])
     sel = plan.sel
     if rid is None:
         Jrel = JF[:, sel]
@@ -270,6 +349,10 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
         full = np.concatenate([Rt @ lin, Rt @ (JF[:, 3:] - JR[:, 3:])], axis=1)
         Jrel = full[:, sel]
     out = Jrel[:, :, act]
-    if cms and pas.size:
+    if stack.size and pas.size:
         out = out + Jrel[:, :, pas] @ Sp
+    for k in np.flatnonzero(slow).tolist():  # rank-deficient passive blocks: the exact single path
+        q = Q[k]
+        stack.residual_jacobian(model, data, cds, q, b.r, b.J, exact=False)
+        out[k] = _general(robot, b, plan, b.J, k)
     return out

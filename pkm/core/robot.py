@@ -15,26 +15,54 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from pkm.core.constraints import RANK_RTOL, ConstraintStack
 from pkm.core.sidecar import ClosureSpec
 from pkm.paper.design import Design
 from pkm.errors import JointLimitError, PkmError
+from pkm.util.text import brief
 
-__all__ = ["Buffers", "ClosedLoopRobot"]
+__all__ = ["RANK_RTOL", "Buffers", "ClosedLoopRobot"]
 
-#: Entries below this (in any of the sampled configurations) mark structurally
-#: zero constraint rows, e.g. the z row of a planar point closure.
+#: Entries below this (in every sampled configuration) mark a constraint row that is
+#: zero by structure there, e.g. the z row of a planar point closure. Informational
+#: (``constraint_rows``) and a shortcut for the Jacobian, which checks at each q that
+#: those rows are exactly zero before it leaves them out: residuals always use every row.
 _ZERO_ROW_TOL = 1e-12
-#: Relative singular-value threshold of the rank tests (mobility, singularities).
-RANK_RTOL = 1e-8
+#: Largest |q| of a sampled coordinate without finite limits (rad or m).
+_SAMPLE_SPAN = 1.0
 
 
 @dataclass
 class Buffers:
-    """Per-thread Pinocchio work buffers of one robot."""
+    """Per-thread Pinocchio work buffers of one robot.
+
+    Attributes:
+        data: Pinocchio ``Data``.
+        constraint_datas: One constraint data per closure.
+        plans: Jacobian plans by (frame, reference, rows).
+        r, J: Stacked residual (rows,) and constraint Jacobian (rows, nv).
+        r2, J2: A second pair (the trial point of the forward solver).
+    """
 
     data: pin.Data
     constraint_datas: tuple
     plans: dict = field(default_factory=dict)
+    r: np.ndarray | None = None
+    J: np.ndarray | None = None
+    r2: np.ndarray | None = None
+    J2: np.ndarray | None = None
+
+
+def _selector(rows: np.ndarray):
+    """A slice for contiguous row indices (a view when indexing), else the index array."""
+    if rows.size and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size)):
+        return slice(int(rows[0]), int(rows[0]) + int(rows.size))
+    return rows
+
+
+def _unlimited(lo: float, hi: float) -> bool:
+    """A joint range meaning "no limit": infinite, or lower == upper (URDF's [0, 0])."""
+    return lo == hi or not (math.isfinite(lo) and math.isfinite(hi))
 
 
 class ClosedLoopRobot:
@@ -44,13 +72,22 @@ class ClosedLoopRobot:
         name: Robot name (from the URDF).
         model: The ``pin.Model`` of the open-chain tree (treat as read-only).
         constraint_models: Pinocchio constraint models of the closures.
+        constraints: The :class:`pkm.core.constraints.ConstraintStack` of those.
         spec: The parsed closure sidecar (None for a serial robot).
         actuated: Actuated joint names, in sidecar order (rho1, rho2, rho3 for
             the paper's machine).
         lower, upper: Limits of the actuated joints (m or rad); a joint whose
             URDF limits are equal (often 0 = 0 for "none") is unlimited.
-        mobility: Degrees of freedom of the closed-loop mechanism, nv minus
-            the generic rank of the constraint Jacobian.
+        floating: True when the root joint is a free flyer (MJCF ``<freejoint>``):
+            the base, whose pose is an input of :meth:`forward`, never solved for.
+        base_idx_q, base_idx_v: Its coordinates (empty without one).
+        passive_idx_v: Velocity indices of the passive joints (neither actuated nor base).
+        mobility: Degrees of freedom of the closed-loop mechanism relative to its
+            base: the number of its coordinates minus the rank of the constraint
+            Jacobian at a closed configuration (idle motions included); see
+            :mod:`pkm.core.mobility` and :attr:`mobility_info`.
+        constraint_rows: Constraint rows not structurally zero at sampled
+            configurations (informational: every row is always checked).
         design: The paper machine's design, when the robot is one.
         urdf_xml: The URDF text the model was built from.
         package_dirs: Mesh search folders given to the loader.
@@ -66,17 +103,22 @@ class ClosedLoopRobot:
         self.package_dirs = list(package_dirs or [])
         self.source = source
         self.design: Design | None = spec.design if spec is not None else None
+        self.floating = bool(model.njoints > 1 and model.parents[1] == 0
+                             and model.joints[1].shortname() == "JointModelFreeFlyer")
+        self.base_idx_q = np.arange(7 if self.floating else 0)
+        self.base_idx_v = np.arange(6 if self.floating else 0)
+        first = 2 if self.floating else 1
         if spec is None:
             self.actuated = tuple(
-                model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0
+                model.names[j] for j in range(first, model.njoints) if model.joints[j].nv > 0
             )
         else:
             self.actuated = spec.actuated
         ids = [model.getJointId(n) for n in self.actuated]
         self.actuated_idx_q = np.array([model.joints[j].idx_q for j in ids], dtype=int)
         self.actuated_idx_v = np.array([model.joints[j].idx_v for j in ids], dtype=int)
-        act = set(self.actuated_idx_v.tolist())
-        self.passive_idx_v = np.array([i for i in range(model.nv) if i not in act], dtype=int)
+        held = set(self.actuated_idx_v.tolist()) | set(self.base_idx_v.tolist())
+        self.passive_idx_v = np.array([i for i in range(model.nv) if i not in held], dtype=int)
         self._passive_list = self.passive_idx_v.tolist()
         self._actuated_list = self.actuated_idx_v.tolist()
         self.lower = model.lowerPositionLimit[self.actuated_idx_q].copy()
@@ -89,15 +131,27 @@ class ClosedLoopRobot:
             model.joints[j].nq == 1 for j in range(1, model.njoints)
         )
         self._local = threading.local()
-        self.constraint_rows, rank = self._structure()
+        self._lock = threading.Lock()
+        self.constraints = ConstraintStack(model, self.constraint_models)
+        self.residual_size = self.constraints.size
+        self.constraint_rows, self._generic_rank = self._structure()
         rows = self.constraint_rows
-        contiguous = rows.size > 0 and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size))
-        self._row_sel = slice(int(rows[0]), int(rows[0]) + rows.size) if contiguous else rows
-        self.residual_size = sum(cm.residualSize() for cm in self.constraint_models)
-        self.mobility = model.nv - rank
+        self._row_sel = _selector(rows)
+        zero = np.setdiff1d(np.arange(self.residual_size), rows)
+        self._zero_sel = _selector(zero) if zero.size else None
+        #: two passive joints and two rows not structurally zero: closed-form 2 x 2 shortcuts
+        self._square2 = self.passive_idx_v.size == 2 and rows.size == 2
         for a in (self.actuated_idx_q, self.actuated_idx_v, self.passive_idx_v, self.lower, self.upper,
-                  self.constraint_rows):
+                  self.constraint_rows, self.base_idx_q, self.base_idx_v):
             a.setflags(write=False)
+        from pkm.core.mobility import analyze_robot
+
+        self.mobility_info = analyze_robot(self)
+
+    @property
+    def mobility(self) -> int:
+        """Degrees of freedom of the closed mechanism (see :mod:`pkm.core.mobility`)."""
+        return self.mobility_info.mobility
 
     # -- buffers -----------------------------------------------------------------
     def buffers(self) -> Buffers:
@@ -105,80 +159,105 @@ class ClosedLoopRobot:
         b = getattr(self._local, "buffers", None)
         if b is None:
             b = Buffers(self.model.createData(), tuple(cm.createData() for cm in self.constraint_models))
+            b.r, b.J = self.constraints.new_arrays()
+            b.r2, b.J2 = self.constraints.new_arrays()
             self._local.buffers = b
         return b
 
     # -- constraint evaluation -----------------------------------------------------
-    def constraint_residual(self, q: np.ndarray, buffers: Buffers | None = None) -> np.ndarray:
-        """Stacked closure residuals at q (m for '3d', m and rad for '6d')."""
-        b = buffers or self.buffers()
-        pin.forwardKinematics(self.model, b.data, q)
-        parts = []
-        for cm, cd in zip(self.constraint_models, b.constraint_datas):
-            cm.calc(self.model, b.data, cd)
-            parts.append(np.asarray(cd.constraint_position_error).copy())
-        return np.concatenate(parts) if parts else np.zeros(0)
+    def constraint_residual(self, q, buffers: Buffers | None = None) -> np.ndarray:
+        """Stacked closure residuals at q, every row (m for '3d'; m and rad, log6, for '6d').
 
-    def constraint_jacobian(self, q: np.ndarray, buffers: Buffers | None = None) -> np.ndarray:
-        """Stacked constraint Jacobian at q, shape (residual_size, nv).
+        Returns:
+            New array (residual_size,).
+        """
+        q = self.check_q(q)
+        b = buffers or self.buffers()
+        return self.constraints.residual(self.model, b.data, b.constraint_datas, q, np.zeros(self.residual_size))
+
+    def constraint_jacobian(self, q, buffers: Buffers | None = None) -> np.ndarray:
+        """Exact derivative of :meth:`constraint_residual`, shape (residual_size, nv).
 
         Runs ``computeJointJacobians`` and each constraint's ``calc`` first (a
         Jacobian taken without ``calc`` is silently stale).
         """
+        q = self.check_q(q)
         b = buffers or self.buffers()
-        pin.computeJointJacobians(self.model, b.data, q)
-        parts = []
-        for cm, cd in zip(self.constraint_models, b.constraint_datas):
-            cm.calc(self.model, b.data, cd)
-            parts.append(pin.getConstraintJacobian(self.model, b.data, cm, cd))
-        return np.vstack(parts) if parts else np.zeros((0, self.model.nv))
+        r, J = self.constraints.new_arrays()
+        if self.model.nv and self.residual_size:
+            self.constraints.residual_jacobian(self.model, b.data, b.constraint_datas, q, r, J, exact=True)
+        return J
 
     def _sample_configurations(self, n: int = 3) -> list[np.ndarray]:
+        """n configurations drawn (fixed random seed) within the joint limits, or within
+        +-_SAMPLE_SPAN where a joint has none; other joints moved by a random velocity."""
         rng = np.random.default_rng(12345)
         lo, hi = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        base = set(self.base_idx_v.tolist())
         out = []
         for _ in range(n):
             q = pin.neutral(self.model)
+            v = np.zeros(self.model.nv)
             for j in range(1, self.model.njoints):
                 jm = self.model.joints[j]
                 if jm.nq == 1:
-                    a, b_ = lo[jm.idx_q], hi[jm.idx_q]
-                    a = a if math.isfinite(a) and a > -10 else -1.0
-                    b_ = b_ if math.isfinite(b_) and b_ < 10 else 1.0
+                    a, b_ = float(lo[jm.idx_q]), float(hi[jm.idx_q])
+                    if _unlimited(a, b_):
+                        a, b_ = -_SAMPLE_SPAN, _SAMPLE_SPAN
+                    a, b_ = max(a, -10.0), min(b_, 10.0)
                     q[jm.idx_q] = rng.uniform(a, b_)
-            out.append(pin.normalize(self.model, q))
+                elif jm.nv and jm.idx_v not in base:
+                    v[jm.idx_v:jm.idx_v + jm.nv] = rng.uniform(-_SAMPLE_SPAN, _SAMPLE_SPAN, jm.nv)
+            out.append(pin.integrate(self.model, q, v) if v.any() else q)
         return out
 
     def _structure(self) -> tuple[np.ndarray, int]:
-        """Structurally nonzero constraint rows and the generic rank of the constraint
-        Jacobian, from one set of sampled (not closed) configurations."""
-        if not self.constraint_models:
+        """Rows not structurally zero, and the generic rank of the constraint Jacobian
+        (over the passive and actuated columns), from sampled (not closed) configurations."""
+        if not self.constraint_models or self.model.nv == 0:
             return np.zeros(0, dtype=int), 0
         Js = [self.constraint_jacobian(q) for q in self._sample_configurations()]
         rows = np.flatnonzero(sum(np.abs(J).max(axis=1) for J in Js) > _ZERO_ROW_TOL)
+        cols = np.setdiff1d(np.arange(self.model.nv), self.base_idx_v)
         rank = 0
         for J in Js:
-            sv = np.linalg.svd(J[rows], compute_uv=False)
+            sv = np.linalg.svd(J[:, cols], compute_uv=False)
             rank = max(rank, int(np.sum(sv > RANK_RTOL * max(sv[0], 1.0))) if sv.size else 0)
         return rows, rank
 
     # -- validation --------------------------------------------------------------
+    @staticmethod
+    def _floats(values, what: str) -> np.ndarray:
+        """A new float array of user numbers; complex values, text or other objects ->
+        PkmError (an imaginary part is never dropped silently)."""
+        try:
+            raw = np.asarray(values)
+        except (TypeError, ValueError):
+            raise PkmError(f"{what} must be numbers, got {brief(values)}") from None
+        kind = raw.dtype.kind
+        if kind == "c" or (kind == "O" and any(isinstance(v, complex) for v in raw.ravel().tolist())):
+            raise PkmError(f"{what} must be real numbers, got complex values {brief(values)}")
+        if kind not in "biuf":
+            if kind != "O":
+                raise PkmError(f"{what} must be numbers, got {brief(values)}")
+        try:
+            return np.array(raw, dtype=float)
+        except (TypeError, ValueError):
+            raise PkmError(f"{what} must be numbers, got {brief(values)}") from None
+
     def check_actuated(self, values) -> np.ndarray:
         """Validated copy of actuated values (m or rad), in sidecar order.
 
         Raises:
-            PkmError: wrong length or non-finite values.
+            PkmError: wrong length, complex or non-finite values.
             JointLimitError: a value outside its joint limits (names the joint).
         """
-        try:
-            a = np.array(values, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise PkmError(f"actuated values must be numbers, got {values!r}") from None
+        a = self._floats(values, "actuated values").reshape(-1)
         if a.size != len(self.actuated):
             raise PkmError(
-                f"expected {len(self.actuated)} actuated values ({', '.join(self.actuated)}), got {a.size}"
+                f"expected {len(self.actuated)} actuated values ({brief(', '.join(self.actuated), 200)}), got {a.size}"
             )
-        for name, v, lo, hi in zip(self.actuated, a, self.lower, self.upper):
+        for name, v, lo, hi in zip(self.actuated, a.tolist(), self.lower.tolist(), self.upper.tolist()):
             if not math.isfinite(v):
                 raise PkmError(f"joint '{name}': value {v} is not finite")
             if v < lo - 1e-12 or v > hi + 1e-12:
@@ -188,24 +267,22 @@ class ClosedLoopRobot:
     def check_q(self, q) -> np.ndarray:
         """Validated copy of a full configuration (Pinocchio order, nq entries)."""
         if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.model.nq,):
-            if not np.isfinite(q).all():
-                raise PkmError(f"configuration has non-finite entries: {q}")
+            if not math.isfinite(float(q.sum())) and not np.isfinite(q).all():
+                raise PkmError(f"configuration has non-finite entries: {brief(q)}")
             return q.copy()
-        try:
-            q = np.array(q, dtype=float)
-        except (TypeError, ValueError):
-            raise PkmError(f"configuration must be numbers, got {q!r}") from None
+        q = self._floats(q, "configuration")
         if q.shape != (self.model.nq,):
             raise PkmError(f"configuration must have nq = {self.model.nq} entries, got shape {q.shape}")
         if not np.isfinite(q).all():
-            raise PkmError(f"configuration has non-finite entries: {q}")
+            raise PkmError(f"configuration has non-finite entries: {brief(q)}")
         return q
 
     def frame_id(self, frame: str) -> int:
         """Id of a frame, or :class:`PkmError` naming it and the frames there are."""
         if not isinstance(frame, str) or not self.model.existFrame(frame):
             names = sorted({f.name for f in self.model.frames})
-            raise PkmError(f"unknown frame {frame!r}; frames: {', '.join(names)}")
+            shown = ", ".join(names[:40]) + (f", ... ({len(names)} frames)" if len(names) > 40 else "")
+            raise PkmError(f"unknown frame {brief(frame)}; frames: {shown}")
         try:
             return self.model.getFrameId(frame)
         except ValueError:  # several frames of that name (a link and a joint, say)
@@ -223,15 +300,18 @@ class ClosedLoopRobot:
 
         return default_seed(self, self.check_actuated(actuated))
 
-    def forward(self, actuated_values, seed=None, *, tol: float = 1e-12, max_iter: int = 50) -> np.ndarray:
-        """Closed-loop forward kinematics (generic Newton on the closure residual).
+    def forward(self, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12,
+                max_iter: int = 100) -> np.ndarray:
+        """Closed-loop forward kinematics (globally convergent damped least squares).
 
         Args:
             actuated_values: Actuated joint values, m or rad, in ``actuated`` order.
             seed: Full configuration (Pinocchio order) selecting the assembly
                 mode; default :meth:`default_seed`.
+            base_pose: Pose of a floating base (``pin.SE3`` or [x, y, z, qx, qy, qz, qw],
+                m); identity by default. Only for robots with a free-flyer root.
             tol: Residual norm to reach, m (<= 1e-10 is guaranteed).
-            max_iter: Newton iterations before giving up.
+            max_iter: Iterations per attempt (int >= 1); see :func:`pkm.core.forward.solve_closure`.
 
         Returns:
             The full configuration q (nq,), closures satisfied to ``tol``.
@@ -241,7 +321,7 @@ class ClosedLoopRobot:
         """
         from pkm.core.forward import solve_closure
 
-        return solve_closure(self, actuated_values, seed=seed, tol=tol, max_iter=max_iter)
+        return solve_closure(self, actuated_values, seed=seed, base_pose=base_pose, tol=tol, max_iter=max_iter)
 
     def jacobian(self, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
         """Closed-loop Jacobian: velocity of ``frame`` relative to ``reference`` per actuated rate.
@@ -249,9 +329,7 @@ class ClosedLoopRobot:
         For the paper's machine with the defaults this is J_op (eq. 13), in the
         table frame, m/s per m/s. See :func:`pkm.core.jacobian.closed_loop_jacobian`.
         """
-        from pkm.core.jacobian import closed_loop_jacobian
-
-        return closed_loop_jacobian(self, q, frame=frame, reference=reference, rows=rows)
+        return _closed_loop_jacobian(self, q, frame, reference, rows)
 
     def actuated_values(self, q) -> np.ndarray:
         """The actuated coordinates of a full configuration q."""
@@ -292,3 +370,11 @@ class ClosedLoopRobot:
             f"ClosedLoopRobot({self.name!r}, nq={self.model.nq}, actuated={list(self.actuated)}, "
             f"closures={len(self.constraint_models)}, mobility={self.mobility})"
         )
+
+
+def _closed_loop_jacobian(robot, q, frame, reference, rows):
+    from pkm.core.jacobian import closed_loop_jacobian
+
+    global _closed_loop_jacobian
+    _closed_loop_jacobian = closed_loop_jacobian  # import once, not per call
+    return closed_loop_jacobian(robot, q, frame, reference, rows)
