@@ -298,9 +298,14 @@ def solve_closure(robot, actuated_values, seed=None, *, base_pose=None, tol: flo
             f"the loop closes only with passive joint '{name}' at {v:.6g}, outside its limits [{lo:.6g}, {hi:.6g}]"
         )
     raise UnreachableError(
-        f"the loop cannot close for {brief(', '.join(f'{n}={v:.6g}' for n, v in zip(robot.actuated, a)), 300)}: "
+        f"the loop cannot close for {_values_text(robot, a)}: "
         f"closure residual stays at {math.sqrt(best):.3g} (m, rad)"
     )
+
+
+def _values_text(robot, a: np.ndarray, limit: int = 300) -> str:
+    text = ", ".join(f"{n}={v:.6g}" for n, v in zip(robot.actuated, a.tolist()))
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _first_closure(robot, q: np.ndarray) -> None:

@@ -18,9 +18,12 @@ paper's machine (frame ``tool``, reference ``table``, rows ``xy``) this is the
 paper's J_op (eq. 13), derived without the closed form.
 
 Passive motions left with the actuators locked (the cut null space of J_c,p) are
-idle when they do not move the requested rows of ``frame``: they are left out (the
-minimum-norm solution). Where they do move it, the frame's velocity is not
-determined by the actuators: :class:`pkm.errors.SingularityError` ``"parallel"``.
+left out (the minimum-norm solution). As long as there are no more of them than the
+robot's idle motions (:mod:`pkm.core.mobility`) nothing is raised, even for a frame
+on an idly spinning body (its spin rate is then taken as 0). With more, the
+configuration is a parallel singularity, and where those motions move the requested
+rows of ``frame`` its velocity is not determined by the actuators:
+:class:`pkm.errors.SingularityError` ``"parallel"``.
 """
 
 from __future__ import annotations
@@ -188,7 +191,7 @@ def _general(robot, b, plan: _Plan, Jc: np.ndarray, k: int | None = None) -> np.
     Sp, N, ratio = _passive_map_svd(robot, Jc)
     Jrel = _relative(robot, b, plan)
     pas = robot.passive_idx_v
-    if N.shape[1]:
+    if N.shape[1] > robot.mobility_info.idle:  # more than the idle motions: a singularity, if it moves the frame
         moved = Jrel[:, pas] @ N
         if moved.size and float(np.abs(moved).max()) > FRAME_TOL * max(1.0, float(np.abs(Jrel).max())):
             _singular(ratio, k)
@@ -253,7 +256,7 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
         PkmError: unknown frame, bad rows, malformed q, a robot without joints.
         UnreachableError: q does not satisfy the closures (residual > CLOSURE_TOL).
         SingularityError: ``parallel`` where passive motions with the actuators
-            locked move the requested rows of the frame.
+            locked (beyond the idle ones) move the requested rows of the frame.
     """
     b = robot.buffers()
     plan = _plan(robot, b, frame, reference, rows)

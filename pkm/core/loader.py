@@ -71,7 +71,7 @@ def _checked(robot: ClosedLoopRobot) -> ClosedLoopRobot:
                 f"{robot.source}: actuated joint '{name}' is a {jm.shortname()} (nq={jm.nq}, nv={jm.nv}); "
                 "pkm-kinematics drives 1-dof prismatic or bounded revolute joints only"
             )
-    if robot.constraint_models and len(robot.actuated) != robot.mobility:
+    if robot.constraint_models and len(robot.actuated) > robot.mobility:
         raise ClosureSpecError(
             f"{robot.source}: name_mot lists {len(robot.actuated)} actuated joint(s) but the closed-loop "
             f"mechanism has {robot.mobility} degree(s) of freedom; forward kinematics would not be unique"

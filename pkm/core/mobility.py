@@ -206,8 +206,8 @@ def check_actuation(robot, info: Mobility) -> None:
 def _home(robot) -> np.ndarray:
     """Home actuator values: midpoint of finite limits, else 0 clipped into the limits."""
     lo, hi = robot.lower, robot.upper
-    mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), np.clip(0.0, lo, hi))
-    return mid
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    return np.where(finite, 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)), np.clip(0.0, lo, hi))
 
 
 def _closures(robot) -> list[np.ndarray]:
