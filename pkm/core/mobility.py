@@ -21,7 +21,8 @@ Ranks use the relative singular-value threshold :data:`pkm.core.constraints.RANK
 At load the mechanism is closed at its home actuator values (midpoint of finite
 limits, else 0) and two nearby values; the highest rank wins (a singular closed
 configuration would overstate the mobility). A robot that cannot close there gets
-the generic rank of sampled configurations, replaced at its first closure.
+the generic rank (and dependent actuators) of sampled configurations, replaced at its
+first closure.
 """
 
 from __future__ import annotations
@@ -252,7 +253,13 @@ def analyze_robot(robot) -> Mobility:
         return Mobility(int(cols), 0)
     found = [analyze(robot, q) for q in _closures(robot)]
     if not found:
-        return Mobility(int(cols - robot._generic_rank), int(robot._generic_rank), closed=False)
+        # generic configurations: the rank and the dependent actuators (idle motions need a closure)
+        generic = max((analyze(robot, q) for q in robot._sample_configurations()), key=lambda m: m.rank)
+        info = Mobility(int(cols - robot._generic_rank), int(robot._generic_rank), dependent=generic.dependent,
+                        closed=False)
+        if info.dependent:
+            check_actuation(robot, info)
+        return info
     info = max(found, key=lambda m: (m.rank, m.passive_rank))
     check_actuation(robot, info)
     return info
