@@ -112,3 +112,155 @@ def test_pose_angles_read_off_a_configuration(assisted):
         np.testing.assert_allclose(assisted.pose_angles(q), gam(assisted.design, rho[0], rho[1], C), atol=1e-12)
     with pytest.raises(PkmError):
         pkm.load("fivebar").pose_angles([0.0] * 4)
+
+
+# -- generic forward kinematics (issue 11) ----------------------------------------------------------------
+
+import warnings  # noqa: E402
+
+import pinocchio as pin  # noqa: E402
+
+from pkm.describe.fivebar import FiveBar  # noqa: E402
+from pkm.errors import PkmWarning  # noqa: E402
+
+from . import closed_fixtures as F  # noqa: E402
+
+
+def _fixture(tmp_path, name, *args):
+    if name.endswith("_mjcf"):
+        p = F.write(tmp_path, name, getattr(F, name)())
+    else:
+        urdf, side = getattr(F, name)(*args)
+        p = F.write(tmp_path, name, urdf, side)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        return pkm.load(p)
+
+
+def test_bundled_fivebar_closes_at_every_reachable_pair_and_matches_the_analytic_fk():
+    fb, robot = FiveBar(), pkm.load("fivebar")
+    n = 0
+    for q1 in np.linspace(-math.pi, math.pi, 29):
+        for q2 in np.linspace(-math.pi, math.pi, 29):
+            try:
+                modes = [fb.forward(q1, q2, m) for m in (1, -1)]
+            except UnreachableError:
+                with pytest.raises(UnreachableError):
+                    robot.forward([q1, q2])
+                continue
+            e1, e2 = fb.elbows(q1, q2)
+            if fb.l2**2 - float((e2 - e1) @ (e2 - e1)) / 4 < 1e-4:  # the two modes merge: singular
+                continue
+            q = robot.forward([q1, q2])
+            assert np.linalg.norm(robot.constraint_residual(q)) <= 1e-10
+            P = robot.frame_position(q, "tool")[:2]
+            assert min(np.abs(P - m).max() for m in modes) <= 1e-9
+            n += 1
+    assert n > 500
+    q = robot.forward([0.0, 0.0])  # refused before the damped solver
+    np.testing.assert_allclose(robot.frame_position(q, "tool")[:2], fb.forward(0.0, 0.0, +1), atol=1e-10)
+
+
+@pytest.mark.parametrize("mode", [1, -1])
+def test_fivebar_seed_picks_the_assembly_mode(mode):
+    fb, robot = FiveBar(), pkm.load("fivebar")
+    for q1, q2 in ((0.3, 1.2), (1.0, 2.0), (-0.5, 0.4)):
+        P = fb.forward(q1, q2, mode)
+        p1, p2 = fb.passive_angles(q1, q2, P)
+        seed = np.array([q1, p1 + 0.1, q2, p2 - 0.1])
+        q = robot.forward([q1, q2], seed=seed)
+        np.testing.assert_allclose(robot.frame_position(q, "tool")[:2], P, atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["coaxial_fivebar", "rssr", "floating_fourbar_mjcf", "floating_leg_mjcf"])
+def test_fixtures_close_from_the_neutral_configuration(tmp_path, name):
+    robot = _fixture(tmp_path, name)
+    for a in (np.zeros(len(robot.actuated)), np.full(len(robot.actuated), 0.1)):
+        q = robot.forward(a)
+        assert np.linalg.norm(robot.constraint_residual(q)) <= 1e-10
+
+
+def test_minimum_norm_steps_leave_idle_motions_where_the_seed_put_them(tmp_path):
+    robot = _fixture(tmp_path, "coaxial_fivebar")
+    m = robot.model
+    i1, i2 = (m.joints[m.getJointId(n)].idx_q for n in ("e1", "e2"))
+    q0 = robot.forward([0.2, 0.4])
+    spun = q0.copy()
+    spun[[i1, i2]] += 0.7  # an idle motion: still closed
+    assert np.linalg.norm(robot.constraint_residual(spun)) <= 1e-12
+    np.testing.assert_array_equal(robot.forward([0.2, 0.4], seed=spun), spun)
+    q = robot.forward([0.21, 0.41], seed=spun)  # a nearby closure: the spin is not undone
+    assert np.linalg.norm(robot.constraint_residual(q)) <= 1e-10
+    assert abs((q[i1] + q[i2]) - (spun[i1] + spun[i2])) < 0.05
+    assert abs((q[i1] + q[i2]) - (q0[i1] + q0[i2])) > 1.0
+
+
+def test_passive_limits_are_respected(tmp_path):
+    free = _fixture(tmp_path, "rssr")
+    i = free.model.joints[free.model.getJointId("rocker_joint")].idx_q
+    angles = set()
+    for seed_angle in (-0.6, 0.6):
+        seed = pin.neutral(free.model)
+        seed[i] = seed_angle
+        angles.add(round(float(free.forward([0.0], seed=seed)[i]), 6))
+    assert len(angles) == 2 and all(abs(abs(a) - 0.586) < 0.01 for a in angles)  # two assembly modes, +-0.586
+    limited = _fixture(tmp_path / "l", "rssr", (0.2, 1.5))
+    for _ in range(3):
+        q = limited.forward([0.0])  # the neutral seed (0) lies outside: restarts inside the limits
+        assert 0.2 <= q[i] <= 1.5 and np.linalg.norm(limited.constraint_residual(q)) <= 1e-10
+    neither = _fixture(tmp_path / "n", "rssr", (0.7, 1.5))
+    with pytest.raises(UnreachableError, match=r"passive joint 'rocker_joint' at .* outside its limits \[0.7, 1.5\]"):
+        neither.forward([0.0])
+
+
+def test_infinite_and_zero_zero_limits_never_break(tmp_path):
+    robot = _fixture(tmp_path, "coaxial_fivebar")  # every joint <limit> without lower/upper: [0, 0]
+    assert np.all(robot.model.lowerPositionLimit == robot.model.upperPositionLimit)
+    q = robot.forward([2.5, -2.0])
+    assert np.isfinite(q).all() and np.linalg.norm(robot.constraint_residual(q)) <= 1e-10
+    m = robot.model
+    lo, hi = m.lowerPositionLimit.copy(), m.upperPositionLimit.copy()
+    m.lowerPositionLimit, m.upperPositionLimit = np.full(m.nq, -np.inf), np.full(m.nq, np.inf)
+    try:
+        with pytest.warns(PkmWarning, match="idle"):
+            r2 = pkm.ClosedLoopRobot(m, robot.constraint_models, robot.spec, robot.urdf_xml, source="inf")
+        q = r2.forward([2.5, -2.0])
+        assert np.isfinite(q).all() and np.linalg.norm(r2.constraint_residual(q)) <= 1e-10
+    finally:
+        m.lowerPositionLimit, m.upperPositionLimit = lo, hi
+
+
+def test_floating_base_pose_is_an_input(tmp_path):
+    robot = _fixture(tmp_path, "floating_fourbar_mjcf")
+    assert robot.floating
+    q0 = robot.forward([0.3])
+    np.testing.assert_array_equal(q0[:7], [0, 0, 0, 0, 0, 0, 1])
+    M = pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.2, 1.0), np.array([1.0, -2.0, 0.5]))
+    for pose in (M, pin.SE3ToXYZQUAT(M), list(pin.SE3ToXYZQUAT(M))):
+        q = robot.forward([0.3], base_pose=pose)
+        np.testing.assert_allclose(q[:7], pin.SE3ToXYZQUAT(M), atol=1e-15)
+        np.testing.assert_allclose(q[7:], q0[7:], atol=1e-9)  # the mechanism does not care where its base is
+        np.testing.assert_allclose(robot.frame_position(q, "coupler_end", "base"),
+                                   robot.frame_position(q0, "coupler_end", "base"), atol=1e-9)
+    for bad, match in (([0.0] * 6, "7 numbers"), ([0, 0, 0, 0, 0, 0, 2.0], "norm 1"),
+                       ([0, 0, math.nan, 0, 0, 0, 1.0], "non-finite"), ("abc", "numbers")):
+        with pytest.raises(PkmError, match=match):
+            robot.forward([0.3], base_pose=bad)
+    with pytest.raises(PkmError, match="fixed base"):
+        pkm.load("fivebar").forward([0.0, 0.0], base_pose=pin.SE3.Identity())
+
+
+@pytest.mark.parametrize("kw", [{"max_iter": 2.5}, {"max_iter": 0}, {"max_iter": True}, {"max_iter": "5"},
+                                {"max_iter": 10**9}, {"tol": -1.0}, {"tol": math.nan}, {"tol": "1e-12"}])
+def test_bad_solver_options(assisted, kw):
+    with pytest.raises(PkmError, match="max_iter|tol"):
+        assisted.forward([0.8, 0.9, 0.0], **kw)
+
+
+@pytest.mark.parametrize("bad", [[0.8 + 1e-3j, 0.9, 0.0], np.array([0.8, 0.9, 0.0]) * (1 + 0j)])
+def test_complex_inputs_are_refused_not_truncated(assisted, bad):
+    with pytest.raises(PkmError, match="complex"):
+        assisted.forward(bad)
+    q = assisted.forward([0.8, 0.9, 0.0])
+    with pytest.raises(PkmError, match="complex"):
+        assisted.forward([0.8, 0.9, 0.0], seed=q + 0j)

@@ -10,11 +10,15 @@ its exact Jacobian J:
 so every step lies in the row space of J_p (minimum norm: idle motions stay where
 the seed put them). lambda = 0 (Gauss-Newton, singular values below
 ``RANK_RTOL * s_max`` cut) while the residual norm decreases; on a rejected step
-lambda grows (Nielsen's rule) and the step shrinks towards steepest descent, so the
-iteration converges from far away (metres, rotations near pi). Each step is also
-capped to ``_MAX_STEP`` (rad or m) per coordinate. When an attempt stalls (lambda
-exhausted, or ``max_iter`` iterations) it restarts from the seed perturbed at random
-(fixed random seeds: results are reproducible), at most :data:`RESTARTS` times.
+lambda grows (by a factor that doubles at each rejection in a row; divided by 3 at
+each accepted step) and the step shrinks towards steepest descent, so the iteration
+converges from far away (metres, rotations near pi). Each step is also capped to
+``_MAX_STEP`` (rad or m) per coordinate. An attempt stalls when lambda is exhausted,
+|r|^2 decreased by less than 0.1 % in 10 iterations, or after ``max_iter``
+iterations; it then restarts from the seed perturbed at random (fixed random seeds:
+results are reproducible), at most :data:`RESTARTS` times, and gives up early when
+three attempts end at the same nonzero residual (the least-squares minimum of an
+unreachable input).
 The seed picks the assembly mode: the first attempt starts there.
 
 A result is returned only when the full residual norm is <= :data:`ACCEPT_TOL` and
@@ -45,6 +49,8 @@ MAX_ITER = 10000
 #: Restarts from perturbed seeds after a stalled attempt.
 RESTARTS = 6
 _MAX_STEP = 0.5  # rad or m per step and passive coordinate
+_STALL_WINDOW = 10  # iterations
+_STALL_DECREASE = 1e-3  # least relative decrease of |r|^2 over a window
 _RESTART_SPREAD = (0.3, 1.0, 2.0, 3.0, 3.0, 3.0)  # rad or m, std of the restart perturbations
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _TWO_PI = 2.0 * math.pi
@@ -169,11 +175,11 @@ def base_configuration(robot, base_pose) -> np.ndarray | None:
 
 
 def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray, float]:
-    """The damped least-squares step on the passive coordinates and s_max^2."""
+    """The damped least-squares step on the passive coordinates, and the scale of
+    lambda: |J_p|_F^2 (the sum of the squared singular values)."""
     passive = robot.passive_idx_v
     if lam == 0.0 and robot._square2 and (robot._zero_sel is None or not J[robot._zero_sel].any()):
         # two passive joints and two rows that are not zero here: 2 x 2 closed form
-        p0, p1 = robot._passive_list
         (a, b), (c, d) = J[robot._row_sel][:, passive].tolist()
         det = a * d - b * c
         f2 = a * a + b * b + c * c + d * d
@@ -181,15 +187,16 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray, 
             r0, r1 = r[robot._row_sel].tolist()
             return np.array([(b * r1 - d * r0) / det, (c * r0 - a * r1) / det]), f2
     Jp = J[:, passive]
+    if lam > 0.0:  # (Jp^T Jp + lambda I) dq = -Jp^T r: well conditioned, in the row space of Jp
+        G = Jp.T @ Jp
+        scale = float(np.trace(G))
+        G[np.diag_indices_from(G)] += lam
+        return -np.linalg.solve(G, Jp.T @ r), scale
     U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
     if not s.size or s[0] == 0.0:
         return np.zeros(passive.size), 0.0
-    smax2 = float(s[0] * s[0])
-    if lam == 0.0:
-        inv = np.where(s > RANK_RTOL * s[0], 1.0 / np.where(s > 0, s, 1.0), 0.0)
-    else:
-        inv = s / (s * s + lam)
-    return -(Vt.T @ (inv * (U.T @ r))), smax2
+    inv = np.where(s > RANK_RTOL * s[0], 1.0 / np.where(s > 0, s, 1.0), 0.0)
+    return -(Vt.T @ (inv * (U.T @ r))), float(s @ s)
 
 
 def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.ndarray, float]:
@@ -203,9 +210,14 @@ def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.nd
     f2 = float(r @ r)
     lam, nu = 0.0, 2.0
     dv = None if euclid else np.zeros(model.nv)
-    for _ in range(max_iter):
+    history = []
+    for it in range(max_iter):
         if f2 <= tol2:
             break
+        if it % _STALL_WINDOW == 0:
+            if len(history) and f2 > (1.0 - _STALL_DECREASE) * history[-1]:
+                break  # stalled: |r|^2 decreased by less than 0.1 % over the window
+            history.append(f2)
         step, smax2 = _step(robot, J, r, lam)
         if smax2 == 0.0:
             break
@@ -273,6 +285,7 @@ def solve_closure(robot, actuated_values, seed=None, *, base_pose=None, tol: flo
     seed_q = q
     best = math.inf
     violation = None
+    ends: list[float] = []
     for attempt in range(RESTARTS + 1):
         if attempt:
             rng = np.random.default_rng(attempt)
@@ -284,6 +297,9 @@ def solve_closure(robot, actuated_values, seed=None, *, base_pose=None, tol: flo
                     q[i] = rng.uniform(lo, hi)
         qs, f2 = _attempt(robot, q, tol2, max_iter, b)
         best = min(best, f2)
+        ends.append(f2)
+        if violation is None and len(ends) >= 3 and max(ends[-3:]) - min(ends[-3:]) <= 1e-4 * max(ends[-3:]):
+            break  # three attempts from different starts end at the same nonzero least-squares minimum
         if f2 <= ACCEPT_TOL * ACCEPT_TOL:
             qs = qs.copy() if qs is seed_q else qs
             bad = _fit_limits(limits, qs) if limits else None
