@@ -186,3 +186,163 @@ def test_rotating_reference_frame_against_finite_differences():
     # relative rotation rate about z: d(angle of dist_1 relative to prox_1)/dq = dp1/dq
     dp = (r.forward([q1 + h, q2], seed=q)[1] - r.forward([q1 - h, q2], seed=q)[1]) / (2 * h)
     assert J[5, 0] == pytest.approx(dp, abs=1e-7)
+
+
+# -- generic closed-loop Jacobian (issue 11, issue 13) ------------------------------------------------------
+
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import warnings  # noqa: E402
+
+import pinocchio as pin  # noqa: E402
+
+from pkm.errors import PkmWarning  # noqa: E402
+from pkm.paper.batch import generic_jacobians  # noqa: E402
+
+from . import closed_fixtures as F  # noqa: E402
+
+
+def _fixture(tmp_path, name, *args):
+    if name.endswith("_mjcf"):
+        p = F.write(tmp_path, name, getattr(F, name)())
+    else:
+        urdf, side = getattr(F, name)(*args)
+        p = F.write(tmp_path, name, urdf, side)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        return pkm.load(p)
+
+
+def _fd_check(robot, a, frame, reference, base_pose=None, h=1e-5, atol=1e-6):
+    a = np.asarray(a, float)
+    q0 = robot.forward(a, base_pose=base_pose)
+    J = robot.jacobian(q0, frame=frame, reference=reference, rows="xyz")
+    for k in range(a.size):
+        e = np.zeros(a.size)
+        e[k] = h
+        plus = robot.frame_position(robot.forward(a + e, seed=q0, base_pose=base_pose), frame, reference)
+        minus = robot.frame_position(robot.forward(a - e, seed=q0, base_pose=base_pose), frame, reference)
+        np.testing.assert_allclose(J[:, k], (plus - minus) / (2 * h), atol=atol)
+    return J
+
+
+@pytest.mark.parametrize("name, frame, reference", [
+    ("coaxial_fivebar", "end_1", "world"),
+    ("coaxial_fivebar", "dist_2", "prox_1"),
+    ("rssr", "rocker_tip", "world"),
+    ("rssr", "rod_end", "crank"),
+    ("floating_fourbar_mjcf", "coupler_end", "base"),
+    ("floating_leg_mjcf", "foot", "pelvis"),
+])
+def test_fixture_jacobians_equal_central_differences_of_forward(tmp_path, name, frame, reference):
+    robot = _fixture(tmp_path, name)
+    for a in (np.zeros(len(robot.actuated)), np.full(len(robot.actuated), 0.1)):
+        _fd_check(robot, a, frame, reference)
+
+
+def test_idle_motions_never_raise_and_give_the_minimum_norm_rates(tmp_path):
+    robot = _fixture(tmp_path, "coaxial_fivebar")
+    q = robot.forward([0.2, 0.4])
+    J = robot.jacobian(q, frame="end_1", reference="world", rows="full")  # on the idly spinning body
+    assert J.shape == (6, 2) and np.isfinite(J).all()
+    Q = np.array([q, robot.forward([0.3, 0.1])])
+    np.testing.assert_allclose(generic_jacobians(robot, Q, "end_1", "world", "full")[0], J, atol=1e-12)
+
+
+def test_parallel_singularity_with_idle_motions_still_raises(tmp_path):
+    """Coaxial five-bar with the distal links stretched in line (|E1 E2| = 2 l2): one more
+    passive motion than the idle one, and it moves the tip."""
+    robot = _fixture(tmp_path, "coaxial_fivebar")
+    from pkm.describe.fivebar import FiveBar
+
+    fb = FiveBar()
+    # elbows 1.6 m apart: q1 = pi (E1 = (-0.85, 0)), q2 = 0 (E2 = (0.85, 0)) is 1.7; solve for q2
+    q1 = math.pi
+    e1 = np.array([-fb.d / 2 - fb.l1, 0.0])
+    c = (fb.d / 2 - e1[0])
+    # |(d/2 + l1 cos q2) - e1x, l1 sin q2| = 2 l2
+    cosq = ((2 * fb.l2) ** 2 - c**2 - fb.l1**2) / (2 * c * fb.l1)
+    q2 = math.acos(cosq)
+    e2 = np.array([fb.d / 2 + fb.l1 * math.cos(q2), fb.l1 * math.sin(q2)])
+    P = (e1 + e2) / 2
+    a1 = math.atan2(P[1] - e1[1], P[0] - e1[0])
+    a2 = math.atan2(P[1] - e2[1], P[0] - e2[0])
+    q = np.array([q1, a1 - q1, 0.0, q2, a2 - q2, a1 - a2])
+    assert np.linalg.norm(robot.constraint_residual(q)) < 1e-12
+    with pytest.raises(SingularityError, match="parallel"):
+        robot.jacobian(q, frame="end_1", reference="world", rows="xy")
+    with pytest.raises(SingularityError, match="configuration 1"):
+        generic_jacobians(robot, np.array([robot.forward([0.2, 0.4]), q]), "end_1", "world", "xy")
+
+
+def test_floating_base_pose_does_not_change_body_relative_jacobians(tmp_path):
+    robot = _fixture(tmp_path, "floating_leg_mjcf")
+    M = pin.SE3(pin.rpy.rpyToMatrix(0.4, 0.3, -1.2), np.array([3.0, -1.0, 2.0]))
+    J0 = _fd_check(robot, [0.1, -0.2], "foot", "pelvis")
+    J1 = _fd_check(robot, [0.1, -0.2], "foot", "pelvis", base_pose=M)
+    np.testing.assert_allclose(J0, J1, atol=1e-10)
+    Jw = _fd_check(robot, [0.1, -0.2], "foot", "world", base_pose=M)
+    np.testing.assert_allclose(Jw, M.rotation @ J0, atol=1e-9)  # in the world: the base's rotation
+
+
+def test_one_dof_robot(tmp_path):
+    urdf = ('<robot name="pendulum"><link name="base"/><link name="arm"/><link name="tip"/>'
+            '<joint name="hinge" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+            '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+            '<joint name="tip_joint" type="fixed"><parent link="arm"/><child link="tip"/>'
+            '<origin xyz="0.5 0 0"/></joint></robot>')
+    p = tmp_path / "pendulum.urdf"
+    p.write_text(urdf)
+    r = pkm.load(p)
+    assert r.model.nv == 1 and r.mobility == 1
+    q = r.forward([0.3])
+    J = r.jacobian(q, frame="tip", reference="world", rows="full")
+    np.testing.assert_allclose(J[:, 0], [-0.5 * math.sin(0.3), 0.5 * math.cos(0.3), 0, 0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(generic_jacobians(r, [q], "tip", "world", "full")[0], J, atol=1e-12)
+
+
+def test_robot_without_joints_is_refused_before_pinocchio(tmp_path):
+    """Pinocchio segfaults in computeJointJacobians of a model without joints: run in a child."""
+    p = tmp_path / "r.urdf"
+    p.write_text('<robot name="r"><link name="a"/></robot>')
+    code = (
+        "import pkm, sys\n"
+        f"r = pkm.load({str(p)!r})\n"
+        "q = r.forward([])\n"
+        "try:\n"
+        "    r.jacobian(q, frame='a', reference='world')\n"
+        "except pkm.PkmError as e:\n"
+        "    print('PkmError', e)\n"
+        "try:\n"
+        "    pkm.batch.generic_jacobians(r, [q], 'a', 'world')\n"
+        "except pkm.PkmError as e:\n"
+        "    print('PkmError', e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.count("PkmError") == 2 and "no joints" in out.stdout
+
+
+@pytest.mark.parametrize("kw", [{"rows": ["x"]}, {"rows": "x"}, {"frame": ["tool"]}, {"frame": 3},
+                                {"reference": ["table"]}, {"reference": None}])
+def test_bad_frames_and_rows_are_pkm_errors(assisted, kw):
+    q = assisted.forward([0.8, 0.7, 0.0])
+    with pytest.raises(PkmError):
+        assisted.jacobian(q, **kw)
+    with pytest.raises(PkmError):
+        generic_jacobians(assisted, [q], **kw)
+
+
+def test_complex_configuration_refused(assisted):
+    q = assisted.forward([0.8, 0.7, 0.0])
+    with pytest.raises(PkmError, match="complex"):
+        assisted.jacobian(q + 0j)
+    with pytest.raises(PkmError, match="complex"):
+        generic_jacobians(assisted, [q + 1e-9j])
+
+
+def test_long_user_input_is_not_echoed_in_full(assisted):
+    q = assisted.forward([0.8, 0.7, 0.0])
+    with pytest.raises(PkmError) as e:
+        assisted.jacobian(q, frame="x" * 100000)
+    assert len(str(e.value)) < 2000
