@@ -59,7 +59,7 @@ _TWO_PI = 2.0 * math.pi
 def _paper_joint_ids(robot):
     m = robot.model
     names = ("joint_A", "joint_B")
-    if robot.design is None or not all(m.existJointName(n) for n in names):
+    if robot.design is None or len(robot.actuated) < 2 or not all(m.existJointName(n) for n in names):
         return None
     return [m.joints[m.getJointId(n)].idx_q for n in names]
 
