@@ -178,14 +178,15 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray, 
     """The damped least-squares step on the passive coordinates, and the scale of
     lambda: |J_p|_F^2 (the sum of the squared singular values)."""
     passive = robot.passive_idx_v
-    if lam == 0.0 and robot._square2 and (robot._zero_sel is None or not J[robot._zero_sel].any()):
-        # two passive joints and two rows that are not zero here: 2 x 2 closed form
-        (a, b), (c, d) = J[robot._row_sel][:, passive].tolist()
-        det = a * d - b * c
-        f2 = a * a + b * b + c * c + d * d
-        if abs(det) > 1e-10 * f2:
-            r0, r1 = r[robot._row_sel].tolist()
-            return np.array([(b * r1 - d * r0) / det, (c * r0 - a * r1) / det]), f2
+    if lam == 0.0 and robot._square2:
+        blk = robot._block2(J.tolist())
+        if blk is not None:  # two passive joints, two rows that are not zero here: 2 x 2 closed form
+            a, b, c, d, i0, i1 = blk
+            det = a * d - b * c
+            f2 = a * a + b * b + c * c + d * d
+            if abs(det) > 1e-10 * f2:
+                r0, r1 = float(r[i0]), float(r[i1])
+                return [(b * r1 - d * r0) / det, (c * r0 - a * r1) / det], f2
     Jp = J[:, passive]
     if lam > 0.0:  # (Jp^T Jp + lambda I) dq = -Jp^T r: well conditioned, in the row space of Jp
         G = Jp.T @ Jp
@@ -205,6 +206,8 @@ def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.nd
     data, cds = b.data, b.constraint_datas
     passive = robot.passive_idx_v
     euclid = robot.euclidean
+    if robot._square2:
+        p0, p1 = passive.tolist()
     r, J, r2, J2 = b.r, b.J, b.r2, b.J2
     stack.residual_jacobian(model, data, cds, q, r, J)
     f2 = float(r @ r)
@@ -221,15 +224,24 @@ def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.nd
         step, smax2 = _step(robot, J, r, lam)
         if smax2 == 0.0:
             break
-        big = float(np.abs(step).max())
-        if big > _MAX_STEP:
-            step *= _MAX_STEP / big
-        if euclid:
-            qn = q.copy()
-            qn[passive] += step  # nq = nv, q_dot = v: integrate is a sum
+        if type(step) is list:  # the 2 x 2 closed form, on Python floats
+            big = max(abs(step[0]), abs(step[1]))
+            if big > _MAX_STEP:
+                step = [step[0] * (_MAX_STEP / big), step[1] * (_MAX_STEP / big)]
         else:
+            big = float(np.abs(step).max())
+            if big > _MAX_STEP:
+                step *= _MAX_STEP / big
+        if not euclid:
             dv[passive] = step
             qn = pin.integrate(model, q, dv)
+        elif type(step) is list:
+            qn = q.copy()
+            qn[p0] += step[0]
+            qn[p1] += step[1]
+        else:
+            qn = q.copy()
+            qn[passive] += step  # nq = nv, q_dot = v: integrate is a sum
         stack.residual_jacobian(model, data, cds, qn, r2, J2)
         fn = float(r2 @ r2)
         if fn < f2:

@@ -62,11 +62,12 @@ def _singular(ratio: float, k: int | None = None):
     )
 
 
-def _passive_map_2x2(Jsel: np.ndarray, p0: int, p1: int, act):
-    """-Jp^-1 Ja for a 2 x 2 passive block, in closed form on Python floats (no numpy
-    call per entry); None when sigma_min/sigma_max <= RANK_RTOL (the general path decides)."""
-    r0, r1 = Jsel.tolist()
-    a, b, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
+def _passive_map_2x2(blk, Jl: list, act):
+    """Rows of -Jp^-1 Ja for a 2 x 2 passive block ``blk`` (see ``robot._block2``) of the
+    constraint Jacobian ``Jl`` (nested lists), in closed form on Python floats; None
+    when sigma_min/sigma_max <= RANK_RTOL (the general path decides)."""
+    a, b, c, d, i0, i1 = blk
+    r0, r1 = Jl[i0], Jl[i1]
     det = a * d - b * c
     # sigma_max^2 + sigma_min^2 = |Jp|_F^2 and sigma_max sigma_min = |det|
     f2 = a * a + b * b + c * c + d * d
@@ -75,10 +76,7 @@ def _passive_map_2x2(Jsel: np.ndarray, p0: int, p1: int, act):
     if ratio <= RANK_RTOL:
         return None
     k = -1.0 / det
-    return np.array([
-        [k * (d * r0[j] - b * r1[j]) for j in act],
-        [k * (a * r1[j] - c * r0[j]) for j in act],
-    ])
+    return [k * (d * r0[j] - b * r1[j]) for j in act], [k * (a * r1[j] - c * r0[j]) for j in act]
 
 
 def _passive_map_svd(robot, Jc: np.ndarray):
@@ -115,7 +113,7 @@ class _Plan:
     whether the reference frame only translates (its support chain is prismatic
     or empty), in which case its rotation is constant and its angular Jacobian zero."""
 
-    __slots__ = ("fid", "rid", "sel", "translational", "Rt_sel", "S", "one")
+    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one")
 
     def __init__(self, robot, frame, reference, rows):
         if not isinstance(rows, str) or rows not in ROWS:
@@ -128,17 +126,21 @@ class _Plan:
         if model.nv == 0:  # Pinocchio crashes in computeJointJacobians of a model without joints
             raise PkmError(f"'{robot.name}' has no joints: it has no Jacobian")
         self.sel = list(ROWS[rows])
+        self.n = len(self.sel)  # every ROWS entry is a prefix: rows [:n]
         self.one = model.nv == 1  # Pinocchio returns 1-D Jacobians then
         self.translational = False
-        self.Rt_sel = None
+        self.Rt_sel = self.Jr_rel = None
         if self.rid is not None:
             j = model.frames[self.rid].parentJoint
             chain = [k for k in model.supports[j] if k > 0]
             if all(model.joints[k].shortname() in _TRANSLATIONAL for k in chain) and len(self.sel) <= 3:
                 data = model.createData()
-                pin.framesForwardKinematics(model, data, pin.neutral(model))
+                pin.computeJointJacobians(model, data, pin.neutral(model))
+                pin.updateFramePlacements(model, data)
                 self.translational = True
                 self.Rt_sel = data.oMf[self.rid].rotation.T[self.sel].copy()
+                # behind prismatic joints only, the reference's linear Jacobian is constant
+                self.Jr_rel = self.Rt_sel @ _frame_jacobian(model, data, self.rid, self.one)[:3]
         na = len(robot.actuated)
         self.S = np.zeros((model.nv, na))  # dq/dq_a, identity on the actuated rows
         self.S[robot.actuated_idx_v, np.arange(na)] = 1.0
@@ -166,9 +168,9 @@ def _relative(robot, b, plan: _Plan) -> np.ndarray:
     Jf = _frame_jacobian(model, data, plan.fid, plan.one)
     if plan.rid is None:
         return Jf[plan.sel]
-    Jr = _frame_jacobian(model, data, plan.rid, plan.one)
     if plan.translational:
-        return plan.Rt_sel @ (Jf[:3] - Jr[:3])
+        return plan.Rt_sel @ Jf[:3] - plan.Jr_rel
+    Jr = _frame_jacobian(model, data, plan.rid, plan.one)
     Mf = pin.updateFramePlacement(model, data, plan.fid)
     Mr = pin.updateFramePlacement(model, data, plan.rid)
     Rt = Mr.rotation.T
@@ -206,33 +208,38 @@ def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndar
     if stack.size:
         r, J = b.r, b.J
         stack.residual_jacobian(model, data, b.constraint_datas, q, r, J, exact=False)
-        _check_closed(r, k)
+        if not float(r @ r) <= CLOSURE_TOL * CLOSURE_TOL:
+            _check_closed(r, k)
         pas = robot.passive_idx_v
         if pas.size:
-            Sp = None
-            if robot._square2 and (robot._zero_sel is None or not J[robot._zero_sel].any()):
-                Sp = _passive_map_2x2(J[robot._row_sel], robot._passive_list[0], robot._passive_list[1],
-                                      robot._actuated_list)
-            if Sp is None:
+            rows = None
+            if robot._square2:
+                Jl = J.tolist()
+                blk = robot._block2(Jl)
+                if blk is not None:
+                    rows = _passive_map_2x2(blk, Jl, robot._actuated_list)
+            if rows is None:
                 return _general(robot, b, plan, J, k)
-            S[pas] = Sp
+            p0, p1 = robot._passive_list
+            S[p0] = rows[0]
+            S[p1] = rows[1]
     else:
         pin.computeJointJacobians(model, data, q)
-    fid, rid, sel = plan.fid, plan.rid, plan.sel
+    fid, rid, n = plan.fid, plan.rid, plan.n
     Jf = _frame_jacobian(model, data, fid, plan.one)
     if rid is None:
-        return Jf[sel] @ S
-    Jr = _frame_jacobian(model, data, rid, plan.one)
+        return Jf[:n] @ S
     if plan.translational:
-        return plan.Rt_sel @ ((Jf[:3] - Jr[:3]) @ S)
+        return (plan.Rt_sel @ Jf[:3] - plan.Jr_rel) @ S
+    Jr = _frame_jacobian(model, data, rid, plan.one)
     Mf = pin.updateFramePlacement(model, data, fid)
     Mr = pin.updateFramePlacement(model, data, rid)
     Rt = Mr.rotation.T
     lin = Jf[:3] - Jr[:3]
     lin += pin.skew(Mf.translation - Mr.translation) @ Jr[3:]
-    if len(sel) > 3:
-        return np.vstack([Rt @ lin, Rt @ (Jf[3:] - Jr[3:])])[sel] @ S
-    return Rt[sel] @ (lin @ S)
+    if n > 3:
+        return np.vstack([Rt @ lin, Rt @ (Jf[3:] - Jr[3:])]) @ S
+    return Rt[:n] @ (lin @ S)
 
 
 def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
@@ -260,7 +267,7 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
     """
     b = robot.buffers()
     plan = _plan(robot, b, frame, reference, rows)
-    return _core(robot, b, plan, robot.check_q(q))
+    return _core(robot, b, plan, robot.check_q(q, copy=False))
 
 
 def _skew_stack(d: np.ndarray) -> np.ndarray:

@@ -139,6 +139,7 @@ class ClosedLoopRobot:
         self._row_sel = _selector(rows)
         zero = np.setdiff1d(np.arange(self.residual_size), rows)
         self._zero_sel = _selector(zero) if zero.size else None
+        self._row_list, self._zero_list = rows.tolist(), zero.tolist()
         #: two passive joints and two rows not structurally zero: closed-form 2 x 2 shortcuts
         self._square2 = self.passive_idx_v.size == 2 and rows.size == 2
         for a in (self.actuated_idx_q, self.actuated_idx_v, self.passive_idx_v, self.lower, self.upper,
@@ -152,6 +153,19 @@ class ClosedLoopRobot:
     def mobility(self) -> int:
         """Degrees of freedom of the closed mechanism (see :mod:`pkm.core.mobility`)."""
         return self.mobility_info.mobility
+
+    def _block2(self, Jl: list):
+        """(a, b, c, d, i0, i1): the 2 x 2 passive block [[a, b], [c, d]] of a constraint
+        Jacobian given as nested lists, on its rows i0, i1, when its other rows are
+        exactly zero at this configuration (checked: never assumed); else None. Only for
+        robots with ``_square2``."""
+        for i in self._zero_list:
+            if any(Jl[i]):
+                return None
+        i0, i1 = self._row_list
+        p0, p1 = self._passive_list
+        r0, r1 = Jl[i0], Jl[i1]
+        return r0[p0], r0[p1], r1[p0], r1[p1], i0, i1
 
     # -- buffers -----------------------------------------------------------------
     def buffers(self) -> Buffers:
@@ -264,12 +278,13 @@ class ClosedLoopRobot:
                 raise JointLimitError(name, float(v), float(lo), float(hi))
         return a
 
-    def check_q(self, q) -> np.ndarray:
-        """Validated copy of a full configuration (Pinocchio order, nq entries)."""
+    def check_q(self, q, copy: bool = True) -> np.ndarray:
+        """Validated full configuration (Pinocchio order, nq entries): a copy, or with
+        ``copy=False`` the argument itself when it already is a float64 array."""
         if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.model.nq,):
             if not math.isfinite(float(q.sum())) and not np.isfinite(q).all():
                 raise PkmError(f"configuration has non-finite entries: {brief(q)}")
-            return q.copy()
+            return q.copy() if copy else q
         q = self._floats(q, "configuration")
         if q.shape != (self.model.nq,):
             raise PkmError(f"configuration must have nq = {self.model.nq} entries, got shape {q.shape}")
