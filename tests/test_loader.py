@@ -1,6 +1,7 @@
 """pkm.load: bundled assets, designs, sidecar discovery, serial robots, errors."""
 
 import math
+import warnings
 from importlib import metadata
 from pathlib import Path
 
@@ -329,6 +330,9 @@ FOURBAR_MJCF = """<mujoco model="fb">
 """
 
 
+TWO_MOTORS = '<actuator><motor joint="crank"/><motor joint="flex"/></actuator>'
+
+
 def _mjcf(tmp_path, actuators='<actuator><motor joint="crank"/></actuator>', springref="0", name="fb.xml", **subs):
     text = FOURBAR_MJCF.replace("ACTUATORS", actuators).replace("SPRINGREF", springref)
     for a, b in subs.items():
@@ -348,8 +352,10 @@ def test_mjcf_actuators_springs_and_shared_names(tmp_path):
     from pkm.core.sidecar import find_frame
 
     assert r.model.frames[find_frame(r.model, "crank")].type == pin.FrameType.BODY
-    # named free, the spring stays a joint
-    f = core.load(_mjcf(tmp_path), free=["flex"])
+    # named free, the spring stays a joint: undriven with one motor (refused), driven with two
+    with pytest.raises(ClosureSpecError, match="flex are not driven by any actuator"):
+        core.load(_mjcf(tmp_path), free=["flex"])
+    f = core.load(_mjcf(tmp_path, actuators=TWO_MOTORS, name="fb2.xml"))
     assert f.model.existJointName("flex") and f.model.nq == 4 and f.mobility == 2
     with pytest.raises(PkmError, match="free names unknown joint 'nope'"):
         core.load(_mjcf(tmp_path), free=["nope"])
@@ -364,7 +370,8 @@ def test_mjcf_spring_held_at_its_reference_keeps_the_closure(tmp_path, compiler,
     default or in radians), at random configurations."""
     path = _mjcf(tmp_path, springref=springref, **{"<worldbody>": compiler + "<worldbody>"})
     held = core.load(path)
-    full = core.load(path, free=["flex"])
+    full = core.load(_mjcf(tmp_path, actuators=TWO_MOTORS, springref=springref, name="full.xml",
+                           **{"<worldbody>": compiler + "<worldbody>"}))  # flex driven: not held
     rng = np.random.default_rng(3)
     for _ in range(5):
         crank, c1, rocker = rng.uniform(-1, 1, 3)
@@ -415,7 +422,8 @@ def test_mjcf_joint_coupling_is_refused(tmp_path):
 @pytest.mark.parametrize("name", sorted(SHARED_TABLE))
 def test_shared_robots_load_with_their_sidecar(name):
     d = SHARED / name
-    with warnings_as_errors():
+    with warnings_as_errors(), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*idle motion", category=PkmWarning)  # counted in test_community_robots
         r = pkm.load(d / "robot.urdf", package_dirs=d)
     assert (r.model.nq, r.model.nv) == SHARED_TABLE[name]
     assert len(r.constraint_models) == len(r.spec.pairs) > 0
@@ -433,7 +441,8 @@ def test_mjcf_floating_base_ball_joint_and_degrees(tmp_path):
         '<joint name="rocker" type="hinge" axis="0 0 1"/>': '<joint name="rocker" type="ball"/>',
         '<joint name="c1" type="hinge" axis="0 0 1"/>': '<joint name="c1" type="hinge" axis="0 0 1" range="-15 22.5"/>',
     })
-    r = core.load(p, actuated=["crank"])
+    with pytest.warns(PkmWarning, match="idle motion.*rocker"):  # the ball joint spins about the rod
+        r = core.load(p, actuated=["crank"])
     m = r.model
     assert m.joints[1].shortname() == "JointModelFreeFlyer" and (m.nq, m.nv) == (7 + 1 + 1 + 4, 6 + 1 + 1 + 3)
     assert m.joints[m.getJointId("rocker")].shortname() == "JointModelSpherical"
@@ -459,12 +468,15 @@ def test_mjcf_spring_stiffness_from_default_classes(tmp_path):
     assert not core.load(p2).model.existJointName("flex")
     # no stiffness anywhere: a free joint
     p3 = _mjcf(tmp_path, name="d.xml", **{'stiffness="50" springref="0"': ""})
-    assert core.load(p3).model.existJointName("flex")
+    with pytest.raises(ClosureSpecError, match="flex are not driven"):  # a joint, undriven: refused
+        core.load(p3)
 
 
 def test_public_load_passes_mjcf_options_and_urdf_text(tmp_path):
     p = _mjcf(tmp_path, actuators="")
-    assert pkm.load(p, actuated=["crank"], free=["flex"]).model.existJointName("flex")
+    assert not pkm.load(p, actuated=["crank"]).model.existJointName("flex")
+    with pytest.raises(ClosureSpecError, match="flex are not driven"):  # free= reached the MJCF loader
+        pkm.load(p, actuated=["crank"], free=["flex"])
     with pytest.raises(PkmError, match="MJCF files only"):
         pkm.load("fivebar", actuated=["q1"])
     with pytest.raises(PkmError, match="MJCF files only"):
@@ -485,7 +497,9 @@ def test_shared_robots_close_at_motors_zero_with_the_readme_rank(name):
     from .closing import closed_configuration
 
     d = SHARED / name
-    r = pkm.load(d / "robot.urdf", package_dirs=d)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*idle motion", category=PkmWarning)
+        r = pkm.load(d / "robot.urdf", package_dirs=d)
     q = closed_configuration(r, np.zeros(len(r.actuated)))
     assert np.linalg.norm(r.constraint_residual(q)) <= 1e-10
     sv = np.linalg.svd(r.constraint_jacobian(q), compute_uv=False)

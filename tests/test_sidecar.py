@@ -73,7 +73,7 @@ def test_six_d_closure_welds_the_links():
 
 
 def test_more_actuators_than_mobility_are_refused():
-    with pytest.raises(ClosureSpecError, match="cannot all be independent"):
+    with pytest.raises(ClosureSpecError, match="rho2 cannot move independently"):
         pkm.load(asset_path("assisted_pkm"), closures={**GOOD, "type": ["6d"]})
 
 
