@@ -8,14 +8,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from pkm.cli import export, jacobian, plan, reproduce
+from pkm.cli import analyze, export, jacobian, plan, reproduce
 from pkm.cli.common import Parser
 from pkm.errors import PkmError
 
 __all__ = ["build_parser", "main"]
 
 #: built-in subcommand modules, each with ``register(sub)``
-COMMANDS = (jacobian, reproduce, plan, export)
+COMMANDS = (jacobian, reproduce, plan, export, analyze)
 
 
 def build_parser() -> argparse.ArgumentParser:

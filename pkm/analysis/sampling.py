@@ -1,0 +1,293 @@
+"""Sampling the actuated space of a closed-loop robot: a grid and forward kinematics by continuation.
+
+The grid is cell-centred inside the actuated limits (or user bounds within
+them): axis ``k`` has ``n_k`` samples ``lo_k + h_k (i + 1/2)``, so each sample
+stands for one cell of volume ``prod h_k`` (m or rad per axis).
+
+Continuation: one sample is solved from the seed (the assembly mode), then
+every other sample is solved with ``robot.forward`` warm-started from a solved
+neighbour (a flood fill over the grid, runs along one axis first, with a
+secant predictor ``2 q_parent - q_grandparent`` when the last two steps are
+collinear), so one assembly mode is followed and each solve starts next to
+its solution. A sample that does not close from its neighbour, or closes only
+after a jump of the passive joints larger than ``max_jump`` (a change of
+assembly mode), is a *boundary* sample; samples no solved neighbour reaches
+are *unreached*. Neither is dropped silently: both are counted and kept in
+the status array.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from pkm.errors import JointLimitError, PkmError, SingularityError, UnreachableError
+
+__all__ = ["BOUNDARY", "SOLVED", "UNREACHED", "ActuatedGrid", "Samples", "actuated_grid", "continuation"]
+
+#: Sample status codes.
+UNREACHED, SOLVED, BOUNDARY = 0, 1, 2
+#: Largest change of any passive coordinate (rad or m) between neighbouring samples
+#: accepted as the same assembly mode.
+DEFAULT_MAX_JUMP = 0.5
+
+
+@dataclass(frozen=True)
+class ActuatedGrid:
+    """A cell-centred grid over the actuated space.
+
+    Attributes:
+        names: Actuated joint names, in ``robot.actuated`` order.
+        lower, upper: Bounds of each axis (m or rad, the joint's unit).
+        axes: Cell-centre values of each axis (tuple of 1-D arrays).
+    """
+
+    names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    axes: tuple[np.ndarray, ...]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Samples per axis."""
+        return tuple(a.size for a in self.axes)
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Cell size per axis (m or rad)."""
+        return (self.upper - self.lower) / np.array(self.shape)
+
+    @property
+    def cell_volume(self) -> float:
+        """Volume of one cell in the actuated space (product of the steps)."""
+        return float(np.prod(self.steps))
+
+    @property
+    def size(self) -> int:
+        """Number of samples."""
+        return int(np.prod(self.shape))
+
+    def values(self) -> np.ndarray:
+        """All samples, shape ``(size, n_actuated)``, C order (last axis fastest)."""
+        mesh = np.meshgrid(*self.axes, indexing="ij")
+        return np.stack([m.ravel() for m in mesh], -1)
+
+
+def _resolution(n, k: int) -> tuple[int, ...]:
+    ns = (n,) * k if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else tuple(n)
+    if len(ns) != k or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 2 for v in ns):
+        raise PkmError(f"grid must be an integer >= 2 or {k} such integers (one per actuated joint), got {str(n)[:80]}")
+    return tuple(int(v) for v in ns)
+
+
+def actuated_grid(robot, n=50, bounds=None) -> ActuatedGrid:
+    """The sampling grid of a robot's actuated space.
+
+    Args:
+        robot: A loaded robot (``pkm.load``).
+        n: Samples per axis (int, or one int per actuated joint), each >= 2.
+        bounds: Optional ``{joint name: (lo, hi)}`` (m or rad) narrowing the
+            limits; required for a joint whose limits are infinite. Bounds must
+            lie inside the joint's limits.
+
+    Raises:
+        PkmError: bad resolution, unknown joint in ``bounds``, non-finite or
+            empty bounds, or an infinite limit without bounds (names the joint).
+        JointLimitError: bounds outside the joint's limits.
+    """
+    names = tuple(robot.actuated)
+    if not names:
+        raise PkmError(f"{robot.name}: no actuated joints to sample")
+    shape = _resolution(n, len(names))
+    bounds = {} if bounds is None else bounds
+    if not isinstance(bounds, dict):
+        raise PkmError(f"bounds must be a mapping joint name -> (lo, hi), got {str(bounds)[:80]}")
+    unknown = [k for k in bounds if k not in names]
+    if unknown:
+        raise PkmError(f"bounds name unknown joint(s) {str(unknown)[:80]}; actuated: {', '.join(names)}")
+    lo = np.array(robot.lower, float)
+    hi = np.array(robot.upper, float)
+    for i, name in enumerate(names):
+        if name in bounds:
+            try:
+                a, b = (float(v) for v in bounds[name])
+            except (TypeError, ValueError):
+                raise PkmError(f"bounds of joint '{name}' must be two numbers (lo, hi), "
+                               f"got {str(bounds[name])[:80]}") from None
+            if not (math.isfinite(a) and math.isfinite(b) and a < b):
+                raise PkmError(f"bounds of joint '{name}' must be finite with lo < hi, got ({a}, {b})")
+            for v in (a, b):
+                if v < lo[i] - 1e-12 or v > hi[i] + 1e-12:
+                    raise JointLimitError(name, v, float(lo[i]), float(hi[i]))
+            lo[i], hi[i] = a, b
+        elif not (math.isfinite(lo[i]) and math.isfinite(hi[i])):
+            raise PkmError(f"joint '{name}' has infinite limits [{lo[i]}, {hi[i]}]: give its sampling bounds "
+                           f"(bounds={{'{name}': (lo, hi)}}, CLI --bounds {name} LO HI)")
+    axes = tuple(a + (b - a) * (np.arange(k) + 0.5) / k for a, b, k in zip(lo, hi, shape))
+    return ActuatedGrid(names, lo, hi, axes)
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Forward kinematics over a grid.
+
+    Attributes:
+        grid: The grid.
+        actuated: Actuated values of every sample, ``(size, n_actuated)``.
+        q: Closed configurations ``(size, nq)``; nan where not solved.
+        status: ``(size,)`` of :data:`SOLVED`, :data:`BOUNDARY`, :data:`UNREACHED`.
+        start: Index of the sample solved from the seed.
+        restarts: Samples solved from the seed after the fill stopped (other
+            connected pieces of the workspace).
+    """
+
+    grid: ActuatedGrid
+    actuated: np.ndarray
+    q: np.ndarray
+    status: np.ndarray
+    start: int
+    restarts: int
+
+    @property
+    def solved(self) -> np.ndarray:
+        """Boolean mask of solved samples."""
+        return self.status == SOLVED
+
+    def counts(self) -> dict:
+        """Number of samples by status."""
+        return {"solved": int(np.sum(self.status == SOLVED)), "boundary": int(np.sum(self.status == BOUNDARY)),
+                "unreached": int(np.sum(self.status == UNREACHED))}
+
+
+def _neighbours(idx: int, shape, strides):
+    """Flat indices of the 2k axis neighbours of flat index idx, with their direction (axis, sign)."""
+    out = []
+    rem = idx
+    for ax, (n, s) in enumerate(zip(shape, strides)):
+        i = (rem // s) % n
+        if i + 1 < n:
+            out.append((idx + s, ax, +1))
+        if i > 0:
+            out.append((idx - s, ax, -1))
+    return out
+
+
+def _euclidean(model) -> bool:
+    return model.nq == model.nv and all(model.joints[j].nq == 1 for j in range(1, model.njoints))
+
+
+def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFAULT_MAX_JUMP,
+                 max_restarts: int = 4, progress=None) -> Samples:
+    """Solve ``robot.forward`` at every grid sample by continuation from one seed.
+
+    Args:
+        robot: A loaded robot.
+        grid: From :func:`actuated_grid`.
+        seed: Full configuration (Pinocchio order) picking the assembly mode;
+            the first sample solved is the one nearest the seed's actuated
+            values. Default: the robot's default seed at the grid centre.
+        max_jump: Largest passive-coordinate change (rad or m) between
+            neighbouring samples still counted as the same assembly mode.
+        max_restarts: When the fill stops with unreached samples left, how many
+            of them to try again from the seed (other connected pieces).
+        progress: Optional callable ``progress(done, total)``.
+
+    Returns:
+        :class:`Samples`.
+
+    Raises:
+        UnreachableError: no sample near the start closes.
+        PkmError: malformed seed.
+    """
+    model = robot.model
+    A = grid.values()
+    N = A.shape[0]
+    shape = grid.shape
+    strides = tuple(int(np.prod(shape[k + 1:])) for k in range(len(shape)))
+    Q = np.full((N, model.nq), np.nan)
+    status = np.zeros(N, dtype=np.int8)
+    parent = np.full(N, -1, dtype=np.int64)
+    act_q = np.array([model.joints[model.getJointId(n)].idx_q for n in robot.actuated])
+    passive_q = np.setdiff1d(np.arange(model.nq), act_q)
+    euclid = _euclidean(model)
+    seed_q = None if seed is None else robot.check_q(seed)
+
+    def solve(a, s):
+        try:
+            return robot.forward(a, seed=s)
+        except (UnreachableError, SingularityError, JointLimitError):
+            return None
+
+    # start: the sample nearest the seed's actuated values (or the centre), then outwards
+    target = seed_q[act_q] if seed_q is not None else (grid.lower + grid.upper) / 2
+    order = np.argsort(np.sum(((A - target) / grid.steps) ** 2, axis=1), kind="stable")
+    start = -1
+    for k in order[: max(8, min(64, N))]:
+        q = solve(A[k], seed_q)
+        if q is not None:
+            start = int(k)
+            break
+    if start < 0:
+        raise UnreachableError(f"{robot.name}: no sample near the start of the grid closes from the seed; "
+                               "give a seed configuration inside the workspace")
+    done = 0
+    total = N
+    restarts = 0
+
+    def fill(k0, q0):
+        nonlocal done
+        Q[k0], status[k0] = q0, SOLVED
+        done += 1
+        queue = deque()
+        for nb, ax, sg in _neighbours(k0, shape, strides):
+            if status[nb] == UNREACHED and parent[nb] < 0:
+                parent[nb] = k0
+                queue.append(nb)
+        while queue:
+            k = queue.popleft()
+            p = int(parent[k])
+            qp = Q[p]
+            g = int(parent[p])
+            s = qp
+            if g >= 0 and k - p == p - g:  # collinear steps (flat index differences of axis neighbours)
+                s = 2.0 * qp - Q[g] if euclid else pin.integrate(model, qp, pin.difference(model, Q[g], qp))
+            q = solve(A[k], s)
+            if q is not None and passive_q.size and float(np.abs(q[passive_q] - qp[passive_q]).max()) > max_jump:
+                q = None  # jumped to another assembly mode (or across a singularity)
+            done += 1
+            if progress is not None and done % 256 == 0:
+                progress(done, total)
+            if q is None:
+                status[k] = BOUNDARY
+                continue
+            Q[k], status[k] = q, SOLVED
+            d = k - p
+            for nb, ax, sg in _neighbours(k, shape, strides):
+                if status[nb] == UNREACHED and parent[nb] < 0:
+                    parent[nb] = k
+                    if nb - k == d:
+                        queue.appendleft(nb)  # keep running straight: the secant predictor applies
+                    else:
+                        queue.append(nb)
+
+    fill(start, q)
+    while restarts < max_restarts:
+        left = np.flatnonzero((status == UNREACHED) & (parent < 0))
+        if left.size == 0:
+            break
+        k = int(left[left.size // 2])
+        restarts += 1
+        q = solve(A[k], seed_q)
+        if q is None:
+            parent[k] = k  # tried; stays unreached
+            continue
+        fill(k, q)
+    if progress is not None:
+        progress(total, total)
+    Q.setflags(write=False)
+    status.setflags(write=False)
+    return Samples(grid, A, Q, status, start, restarts)

@@ -1,0 +1,179 @@
+"""Singularities of a closed-loop robot, classified from its Jacobians.
+
+- **parallel** (type 2): the passive constraint Jacobian J_c,p (constraint rows
+  x passive joints, from ``robot.constraint_jacobian``) loses rank below its
+  generic rank r over the samples, i.e. sigma_r / sigma_1 <= tol: the passive
+  joints can move with the actuators locked. The generic rank (not the column
+  count) is used, so idle motions (a rod spinning between two ball joints) are
+  not singularities. ``robot.jacobian`` raising SingularityError("parallel")
+  also counts.
+- **serial** (type 1): the task Jacobian J loses rank (1/kappa <= tol) while
+  J_c,p keeps its rank: some task direction cannot be produced.
+
+Distances (dimensionless, 0 at the singularity): ``parallel`` = sigma_r /
+sigma_1 of J_c,p, ``serial`` = 1/kappa of J. Loci on a grid: the midpoints of
+neighbouring solved samples between which det J changes sign (square J),
+attributed to the kind whose distance is smaller there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pkm.analysis.conditioning import kappa_of
+from pkm.errors import SingularityError
+
+__all__ = ["DEFAULT_TOL", "KINDS", "SampleClasses", "classify", "classify_samples", "loci", "passive_distances"]
+
+#: Distances at or below this are singular.
+DEFAULT_TOL = 1e-8
+#: Kind labels, in code order 0, 1, 2.
+KINDS = ("none", "serial", "parallel")
+
+
+def _passive_svals(robot, Q: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    pas = np.asarray(robot.passive_idx_v, dtype=int)
+    if pas.size == 0 or idx.size == 0:
+        return np.zeros((idx.size, 0))
+    J0 = robot.constraint_jacobian(Q[idx[0]])
+    stack = np.empty((idx.size, J0.shape[0], pas.size))
+    cj = robot.constraint_jacobian
+    for n, k in enumerate(idx):
+        stack[n] = cj(Q[k])[:, pas]
+    return np.linalg.svd(stack, compute_uv=False)
+
+
+def passive_distances(robot, Q: np.ndarray, mask: np.ndarray, tol: float = DEFAULT_TOL) -> tuple[np.ndarray, int]:
+    """Distance to a parallel singularity at the configurations ``Q[mask]``, and the generic rank.
+
+    Returns:
+        ``(d, r)``: d (N,) = sigma_r / sigma_1 of J_c,p (nan off the mask; inf
+        when the robot has no passive joints or no closures), r the generic
+        (largest sampled) rank of J_c,p.
+    """
+    idx = np.flatnonzero(mask)
+    d = np.full(Q.shape[0], np.nan)
+    s = _passive_svals(robot, Q, idx)
+    if s.shape[1] == 0 or not np.any(s[:, 0] > 0):
+        d[idx] = np.inf
+        return d, 0
+    rel = s / np.where(s[:, :1] > 0, s[:, :1], 1.0)
+    r = int(np.max(np.sum(rel > tol, axis=1)))
+    if r == 0:
+        d[idx] = np.inf
+        return d, 0
+    d[idx] = np.where(s[:, 0] > 0, rel[:, r - 1], 0.0)
+    return d, r
+
+
+@dataclass(frozen=True)
+class SampleClasses:
+    """Classification of samples.
+
+    Attributes:
+        kind: (N,) codes into :data:`KINDS`; -1 where not solved.
+        serial_distance: (N,) 1/kappa of J (nan where not solved).
+        parallel_distance: (N,) sigma_r / sigma_1 of J_c,p.
+        passive_rank: Generic rank r of J_c,p.
+    """
+
+    kind: np.ndarray
+    serial_distance: np.ndarray
+    parallel_distance: np.ndarray
+    passive_rank: int
+
+    def counts(self) -> dict:
+        """Number of singular samples by kind."""
+        return {k: int(np.sum(self.kind == i)) for i, k in enumerate(KINDS) if k != "none"}
+
+
+def classify_samples(kappa: np.ndarray, core_parallel: np.ndarray, parallel_distance: np.ndarray,
+                     passive_rank: int, mask: np.ndarray, tol: float = DEFAULT_TOL) -> SampleClasses:
+    """Classify samples from their kappa, the core's parallel flags and the passive distances."""
+    with np.errstate(divide="ignore"):
+        ser = np.where(mask, 1.0 / np.asarray(kappa, float), np.nan)
+    par = np.where(mask, np.where(core_parallel, 0.0, parallel_distance), np.nan)
+    kind = np.full(kappa.shape, -1, dtype=np.int8)
+    kind[mask] = 0
+    kind[mask & (ser <= tol)] = 1
+    kind[mask & (par <= tol)] = 2  # parallel wins
+    return SampleClasses(kind, ser, par, passive_rank)
+
+
+def classify(robot, q, frame: str, reference: str = "world", rows: str = "xy", tol: float = DEFAULT_TOL,
+             passive_rank: int | None = None) -> dict:
+    """Classify one closed configuration q.
+
+    Args:
+        robot: A loaded robot.
+        q: A closed configuration (Pinocchio order).
+        frame, reference, rows: The task Jacobian, as ``robot.jacobian`` takes them.
+        tol: Distances at or below this are singular.
+        passive_rank: Generic rank of J_c,p; default nv minus the robot's
+            mobility (the rank of the constraint Jacobian, which J_c,p has when
+            the actuators lock every motion but idle ones).
+
+    Returns:
+        ``{"kind": "none" | "serial" | "parallel", "serial_distance": float,
+        "parallel_distance": float}``.
+    """
+    q = robot.check_q(q)
+    if passive_rank is None:
+        mob = getattr(robot, "mobility", len(robot.actuated))
+        passive_rank = min(robot.model.nv - int(mob), len(robot.passive_idx_v))
+    r = int(passive_rank)
+    s = _passive_svals(robot, q[None], np.array([0]))
+    pd = float(s[0, r - 1] / s[0, 0]) if r > 0 and s.shape[1] and s[0, 0] > 0 else (np.inf if r == 0 else 0.0)
+    try:
+        J = robot.jacobian(q, frame=frame, reference=reference, rows=rows)
+        sd = float(1.0 / kappa_of(J))
+    except SingularityError:
+        pd, sd = 0.0, np.nan
+    kind = "parallel" if pd <= tol else ("serial" if sd <= tol else "none")
+    return {"kind": kind, "serial_distance": sd, "parallel_distance": pd}
+
+
+def loci(J: np.ndarray, classes: SampleClasses, shape: tuple[int, ...], points: np.ndarray) -> dict:
+    """Singular loci on a grid: midpoints of neighbouring solved samples where det J changes sign.
+
+    Args:
+        J: (N, m, n) task Jacobians (square for loci; otherwise none found).
+        classes: From :func:`classify_samples`.
+        shape: Grid shape (N = prod(shape), C order).
+        points: (N, d) coordinates to place the loci in (actuated values or task points).
+
+    Returns:
+        ``{"serial": (k, d) array, "parallel": (k, d) array}`` of crossing midpoints.
+    """
+    out = {"serial": np.zeros((0, points.shape[1])), "parallel": np.zeros((0, points.shape[1]))}
+    if J.shape[-1] != J.shape[-2]:
+        return out
+    ok = classes.kind >= 0
+    det = np.full(J.shape[0], np.nan)
+    det[ok] = np.linalg.det(np.where(np.isfinite(J[ok]), J[ok], 0.0))
+    det = det.reshape(shape)
+    okg = ok.reshape(shape)
+    ser = classes.serial_distance.reshape(shape)
+    par = classes.parallel_distance.reshape(shape)
+    P = points.reshape(*shape, points.shape[1])
+    found = {"serial": [], "parallel": []}
+    for ax in range(len(shape)):
+        a = [slice(None)] * len(shape)
+        b = [slice(None)] * len(shape)
+        a[ax], b[ax] = slice(0, -1), slice(1, None)
+        a, b = tuple(a), tuple(b)
+        cross = okg[a] & okg[b] & (np.sign(det[a]) * np.sign(det[b]) < 0)
+        if not cross.any():
+            continue
+        mid = 0.5 * (P[a][cross] + P[b][cross])
+        s_min = np.minimum(ser[a][cross], ser[b][cross])
+        p_min = np.minimum(par[a][cross], par[b][cross])
+        is_par = p_min < s_min
+        found["parallel"].append(mid[is_par])
+        found["serial"].append(mid[~is_par])
+    for k, v in found.items():
+        if v:
+            out[k] = np.concatenate(v)
+    return out
