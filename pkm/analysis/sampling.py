@@ -9,9 +9,12 @@ every other sample is solved with ``robot.forward`` warm-started from a solved
 neighbour (a flood fill over the grid, runs along one axis first, with a
 secant predictor ``2 q_parent - q_grandparent`` when the last two steps are
 collinear), so one assembly mode is followed and each solve starts next to
-its solution. A sample that does not close from its neighbour, or closes only
-after a jump of the passive joints larger than ``max_jump`` (a change of
-assembly mode), is a *boundary* sample; samples no solved neighbour reaches
+its solution. A sample that does not close from its neighbour, or closes at a
+configuration whose passive joints differ from a solved neighbour's by more
+than ``max_jump`` and from which that neighbour's actuated values do not
+solve back to the neighbour's configuration (another assembly mode, e.g.
+where two fronts of the fill meet after going round a branch point of the
+forward map), is a *boundary* sample; samples no solved neighbour reaches
 are *unreached*. Neither is dropped silently: both are counted and kept in
 the status array.
 """
@@ -33,7 +36,7 @@ __all__ = ["BOUNDARY", "SOLVED", "UNREACHED", "ActuatedGrid", "Samples", "actuat
 UNREACHED, SOLVED, BOUNDARY = 0, 1, 2
 #: Largest change of any passive coordinate (rad or m) between neighbouring samples
 #: accepted as the same assembly mode.
-DEFAULT_MAX_JUMP = 0.5
+DEFAULT_MAX_JUMP = 0.3
 
 
 @dataclass(frozen=True)
@@ -181,7 +184,7 @@ def _euclidean(model) -> bool:
 
 
 def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFAULT_MAX_JUMP,
-                 max_restarts: int = 4, progress=None) -> Samples:
+                 max_restarts: int = 0, progress=None) -> Samples:
     """Solve ``robot.forward`` at every grid sample by continuation from one seed.
 
     Args:
@@ -190,8 +193,8 @@ def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFA
         seed: Full configuration (Pinocchio order) picking the assembly mode;
             the first sample solved is the one nearest the seed's actuated
             values. Default: the robot's default seed at the grid centre.
-        max_jump: Largest passive-coordinate change (rad or m) between
-            neighbouring samples still counted as the same assembly mode.
+        max_jump: Passive-coordinate change (rad or m) between neighbouring
+            samples above which the step is checked by solving back.
         max_restarts: When the fill stops with unreached samples left, how many
             of them to try again from the seed (other connected pieces).
         progress: Optional callable ``progress(done, total)``.
@@ -212,9 +215,31 @@ def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFA
     status = np.zeros(N, dtype=np.int8)
     parent = np.full(N, -1, dtype=np.int64)
     act_q = np.array([model.joints[model.getJointId(n)].idx_q for n in robot.actuated])
-    passive_q = np.setdiff1d(np.arange(model.nq), act_q)
     euclid = _euclidean(model)
+    if euclid:  # passive coordinates, and which of them are angles (differences wrapped to (-pi, pi])
+        passive = np.setdiff1d(np.arange(model.nq), act_q)
+        angle = np.zeros(model.nq, dtype=bool)
+        for j in range(1, model.njoints):
+            if not model.joints[j].shortname().startswith("JointModelP"):
+                angle[model.joints[j].idx_q] = True
+        angle_p = angle[passive]
+    else:
+        passive = np.asarray(robot.passive_idx_v, dtype=int)
     seed_q = None if seed is None else robot.check_q(seed)
+
+    def delta(qa, qb):
+        """Passive change from qb to qa (rad or m), angles wrapped."""
+        if euclid:
+            d = qa[passive] - qb[passive]
+            return np.where(angle_p, (d + np.pi) % (2 * np.pi) - np.pi, d)
+        return pin.difference(model, qb, qa)[passive]
+
+    def predict(qp, qg):
+        """Secant predictor qp + (qp - qg) (angles wrapped)."""
+        if euclid:
+            d = qp - qg
+            return qp + np.where(angle, (d + np.pi) % (2 * np.pi) - np.pi, d)
+        return pin.integrate(model, qp, pin.difference(model, qg, qp))
 
     def solve(a, s):
         try:
@@ -252,12 +277,18 @@ def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFA
             p = int(parent[k])
             qp = Q[p]
             g = int(parent[p])
-            s = qp
-            if g >= 0 and k - p == p - g:  # collinear steps (flat index differences of axis neighbours)
-                s = 2.0 * qp - Q[g] if euclid else pin.integrate(model, qp, pin.difference(model, Q[g], qp))
+            s = predict(qp, Q[g]) if g >= 0 and k - p == p - g else qp  # collinear steps: secant
             q = solve(A[k], s)
-            if q is not None and passive_q.size and float(np.abs(q[passive_q] - qp[passive_q]).max()) > max_jump:
-                q = None  # jumped to another assembly mode (or across a singularity)
+            nbs = _neighbours(k, shape, strides)
+            if q is not None and passive.size:
+                # same branch as every solved neighbour (not only the one it was seeded from): a large
+                # passive change is accepted only when solving back from q returns to that neighbour
+                for nb, _, _ in nbs:
+                    if status[nb] == SOLVED and float(np.abs(delta(q, Q[nb])).max()) > max_jump:
+                        back = solve(A[nb], q)
+                        if back is None or float(np.abs(delta(back, Q[nb])).max()) > 1e-6:
+                            q = None
+                            break
             done += 1
             if progress is not None and done % 256 == 0:
                 progress(done, total)
@@ -266,7 +297,7 @@ def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFA
                 continue
             Q[k], status[k] = q, SOLVED
             d = k - p
-            for nb, ax, sg in _neighbours(k, shape, strides):
+            for nb, _, _ in nbs:
                 if status[nb] == UNREACHED and parent[nb] < 0:
                     parent[nb] = k
                     if nb - k == d:
