@@ -99,13 +99,14 @@ def task_jacobians(robot, Q: np.ndarray, mask: np.ndarray, frame: str, reference
 
 
 def kappa_of(J: np.ndarray) -> np.ndarray:
-    """Condition numbers of a stack ``(..., m, n)`` (SVD): inf where rank is lost, nan for nan entries."""
+    """Condition numbers of a stack ``(..., m, n)`` (SVD): nan for nan entries, inf where rank is lost
+    numerically (sigma_min <= max(m, n) * eps * sigma_max, numpy's matrix_rank threshold)."""
     J = np.asarray(J, float)
     finite = np.isfinite(J).all(axis=(-2, -1))
     s = np.linalg.svd(np.where(finite[..., None, None], J, 0.0), compute_uv=False)
     with np.errstate(divide="ignore", invalid="ignore"):
         k = s[..., 0] / s[..., -1]
-    k = np.where(s[..., -1] <= 0.0, np.inf, k)
+    k = np.where(s[..., -1] <= max(J.shape[-2:]) * np.finfo(float).eps * s[..., 0], np.inf, k)
     return np.where(finite, k, np.nan)
 
 

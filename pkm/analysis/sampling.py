@@ -11,7 +11,8 @@ secant predictor ``2 q_parent - q_grandparent`` when the last two steps are
 collinear), so one assembly mode is followed and each solve starts next to
 its solution. A sample that does not close from its neighbour, or closes at a
 configuration whose passive joints differ from a solved neighbour's by more
-than ``max_jump`` and from which that neighbour's actuated values do not
+than ``max_jump`` (leaving out idle directions, the passive motions the
+closures leave free with the actuators locked) and from which that neighbour's actuated values do not
 solve back to the neighbour's configuration (another assembly mode, e.g.
 where two fronts of the fill meet after going round a branch point of the
 forward map), is a *boundary* sample; samples no solved neighbour reaches
@@ -81,8 +82,14 @@ class ActuatedGrid:
 
 
 def _resolution(n, k: int) -> tuple[int, ...]:
-    ns = (n,) * k if isinstance(n, (int, np.integer)) and not isinstance(n, bool) else tuple(n)
-    if len(ns) != k or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 2 for v in ns):
+    if isinstance(n, (int, np.integer)):
+        ns = (n,) * k
+    else:
+        try:
+            ns = tuple(n)
+        except TypeError:
+            ns = ()
+    if isinstance(n, (bool, str)) or len(ns) != k or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 2 for v in ns):
         raise PkmError(f"grid must be an integer >= 2 or {k} such integers (one per actuated joint), got {str(n)[:80]}")
     return tuple(int(v) for v in ns)
 
@@ -234,6 +241,27 @@ def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFA
             return np.where(angle_p, (d + np.pi) % (2 * np.pi) - np.pi, d)
         return pin.difference(model, qb, qa)[passive]
 
+    pas_v = np.asarray(robot.passive_idx_v, dtype=int)
+
+    def idle_free(d, qref):
+        """d without its component along the idle directions at qref (passive motions with the actuators
+        locked that the closures leave free, e.g. a rod spinning between two ball joints): a change
+        there is no change of assembly mode."""
+        if not robot.constraint_models:
+            return d
+        Jp = robot.constraint_jacobian(qref)[:, pas_v]
+        _, sv, Vt = np.linalg.svd(Jp, full_matrices=True)
+        rank = int(np.sum(sv > 1e-8 * sv[0])) if sv.size and sv[0] > 0 else 0
+        N = Vt[rank:]
+        return d - N.T @ (N @ d) if N.shape[0] else d
+
+    def far(qa, qb):
+        """Passive change from qb to qa beyond ``max_jump`` (rad or m), idle directions left out."""
+        d = delta(qa, qb)
+        if float(np.abs(d).max()) <= max_jump:
+            return False
+        return float(np.abs(idle_free(d, qb)).max()) > max_jump
+
     def predict(qp, qg):
         """Secant predictor qp + (qp - qg) (angles wrapped)."""
         if euclid:
@@ -284,9 +312,10 @@ def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFA
                 # same branch as every solved neighbour (not only the one it was seeded from): a large
                 # passive change is accepted only when solving back from q returns to that neighbour
                 for nb, _, _ in nbs:
-                    if status[nb] == SOLVED and float(np.abs(delta(q, Q[nb])).max()) > max_jump:
+                    if status[nb] == SOLVED and far(q, Q[nb]):
                         back = solve(A[nb], q)
-                        if back is None or float(np.abs(delta(back, Q[nb])).max()) > 1e-6:
+                        gap = None if back is None else float(np.abs(idle_free(delta(back, Q[nb]), Q[nb])).max())
+                        if gap is None or gap > 0.1 * max_jump:
                             q = None
                             break
             done += 1
