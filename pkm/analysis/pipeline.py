@@ -50,6 +50,7 @@ class Analysis:
         best: The refined best-conditioned configuration.
         best_sample: Index of the best sample the refinement started from.
         best_point: Task-frame position at the best configuration (m).
+        tol: Singularity threshold on the distances used.
         seconds: Wall time by stage (s).
     """
 
@@ -74,6 +75,7 @@ class Analysis:
     best: Best
     best_sample: int
     best_point: np.ndarray
+    tol: float = DEFAULT_TOL
     seconds: dict = field(default_factory=dict)
 
     @property
@@ -194,4 +196,4 @@ def analyze(robot, frame: str, reference: str = "world", rows: str = "xy", grid=
     bar.step("best-conditioned configuration")
     sel = {"xy": [0, 1]}.get(rows, [0, 1, 2])
     return Analysis(robot.name, frame, reference, rows, g, S, jac.J, kappa, P, classes, lc, lp, bnd, A_jac, A_err, tg,
-                    G, weighting, best, kb, robot.frame_position(best.q, frame, reference)[sel], t)
+                    G, weighting, best, kb, robot.frame_position(best.q, frame, reference)[sel], tol, t)

@@ -81,7 +81,7 @@ def analysis_document(a, robot) -> dict:
         "gci": _num(a.gci),
         "gci_weighting": a.gci_weighting,
         "singularities": sing,
-        "singularity_tolerance": 1e-8,
+        "singularity_tolerance": a.tol,
         "passive_rank": a.classes.passive_rank,
         "boundary": {"samples": int(boundary_idx.size),
                      "solved_next_to_boundary": int(np.sum(a.boundary)),
