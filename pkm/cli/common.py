@@ -4,20 +4,72 @@ the design options every subcommand takes (angles in deg, lengths in m)."""
 from __future__ import annotations
 
 import argparse
+import math
 
-__all__ = ["Parser", "design_args", "design_from", "fmt"]
+from pkm.errors import PkmError
 
+__all__ = ["Parser", "UsageError", "design_args", "design_from", "fmt", "given", "short", "version"]
+
+
+class UsageError(PkmError):
+    """Bad command-line options (argparse's complaint, one line)."""
 
 
 class Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, status 2
-        self.exit(2, f"pkm-kinematics: error: {message}\n")
+    """An ArgumentParser whose errors raise :class:`UsageError` (``main`` prints one line, status 2)."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+
+def version() -> str:
+    """The installed version of pkm-kinematics (defined once, in pyproject.toml)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as _v
+
+    try:
+        return _v("pkm-kinematics")
+    except PackageNotFoundError:  # running from a checkout that is not installed
+        return "0+unknown"
+
+
+def short(s, n: int = 200) -> str:
+    """``str(s)`` cut to at most ``n`` characters (for messages quoting user input)."""
+    s = str(s)
+    return s if len(s) <= n else s[: n - 3] + "..."
 
 
 def fmt(v: float, spec: str = ".4f") -> str:
-    """Format a number, printing -0.0000 as 0.0000."""
+    """Format a number, printing -0.0000 as 0.0000 (and inf/nan as such)."""
+    v = float(v)
+    if not math.isfinite(v):
+        return str(v)
     s = format(v, spec)
     return format(0.0, spec) if float(s) == 0 else s
+
+
+def _finite(name: str, unit: str, lo: float = -1e6, hi: float = 1e6):
+    """An argparse type: a finite float in [lo, hi] (``name`` and ``unit`` for the message)."""
+
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid number: {short(repr(text), 40)}") from None
+        if not math.isfinite(v) or not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number in [{lo:g}, {hi:g}] {unit}, "
+                                             f"got {short(text, 40)}")
+        return v
+
+    conv.__name__ = name
+    return conv
+
+
+#: argparse types of the design options (bounded so that no formatting or arithmetic overflows)
+ANGLE = _finite("angle", "deg", -3600.0, 3600.0)
+LENGTH = _finite("length", "m", -1e3, 1e3)
+
+_DESIGN_DESTS = ("gamma1", "theta1", "length", "rho1_limits", "rho2_limits", "rho3_limits")
 
 
 def design_args(p: argparse.ArgumentParser, presets: bool = False) -> None:
@@ -25,14 +77,19 @@ def design_args(p: argparse.ArgumentParser, presets: bool = False) -> None:
     if presets:
         p.add_argument("--design", choices=("orthoglide", "symmetric"), default="orthoglide",
                        help="preset: orthoglide (gamma1 45 deg) or symmetric (case 3, gamma1 60 deg)")
-    p.add_argument("--gamma1", type=float, metavar="DEG", help="half the angle between the slider axes, deg (default 45)")
-    p.add_argument("--theta1", type=float, metavar="DEG", help="direction of the table axis from x0, deg (default 45)")
-    p.add_argument("--length", type=float, metavar="M", help="link length L, m (default 1)")
+    p.add_argument("--gamma1", type=ANGLE, metavar="DEG", help="half the angle between the slider axes, deg (default 45)")
+    p.add_argument("--theta1", type=ANGLE, metavar="DEG", help="direction of the table axis from x0, deg (default 45)")
+    p.add_argument("--length", type=LENGTH, metavar="M", help="link length L, m (default 1)")
     for i in (1, 2, 3):
-        p.add_argument(f"--rho{i}-limits", type=float, nargs=2, metavar=("LO", "HI"),
+        p.add_argument(f"--rho{i}-limits", type=LENGTH, nargs=2, metavar=("LO", "HI"),
                        help=f"limits of rho{i}, m (default the paper's)")
     if presets:
         p.add_argument("--no-table", action="store_true", help="the Orthoglide alone (fixed table)")
+
+
+def given(args, dests=_DESIGN_DESTS) -> list[str]:
+    """The options among ``dests`` that were given on the command line (as ``--opt-name``)."""
+    return ["--" + d.replace("_", "-") for d in dests if getattr(args, d, None) is not None]
 
 
 def design_from(args):

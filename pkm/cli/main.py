@@ -1,15 +1,26 @@
 """Command-line interface: ``pkm-kinematics <command>``.
 
-Angles are given and printed in degrees, lengths in m. Bad input prints one
-line ``pkm-kinematics: error: ...`` on stderr and exits with status 2."""
+Angles are given and printed in degrees, lengths in m. Whatever goes wrong, the
+command prints one line and no traceback:
+
+- bad input (a :class:`~pkm.errors.PkmError`, or bad options): ``pkm-kinematics:
+  error: ...`` on stderr, exit status 2; with ``--json`` the same as one JSON object
+  ``{"error": message, "type": class name}`` on stdout;
+- Ctrl-C: ``pkm-kinematics: interrupted`` and status 130 (writing commands
+  leave nothing half-written: they write all or nothing);
+- a system error (disk, permissions): one line, status 1;
+- anything else: ``pkm-kinematics: internal error: ...`` with a hint to report it, status 1.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 
 from pkm.cli import export, jacobian, plan, reproduce
-from pkm.cli.common import Parser
+from pkm.cli.common import Parser, UsageError, short, version
 from pkm.errors import PkmError
 
 __all__ = ["build_parser", "main"]
@@ -17,13 +28,21 @@ __all__ = ["build_parser", "main"]
 #: built-in subcommand modules, each with ``register(sub)``
 COMMANDS = (jacobian, reproduce, plan, export)
 
+_REPORT = "please report it with the command line at https://github.com/pkm-kinematics/pkm-kinematics/issues"
+
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser (exposed for documentation and tests)."""
+    """The argument parser (exposed for documentation and tests).
+
+    Its ``error`` raises :class:`pkm.cli.common.UsageError` (a PkmError) instead of exiting.
+    """
     p = Parser(prog="pkm-kinematics",
                description="Kinematic design of the 2-PRR Orthoglide with a translational table "
-                           "(Moreno & Pamanes, 2011) on Pinocchio. Angles in deg, lengths in m.")
-    sub = p.add_subparsers(dest="command", parser_class=Parser, required=True)
+                           "(Moreno & Pamanes, 2011) on Pinocchio. Angles in deg, lengths in m. "
+                           "Example: pkm-kinematics jacobian --case 3")
+    p.add_argument("--version", action="version", version=f"%(prog)s {version()}",
+                   help="print the version and exit")
+    sub = p.add_subparsers(dest="command", parser_class=Parser, required=True, metavar="COMMAND")
     for mod in COMMANDS:
         mod.register(sub)
     _plugins(sub)
@@ -32,28 +51,65 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _plugins(sub) -> None:
     """Subcommands registered by other packages (entry points ``pkm_kinematics.commands``;
-    ``viz`` registers ``view``). pkm itself imports no viewer."""
+    ``viz`` registers ``view``). pkm itself imports no viewer. A plugin that fails to
+    load is skipped (its command then does not exist)."""
     from importlib.metadata import entry_points
 
     for ep in entry_points(group="pkm_kinematics.commands"):
         try:
             register = ep.load()
-        except ImportError:
+            register(sub)
+        except Exception:  # noqa: BLE001 - a broken plugin must not break the built-in commands
             continue
-        register(sub)
+
+
+def _report(as_json: bool, message: str, kind: str, prefix: str = "error") -> None:
+    message = " ".join(str(message).split()) or kind  # one line
+    message = short(message, 2000)
+    if as_json:
+        print(json.dumps({"error": message, "type": kind}), flush=True)
+    else:
+        print(f"pkm-kinematics: {prefix}: {message}", file=sys.stderr, flush=True)
 
 
 def main(argv=None) -> int:
-    """Entry point of ``pkm-kinematics``; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of ``pkm-kinematics``; returns the exit status (0, 1, 2 or 130)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    as_json = "--json" in argv
     try:
-        return args.func(args)
-    except PkmError as exc:
-        print(f"pkm-kinematics: error: {exc}", file=sys.stderr)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        as_json = bool(getattr(args, "json", False))
+        return int(args.func(args) or 0)
+    except UsageError as exc:
+        _report(as_json, str(exc), "UsageError")
         return 2
+    except PkmError as exc:
+        _report(as_json, str(exc), type(exc).__name__)
+        return 2
+    except KeyboardInterrupt:
+        _report(as_json, "interrupted (nothing was written)", "KeyboardInterrupt", "error")
+        return 130
     except BrokenPipeError:
+        try:  # stdout's reader went away: stay quiet, also at interpreter exit
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
         return 0
+    except MemoryError:
+        _report(as_json, "out of memory (the inputs ask for too much; use smaller ones)", "MemoryError")
+        return 1
+    except OSError as exc:
+        where = f" '{short(exc.filename, 200)}'" if getattr(exc, "filename", None) else ""
+        _report(as_json, f"system error{where}: {exc.strerror or exc}", type(exc).__name__)
+        return 1
+    except SystemExit as exc:  # --help, --version
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except Exception as exc:  # noqa: BLE001 - never a traceback
+        _report(as_json, f"{type(exc).__name__}: {short(str(exc), 300)} ({_REPORT})", "InternalError",
+                "internal error")
+        return 1
 
 
 if __name__ == "__main__":

@@ -8,22 +8,48 @@ two slider axes, ``theta1`` the direction of the table's motion axis from x0,
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, replace
+
+import numpy as np
 
 from pkm.errors import DesignError
 
-__all__ = ["Design", "PRESETS"]
+__all__ = ["MAX_ANGLE", "MAX_LENGTH", "Design", "PRESETS"]
 
 _DEFAULT_LIMITS = ((0.0, 1.5), (0.0, 1.5), (-1.0, 1.0))
 
 
+#: Largest |value| accepted for the link length and the slider limits, m (bounds every size
+#: derived from a design, and keeps every formatted number finite).
+MAX_LENGTH = 1e3
+#: Largest |theta1| accepted, rad (any direction is reachable well within it).
+MAX_ANGLE = 100 * math.pi
+
+
+def _short(v, n: int = 80) -> str:
+    r = repr(v)
+    return r if len(r) <= n else r[: n - 3] + "..."
+
+
+def _real(name: str, v) -> float:
+    """``v`` as a finite float; DesignError for bool, str, None, complex, arrays of size != 1, nan, inf."""
+    if isinstance(v, np.ndarray) and v.ndim == 0 and v.dtype.kind in "iuf":
+        v = v.item()
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+        raise DesignError(f"{name} must be a real number, got {_short(v)}")
+    f = float(v)
+    if not math.isfinite(f):
+        raise DesignError(f"{name} must be finite, got {f}")
+    return f
+
+
 def _check_limits(name: str, lim) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in lim)
-    except (TypeError, ValueError):
-        raise DesignError(f"{name}: limits must be two numbers (lower, upper), got {lim!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise DesignError(f"{name}: limits must be finite, got ({lo}, {hi})")
+    if isinstance(lim, (str, bytes)) or not hasattr(lim, "__len__") or len(lim) != 2:
+        raise DesignError(f"{name}: limits must be two numbers (lower, upper) in m, got {_short(lim)}")
+    lo, hi = (_real(f"{name} limit", v) for v in lim)
+    if max(abs(lo), abs(hi)) > MAX_LENGTH:
+        raise DesignError(f"{name}: limits ({lo:.6g}, {hi:.6g}) m exceed the supported |value| <= {MAX_LENGTH:g} m")
     if lo > hi:
         raise DesignError(f"{name}: lower limit {lo} m is above upper limit {hi} m")
     return lo, hi
@@ -36,9 +62,13 @@ class Design:
     Attributes:
         gamma1: Half the angle between the slider axes, rad, in (0, pi/2)
             (paper's gamma1; pi/4 for the Orthoglide).
-        theta1: Angle of the table's motion axis from x0, rad (paper's theta1).
-        length: Link length L, m (> 0).
-        rho_limits: ((lo, hi) for rho1, rho2, rho3), m.
+        theta1: Angle of the table's motion axis from x0, rad (paper's theta1),
+            |theta1| <= :data:`MAX_ANGLE`.
+        length: Link length L, m, in (0, :data:`MAX_LENGTH`].
+        rho_limits: ((lo, hi) for rho1, rho2, rho3), m, each |value| <= :data:`MAX_LENGTH`.
+
+    Every field must be a finite real number (bool, str, None, complex are refused
+    with :class:`~pkm.errors.DesignError`; numpy scalars are accepted).
         table: Whether the translational table (rho3) is present.
     """
 
@@ -49,23 +79,24 @@ class Design:
     table: bool = True
 
     def __post_init__(self):
-        for name in ("gamma1", "theta1", "length"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise DesignError(f"{name} must be a finite number, got {v!r}")
-        if not 0.0 < self.gamma1 < math.pi / 2:
-            raise DesignError(
-                f"gamma1 = {math.degrees(self.gamma1):.6g} deg is outside (0, 90) deg"
-            )
-        if self.length <= 0:
-            raise DesignError(f"link length L = {self.length} m must be > 0")
-        if len(self.rho_limits) != 3:
-            raise DesignError("rho_limits needs three (lower, upper) pairs: rho1, rho2, rho3")
-        lims = tuple(_check_limits(f"rho{i + 1}", lim) for i, lim in enumerate(self.rho_limits))
-        object.__setattr__(self, "gamma1", float(self.gamma1))
-        object.__setattr__(self, "theta1", float(self.theta1))
-        object.__setattr__(self, "length", float(self.length))
+        g1, t1, length = (_real(n, getattr(self, n)) for n in ("gamma1", "theta1", "length"))
+        if not 0.0 < g1 < math.pi / 2:
+            raise DesignError(f"gamma1 = {math.degrees(g1):.6g} deg is outside (0, 90) deg")
+        if abs(t1) > MAX_ANGLE:
+            raise DesignError(f"theta1 = {t1:.6g} rad is outside the supported |theta1| <= {MAX_ANGLE:.6g} rad")
+        if not 0 < length <= MAX_LENGTH:
+            raise DesignError(f"link length L = {length:.6g} m must be in (0, {MAX_LENGTH:g}] m")
+        lims = self.rho_limits
+        if isinstance(lims, (str, bytes, dict)) or not hasattr(lims, "__len__") or len(lims) != 3:
+            raise DesignError(f"rho_limits needs three (lower, upper) pairs in m (rho1, rho2, rho3), got {_short(lims)}")
+        lims = tuple(_check_limits(f"rho{i + 1}", lim) for i, lim in enumerate(lims))
+        if not isinstance(self.table, (bool, np.bool_)):
+            raise DesignError(f"table must be True or False, got {_short(self.table)}")
+        object.__setattr__(self, "gamma1", g1)
+        object.__setattr__(self, "theta1", t1)
+        object.__setattr__(self, "length", length)
         object.__setattr__(self, "rho_limits", lims)
+        object.__setattr__(self, "table", bool(self.table))
 
     @classmethod
     def from_degrees(
@@ -76,13 +107,15 @@ class Design:
         rho_limits=_DEFAULT_LIMITS,
         table: bool = True,
     ) -> "Design":
-        """Build a design from angles in degrees (gamma1_deg, theta1_deg) and L in m."""
-        try:
-            g, t = math.radians(float(gamma1_deg)), math.radians(float(theta1_deg))
-        except (TypeError, ValueError):
-            raise DesignError(
-                f"design angles must be numbers, got gamma1={gamma1_deg!r}, theta1={theta1_deg!r}"
-            ) from None
+        """Build a design from angles in degrees (gamma1_deg, theta1_deg) and L in m.
+
+        Raises:
+            DesignError: a value is not a finite real number (str, None, complex,
+                nan are refused), or out of range (see :class:`Design`).
+        """
+        g, t = math.radians(_real("gamma1_deg", gamma1_deg)), math.radians(_real("theta1_deg", theta1_deg))
+        if isinstance(rho_limits, (str, bytes)) or not hasattr(rho_limits, "__iter__"):
+            raise DesignError(f"rho_limits needs three (lower, upper) pairs in m, got {_short(rho_limits)}")
         return cls(g, t, length, tuple(rho_limits), table)
 
     @property
@@ -118,7 +151,7 @@ class Design:
                 tuple(tuple(x) for x in d["rho_limits"]), bool(d["table"]),
             )
         except (KeyError, TypeError) as exc:
-            raise DesignError(f"malformed design mapping {d!r}: {exc}") from None
+            raise DesignError(f"malformed design mapping {_short(d)}: {_short(exc)}") from None
 
 
 #: Named designs: ``orthoglide`` (gamma1 = theta1 = 45 deg) and ``symmetric``
