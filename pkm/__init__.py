@@ -34,7 +34,17 @@ from pkm.errors import (
 
 _compat.install()
 
-__version__ = "0.1.0"
+def _version() -> str:
+    """The installed distribution's version (defined once, in pyproject.toml)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("pkm-kinematics")
+    except PackageNotFoundError:  # a checkout that is not installed
+        return "0+unknown"
+
+
+__version__ = _version()
 
 #: public name -> "module:attribute" (or "module" for a module)
 _LAZY = {

@@ -24,13 +24,9 @@ class Parser(argparse.ArgumentParser):
 
 def version() -> str:
     """The installed version of pkm-kinematics (defined once, in pyproject.toml)."""
-    from importlib.metadata import PackageNotFoundError
-    from importlib.metadata import version as _v
+    from pkm import __version__
 
-    try:
-        return _v("pkm-kinematics")
-    except PackageNotFoundError:  # running from a checkout that is not installed
-        return "0+unknown"
+    return __version__
 
 
 def short(s, n: int = 200) -> str:
@@ -55,7 +51,7 @@ def _finite(name: str, unit: str, lo: float = -1e6, hi: float = 1e6):
         try:
             v = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"invalid number: {short(repr(text), 40)}") from None
+            raise argparse.ArgumentTypeError(f"invalid float value: {short(repr(text), 40)}") from None
         if not math.isfinite(v) or not lo <= v <= hi:
             raise argparse.ArgumentTypeError(f"{name} must be a finite number in [{lo:g}, {hi:g}] {unit}, "
                                              f"got {short(text, 40)}")

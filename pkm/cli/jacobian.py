@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 
-from pkm.cli.common import design_args, design_from, fmt
+from pkm.cli.common import LENGTH, design_args, design_from, fmt, given
+from pkm.errors import PkmError
 
 __all__ = ["register"]
 
@@ -16,6 +18,10 @@ def _cmd_jacobian(args) -> int:
     from pkm.reproduction.report_jacobian import jacobian_report
 
     if args.case is not None:
+        extra = given(args)
+        if extra:
+            raise PkmError(f"{', '.join(extra)} cannot apply with --case (the case fixes the design); "
+                           "use --rho with the design options instead")
         c = case(args.case)
         design, rho = c.design, c.rho
     else:
@@ -23,7 +29,7 @@ def _cmd_jacobian(args) -> int:
     rep = jacobian_report(design, rho, args.method)
     if args.json:
         keys = ("J_op", "kappa_op", "kappa_o", "rho", "gamma_deg", "method", "c_world", "c_table", "q")
-        print(json.dumps({k: rep[k] for k in keys if k in rep}, indent=2))
+        print(json.dumps(_json_safe({k: rep[k] for k in keys if k in rep}), indent=2, allow_nan=False))
         return 0
     J = np.array(rep["J_op"])
     g1, g2, g3 = rep["gamma_deg"]
@@ -43,13 +49,31 @@ def _cmd_jacobian(args) -> int:
     return 0
 
 
+def _json_safe(x):
+    """inf/nan (e.g. kappa_o = inf at a serial singularity) become null: strict JSON."""
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    return x
+
+
 def register(sub) -> None:
     """Add the subcommand(s) of this module to ``sub``."""
-    j = sub.add_parser("jacobian", help="J_op, kappa_op and kappa_o at a configuration")
+    j = sub.add_parser("jacobian", help="J_op, kappa_op and kappa_o at a configuration",
+                       description="J_op (table frame), kappa_op and kappa_o at one configuration: one of the "
+                                   "paper's cases, or slider positions of a design. "
+                                   "Example: pkm-kinematics jacobian --rho 0.7 0.9 -0.2 --gamma1 50 --json")
     src = j.add_mutually_exclusive_group(required=True)
-    src.add_argument("--case", type=int, choices=(1, 2, 3), help="one of the paper's three cases")
-    src.add_argument("--rho", type=float, nargs=3, metavar=("R1", "R2", "R3"), help="slider positions, m")
+    src.add_argument("--case", type=int, choices=(1, 2, 3),
+                     help="one of the paper's three cases (fixes the design: no design options with it)")
+    src.add_argument("--rho", type=LENGTH, nargs=3, metavar=("R1", "R2", "R3"), help="slider positions, m")
     design_args(j)
-    j.add_argument("--method", choices=("generic", "closed_form"), default="generic")
-    j.add_argument("--json", action="store_true", help="print one JSON object")
+    j.add_argument("--method", choices=("generic", "closed_form"), default="generic",
+                   help="generic: Pinocchio's closed-loop constraint Jacobians (default); "
+                        "closed_form: the paper's eq. (13)")
+    j.add_argument("--json", action="store_true",
+                   help="print one JSON object (errors too: {\"error\": ..., \"type\": ...}); inf as null")
     j.set_defaults(func=_cmd_jacobian)

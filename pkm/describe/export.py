@@ -16,7 +16,7 @@ from pkm.describe.mjcf_gen import write_mjcf
 from pkm.util.staging import staged_output
 from pkm.describe.urdf_gen import write_assets
 
-__all__ = ["export_mjcf", "export_urdf", "package_xml"]
+__all__ = ["MAX_NAME", "export_mjcf", "export_urdf", "package_xml"]
 
 
 def package_xml(name: str, design: Design) -> str:
@@ -40,30 +40,53 @@ def package_xml(name: str, design: Design) -> str:
 """
 
 
+#: Longest robot name accepted (file names are derived from it).
+MAX_NAME = 100
+
+
 def _name(design: Design, name) -> str:
-    name = name or default_name(design)
-    if not name.replace("_", "").replace("-", "").isalnum():
-        raise PkmError(f"robot name must be letters, digits, '_' or '-', got {name!r}")
+    if not isinstance(design, Design):
+        raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
+    name = default_name(design) if name is None else name
+    if not isinstance(name, str) or not name or len(name) > MAX_NAME or not name.isascii() \
+            or not name.replace("_", "").replace("-", "").isalnum():
+        shown = repr(name) if len(repr(name)) <= 60 else repr(name)[:57] + "..."
+        raise PkmError(f"robot name must be 1-{MAX_NAME} ASCII letters, digits, '_' or '-', got {shown}")
     return name
 
 
-def export_urdf(design: Design, out, name: str | None = None, closure: str = "3d") -> list[Path]:
-    """Write the URDF, its closure sidecar and ``package.xml`` into ``out``.
+def export_urdf(design: Design, out, name: str | None = None, closure: str = "3d", *,
+                force: bool = False) -> list[Path]:
+    """Write the URDF, its closure sidecar and ``package.xml`` into ``out``, all or nothing.
+
+    Args:
+        design: The design.
+        out: Output folder (created when missing).
+        name: Robot name (default from the design); file names derive from it.
+        closure: Closure kind of the sidecar (``"3d"``).
+        force: Replace files of the same name that pkm-kinematics did not write in ``out``.
 
     Returns:
-        The paths written. Raises PkmError (nothing written) for an unwritable ``out``.
+        The paths written.
+
+    Raises:
+        PkmError: bad name, unwritable ``out``, or a file of the user's (or a folder)
+            in the way (named in the message). Nothing is written then.
     """
     name = _name(design, name)
     files = [f"{name}.urdf", f"{name}.closures.yaml", "package.xml"]
-    with staged_output(out, files) as stage:
+    with staged_output(out, files, force=force) as stage:
         write_assets(design, stage, name, closure)
         (stage / "package.xml").write_text(package_xml(name, design))
     return [Path(out) / f for f in files]
 
 
-def export_mjcf(design: Design, out, name: str | None = None) -> Path:
-    """Write ``<name>.xml`` (MJCF, closure as equality/connect) into ``out``."""
+def export_mjcf(design: Design, out, name: str | None = None, *, force: bool = False) -> Path:
+    """Write ``<name>.xml`` (MJCF, closure as equality/connect) into ``out``.
+
+    Args and errors as :func:`export_urdf`.
+    """
     name = _name(design, name)
-    with staged_output(out, [f"{name}.xml"]) as stage:
+    with staged_output(out, [f"{name}.xml"], force=force) as stage:
         write_mjcf(design, stage, name)
     return Path(out) / f"{name}.xml"

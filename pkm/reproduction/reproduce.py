@@ -18,6 +18,7 @@ import numpy as np
 from pkm.reproduction.cases import cases
 from pkm.reproduction.condition import condition_map, isotropic_continuum
 from pkm.paper.design import Design
+from pkm.errors import PkmError
 from pkm.reproduction.error_study import RHO_P, error_study
 from pkm.reproduction.isotropy import GAMMA2_MAX, gamma1_isotropic, isotropy_residual
 from pkm.core.loader import load_design
@@ -72,7 +73,7 @@ def _finite(x):
 
 
 def reproduce(out="paper-results", design: Design | None = None, progress: bool = True,
-              cell: float = 0.005, map_resolution: int = 401) -> dict:
+              cell: float = 0.005, map_resolution: int = 401, *, force: bool = False) -> dict:
     """Recompute the paper and write figures and reports into ``out``.
 
     Args:
@@ -82,26 +83,44 @@ def reproduce(out="paper-results", design: Design | None = None, progress: bool 
             three cases are always the paper's.
         progress: Draw a progress bar on stderr.
         cell: Workspace grid cell, m.
-        map_resolution: Points per axis of the condition maps.
+        map_resolution: Points per axis of the condition maps, in [2, 2000].
+        force: Replace files of the same name that pkm-kinematics did not write in ``out``.
 
     Returns:
         The report (the content of ``report.json``).
 
     Raises:
-        PkmError: unwritable ``out`` (nothing is left behind).
+        PkmError: bad arguments, unwritable ``out``, a file of the user's (or a
+            folder) in the way; nothing is written then (also on Ctrl-C).
     """
     from pkm.reproduction import figures as F
 
-    design = design or Design()
+    design = Design() if design is None else design
+    if not isinstance(design, Design):
+        raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
+    cell = _bounded_float("cell", cell, 1e-3, 0.1)
+    map_resolution = _bounded_int("map_resolution", map_resolution, 2, 2000)
     t_start = time.perf_counter()
-    bar = Progress(len(FIGURES) + 4, enabled=progress)
-    with staged_output(out, [*FIGURES, "report.md", "report.json"]) as stage:
+    bar = Progress(len(FIGURES) + 4, enabled=bool(progress))
+    with staged_output(out, [*FIGURES, "report.md", "report.json"], force=force) as stage:
         report = _compute_and_draw(stage, design, bar, cell, map_resolution, F)
         report["seconds"] = round(time.perf_counter() - t_start, 2)
         (stage / "report.md").write_text(_markdown(report))
         (stage / "report.json").write_text(json.dumps(_finite(report), indent=2, allow_nan=False))
     bar.step("report.json, report.md")
     return report
+
+
+def _bounded_float(name: str, v, lo: float, hi: float) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not lo <= v <= hi:
+        raise PkmError(f"{name} must be a number in [{lo:g}, {hi:g}], got {str(v)[:40]}")
+    return float(v)
+
+
+def _bounded_int(name: str, v, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise PkmError(f"{name} must be an integer in [{lo}, {hi}], got {str(v)[:40]}")
+    return int(v)
 
 
 def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, res: int, F) -> dict:
