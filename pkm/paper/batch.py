@@ -12,10 +12,11 @@ import numpy as np
 from pkm.paper.analytic import gammas
 from pkm.paper.closed_form import J_op
 from pkm.paper.design import Design
-from pkm.errors import PkmError
+from pkm.errors import DesignError, PkmError
 from pkm.paper.frames import slider_axes_world
 
 __all__ = [
+    "MAX_RESOLUTION",
     "KappaMap",
     "bounding_box",
     "evaluate_points",
@@ -223,23 +224,48 @@ def bounding_box(design: Design) -> tuple[float, float, float, float]:
     return (pts[:, 0].min() - L, pts[:, 0].max() + L, pts[:, 1].min() - L, pts[:, 1].max() + L)
 
 
+#: Largest ``resolution`` of :func:`kappa_map` (points per axis): 5000^2 points take about 0.6 GB.
+MAX_RESOLUTION = 5000
+
+
+def _resolution(resolution) -> int:
+    """``resolution`` as an int in [2, MAX_RESOLUTION], checked before anything is allocated."""
+    r = resolution
+    if isinstance(r, np.ndarray) and r.ndim == 0 and r.dtype.kind in "iu":
+        r = r.item()
+    if isinstance(r, (bool, np.bool_)) or not isinstance(r, (int, np.integer)):
+        shown = repr(r) if len(repr(r)) <= 40 else repr(r)[:37] + "..."
+        raise PkmError(f"resolution must be an integer (points per axis), got {shown}")
+    if not 2 <= r <= MAX_RESOLUTION:
+        raise PkmError(f"resolution must be in [2, {MAX_RESOLUTION}] points per axis, got {int(r)}")
+    return int(r)
+
+
 def kappa_map(resolution: int = 1000, gamma1_deg: float = 45.0, theta1_deg: float = 45.0,
               length: float = 1.0, limits=None, design: Design | None = None) -> KappaMap:
     """kappa_o and kappa_op over resolution x resolution points of W_o's bounding box.
 
     Args:
-        resolution: Points per axis.
+        resolution: Points per axis, an integer in [2, :data:`MAX_RESOLUTION`]
+            (checked before any allocation).
         gamma1_deg, theta1_deg: Design angles, deg.
         length: Link length L, m.
         limits: rho limits ((lo, hi),) * 3 in m; default the paper's.
         design: A :class:`Design` instead of the four parameters above.
+
+    Raises:
+        PkmError: a resolution that is not an integer in range; DesignError for
+            design parameters that are not finite real numbers (str, None,
+            complex, nan), or ``limits`` that are not three pairs.
     """
+    n = _resolution(resolution)
     if design is None:
+        if limits is not None and (isinstance(limits, (str, bytes)) or not hasattr(limits, "__iter__")):
+            raise DesignError(f"limits must be three (lower, upper) pairs in m, got {str(limits)[:40]}")
         kw = {} if limits is None else {"rho_limits": tuple(limits)}
         design = Design.from_degrees(gamma1_deg, theta1_deg, length, **kw)
-    n = int(resolution)
-    if n < 2:
-        raise PkmError(f"resolution must be >= 2, got {resolution!r}")
+    elif not isinstance(design, Design):
+        raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
     xmin, xmax, ymin, ymax = bounding_box(design)
     x = np.linspace(xmin, xmax, n)
     y = np.linspace(ymin, ymax, n)

@@ -14,11 +14,16 @@ import numpy as np
 
 from pkm.errors import PkmError, SingularityError
 
+#: Largest number of points (broadcast size of the angle arrays) one call accepts;
+#: bigger inputs are refused before anything is allocated (use chunks).
+MAX_POINTS = 10**7
+
 #: |sin(gamma2 + gamma3)| at or below which J_op does not exist (parallel singularity);
 #: the generic path's test (sigma ratio <= 1e-8) is the same distance for this machine.
 PARALLEL_TOL = 2e-8
 
 __all__ = [
+    "MAX_POINTS",
     "PARALLEL_TOL",
     "A_op",
     "B_op",
@@ -43,7 +48,7 @@ def unit_vectors(gamma1, gamma2, gamma3) -> dict:
         r1, r2 the positive slider directions, r3 the table axis, r4 = (C-A)/L,
         r5 = (C-B)/L.
     """
-    g1, g2, g3 = np.broadcast_arrays(*(np.asarray(g, dtype=float) for g in (gamma1, gamma2, gamma3)))
+    g1, g2, g3 = _angles(False, gamma1, gamma2, gamma3)
     s1, c1 = np.sin(g1), np.cos(g1)
     return {
         "r1": np.stack([-s1, -c1], axis=-1),
@@ -83,10 +88,32 @@ def B_op(gamma1, gamma2, gamma3, strict: bool = True) -> np.ndarray:
     )
 
 
+def _real_array(x, what: str) -> np.ndarray:
+    """``x`` as a float array; PkmError for str, None, complex, object or ragged input."""
+    if x is None or isinstance(x, (str, bytes)):
+        raise PkmError(f"{what} must be real numbers, got {type(x).__name__}")
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError, OverflowError):
+        raise PkmError(f"{what} must be a number or a regular array of numbers") from None
+    if a.dtype.kind not in "iuf":
+        raise PkmError(f"{what} must be real numbers, got an array of dtype {a.dtype}")
+    return a.astype(float, copy=False)
+
+
 def _angles(strict: bool, *gs):
-    arrs = np.broadcast_arrays(*(np.asarray(g, float) for g in gs))
-    if strict and not all(np.isfinite(a).all() for a in arrs):
-        raise PkmError(f"angles must be finite (rad), got {[a.tolist() for a in arrs]}")
+    arrs = [_real_array(g, "angles (rad)") for g in gs]
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arrs))
+    except ValueError:
+        raise PkmError(f"angle arrays of shapes {', '.join(str(a.shape) for a in arrs)} do not broadcast") from None
+    if int(np.prod(shape, dtype=float)) > MAX_POINTS:
+        raise PkmError(f"{int(np.prod(shape, dtype=float))} points in one call exceed MAX_POINTS = {MAX_POINTS}")
+    arrs = np.broadcast_arrays(*arrs)
+    if strict:
+        bad = [i + 1 for i, a in enumerate(arrs) if not np.isfinite(a).all()]
+        if bad:
+            raise PkmError(f"angles must be finite (rad): argument(s) {bad} hold nan or inf")
     return arrs
 
 
@@ -131,7 +158,9 @@ def J_o(gamma1, gamma2, gamma3, strict: bool = True) -> np.ndarray:
 
 def K_matrix(J) -> np.ndarray:
     """K = J J^T (eq. 14). Shape ``(..., 2, 2)``."""
-    J = np.asarray(J, float)
+    J = _real_array(J, "J")
+    if J.ndim < 2:
+        raise PkmError(f"J must be a matrix or a stack of matrices, got shape {J.shape}")
     return J @ np.swapaxes(J, -1, -2)
 
 
@@ -142,10 +171,7 @@ def kappa(J, strict: bool = True) -> np.ndarray | float:
     lost rank (sigma_min = 0, e.g. J_o at a serial singularity). A J with
     non-finite entries raises :class:`PkmError` (``strict=False``: ``nan`` there).
     """
-    try:
-        J = np.asarray(J, float)
-    except (TypeError, ValueError):
-        raise PkmError(f"J must be a numeric matrix, got {J!r}") from None
+    J = _real_array(J, "J")
     if J.ndim < 2 or 0 in J.shape[-2:]:
         raise PkmError(f"J must be a matrix or a stack of matrices, got shape {J.shape}")
     if strict and not np.isfinite(J).all():
