@@ -73,3 +73,97 @@ def test_view_serves_until_interrupted_and_leaves_no_process(sig):
         p.stderr.close()
     for c in children:
         assert not _alive(c), "the MeshCat server outlived the view command"
+
+
+def _gone(pids, timeout=10.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if not any(_alive(c) for c in pids):
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def _listening_ports(pid: int) -> set[int]:
+    """TCP ports in LISTEN state owned by pid (from /proc)."""
+    inodes = set()
+    try:
+        for fd in os.listdir(f"/proc/{pid}/fd"):
+            try:
+                link = os.readlink(f"/proc/{pid}/fd/{fd}")
+            except OSError:
+                continue
+            if link.startswith("socket:["):
+                inodes.add(link[8:-1])
+    except OSError:
+        return set()
+    ports = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            with open(table) as fh:
+                lines = fh.read().splitlines()[1:]
+        except OSError:
+            continue
+        for ln in lines:
+            f = ln.split()
+            if f[3] == "0A" and f[9] in inodes:
+                ports.add(int(f[1].rsplit(":", 1)[1], 16))
+    return ports
+
+
+@pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT, signal.SIGKILL])
+def test_view_ended_by_any_signal_leaves_no_server(sig):
+    p = subprocess.Popen([sys.executable, "-m", "pkm.cli", "view", "--case", "1"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    children = []
+    try:
+        line = p.stdout.readline()
+        assert line.startswith("serving http://127.0.0.1:"), line + p.stderr.read()
+        children = _children(p.pid)
+        assert children
+        assert any(_listening_ports(c) for c in children), "the server is not listening"
+        p.send_signal(sig)
+        p.wait(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        p.stdout.close()
+        p.stderr.close()
+    assert _gone(children), f"the MeshCat server outlived the view command ended by {sig.name}"
+
+
+_PARENT = """
+import sys, threading
+from viz.server import MeshcatServer
+if sys.argv[1] == "thread":
+    box = []
+    t = threading.Thread(target=lambda: box.append(MeshcatServer()))
+    t.start(); t.join()
+    s = box[0]
+else:
+    s = MeshcatServer()
+print(s.proc.pid, flush=True)
+import time
+time.sleep(600)
+"""
+
+
+@pytest.mark.parametrize("where", ["main", "thread"])
+def test_server_dies_when_its_parent_is_killed(where):
+    """SIGKILL leaves no handler to run: the server must notice by itself (parent-death signal or pipe)."""
+    p = subprocess.Popen([sys.executable, "-c", _PARENT, where], stdout=subprocess.PIPE, text=True)
+    try:
+        pid = int(p.stdout.readline())
+        assert _alive(pid)
+        if where == "thread":  # the thread that started it has ended: the server must still run
+            time.sleep(1.0)
+            assert _alive(pid), "the server died with the thread that started it"
+        p.kill()
+        p.wait(timeout=10)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        p.stdout.close()
+    assert _gone([pid]), "the MeshCat server outlived its killed parent"

@@ -2,11 +2,46 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 __all__ = ["register"]
+
+
+def _static_target(arg: str, force: bool) -> Path:
+    """The file ``--static`` names, checked before any server starts."""
+    from pkm.errors import PkmError
+
+    if not arg.strip():
+        raise PkmError("--static needs a file name, got ''")
+    p = Path(arg)
+    if p.is_dir():
+        raise PkmError(f"--static '{arg[:200]}' is a folder")
+    if (p.exists() or p.is_symlink()) and not force:
+        raise PkmError(f"'{arg[:200]}' already exists; refusing to replace it (use --force)")
+    if not p.parent.is_dir():
+        raise PkmError(f"folder of '{arg[:200]}' does not exist")
+    return p
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` all or nothing (a temporary file renamed into place)."""
+    from pkm.errors import PkmError
+
+    fd, tmp = tempfile.mkstemp(prefix=".partial-", suffix=".html", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise PkmError(f"cannot write '{str(path)[:200]}': {exc.strerror or exc}; nothing was written") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def _cmd_view(args) -> int:
@@ -15,12 +50,21 @@ def _cmd_view(args) -> int:
 
     from .viewer import Viewer, import_meshcat
 
+    if args.rho is None:
+        extra = [f"--{n}" for n in ("gamma1", "theta1") if getattr(args, n) is not None]
+        if extra:
+            raise pkm.PkmError(f"{', '.join(extra)} cannot apply without --rho (a case fixes the design)")
+    if args.force and args.static is None:
+        raise pkm.PkmError("--force applies only with --static")
+    target = None if args.static is None else _static_target(args.static, args.force)
     try:
         import_meshcat()
     except ImportError as exc:
         raise pkm.PkmError(str(exc)) from None
     if args.rho is not None:
-        robot = pkm.load("assisted_pkm", gamma1_deg=args.gamma1, theta1_deg=args.theta1)
+        g1 = 45.0 if args.gamma1 is None else args.gamma1
+        t1 = 45.0 if args.theta1 is None else args.theta1
+        robot = pkm.load("assisted_pkm", gamma1_deg=g1, theta1_deg=t1)
         rho = args.rho
         robot.forward(rho)  # a clear error before any server starts
     else:
@@ -28,8 +72,8 @@ def _cmd_view(args) -> int:
         robot, rho = pkm.load_design(c.design), c.rho
     with Viewer(robot) as v:
         v.display(rho)
-        if args.static:
-            v.save_static(args.static)
+        if target is not None:
+            _write_atomic(target, v.static_html())
             print(f"wrote {args.static} (kappa_op = {v.kappa:.4f})")
             return 0
         print(f"serving {v.url} (kappa_op = {v.kappa:.4f}); Ctrl-C to stop", flush=True)
@@ -37,8 +81,9 @@ def _cmd_view(args) -> int:
         def _stop(*_):
             raise KeyboardInterrupt
 
-        signal.signal(signal.SIGINT, _stop)  # also when started with SIGINT ignored (background job)
-        signal.signal(signal.SIGTERM, _stop)
+        # also when started with SIGINT ignored (background job); SIGHUP: the terminal closed
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, _stop)
         try:
             while v.server.running:
                 time.sleep(0.5)
@@ -49,11 +94,16 @@ def _cmd_view(args) -> int:
 
 def register(sub) -> None:
     """Add the ``view`` subcommand to pkm-kinematics' subparsers."""
-    v = sub.add_parser("view", help="show a configuration in MeshCat (loopback server or static HTML)")
+    from pkm.cli.common import ANGLE, LENGTH
+
+    v = sub.add_parser("view", help="show a configuration in MeshCat (loopback server or static HTML)",
+                       description="Show a configuration in MeshCat: a server on 127.0.0.1 until Ctrl-C, or a "
+                                   "self-contained HTML page. Example: pkm-kinematics view --case 3 --static case3.html")
     src = v.add_mutually_exclusive_group()
     src.add_argument("--case", type=int, choices=(1, 2, 3), help="one of the paper's cases (default 1)")
-    src.add_argument("--rho", type=float, nargs=3, metavar=("R1", "R2", "R3"), help="slider positions, m")
-    v.add_argument("--gamma1", type=float, default=45.0, metavar="DEG", help="with --rho: gamma1, deg")
-    v.add_argument("--theta1", type=float, default=45.0, metavar="DEG", help="with --rho: theta1, deg")
+    src.add_argument("--rho", type=LENGTH, nargs=3, metavar=("R1", "R2", "R3"), help="slider positions, m")
+    v.add_argument("--gamma1", type=ANGLE, metavar="DEG", help="with --rho: gamma1, deg (default 45)")
+    v.add_argument("--theta1", type=ANGLE, metavar="DEG", help="with --rho: theta1, deg (default 45)")
     v.add_argument("--static", metavar="FILE.html", help="write a self-contained page and exit")
+    v.add_argument("--force", action="store_true", help="with --static: replace an existing file")
     v.set_defaults(func=_cmd_view)

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import weakref
 
 __all__ = ["MeshcatServer"]
@@ -15,6 +16,12 @@ __all__ = ["MeshcatServer"]
 class MeshcatServer:
     """A MeshCat server on 127.0.0.1, stopped by :meth:`close`, at exit, or when collected.
 
+    The server process also dies with this process, whatever ends it (SIGHUP,
+    SIGQUIT, SIGKILL...): it watches a pipe from this process (end of file = parent
+    gone) and, when started from the main thread on Linux, has a parent-death
+    signal (``PR_SET_PDEATHSIG``; not used from other threads, whose exit would
+    fire it).
+
     Attributes:
         zmq_url: ZeroMQ address the visualizer connects to.
         web_url: Page to open in a browser (http://127.0.0.1:PORT/static/).
@@ -22,8 +29,10 @@ class MeshcatServer:
 
     def __init__(self, timeout: float = 20.0):
         env = dict(os.environ)
+        env["PKM_VIZ_PARENT"] = str(os.getpid())
+        env["PKM_VIZ_PDEATHSIG"] = "1" if threading.current_thread() is threading.main_thread() else "0"
         self.proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "viz._server"],
+            [sys.executable, "-u", "-m", "viz._server"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env, start_new_session=True,
         )
         self.zmq_url = self.web_url = None
@@ -57,8 +66,12 @@ class MeshcatServer:
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
-        if proc.stdout:
-            proc.stdout.close()
+        for f in (proc.stdin, proc.stdout):
+            if f:
+                try:
+                    f.close()
+                except OSError:
+                    pass
 
     @property
     def running(self) -> bool:
