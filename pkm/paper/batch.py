@@ -260,9 +260,14 @@ def kappa_map(resolution: int = 1000, gamma1_deg: float = 45.0, theta1_deg: floa
     """
     n = _resolution(resolution)
     if design is None:
-        if limits is not None and (isinstance(limits, (str, bytes)) or not hasattr(limits, "__iter__")):
-            raise DesignError(f"limits must be three (lower, upper) pairs in m, got {str(limits)[:40]}")
-        kw = {} if limits is None else {"rho_limits": tuple(limits)}
+        kw = {}
+        if limits is not None:
+            try:
+                if isinstance(limits, (str, bytes, dict)):
+                    raise TypeError
+                kw = {"rho_limits": tuple(limits)}
+            except TypeError:
+                raise DesignError(f"limits must be three (lower, upper) pairs in m, got {str(limits)[:40]}") from None
         design = Design.from_degrees(gamma1_deg, theta1_deg, length, **kw)
     elif not isinstance(design, Design):
         raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
@@ -295,7 +300,11 @@ def forward_points(design: Design, rho) -> dict:
     from pkm.paper.analytic import forward_c
     from pkm.paper.frames import world_to_table
 
-    rho = np.asarray(rho, float)
+    from pkm.paper.closed_form import _real_array
+
+    if not isinstance(design, Design):
+        raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
+    rho = _real_array(rho, "rho (m)")
     if rho.ndim != 2 or rho.shape[1] not in (2, 3):
         raise PkmError(f"rho must have shape (N, 2) or (N, 3), got {rho.shape}")
     r3 = rho[:, 2] if rho.shape[1] == 3 else np.zeros(rho.shape[0])
@@ -332,8 +341,15 @@ def inverse_points(design: Design, c_table, rho3) -> dict:
     """
     from pkm.paper.frames import table_to_world
 
-    c_table = np.asarray(c_table, float)
-    rho3 = np.broadcast_to(np.asarray(rho3, float), c_table.shape[:-1])
+    from pkm.paper.closed_form import _real_array
+
+    c_table = _real_array(c_table, "c_table (m)")
+    if c_table.ndim < 1 or c_table.shape[-1] != 2:
+        raise PkmError(f"c_table must have shape (..., 2), got {c_table.shape}")
+    try:
+        rho3 = np.broadcast_to(_real_array(rho3, "rho3 (m)"), c_table.shape[:-1])
+    except ValueError:
+        raise PkmError(f"rho3 does not broadcast to {c_table.shape[:-1]}") from None
     Cw = table_to_world(design, c_table, rho3)
     ev = kappa_points(design, Cw)
     rho = np.concatenate([ev["rho"], np.where(ev["inside"], rho3, np.nan)[..., None]], -1)

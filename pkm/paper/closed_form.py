@@ -92,6 +92,8 @@ def _real_array(x, what: str) -> np.ndarray:
     """``x`` as a float array; PkmError for str, None, complex, object or ragged input."""
     if x is None or isinstance(x, (str, bytes)):
         raise PkmError(f"{what} must be real numbers, got {type(x).__name__}")
+    if isinstance(x, int) and not isinstance(x, bool) and abs(x) > 2**1023:
+        raise PkmError(f"{what} must be real numbers of float range, got an integer of {len(str(abs(x)))} digits")
     try:
         a = np.asarray(x)
     except (TypeError, ValueError, OverflowError):

@@ -15,7 +15,7 @@ import numpy as np
 
 from pkm.errors import DesignError
 
-__all__ = ["MAX_ANGLE", "MAX_LENGTH", "Design", "PRESETS"]
+__all__ = ["MAX_ANGLE", "MAX_LENGTH", "MIN_LENGTH", "Design", "PRESETS"]
 
 _DEFAULT_LIMITS = ((0.0, 1.5), (0.0, 1.5), (-1.0, 1.0))
 
@@ -23,6 +23,8 @@ _DEFAULT_LIMITS = ((0.0, 1.5), (0.0, 1.5), (-1.0, 1.0))
 #: Largest |value| accepted for the link length and the slider limits, m (bounds every size
 #: derived from a design, and keeps every formatted number finite).
 MAX_LENGTH = 1e3
+#: Smallest link length accepted, m.
+MIN_LENGTH = 1e-6
 #: Largest |theta1| accepted, rad (any direction is reachable well within it).
 MAX_ANGLE = 100 * math.pi
 
@@ -38,14 +40,27 @@ def _real(name: str, v) -> float:
         v = v.item()
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
         raise DesignError(f"{name} must be a real number, got {_short(v)}")
-    f = float(v)
+    try:
+        f = float(v)
+    except OverflowError:
+        raise DesignError(f"{name} is too large, got an integer of {len(str(abs(int(v))))} digits") from None
     if not math.isfinite(f):
         raise DesignError(f"{name} must be finite, got {f}")
     return f
 
 
+def _len(x) -> int | None:
+    """len(x) for a sequence (not str/bytes/dict/0-d array), else None."""
+    if isinstance(x, (str, bytes, dict)):
+        return None
+    try:
+        return len(x)
+    except TypeError:
+        return None
+
+
 def _check_limits(name: str, lim) -> tuple[float, float]:
-    if isinstance(lim, (str, bytes)) or not hasattr(lim, "__len__") or len(lim) != 2:
+    if _len(lim) != 2:
         raise DesignError(f"{name}: limits must be two numbers (lower, upper) in m, got {_short(lim)}")
     lo, hi = (_real(f"{name} limit", v) for v in lim)
     if max(abs(lo), abs(hi)) > MAX_LENGTH:
@@ -64,7 +79,7 @@ class Design:
             (paper's gamma1; pi/4 for the Orthoglide).
         theta1: Angle of the table's motion axis from x0, rad (paper's theta1),
             |theta1| <= :data:`MAX_ANGLE`.
-        length: Link length L, m, in (0, :data:`MAX_LENGTH`].
+        length: Link length L, m, in [:data:`MIN_LENGTH`, :data:`MAX_LENGTH`].
         rho_limits: ((lo, hi) for rho1, rho2, rho3), m, each |value| <= :data:`MAX_LENGTH`.
 
     Every field must be a finite real number (bool, str, None, complex are refused
@@ -84,10 +99,10 @@ class Design:
             raise DesignError(f"gamma1 = {math.degrees(g1):.6g} deg is outside (0, 90) deg")
         if abs(t1) > MAX_ANGLE:
             raise DesignError(f"theta1 = {t1:.6g} rad is outside the supported |theta1| <= {MAX_ANGLE:.6g} rad")
-        if not 0 < length <= MAX_LENGTH:
-            raise DesignError(f"link length L = {length:.6g} m must be in (0, {MAX_LENGTH:g}] m")
+        if not MIN_LENGTH <= length <= MAX_LENGTH:
+            raise DesignError(f"link length L = {length:.6g} m must be in [{MIN_LENGTH:g}, {MAX_LENGTH:g}] m")
         lims = self.rho_limits
-        if isinstance(lims, (str, bytes, dict)) or not hasattr(lims, "__len__") or len(lims) != 3:
+        if _len(lims) != 3:
             raise DesignError(f"rho_limits needs three (lower, upper) pairs in m (rho1, rho2, rho3), got {_short(lims)}")
         lims = tuple(_check_limits(f"rho{i + 1}", lim) for i, lim in enumerate(lims))
         if not isinstance(self.table, (bool, np.bool_)):
@@ -114,7 +129,7 @@ class Design:
                 nan are refused), or out of range (see :class:`Design`).
         """
         g, t = math.radians(_real("gamma1_deg", gamma1_deg)), math.radians(_real("theta1_deg", theta1_deg))
-        if isinstance(rho_limits, (str, bytes)) or not hasattr(rho_limits, "__iter__"):
+        if _len(rho_limits) is None:
             raise DesignError(f"rho_limits needs three (lower, upper) pairs in m, got {_short(rho_limits)}")
         return cls(g, t, length, tuple(rho_limits), table)
 

@@ -96,10 +96,12 @@ def case(number) -> Case:
     Raises:
         PkmError: any other number.
     """
-    try:
+    import numbers
+
+    n = 0
+    if isinstance(number, numbers.Real) and not isinstance(number, bool) and number in (1, 2, 3):
         n = int(number)
-    except (TypeError, ValueError):
-        n = 0
-    if n not in (1, 2, 3) or (isinstance(number, float) and number != n):
-        raise PkmError(f"case must be 1, 2 or 3, got {number!r}")
+    if n not in (1, 2, 3):
+        shown = repr(number) if len(repr(number)) <= 40 else repr(number)[:37] + "..."
+        raise PkmError(f"case must be 1, 2 or 3, got {shown}")
     return _cases()[n - 1]

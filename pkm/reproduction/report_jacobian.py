@@ -39,8 +39,10 @@ def jacobian_report(design: Design, rho, method: str = "generic") -> dict:
     Raises:
         PkmError (JointLimitError, UnreachableError, SingularityError).
     """
-    if method not in METHODS:
-        raise PkmError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if not isinstance(method, str) or method not in METHODS:
+        raise PkmError(f"method must be one of {', '.join(METHODS)}, got {str(method)[:40]!r}")
+    if not isinstance(design, Design):
+        raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
     robot = load("assisted_pkm") if design == Design() else load_design(design)
     a = robot.check_actuated(rho)
     out = {"method": method, "rho": a.tolist()}

@@ -1,0 +1,495 @@
+"""Generate the hostile-input corpus: >= 800 distinct inputs over every category of issue 13.
+
+Each case is a JSON-able dict:
+
+- ``id`` (unique), ``cat`` (category, counted in tests/README.md), ``owner`` (the helper whose
+  files must handle it: reliability, core-format, core-numerics, planning);
+- ``kind``: ``api`` (a Python expression ``code`` evaluated in the child), ``cli`` (``argv`` run
+  through ``pkm.cli.main.main`` in the child), ``load`` (``files`` written, ``code`` loads them),
+  ``script`` (Python source run in its own process; it must print ``OK`` last and exit 0);
+- ``expect``: ``error`` (a PkmError / a one-line CLI error is required) or ``any`` (success is
+  allowed too, then the result is validated by ``check``);
+- ``files``: files (text) or folders (None) created in the case's work folder ``W`` first; they
+  must be unchanged afterwards (a successful writing command may add files, never change them);
+- ``isolate``: run in a process of its own (a crash or a hang is the point);
+- ``timeout``: seconds.
+
+Deterministic: the same corpus on every run (seeded RNG).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import random
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+__all__ = ["generate", "counts"]
+
+ROOT = Path(__file__).resolve().parents[2]
+URDF = (ROOT / "urdf" / "assisted_pkm.urdf").read_text()
+SIDECAR = (ROOT / "urdf" / "assisted_pkm.closures.yaml").read_text()
+FIVEBAR = (ROOT / "urdf" / "fivebar.urdf").read_text()
+FIVEBAR_SC = (ROOT / "urdf" / "fivebar.closures.yaml").read_text()
+
+#: scalar values that are never a valid number (must be refused)
+BAD = ["None", "float('nan')", "float('inf')", "-float('inf')", "'abc'", "''", "1+2j", "complex(0.5, 0)",
+       "[0.5]", "[[0.5]]", "np.ones((2, 2))", "{}", "object()", "b'1'", "10**400", "np.float64('nan')",
+       "np.array([np.nan])", "'0.5'", "True"]
+#: values that may be valid for some slots (success allowed, then validated)
+MAYBE = ["-0.0", "0", "np.float32(0.5)", "np.array(0.5)", "np.int64(1)", "1e-300", "-1", "1e300", "2**63"]
+
+GOOD_RHO = "[0.8, 0.9, 0.1]"
+
+
+def _c(cat, owner, kind, expect="error", **kw):
+    return {"cat": cat, "owner": owner, "kind": kind, "expect": expect, **kw}
+
+
+# -- API argument types -------------------------------------------------------------------------------
+def _api_cases():
+    out = []
+    slots = [  # (template with {v}, owner, check on success)
+        ("pkm.Design(gamma1={v})", "reliability", "design"),
+        ("pkm.Design(theta1={v})", "reliability", "design"),
+        ("pkm.Design(length={v})", "reliability", "design"),
+        ("pkm.Design(rho_limits={v})", "reliability", "design"),
+        ("pkm.Design(rho_limits=((0, 1), ({v}, 1), (-1, 1)))", "reliability", "design"),
+        ("pkm.Design(table={v})", "reliability", "design", {"True"}),
+        ("pkm.Design.from_degrees({v}, 45)", "reliability", "design"),
+        ("pkm.Design.from_degrees(45, {v})", "reliability", "design"),
+        ("pkm.Design.from_degrees(45, 45, {v})", "reliability", "design"),
+        ("pkm.paper.batch.kappa_map({v})", "reliability", "kmap"),
+        ("pkm.paper.batch.kappa_map(5, gamma1_deg={v})", "reliability", "kmap"),
+        ("pkm.paper.batch.kappa_map(5, length={v})", "reliability", "kmap"),
+        ("pkm.paper.batch.kappa_map(5, limits={v})", "reliability", "kmap", {"None"}),
+        ("pkm.J_op({v}, 0.5, 0.6)", "reliability", "finite", {"[0.5]", "[[0.5]]", "np.ones((2, 2))"}),
+        ("pkm.J_op(0.7, {v}, 0.6)", "reliability", "finite", {"[0.5]", "[[0.5]]", "np.ones((2, 2))"}),
+        ("pkm.A_op(0.5, {v})", "reliability", "finite", {"[0.5]", "[[0.5]]", "np.ones((2, 2))"}),
+        ("pkm.B_op(0.7, 0.5, {v})", "reliability", "finite", {"[0.5]", "[[0.5]]", "np.ones((2, 2))"}),
+        ("pkm.kappa({v})", "reliability", "finite", {"[[0.5]]", "np.ones((2, 2))"}),
+        ("pkm.K_matrix({v})", "reliability", "finite", {"[[0.5]]", "np.ones((2, 2))"}),
+        ("pkm.reproduction.cases.case({v})", "reliability", None),
+        ("pkm.describe.export.export_urdf(D, {v})", "reliability", None, {"'abc'", "'0.5'"}),
+        ("pkm.describe.export.export_urdf(D, W / 'o', name={v})", "reliability", None, {"None", "'abc'"}),
+        ("pkm.describe.export.export_mjcf({v}, W / 'o')", "reliability", None),
+        ("pkm.reproduction.reproduce.reproduce(W / 'o', cell={v}, progress=False)", "reliability", None),
+        ("pkm.reproduction.reproduce.reproduce(W / 'o', map_resolution={v}, progress=False)", "reliability", None),
+        ("pkm.reproduction.reproduce.reproduce(W / 'o', design={v}, progress=False)", "reliability", None, {"None"}),
+        ("R.forward({v})", "core-numerics", "closes"),
+        ("R.forward([{v}, 0.9, 0.1])", "core-numerics", "closes"),
+        ("R.forward([0.8, 0.9, 0.1], max_iter={v})", "core-numerics", "closes"),
+        ("R.forward([0.8, 0.9, 0.1], tol={v})", "core-numerics", "closes"),
+        ("R.forward([0.8, 0.9, 0.1], seed={v})", "core-numerics", "closes", {"None"}),
+        ("R.jacobian(Q, frame={v})", "core-numerics", "finite"),
+        ("R.jacobian(Q, reference={v})", "core-numerics", "finite"),
+        ("R.jacobian(Q, rows={v})", "core-numerics", "finite"),
+        ("R.jacobian({v})", "core-numerics", "finite"),
+        ("R.frame_position(Q, {v})", "core-numerics", "finite"),
+        ("R.frame_position({v})", "core-numerics", "finite"),
+        ("pkm.reproduction.report_jacobian.jacobian_report(D, {v})", "core-numerics", None),
+        ("pkm.reproduction.report_jacobian.jacobian_report(D, [0.8, 0.9, 0.1], {v})", "reliability", None),
+        ("pkm.paper.batch.forward_points(D, {v})", "reliability", None, {"np.ones((2, 2))"}),
+        ("pkm.paper.batch.generic_jacobians(R, {v})", "core-numerics", "finite"),
+        ("pkm.load('assisted_pkm', package_dirs={v})", "core-format", "robot", {"None"}),
+        ("pkm.load({v})", "core-format", "robot"),
+        ("pkm.planning.toolpath.parse_gcode({v})", "planning", "path"),
+        ("pkm.planning.toolpath.from_description({v})", "planning", "path"),
+        ("pkm.planning.planner.plan(D, LINE, 'fixed', feed={v})", "planning", "plan"),
+        ("pkm.planning.planner.plan(D, LINE, 'fixed', dt={v})", "planning", "plan"),
+        ("pkm.planning.planner.plan(D, LINE, 'optimal', levels={v})", "planning", "plan"),
+        ("pkm.planning.planner.plan(D, LINE, {v})", "planning", "plan"),
+    ]
+    skip = {"pkm.reproduction.reproduce.reproduce(W / 'o', design=None, progress=False)"}  # valid and slow
+    for tpl, owner, check, *valid in slots:
+        valid = valid[0] if valid else set()
+        for v in BAD:
+            code = tpl.format(v=v)
+            if code in skip:
+                continue
+            if v in valid:
+                out.append(_c("api_types", owner, "api", "any", code=code, check=check))
+            else:
+                out.append(_c("api_types", owner, "api", "error", code=code))
+        for v in MAYBE:
+            out.append(_c("api_types", owner, "api", "any", code=tpl.format(v=v), check=check))
+    return out
+
+
+# -- issue-13 reproductions, by category ------------------------------------------------------------------
+def _chain(n: int, joint: str = "fixed") -> str:
+    links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
+    lim = '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if joint != "fixed" else ""
+    joints = "".join(f'<joint name="j{i}" type="{joint}"><parent link="l{i}"/><child link="l{i + 1}"/>'
+                     f'<axis xyz="0 0 1"/>{lim}</joint>' for i in range(n))
+    return f'<robot name="chain">{links}{joints}</robot>'
+
+
+def _mjcf(pos: str = "0 0 0", mass: str = "1") -> str:
+    return (f'<mujoco model="m"><worldbody><body name="b" pos="{pos}"><joint name="q1" type="slide" axis="1 0 0" '
+            f'range="-1 1"/><geom type="sphere" size="0.1" mass="{mass}"/></body></worldbody></mujoco>')
+
+
+def _issue_cases():
+    out = []
+    # crashes (one process each)
+    out.append(_c("crash", "core-format", "load", "any", isolate=True, timeout=30, check="robot",
+                  files={"c.urdf": _chain(5000)}, code="pkm.load(W / 'c.urdf')"))
+    out.append(_c("crash", "core-numerics", "load", "any", isolate=True, timeout=30, check="finite",
+                  files={"r.urdf": '<robot name="r"><link name="a"/></robot>'},
+                  code="(lambda r: r.jacobian(r.forward([]), frame='a', reference='world'))(pkm.load(W / 'r.urdf'))"))
+    out.append(_c("crash", "core-format", "load", "any", isolate=True, timeout=30, check="robot",
+                  files={"c.urdf": _chain(20000)}, code="pkm.load(W / 'c.urdf')"))
+    # memory
+    out.append(_c("memory", "core-format", "load", "any", isolate=True, timeout=30, check="robot",
+                  files={"c.urdf": _chain(500, "revolute")}, code="pkm.load(W / 'c.urdf')"))
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, "
+        f"*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n" for i in range(8))
+    bomb += "polyline: *i\n"
+    out.append(_c("memory", "planning", "cli", "error", isolate=True, timeout=30, files={"p.yaml": bomb},
+                  argv=["plan", "{W}/p.yaml", "--out", "{W}/o"]))
+    out.append(_c("memory", "planning", "api", "error", isolate=True, timeout=30, files={"p.yaml": bomb},
+                  code="pkm.planning.toolpath.from_description(yaml.safe_load((W / 'p.yaml').read_text()))"))
+    for argv in (["--dt", "1e-5"], ["--feed", "1e-6"], ["--dt", "1e-9", "--strategy", "fixed"]):
+        out.append(_c("memory", "planning", "cli", "any", isolate=True, timeout=30, files={"p.nc": "G1 X10 Y0 F600\n"},
+                      argv=["plan", "{W}/p.nc", *argv, "--out", "{W}/o", "--no-animation"]))
+    for v in ("10**5", "10**9", "2**40"):
+        out.append(_c("memory", "reliability", "api", "error", isolate=True, timeout=30,
+                      code=f"pkm.paper.batch.kappa_map(resolution={v})"))
+    out.append(_c("memory", "reliability", "api", "error", isolate=True, timeout=30,
+                  code="pkm.J_op(np.zeros((100000, 1)), np.zeros((1, 100000)), 0.5)"))
+    # silent wrong answers
+    for attr in ("pos", "mass"):
+        for v in ("nan 0 0", "inf 0 0", "abc 0 0", "1 2", "1e309 0 0", "0x10 0 0", "- 0 0", "1,2,3"):
+            val = v if attr == "pos" else v.split()[0]
+            out.append(_c("silent_wrong", "core-format", "load", "error", files={"m.xml": _mjcf(**{attr: val})},
+                          code="pkm.load(W / 'm.xml')"))
+    sc = SIDECAR.replace("name_mot: [rho1, rho2, rho3]", "name_mot: [rho1, universe, rho3]")
+    out.append(_c("silent_wrong", "core-format", "load", "error", files={"a.urdf": URDF, "a.closures.yaml": sc},
+                  code="pkm.load(W / 'a.urdf')"))
+    for bad in ("[rho1, rho1, rho3]", "[rho1, tool, rho3]", "[rho1, rho2, universe]", "[rho1, rho2, C_BC]"):
+        sc = SIDECAR.replace("name_mot: [rho1, rho2, rho3]", f"name_mot: {bad}")
+        out.append(_c("silent_wrong", "core-format", "load", "error", files={"a.urdf": URDF, "a.closures.yaml": sc},
+                      code="pkm.load(W / 'a.urdf')"))
+    mimic = _chain(2, "revolute").replace('<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+                                          '</joint></robot>',
+                                          '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+                                          '<mimic joint="j0" multiplier="2"/></joint></robot>')
+    out.append(_c("silent_wrong", "core-format", "load", "any", files={"m.urdf": mimic}, check="no_mimic_actuator",
+                  code="pkm.load(W / 'm.urdf')"))
+    for m in ("nan", "inf", "-inf", "1e400"):
+        u = URDF.replace('<mass value="', f'<mass value="{m}" old="', 1)
+        out.append(_c("silent_wrong", "core-format", "load", "error", files={"a.urdf": u, "a.closures.yaml": SIDECAR},
+                      code="pkm.load(W / 'a.urdf')"))
+    for v in ("complex(0.8, 1)", "np.array([0.8, 0.9, 0.1]) + 1j", "[0.8 + 0j, 0.9, 0.1]"):
+        out.append(_c("silent_wrong", "core-numerics", "api", "error", code=f"R.forward({v})"))
+        out.append(_c("silent_wrong", "core-numerics", "api", "error", code=f"R.jacobian(np.asarray(Q) + 0j * {v!s:.1}1)"
+                      if False else f"R.jacobian(np.asarray(Q, complex) + 1e-3j)"))
+    for g in ("G1 X1e400 Y0", "G1 X0 Y-1e999", "G2 X1 Y0 I0 J0", "G2 X0 Y0 R0", "G2 X1 Y1 R1 I1 J0",
+              "G3 X1 Y1 R0.5 I0.5", "G2 X1 Y0 I1e400 J0", "G1 X" + "9" * 400):
+        out.append(_c("silent_wrong", "planning", "api", "error", code=f"pkm.planning.toolpath.parse_gcode({g!r})"))
+    # tracebacks instead of a message (CLI)
+    for argv in (["jacobian", "--rho", "1", "1", "0", "--length", "1e200"],
+                 ["jacobian", "--rho", "1e200", "1", "0"], ["jacobian", "--rho", "1", "1", "0", "--gamma1", "1e308"],
+                 ["jacobian", "--rho", "1", "1", "0", "--theta1", "1e300"],
+                 ["urdf", "--length", "1e200", "--out", "{W}/o"], ["mjcf", "--rho1-limits", "0", "1e300", "--out", "{W}/o"],
+                 ["reproduce", "--length", "1e-300", "--out", "{W}/o"]):
+        out.append(_c("traceback", "reliability", "cli", "error", argv=argv))
+    descs = {"feed_string": "feed: 1e-2\npolyline: [[0, 0], [0.01, 0]]\n",
+             "line3": "segments:\n- line: [[0, 0], [0.01, 0], [0.02, 0]]\n",
+             "polyline5": "polyline: 5\n", "arc_inf": "segments:\n- arc: {center: [0, 0], radius: 0.01, start: 0, end: .inf}\n",
+             "arc_nan": "segments:\n- arc: {center: [0, 0], radius: 0.01, start: .nan, end: 1}\n",
+             "deep": "polyline: " + "[" * 5000 + "]" * 5000 + "\n",
+             "deep_map": "polyline: [" + "{a: " * 3000 + "1" + "}" * 3000 + "]\n",
+             "radius_str": "segments:\n- circle: {center: [0, 0], radius: abc}\n",
+             "center3": "segments:\n- circle: {center: [0, 0, 0], radius: 0.01}\n",
+             "feed_neg": "feed: -1\npolyline: [[0, 0], [0.01, 0]]\n", "feed_zero": "feed: 0\npolyline: [[0, 0], [0.01, 0]]\n",
+             "pt_str": "polyline: [[a, b], [0, 0]]\n", "pt_inf": "polyline: [[.inf, 0], [0, 0]]\n",
+             "empty": "", "null": "null\n", "list_of_str": "- a\n- b\n", "binary": "\x00\x01\x02",
+             "segments_map": "segments: {line: 1}\n", "ccw_str": "segments:\n- arc: {center: [0,0], radius: 0.01, end: 1, ccw: maybe}\n"}
+    for name, text in descs.items():
+        out.append(_c("traceback", "planning", "cli", "any", files={f"{name}.yaml": text},
+                      argv=["plan", f"{{W}}/{name}.yaml", "--strategy", "fixed", "--no-animation", "--out", "{W}/o"],
+                      timeout=60))
+    out.append(_c("traceback", "reliability", "script", "error", isolate=True, timeout=30, script="ctrl_c_reproduce"))
+    out.append(_c("traceback", "reliability", "script", "error", isolate=True, timeout=30, script="full_disk_reproduce"))
+    out.append(_c("traceback", "reliability", "script", "error", isolate=True, timeout=30, script="full_disk_urdf"))
+    # plain exceptions from the API
+    one = ('<robot name="one"><link name="a"/><link name="b"/><joint name="p" type="prismatic"><parent link="a"/>'
+           '<child link="b"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+    for ref in ("world", "a"):
+        out.append(_c("plain_exception", "core-numerics", "load", "any", files={"one.urdf": one}, check="matrix",
+                      code=f"(lambda r: r.jacobian(r.forward([0.1]), frame='b', reference={ref!r}, rows='x'))"
+                           "(pkm.load(W / 'one.urdf'))"))
+    for code in ("R.jacobian(Q, rows=['x'])", "R.jacobian(Q, frame=['tool'])", "R.forward([0.8, 0.9, 0.1], max_iter=2.5)",
+                 "pkm.paper.batch.kappa_map('abc')", "pkm.paper.batch.kappa_map(float('nan'))",
+                 "pkm.paper.batch.kappa_map(None)", "pkm.Design(rho_limits=5)",
+                 "pkm.planning.planner.plan(D, LINE, 'optimal', levels=-3)",
+                 "pkm.load('assisted_pkm', package_dirs=5)", "R.jacobian(Q, reference=5)",
+                 "R.frame_position(Q, frame=None)", "pkm.reproduction.cases.case(2.5)"):
+        out.append(_c("plain_exception", "reliability" if "kappa_map" in code or "Design" in code or "case(" in code
+                      else ("planning" if "plan(" in code else "core-numerics" if "R." in code else "core-format"),
+                      "api", "error", code=code))
+    out.append(_c("plain_exception", "core-format", "api", "any", check="robot",
+                  code="pkm.load('assisted_pkm', package_dirs='abc')"))
+    # ignored arguments
+    for argv in (["jacobian", "--case", "3", "--gamma1", "50"], ["jacobian", "--case", "1", "--length", "2"],
+                 ["jacobian", "--case", "2", "--rho3-limits", "-1", "1"], ["view", "--case", "3", "--gamma1", "50"],
+                 ["view", "--theta1", "10"], ["view", "--static", ""], ["view", "--force"],
+                 ["urdf", "--out", ""], ["mjcf", "--out", ""], ["reproduce", "--out", ""], ["reproduce", "--out", "  "],
+                 ["plan", "{W}/p.nc", "--out", ""]):
+        out.append(_c("ignored_argument", "reliability" if argv[0] != "plan" else "planning", "cli", "error",
+                      argv=argv, files={"p.nc": "G1 X10 Y0\n"}))
+    out.append(_c("ignored_argument", "planning", "cli", "error", files={"p.nc": "G1 X10 Y0\n"}, timeout=60,
+                  argv=["plan", "{W}/p.nc", "--rho3-start", "nan", "--strategy", "optimal", "--out", "{W}/o"]))
+    out.append(_c("ignored_argument", "planning", "cli", "error", files={"p.nc": "G1 X10 Y0\n"}, timeout=60,
+                  argv=["plan", "{W}/p.nc", "--rho3-start", "inf", "--strategy", "optimal", "--out", "{W}/o"]))
+    return out
+
+
+# -- lost files ------------------------------------------------------------------------------------------------
+def _lost_file_cases():
+    out = []
+    writers = {
+        "urdf": (["urdf", "--out", "{W}/o"], ["assisted_pkm.urdf", "assisted_pkm.closures.yaml", "package.xml"]),
+        "urdf_sym": (["urdf", "--design", "symmetric", "--out", "{W}/o"], ["package.xml"]),
+        "mjcf": (["mjcf", "--out", "{W}/o"], ["assisted_pkm.xml"]),
+        "reproduce": (["reproduce", "--quiet", "--out", "{W}/o"], ["report.json", "report.md", "case1.png",
+                                                                    "kappa_o_map.png"]),
+        "plan": (["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", "--out", "{W}/o"],
+                 ["summary.json", "plan_fixed.csv"]),
+    }
+    for cmd, (argv, names) in writers.items():
+        owner = "reliability"
+        for n in names:
+            for content in ("user's own data\n", ""):
+                out.append(_c("lost_files", owner, "cli", "error", argv=argv, timeout=60,
+                              files={"p.nc": "G1 X5 Y0 F600\n", f"o/{n}": content, "o/keep.txt": "k"}))
+            out.append(_c("lost_files", owner, "cli", "error", argv=argv, timeout=60,
+                          files={"p.nc": "G1 X5 Y0 F600\n", f"o/{n}": None, f"o/{n}/inside.txt": "x"}))
+        # out is a file, or below a file
+        out.append(_c("lost_files", owner, "cli", "error", argv=[a.replace("{W}/o", "{W}/f") for a in argv],
+                      files={"p.nc": "G1 X5 Y0 F600\n", "f": "a file"}, timeout=60))
+        out.append(_c("lost_files", owner, "cli", "error", argv=[a.replace("{W}/o", "{W}/f/sub") for a in argv],
+                      files={"p.nc": "G1 X5 Y0 F600\n", "f": "a file"}, timeout=60))
+        # a forged manifest does not grant replacement
+        out.append(_c("lost_files", owner, "cli", "error", argv=argv, timeout=60,
+                      files={"p.nc": "G1 X5 Y0 F600\n", f"o/{names[0]}": "mine",
+                             "o/.pkm-outputs.json": json.dumps({"files": {names[0]: "0" * 64}})}))
+    # a plan that fails leaves an earlier run's summary.json alone (planning's plan CLI, our staging)
+    out.append(_c("lost_files", "planning", "script", "error", isolate=True, timeout=120, script="failed_plan_keeps_summary"))
+    out.append(_c("lost_files", "reliability", "script", "error", isolate=True, timeout=120, script="rerun_and_force"))
+    return out
+
+
+# -- fuzzed descriptions -------------------------------------------------------------------------------------
+JUNK = ["abc", "nan", "", "1e999", "-1", "0", "inf", "1 2", "-1e-300", "0x10", "\u00e9", "3.14159 0 0 0", "-nan",
+        "1e308 1e308 1e308", "0 0 0 0 0 0 0"]
+
+
+def _mutate_xml(text: str, rng: random.Random) -> str:
+    op = rng.choice(["value", "value", "delete", "truncate", "duplicate", "ctrl", "entity", "tag", "deep"])
+    if op == "truncate":
+        return text[: rng.randrange(1, len(text))]
+    if op == "ctrl":
+        i = rng.randrange(len(text))
+        return text[:i] + rng.choice(["\x00", "\x1b", "\ufffe", "&amp;", "&bogus;", "<", "]]>"]) + text[i:]
+    if op == "entity":
+        return ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e SYSTEM "file:///etc/hostname">'
+                '<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>' + text.replace(
+                    'name="', 'name="&e;', 1) if rng.random() < 0.5 else text.replace('name="', 'name="&b;', 1))
+    if op == "deep":
+        n = rng.choice([50, 500, 3000, 20000])
+        i = text.index(">", text.index("<robot" if "<robot" in text else "<mujoco")) + 1
+        return text[:i] + "<x>" * n + "</x>" * n + text[i:]
+    root = ET.fromstring(text)
+    nodes = list(root.iter())
+    if op == "value":
+        n = rng.choice([n for n in nodes if n.attrib])
+        k = rng.choice(list(n.attrib))
+        n.attrib[k] = rng.choice(JUNK)
+    elif op == "delete":
+        parent = rng.choice([n for n in nodes if len(n)])
+        parent.remove(rng.choice(list(parent)))
+    elif op == "duplicate":
+        n = rng.choice(list(root))
+        root.append(n)
+    elif op == "tag":
+        n = rng.choice(nodes[1:])
+        n.tag = rng.choice(["mimic", "transmission", "gazebo", "xacro:macro", "loop", "joint", "link"])
+    return ET.tostring(root, encoding="unicode")
+
+
+def _mutate_yaml(text: str, rng: random.Random) -> str:
+    op = rng.choice(["line", "value", "junk", "tag", "alias", "truncate"])
+    lines = text.splitlines()
+    if op == "line":
+        del lines[rng.randrange(len(lines))]
+    elif op == "value":
+        i = rng.randrange(len(lines))
+        if ":" in lines[i]:
+            lines[i] = lines[i].split(":", 1)[0] + ": " + rng.choice(
+                ["[]", "{}", "null", "-1", ".nan", ".inf", "abc", "[a, b]", "[[tool, tool]]", "[6d]", "1e400",
+                 "[rho1]", "[rho3, rho2, rho1]", "~", "'", "[0, 1]", "yes"])
+    elif op == "junk":
+        lines.insert(rng.randrange(len(lines) + 1), rng.choice([": :", "- [", "{", "\t", "key: &a *a", "%TAG ! x"]))
+    elif op == "tag":
+        lines.append(rng.choice(["x: !!python/object/apply:os.system ['touch pwned']",
+                                 "x: !!python/name:os.system", "x: !!binary aGVsbG8=", "x: !!set {a, b}",
+                                 "x: !!timestamp 2001-12-14", "x: !custom 1"]))
+    elif op == "alias":
+        lines.append("y: &y [1, 2]\nz: [*y, *y, *y]")
+    else:
+        return text[: rng.randrange(len(text))]
+    return "\n".join(lines) + "\n"
+
+
+def _fuzz_cases():
+    rng = random.Random(20261213)
+    out = []
+    for _ in range(170):
+        out.append(_c("fuzz_urdf", "core-format", "load", "any", check="robot",
+                      files={"a.urdf": _mutate_xml(URDF, rng), "a.closures.yaml": SIDECAR}, code="pkm.load(W / 'a.urdf')"))
+    for _ in range(40):
+        out.append(_c("fuzz_urdf", "core-format", "load", "any", check="robot",
+                      files={"f.urdf": _mutate_xml(FIVEBAR, rng), "f.closures.yaml": FIVEBAR_SC},
+                      code="pkm.load(W / 'f.urdf')"))
+    for _ in range(120):
+        out.append(_c("fuzz_sidecar", "core-format", "load", "any", check="robot",
+                      files={"a.urdf": URDF, "a.closures.yaml": _mutate_yaml(SIDECAR, rng)}, code="pkm.load(W / 'a.urdf')"))
+    mj = _MJCF_BASE
+    for _ in range(80):
+        out.append(_c("fuzz_mjcf", "core-format", "load", "any", check="robot", files={"m.xml": _mutate_xml(mj, rng)},
+                      code="pkm.load(W / 'm.xml')"))
+    g_base = ["G21", "G90", "G0 X0 Y0", "G1 X10 Y0 F600", "G2 X20 Y0 I5 J0", "G1 X20 Y5", "G3 X10 Y5 R5", "M30"]
+    words = ["X", "Y", "I", "J", "R", "F", "G", "M", "Z", "N", "T", "S"]
+    nums = ["1e400", "-0", "nan", "inf", "0", "1e-400", "99999999999999999999", "--1", "1.2.3", "", ".", "+", "0x1F",
+            "1e5", "-1e5", "5", "1_0"]
+    for _ in range(130):
+        lines = list(g_base)
+        for _k in range(rng.randint(1, 3)):
+            i = rng.randrange(len(lines))
+            op = rng.random()
+            if op < 0.5:
+                lines[i] = lines[i] + f" {rng.choice(words)}{rng.choice(nums)}"
+            elif op < 0.7:
+                lines.insert(i, rng.choice(["G2 X1 Y1", "G3 R0", "G1", "G4 P1", "G81 X1 Y1", "G41 D1", "(comment",
+                                            "; c", "%", "O1000", "\x00", "\u00e9", "G1 X1 Y1 " * 200, "G17 G91 G1 X-5",
+                                            "G20 G1 X1", "N10 G1 X1 Y1 F0", "G1 F-5 X1", "M98 P1"]))
+            else:
+                del lines[i]
+        out.append(_c("fuzz_gcode", "planning", "api", "any", check="path",
+                      code=f"pkm.planning.toolpath.parse_gcode({chr(10).join(lines)!r})"))
+    return out
+
+
+_MJCF_BASE = None  # filled in generate() (needs pkm to render the MJCF of the paper's design)
+
+
+# -- what must keep holding ---------------------------------------------------------------------------------------
+def _holds_cases():
+    out = []
+    for y in ("!!python/object/apply:os.system ['touch {W}/pwned']", "!!python/object/new:os.system ['touch {W}/pwned']",
+              "!!python/name:os.system", "!!python/module:os"):
+        sc = SIDECAR + f"evil: {y}\n"
+        out.append(_c("holds", "core-format", "load", "error", files={"a.urdf": URDF, "a.closures.yaml": sc},
+                      code="pkm.load(W / 'a.urdf')", absent=["pwned"]))
+        out.append(_c("holds", "planning", "cli", "error", files={"p.yaml": f"polyline: {y}\n"}, absent=["pwned"],
+                      argv=["plan", "{W}/p.yaml", "--out", "{W}/o"]))
+    for ent in ('<!DOCTYPE robot [<!ENTITY x SYSTEM "file:///etc/passwd">]>',
+                '<!DOCTYPE robot [<!ENTITY a "aaaaaaaaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">'
+                '<!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;"><!ENTITY d "&c;&c;&c;&c;&c;&c;&c;&c;&c;&c;">]>',
+                '<!DOCTYPE robot SYSTEM "http://127.0.0.1:9/x.dtd">'):
+        u = URDF.replace("<robot ", ent + "<robot ", 1)
+        u = u.replace('<link name="', '<link name="&x;&d;', 1) if "ENTITY" in ent else u
+        out.append(_c("holds", "core-format", "load", "any", check="robot_no_entities", isolate=True, timeout=30,
+                      files={"a.urdf": u, "a.closures.yaml": SIDECAR}, code="pkm.load(W / 'a.urdf')"))
+    out.append(_c("holds", "reliability", "script", "error", isolate=True, timeout=120, script="view_loopback_signals"))
+    out.append(_c("holds", "reliability", "script", "error", isolate=True, timeout=120, script="threads"))
+    for argv in (["--version"], ["--help"], ["jacobian", "--help"], ["jacobian", "--case", "3", "--json"]):
+        out.append(_c("holds", "reliability", "cli", "any", argv=argv))
+    return out
+
+
+def _cli_cases():
+    """Bad options for every subcommand (one-line error, status 2; --json errors as JSON)."""
+    out = []
+    nums = ["nan", "inf", "-inf", "1e200", "abc", "", "1e-400", "0x10", "1,5", "--", "-0", "95", "-1e9"]
+    for opt in ("--gamma1", "--theta1", "--length"):
+        for v in nums:
+            for json_ in ([], ["--json"]):
+                out.append(_c("cli_options", "reliability", "cli", "any", argv=["jacobian", "--rho", "0.8", "0.9", "0.1",
+                                                                             f"{opt}={v}", *json_]))
+    for i in (1, 2, 3):
+        for lo, hi in (("nan", "1"), ("1", "0"), ("0", "inf"), ("-1e300", "1e300"), ("a", "b")):
+            out.append(_c("cli_options", "reliability", "cli", "any", argv=["urdf", f"--rho{i}-limits", lo, hi,
+                                                                         "--out", "{W}/o"]))
+    for v in nums:
+        out.append(_c("cli_options", "reliability", "cli", "any", argv=["jacobian", "--rho", v, "0.9", "0.1"]))
+        out.append(_c("cli_options", "reliability", "cli", "any", argv=["jacobian", "--rho", "0.8", "0.9", v, "--json"]))
+        out.append(_c("cli_options", "planning", "cli", "any", files={"p.nc": "G1 X5 Y0\n"}, timeout=60,
+                      argv=["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", f"--feed={v}", "--out", "{W}/o"]))
+        out.append(_c("cli_options", "planning", "cli", "any", files={"p.nc": "G1 X5 Y0\n"}, timeout=60,
+                      argv=["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", f"--dt={v}", "--out", "{W}/o"]))
+    for argv in (["jacobian", "--frobnicate"], ["jacobian", "--case"], ["jacobian", "--case", "1", "--rho", "1", "1", "1"],
+                 ["jacobian", "--case", "1", "--method", "magic"], ["jacobian", "--case", "1", "--json", "--method", "x"],
+                 ["reproduce", "--gamma1", "95", "--out", "{W}/o"], ["reproduce", "--gamma1", "0", "--out", "{W}/o"],
+                 ["reproduce", "--length", "-1", "--out", "{W}/o"], ["reproduce", "--rho1-limits", "1", "0", "--out", "{W}/o"],
+                 ["urdf"], ["mjcf"], ["urdf", "--out", "{W}/o", "--design", "nope"], ["plan"],
+                 ["plan", "{W}/missing.nc", "--out", "{W}/o"], ["plan", "{W}", "--out", "{W}/o"],
+                 ["plan", "{W}/p.nc", "--strategy", "teleport", "--out", "{W}/o"],
+                 ["plan", "{W}/p.nc", "--vmax", "nan", "1", "1", "--out", "{W}/o"],
+                 ["plan", "{W}/p.nc", "--kappa-max", "nan", "--out", "{W}/o"],
+                 ["plan", "{W}/p.nc", "--kappa-max", "-5", "--out", "{W}/o"],
+                 ["plan", "{W}/p.nc", "--vmax", "0", "0", "0", "--out", "{W}/o"], [], ["--json"], ["nope"],
+                 ["jacobian", "--rho", "1.5", "1.5", "0", "--json"], ["jacobian", "--rho", "1.6", "1", "0", "--json"],
+                 ["view", "--rho", "nan", "0", "0"], ["view", "--rho", "1.5", "1.5", "0"],
+                 ["view", "--static", "{W}/f", "--case", "1"], ["view", "--static", "{W}/missing/x.html"],
+                 ["view", "--static", "{W}"]):
+        owner = "planning" if argv[:1] == ["plan"] else "reliability"
+        out.append(_c("cli_options", owner, "cli", "error", argv=argv, timeout=60,
+                      files={"p.nc": "G1 X5 Y0\n", "f": "user's file"}))
+    return out
+
+
+def _dedupe(cases):
+    seen, out = set(), []
+    for c in cases:
+        key = json.dumps({k: c.get(k) for k in ("kind", "code", "argv", "files", "script", "check")}, sort_keys=True)
+        h = hashlib.sha256(key.encode()).hexdigest()[:12]
+        if h in seen:
+            continue
+        seen.add(h)
+        c["id"] = f"{c['cat']}-{h}"
+        out.append(c)
+    return out
+
+
+def generate() -> list[dict]:
+    """The corpus (deterministic)."""
+    global _MJCF_BASE
+    from pkm.describe.mjcf_gen import mjcf_text
+    from pkm.paper.design import Design
+
+    _MJCF_BASE = mjcf_text(Design())
+    cases = _api_cases() + _issue_cases() + _lost_file_cases() + _fuzz_cases() + _holds_cases() + _cli_cases()
+    for c in cases:
+        c.setdefault("timeout", 20)
+        c.setdefault("isolate", False)
+        c.setdefault("files", {})
+    return _dedupe(cases)
+
+
+def counts(cases) -> dict:
+    """``{category: number of cases}``."""
+    out: dict = {}
+    for c in cases:
+        out[c["cat"]] = out.get(c["cat"], 0) + 1
+    return dict(sorted(out.items()))
+
+
+if __name__ == "__main__":
+    cs = generate()
+    print(len(cs), counts(cs))
