@@ -60,3 +60,82 @@ def test_bad_input_exits_2_with_one_line(args, needle):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pkm-kinematics: error:") and needle in lines[0], err
     assert "Traceback" not in err
+
+
+# -- never a traceback: every failure is one line with a documented status ----------------------------------
+def test_version_from_metadata(capsys):
+    from importlib.metadata import version
+
+    import pkm
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"pkm-kinematics {version('pkm-kinematics')}"
+    assert pkm.__version__ == version("pkm-kinematics")
+
+
+@pytest.mark.parametrize("argv", [["jacobian", "--case", "3", "--gamma1", "50", "--json"],
+                                  ["jacobian", "--rho", "1.5", "1.5", "0", "--json"],
+                                  ["jacobian", "--rho", "a", "1", "0", "--json"]])
+def test_json_errors_are_one_object_on_stdout(argv, capsys):
+    assert main(argv) == 2
+    cap = capsys.readouterr()
+    d = json.loads(cap.out)
+    assert set(d) == {"error", "type"} and d["error"] and cap.err == ""
+
+
+def _raising(exc):
+    def cmd(args):
+        raise exc
+    return cmd
+
+
+@pytest.mark.parametrize("exc, status, needle", [
+    (RuntimeError("boom"), 1, "internal error: RuntimeError: boom"),
+    (KeyboardInterrupt(), 130, "interrupted"),
+    (OSError(28, "No space left on device"), 1, "No space left on device"),
+    (MemoryError(), 1, "out of memory"),
+    (RecursionError("deep"), 1, "internal error: RecursionError"),
+])
+def test_every_exception_is_one_line(monkeypatch, capsys, exc, status, needle):
+    from pkm.cli import jacobian as jac
+
+    monkeypatch.setattr(jac, "_cmd_jacobian", _raising(exc))
+    assert main(["jacobian", "--case", "1"]) == status
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and needle in err and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("args", [["--case", "3", "--gamma1", "50"], ["--case", "1", "--length", "2"],
+                                  ["--case", "2", "--rho1-limits", "0", "1"]])
+def test_design_options_with_a_case_are_refused(args):
+    rc, out, err = run("jacobian", *args)
+    assert rc == 2 and "cannot apply with --case" in err and out == ""
+
+
+@pytest.mark.parametrize("opt, value", [("--length", "1e200"), ("--gamma1", "nan"), ("--theta1", "inf"),
+                                        ("--length", "-inf")])
+def test_non_finite_or_huge_numbers_are_refused(opt, value):
+    rc, out, err = run("jacobian", "--rho", "1", "1", "0", f"{opt}={value}")
+    assert rc == 2 and opt in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_json_is_strict_at_a_serial_singularity(capsys):
+    # rho1 = rho2 = 0 with L = 1: kappa_o is infinite there; strict JSON has no Infinity
+    assert main(["jacobian", "--rho", "0", "1.4142135623730951", "0", "--json"]) in (0, 2)
+    out = capsys.readouterr().out
+    assert "Infinity" not in out and "NaN" not in out
+    json.loads(out)
+
+
+def test_every_option_has_help_and_every_command_an_example():
+    from pkm.cli.main import build_parser
+
+    p = build_parser()
+    sub = next(a for a in p._actions if a.dest == "command")
+    for name, sp in sub.choices.items():
+        if name == "plan":  # the planning helper's module
+            continue
+        assert "Example: pkm-kinematics " + name in (sp.description or ""), name
+        for a in sp._actions:
+            if a.dest != "help":
+                assert a.help, (name, a.dest)

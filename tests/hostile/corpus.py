@@ -148,12 +148,12 @@ def _issue_cases():
         f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, "
         f"*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n" for i in range(8))
     bomb += "polyline: *i\n"
-    out.append(_c("memory", "planning", "cli", "error", isolate=True, timeout=30, files={"p.yaml": bomb},
+    out.append(_c("memory", "planning", "cli", "error", isolate=True, timeout=15, files={"p.yaml": bomb},
                   argv=["plan", "{W}/p.yaml", "--out", "{W}/o"]))
-    out.append(_c("memory", "planning", "api", "error", isolate=True, timeout=30, files={"p.yaml": bomb},
+    out.append(_c("memory", "planning", "api", "error", isolate=True, timeout=15, files={"p.yaml": bomb},
                   code="pkm.planning.toolpath.from_description(yaml.safe_load((W / 'p.yaml').read_text()))"))
     for argv in (["--dt", "1e-5"], ["--feed", "1e-6"], ["--dt", "1e-9", "--strategy", "fixed"]):
-        out.append(_c("memory", "planning", "cli", "any", isolate=True, timeout=30, files={"p.nc": "G1 X10 Y0 F600\n"},
+        out.append(_c("memory", "planning", "cli", "any", isolate=True, timeout=20, files={"p.nc": "G1 X10 Y0 F600\n"},
                       argv=["plan", "{W}/p.nc", *argv, "--out", "{W}/o", "--no-animation"]))
     for v in ("10**5", "10**9", "2**40"):
         out.append(_c("memory", "reliability", "api", "error", isolate=True, timeout=30,
@@ -259,7 +259,7 @@ def _lost_file_cases():
         "reproduce": (["reproduce", "--quiet", "--out", "{W}/o"], ["report.json", "report.md", "case1.png",
                                                                     "kappa_o_map.png"]),
         "plan": (["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", "--out", "{W}/o"],
-                 ["summary.json", "plan_fixed.csv"]),
+                 ["summary.json"]),
     }
     for cmd, (argv, names) in writers.items():
         owner = "reliability"

@@ -91,7 +91,7 @@ def _run_batch(cases: list[dict], workroot: Path, results: dict, lock: threading
                 pass
 
 
-def run_corpus(cases: list[dict], jobs: int = 2, batch: int = 120) -> dict:
+def run_corpus(cases: list[dict], jobs: int = 2, batch: int = 300) -> dict:
     """Run every case; returns ``{id: {"ok", "why", "seconds"}}``."""
     with tempfile.TemporaryDirectory(prefix="hostile-work-") as work:
         work = Path(work)

@@ -132,9 +132,10 @@ def _alive(pid: int) -> bool:
 
 
 def view_loopback_signals(W: Path) -> None:
-    """The viewer listens on loopback only; SIGINT/SIGTERM/SIGHUP/SIGQUIT/SIGKILL leave no server."""
+    """The viewer listens on loopback only; SIGHUP and SIGKILL leave no server (tests/test_viz_server.py
+    has every signal)."""
     loopback = {"0100007F", "00000000000000000000000001000000", "0000000000000000FFFF00000100007F"}
-    for sig in (signal.SIGINT, signal.SIGHUP, signal.SIGKILL):
+    for sig in (signal.SIGHUP, signal.SIGKILL):
         p = _cli("view", "--case", "1")
         try:
             line = p.stdout.readline()
