@@ -12,10 +12,11 @@ import numpy as np
 from pkm.paper.analytic import gammas, working_mode_rho
 from pkm.paper.closed_form import J_op
 from pkm.paper.design import Design
-from pkm.errors import PkmError
+from pkm.errors import DesignError, PkmError
 from pkm.paper.frames import slider_axes_world
 
 __all__ = [
+    "MAX_RESOLUTION",
     "KappaMap",
     "bounding_box",
     "evaluate_points",
@@ -220,23 +221,53 @@ def bounding_box(design: Design) -> tuple[float, float, float, float]:
     return (pts[:, 0].min() - L, pts[:, 0].max() + L, pts[:, 1].min() - L, pts[:, 1].max() + L)
 
 
+#: Largest ``resolution`` of :func:`kappa_map` (points per axis): 5000^2 points take about 0.6 GB.
+MAX_RESOLUTION = 5000
+
+
+def _resolution(resolution) -> int:
+    """``resolution`` as an int in [2, MAX_RESOLUTION], checked before anything is allocated."""
+    r = resolution
+    if isinstance(r, np.ndarray) and r.ndim == 0 and r.dtype.kind in "iu":
+        r = r.item()
+    if isinstance(r, (bool, np.bool_)) or not isinstance(r, (int, np.integer)):
+        shown = repr(r) if len(repr(r)) <= 40 else repr(r)[:37] + "..."
+        raise PkmError(f"resolution must be an integer (points per axis), got {shown}")
+    if not 2 <= r <= MAX_RESOLUTION:
+        raise PkmError(f"resolution must be in [2, {MAX_RESOLUTION}] points per axis, got {int(r)}")
+    return int(r)
+
+
 def kappa_map(resolution: int = 1000, gamma1_deg: float = 45.0, theta1_deg: float = 45.0,
               length: float = 1.0, limits=None, design: Design | None = None) -> KappaMap:
     """kappa_o and kappa_op over resolution x resolution points of W_o's bounding box.
 
     Args:
-        resolution: Points per axis.
+        resolution: Points per axis, an integer in [2, :data:`MAX_RESOLUTION`]
+            (checked before any allocation).
         gamma1_deg, theta1_deg: Design angles, deg.
         length: Link length L, m.
         limits: rho limits ((lo, hi),) * 3 in m; default the paper's.
         design: A :class:`Design` instead of the four parameters above.
+
+    Raises:
+        PkmError: a resolution that is not an integer in range; DesignError for
+            design parameters that are not finite real numbers (str, None,
+            complex, nan), or ``limits`` that are not three pairs.
     """
+    n = _resolution(resolution)
     if design is None:
-        kw = {} if limits is None else {"rho_limits": tuple(limits)}
+        kw = {}
+        if limits is not None:
+            try:
+                if isinstance(limits, (str, bytes, dict)):
+                    raise TypeError
+                kw = {"rho_limits": tuple(limits)}
+            except TypeError:
+                raise DesignError(f"limits must be three (lower, upper) pairs in m, got {str(limits)[:40]}") from None
         design = Design.from_degrees(gamma1_deg, theta1_deg, length, **kw)
-    n = int(resolution)
-    if n < 2:
-        raise PkmError(f"resolution must be >= 2, got {resolution!r}")
+    elif not isinstance(design, Design):
+        raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
     xmin, xmax, ymin, ymax = bounding_box(design)
     x = np.linspace(xmin, xmax, n)
     y = np.linspace(ymin, ymax, n)
@@ -266,7 +297,11 @@ def forward_points(design: Design, rho) -> dict:
     from pkm.paper.analytic import forward_c
     from pkm.paper.frames import world_to_table
 
-    rho = np.asarray(rho, float)
+    from pkm.paper.closed_form import _real_array
+
+    if not isinstance(design, Design):
+        raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
+    rho = _real_array(rho, "rho (m)")
     if rho.ndim != 2 or rho.shape[1] not in (2, 3):
         raise PkmError(f"rho must have shape (N, 2) or (N, 3), got {rho.shape}")
     r3 = rho[:, 2] if rho.shape[1] == 3 else np.zeros(rho.shape[0])
@@ -303,8 +338,15 @@ def inverse_points(design: Design, c_table, rho3) -> dict:
     """
     from pkm.paper.frames import table_to_world
 
-    c_table = np.asarray(c_table, float)
-    rho3 = np.broadcast_to(np.asarray(rho3, float), c_table.shape[:-1])
+    from pkm.paper.closed_form import _real_array
+
+    c_table = _real_array(c_table, "c_table (m)")
+    if c_table.ndim < 1 or c_table.shape[-1] != 2:
+        raise PkmError(f"c_table must have shape (..., 2), got {c_table.shape}")
+    try:
+        rho3 = np.broadcast_to(_real_array(rho3, "rho3 (m)"), c_table.shape[:-1])
+    except ValueError:
+        raise PkmError(f"rho3 does not broadcast to {c_table.shape[:-1]}") from None
     Cw = table_to_world(design, c_table, rho3)
     ev = kappa_points(design, Cw)
     rho = np.concatenate([ev["rho"], np.where(ev["inside"], rho3, np.nan)[..., None]], -1)
