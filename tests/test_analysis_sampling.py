@@ -124,8 +124,10 @@ def test_analyze_argument_errors(ortho, kw, needle):
         analyze(ortho, **kw)
 
 
-def test_analyze_accepts_a_name_and_reports_rows_xyz(ortho):
-    a = analyze("orthoglide_2dof", "tool", rows="xyz", grid=8, refine=False)
+def test_analyze_accepts_a_path_and_reports_rows_xyz(ortho):
+    from pkm.describe.assets import asset_path
+
+    a = analyze(asset_path("orthoglide_2dof"), "tool", rows="xyz", grid=8, refine=False)
     assert a.workspace_area is None and a.task_grid is None and a.points.shape[1] == 3
     # a planar machine: z never moves, and J (3 x 2) keeps rank 2 (kappa of its two singular values)
     assert np.allclose(a.points[a.samples.solved, 2], a.points[a.samples.start, 2])

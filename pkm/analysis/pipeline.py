@@ -106,8 +106,8 @@ def analyze(robot, frame: str, reference: str = "world", rows: str = "xy", grid=
     """Workspace, conditioning and singularities of a closed-loop robot on an actuated grid.
 
     Args:
-        robot: A :class:`pkm.core.robot.ClosedLoopRobot`, or a bundled name or
-            URDF/MJCF path (loaded with ``pkm.load``).
+        robot: A :class:`pkm.core.robot.ClosedLoopRobot`, or a URDF/MJCF path (loaded
+            with :func:`pkm.core.loader.load`; for bundled names use ``pkm.load``).
         frame: Task frame (its velocity and position are analysed).
         reference: Frame the task is measured in, or ``"world"``.
         rows: ``"xy"`` (two rows: areas in m^2), ``"xyz"`` or ``"full"``.
@@ -130,7 +130,7 @@ def analyze(robot, frame: str, reference: str = "world", rows: str = "xy", grid=
     from pkm.util.progress import Progress
 
     if isinstance(robot, (str,)) or hasattr(robot, "__fspath__"):
-        from pkm.core.loader import load
+        from pkm.core.loader import load  # a URDF/MJCF path (bundled names: pkm.load, a layer above)
 
         robot = load(robot)
     _check_task(robot, frame, reference, rows)

@@ -9,7 +9,7 @@ from pkm.errors import PkmError
 
 __all__ = ["register"]
 
-_EXAMPLE = "example: pkm-kinematics analyze orthoglide_2dof --frame tool --grid 80 --out results"
+_EXAMPLE = "Example: pkm-kinematics analyze orthoglide_2dof --frame tool --grid 80 --out results"
 
 
 def _bounds(items) -> dict | None:
@@ -32,7 +32,7 @@ def _cmd_analyze(args) -> int:
     from pkm.analysis.figures import FIGURES, write_figures
     from pkm.analysis.pipeline import analyze
     from pkm.analysis.report import analysis_document, summary_lines
-    from pkm.core.loader import load
+    from pkm.describe.bundled import load
     from pkm.util.staging import staged_output
 
     if args.grid < 2:
