@@ -113,7 +113,7 @@ def _options(tol, max_iter) -> float:
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or not 1 <= max_iter <= MAX_ITER:
         raise PkmError(f"max_iter must be an integer in [1, {MAX_ITER}], got {brief(max_iter)}")
     if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)) or not (
-            math.isfinite(tol) and tol > 0):
+            abs(tol) < 1e300 and math.isfinite(tol) and tol > 0):
         raise PkmError(f"tol must be a positive number (m), got {brief(tol)}")
     return min(float(tol), ACCEPT_TOL)
 

@@ -43,18 +43,22 @@ def package_dirs_list(package_dirs) -> list[str]:
     split), or a list/tuple of them.
 
     Raises:
-        PkmError: any other type, or an entry that is not a str/PathLike.
+        PkmError: any other type, an entry that is not a str/PathLike, or names no
+            existing folder.
     """
     if package_dirs is None:
         return []
     if isinstance(package_dirs, (str, os.PathLike)):
-        return [os.fspath(package_dirs)]
+        package_dirs = [package_dirs]
     if isinstance(package_dirs, (list, tuple)):
         out = []
         for i, d in enumerate(package_dirs):
             if not isinstance(d, (str, os.PathLike)):
                 raise PkmError(f"package_dirs[{i}] must be a folder path, got {type(d).__name__}")
-            out.append(os.fspath(d))
+            d = os.fspath(d)
+            if not isinstance(d, str) or not d or not os.path.isdir(d):
+                raise PkmError(f"package_dirs: no folder at {brief(d)}")
+            out.append(d)
         return out
     raise PkmError(f"package_dirs must be a folder path or a list of them, got {type(package_dirs).__name__}")
 

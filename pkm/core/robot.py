@@ -244,21 +244,29 @@ class ClosedLoopRobot:
     # -- validation --------------------------------------------------------------
     @staticmethod
     def _floats(values, what: str) -> np.ndarray:
-        """A new float array of user numbers; complex values, text or other objects ->
-        PkmError (an imaginary part is never dropped silently)."""
+        """A new float array of user numbers; complex values, booleans, text, integers
+        beyond float range or other objects -> PkmError (an imaginary part is never
+        dropped silently, True is not 1)."""
         try:
             raw = np.asarray(values)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise PkmError(f"{what} must be numbers, got {brief(values)}") from None
         kind = raw.dtype.kind
-        if kind == "c" or (kind == "O" and any(isinstance(v, complex) for v in raw.ravel().tolist())):
+        if kind == "O":
+            items = raw.ravel().tolist()
+        elif not isinstance(values, np.ndarray) and kind in "iuf" and raw.size <= 10000:
+            items = np.asarray(values, dtype=object).ravel().tolist()  # [True, 0.5] reads as floats
+        else:
+            items = ()
+        if kind == "c" or any(isinstance(v, complex) for v in items):
             raise PkmError(f"{what} must be real numbers, got complex values {brief(values)}")
-        if kind not in "biuf":
-            if kind != "O":
-                raise PkmError(f"{what} must be numbers, got {brief(values)}")
+        if kind == "b" or any(isinstance(v, (bool, np.bool_)) for v in items):
+            raise PkmError(f"{what} must be numbers, got booleans {brief(values)}")
+        if kind not in "iuf" and kind != "O":
+            raise PkmError(f"{what} must be numbers, got {brief(values)}")
         try:
             return np.array(raw, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise PkmError(f"{what} must be numbers, got {brief(values)}") from None
 
     def check_actuated(self, values) -> np.ndarray:

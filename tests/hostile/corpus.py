@@ -163,7 +163,7 @@ def _issue_cases():
     # silent wrong answers
     for attr in ("pos", "mass"):
         for v in ("nan 0 0", "inf 0 0", "abc 0 0", "1 2", "1e309 0 0", "0x10 0 0", "- 0 0", "1,2,3"):
-            val = v if attr == "pos" else v.split()[0]
+            val = v if attr == "pos" else v.replace(" 0 0", "")
             out.append(_c("silent_wrong", "core-format", "load", "error", files={"m.xml": _mjcf(**{attr: val})},
                           code="pkm.load(W / 'm.xml')"))
     sc = SIDECAR.replace("name_mot: [rho1, rho2, rho3]", "name_mot: [rho1, universe, rho3]")
