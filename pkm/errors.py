@@ -13,6 +13,7 @@ __all__ = [
     "DesignError",
     "JointLimitError",
     "PkmError",
+    "PkmWarning",
     "SingularityError",
     "UnreachableError",
 ]
@@ -66,3 +67,7 @@ class ClosureSpecError(PkmError):
 
 class DesignError(PkmError):
     """Design parameters are invalid (e.g. gamma1 outside (0, 90) deg, L <= 0)."""
+
+
+class PkmWarning(UserWarning):
+    """A warning about input that was accepted with a change (e.g. Z words ignored by the planar planner)."""
