@@ -1,58 +1,74 @@
 """Cooperative machining: follow a tool path on the workpiece with the table relocating it.
 
-For every sample p_k of the path (table frame T, m) the tool must be at p_k
-relative to the table; the table position rho3 is the free coordinate and the
-sliders follow from the working-mode inverse kinematics,
-``C = R_T p_k + rho3 r3``, ``rho_{1,2} = IK(C)``, so every plan reproduces the
-path exactly. The strategies choose rho3(t):
+For every point p(s) of the path (table frame T, m; s the arc length) the tool
+must be at p relative to the table; the table position rho3 is the free
+coordinate and the sliders follow from the working-mode inverse kinematics,
+``C = table_to_world(p, rho3)``, ``rho_{1,2} = inverse_rho(C)``, so every plan
+reproduces the path exactly. The strategies choose rho3(s):
 
 - ``fixed``: the table stays at ``rho3_start`` (fails when the path leaves W_o);
-- ``least_norm``: rho3 integrated from the least-norm rates J^+ p_dot (eq. 7, z = 0);
+- ``least_norm``: rho3 integrated from the least-norm rates J^+ p' (eq. 7, z = 0);
 - ``gradient``: eq. (7) with z = -gain grad kappa_op (null-space steering toward
   lower kappa_op, plus a push away from the rho3 limits);
-- ``optimal``: dynamic programming over a discretised rho3 per sample that
-  minimises the worst kappa_op along the path (ties broken by the integrated
-  kappa_op), within the joint and velocity limits.
+- ``optimal``: dynamic programming over a fine rho3 grid minimising the worst
+  kappa_op along the path, then smoothed (:mod:`pkm.planning.optimal`).
 
-Every plan is checked: joint limits, velocity limits (rates by central
-differences), working mode, and ``kappa_op <= kappa_max`` (away from
-singularities). A path no plan can follow raises :class:`UnreachableError`
-naming the first failing sample and why.
+The timing is then the fastest within the programmed feed and the actuators'
+velocity and acceleration limits (:mod:`pkm.planning.feed_profile`): the feed
+is slowed at corners, where the actuators would exceed their limits, and at
+both ends (the plan starts and ends at rest). Samples are ``dt`` apart; every
+plan is checked on its samples (:func:`pkm.planning.limits.check_limits`):
+joint limits, working mode, ``kappa_op <= kappa_max``, and the finite-difference
+rates and accelerations within the limits. A path a strategy cannot follow
+raises :class:`UnreachableError` naming the first failing sample and why.
+
+Units: m, s, m/s, m/s^2 (the CLI converts mm/min feeds).
 """
 
 from __future__ import annotations
 
 import math
+import numbers
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from pkm.paper.batch import kappa_points
+from pkm.analysis.redundancy import kappa_gradient_z, resolve_rates
+from pkm.errors import PkmError, SingularityError, UnreachableError
+from pkm.paper.analytic import forward_c, gammas, inverse_rho
+from pkm.paper.batch import kappa_2rows, kappa_points
 from pkm.paper.closed_form import J_op
 from pkm.paper.design import Design
-from pkm.errors import PkmError, UnreachableError
-from pkm.paper.frames import slider_axes_world, table_rotation
-from pkm.planning.toolpath import ToolPath
+from pkm.paper.frames import table_to_world
+from pkm.planning import optimal as _opt
+from pkm.planning.feed_profile import feed_profile, node_times, s_at
+from pkm.planning.limits import DEFAULT_AMAX_M_S2, MAX_PATH_NODES, MAX_SAMPLES, check_limits, finite_differences
+from pkm.planning.toolpath import ToolPath, short
 
-__all__ = ["STRATEGIES", "Plan", "plan", "plan_all", "velocity_limits"]
+__all__ = ["CORNER_ANGLE_RAD", "NODE_SPACING_M", "STRATEGIES", "Plan", "plan", "plan_all", "velocity_limits"]
 
 STRATEGIES = ("fixed", "least_norm", "gradient", "optimal")
+#: spacing of the geometric grid along the path, m (coarser for very long paths: MAX_PATH_NODES)
+NODE_SPACING_M = 1e-3
+#: a junction whose tangent turns by more than this is a corner (slowed to the corner speed), rad
+CORNER_ANGLE_RAD = 1e-3
 _RHO_P = np.array([0.5, 0.5, 0.5])
+_MARGINS = ((0.97, 0.9), (0.9, 0.7), (0.8, 0.5), (0.6, 0.3))  # (velocity, acceleration) safety factors tried
 
 
 @dataclass
 class Plan:
-    """A planned actuator trajectory.
+    """A planned actuator trajectory, sampled every ``dt`` from rest to rest.
 
     Attributes:
         strategy: Its name.
-        t: Times (s).
+        t: Times (s), uniform.
         points: Path samples on the table (n, 2), m.
         rho: Actuator positions (n, 3), m.
-        rho_dot: Actuator rates (n, 3), m/s (central differences).
+        rho_dot: Actuator rates (n, 3), m/s (central differences of ``rho``).
         kappa_op: Condition number of J_op per sample.
-        summary: max/mean kappa_op, table travel (m), peak speeds (m/s), worst
-            velocity-error amplification (PAPER.md section 8 ratio, max over directions).
+        summary: See :func:`plan`.
     """
 
     strategy: str
@@ -64,35 +80,37 @@ class Plan:
     summary: dict = field(default_factory=dict)
 
 
+# -- kinematics on the path ------------------------------------------------------------------
 def _world(design: Design, p: np.ndarray, rho3: np.ndarray) -> np.ndarray:
-    r3 = slider_axes_world(design)[2]
-    return p @ table_rotation(design).T + rho3[..., None] * r3
+    return table_to_world(design, p, rho3)
 
 
 def _eval(design: Design, p: np.ndarray, rho3: np.ndarray) -> dict:
     """IK and kappa for samples p (..., 2) at table positions rho3 (...)."""
-    ev = kappa_points(design, _world(design, p, rho3))
+    ev = kappa_points(design, _world(design, p, np.asarray(rho3, float)))
     lo3, hi3 = design.rho_limits[2]
     ev["inside"] = ev["inside"] & (rho3 >= lo3 - 1e-12) & (rho3 <= hi3 + 1e-12)
     return ev
 
 
 def _J(design: Design, rho: np.ndarray, C: np.ndarray) -> np.ndarray:
-    from pkm.paper.analytic import gammas
-
     g2, g3 = gammas(design, rho[..., 0], rho[..., 1], C)
     return J_op(design.gamma1, g2, g3, strict=False)
 
 
-def _why(design, p, rho3) -> str:
-    """Why sample p cannot be reached at table position rho3 (m)."""
+def _kappa_at(design: Design, rho: np.ndarray) -> float:
+    C = forward_c(design, rho[0], rho[1], strict=False)
+    if not np.all(np.isfinite(C)):
+        return np.inf
+    return float(kappa_2rows(_J(design, rho, C)[None])[0])
+
+
+def _why(design: Design, p, rho3) -> str:
+    """Why point p cannot be reached at table position rho3 (m)."""
     lo3, hi3 = design.rho_limits[2]
     if not lo3 - 1e-12 <= rho3 <= hi3 + 1e-12:
         return f"rho3 = {rho3:.6g} m is outside its limits [{lo3:g}, {hi3:g}]"
-    C = _world(design, p[None], np.array([rho3]))[0]
-    from pkm.paper.analytic import inverse_rho
-
-    rho = inverse_rho(design, C, strict=False)
+    rho = inverse_rho(design, _world(design, p, rho3), strict=False)
     if not np.all(np.isfinite(rho)):
         return "the point is out of the Orthoglide's reach (farther than L from a slider axis)"
     for i, (lo, hi) in enumerate(design.rho_limits[:2]):
@@ -101,47 +119,80 @@ def _why(design, p, rho3) -> str:
     return "the working mode is lost (sin(gamma2 + gamma3) <= 0)"
 
 
-def _finish(design, strategy, t, p, rho3, vmax, kappa_max) -> Plan:
+def _check_reachable(design, strategy, where: str, s, p, rho3, kappa_max) -> dict:
     ev = _eval(design, p, rho3)
     bad = np.flatnonzero(~ev["inside"])
     if bad.size:
         k = int(bad[0])
-        raise UnreachableError(f"{strategy}: sample {k} (t = {t[k]:.4g} s, p = ({p[k, 0]:.6g}, {p[k, 1]:.6g}) m): "
-                               + _why(design, p[k], rho3[k]))
-    kap = ev["kappa_op"]
-    bad = np.flatnonzero(~(kap <= kappa_max))
+        raise UnreachableError(f"{strategy}: sample {k} of the {where} (s = {s[k]:.6g} m, "
+                               f"p = ({p[k, 0]:.6g}, {p[k, 1]:.6g}) m): " + _why(design, p[k], rho3[k]))
+    bad = np.flatnonzero(~(ev["kappa_op"] <= kappa_max))
     if bad.size:
         k = int(bad[0])
-        raise UnreachableError(f"{strategy}: sample {k} (t = {t[k]:.4g} s) is too close to a singularity "
-                               f"(kappa_op = {kap[k]:.4g} > {kappa_max:g})")
-    rho = np.concatenate([ev["rho"], rho3[:, None]], -1)
-    rho_dot = np.gradient(rho, t, axis=0) if t.size > 1 else np.zeros_like(rho)
-    over = np.abs(rho_dot) > np.asarray(vmax) * (1 + 1e-9)
-    if over.any():
-        k, i = (int(v) for v in np.argwhere(over)[0])
-        raise UnreachableError(f"{strategy}: sample {k} (t = {t[k]:.4g} s): rho{i + 1}_dot = {rho_dot[k, i]:.4g} m/s "
-                               f"exceeds its velocity limit {vmax[i]:g} m/s")
-    C = _world(design, p, rho3)
-    J = _J(design, rho, C)
-    s = np.linalg.svd(J, compute_uv=False)
-    # section 8: ratio of relative errors, worst direction: |J rho_p| / (|rho_p| sigma_min)
-    amp = np.linalg.norm(J @ _RHO_P, axis=-1) / (np.linalg.norm(_RHO_P) * s[:, -1])
-    summary = {
-        "strategy": strategy,
-        "samples": int(t.size),
-        "duration_s": float(t[-1]),
-        "kappa_op_max": float(kap.max()),
-        "kappa_op_mean": float(kap.mean()),
-        "table_travel_m": float(np.abs(np.diff(rho3)).sum()),
-        "peak_speed_m_s": [float(v) for v in np.abs(rho_dot).max(axis=0)],
-        "worst_error_amplification": float(amp.max()),
-    }
-    return Plan(strategy, t, p, rho, rho_dot, kap, summary)
+        raise UnreachableError(f"{strategy}: sample {k} of the {where} (s = {s[k]:.6g} m) is too close to a "
+                               f"singularity (kappa_op = {ev['kappa_op'][k]:.4g} > {kappa_max:g})")
+    return ev
 
 
+# -- the geometric grid ------------------------------------------------------------------------
+def _segments(path: ToolPath) -> list:
+    if not isinstance(path, ToolPath):
+        raise PkmError(f"path must be a ToolPath, got {type(path).__name__}")
+    segs = [s for s in path.segments if s.length > 0]
+    if not segs:
+        raise PkmError("the tool path is empty")
+    return segs
+
+
+def _speeds(segs, feed, rapid) -> np.ndarray:
+    return np.array([rapid if s.rapid else (s.feed_m_s or feed) for s in segs], float)
+
+
+def _nodes(segs, speeds):
+    """Arc lengths (n,), points (n, 2), speed caps (n,) and corner flags (n,) along the path."""
+    lengths = np.array([s.length for s in segs])
+    h = max(NODE_SPACING_M, float(lengths.sum()) / MAX_PATH_NODES * 1.001)
+    s_parts, p_parts, cap_parts, corner = [], [], [], []
+    s0 = 0.0
+    prev_tan = None
+    for j, (seg, L, v) in enumerate(zip(segs, lengths, speeds)):
+        m = max(1, math.ceil(L / h))
+        loc = np.linspace(0.0, L, m + 1)[:-1]
+        s_parts.append(s0 + loc)
+        p_parts.append(seg.at(loc))
+        c = np.full(m, v)
+        t0, t1 = seg.tangents()
+        flag = np.zeros(m, bool)
+        if j:
+            c[0] = min(v, speeds[j - 1])
+            cosang = float(np.clip(prev_tan @ t0, -1.0, 1.0))
+            flag[0] = math.acos(cosang) > CORNER_ANGLE_RAD
+        cap_parts.append(c)
+        corner.append(flag)
+        prev_tan = t1
+        s0 += L
+    s_parts.append(np.array([s0]))
+    p_parts.append(np.array([segs[-1].end], float))
+    cap_parts.append(np.array([speeds[-1]]))
+    corner.append(np.zeros(1, bool))
+    return np.concatenate(s_parts), np.concatenate(p_parts), np.concatenate(cap_parts), np.concatenate(corner)
+
+
+def _path_at(segs, s: np.ndarray) -> np.ndarray:
+    """Points (n, 2) at arc lengths s (m) of the path."""
+    cum = np.concatenate([[0.0], np.cumsum([g.length for g in segs])])
+    idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(segs) - 1)
+    out = np.empty((s.size, 2))
+    for j in np.unique(idx):
+        m = idx == j
+        out[m] = segs[j].at(s[m] - cum[j])
+    return out
+
+
+# -- strategies --------------------------------------------------------------------------------
 def _start_rho3(design, p0, rho3_start):
     if rho3_start is not None:
-        return float(rho3_start)
+        return rho3_start
     lo3, hi3 = design.rho_limits[2]
     cand = np.linspace(lo3, hi3, 401)
     ev = _eval(design, np.broadcast_to(p0, (cand.size, 2)), cand)
@@ -151,94 +202,52 @@ def _start_rho3(design, p0, rho3_start):
     return float(cand[int(np.argmin(k))])
 
 
-def _integrate(design, strategy, t, p, rho3_0, gain):
-    """rho3(t) from eq. (7): least norm (gain 0) or null-space gradient steering."""
+def _integrate(design, strategy, s, p, rho3_0, gain_s):
+    """rho3(s) from eq. (7) per unit path length: least norm (gain 0) or null-space gradient steering."""
     lo3, hi3 = design.rho_limits[2]
-    rho3 = np.empty(t.size)
+    rho3 = np.empty(s.size)
     rho3[0] = rho3_0
-    for k in range(t.size - 1):
-        dt = t[k + 1] - t[k]
+    mid, half = 0.5 * (lo3 + hi3), 0.5 * (hi3 - lo3)
+    for k in range(s.size - 1):
+        ds = s[k + 1] - s[k]
         ev = _eval(design, p[k:k + 1], rho3[k:k + 1])
         if not ev["inside"][0]:
-            raise UnreachableError(f"{strategy}: sample {k} (t = {t[k]:.4g} s, p = ({p[k, 0]:.6g}, {p[k, 1]:.6g}) m): "
-                                   + _why(design, p[k], rho3[k]))
+            raise UnreachableError(f"{strategy}: sample {k} of the path (s = {s[k]:.6g} m, "
+                                   f"p = ({p[k, 0]:.6g}, {p[k, 1]:.6g}) m): " + _why(design, p[k], rho3[k]))
         rho = np.append(ev["rho"][0], rho3[k])
-        C = _world(design, p[k:k + 1], rho3[k:k + 1])[0]
-        J = _J(design, rho, C)
-        Jp = np.linalg.pinv(J)
-        v = (p[k + 1] - p[k]) / dt
-        rate = Jp @ v
-        if gain:
-            z = np.zeros(3)
-            h = 1e-6
-            for i in range(3):
-                e = np.zeros(3)
-                e[i] = h
-                kp = _kappa_at(design, rho + e)
-                km = _kappa_at(design, rho - e)
-                z[i] = -(kp - km) / (2 * h)
-            mid, half = 0.5 * (lo3 + hi3), 0.5 * (hi3 - lo3)
+        J = _J(design, rho, _world(design, p[k], rho3[k]))
+        z = None
+        if gain_s:
+            z = kappa_gradient_z(lambda r: _kappa_at(design, r), rho, gain=gain_s)
             if half > 0:
-                z[2] += -4.0 * (rho3[k] - mid) / half**2
-            rate = rate + gain * (np.eye(3) - Jp @ J) @ z
-        rho3[k + 1] = rho3[k] + dt * rate[2]
+                z[2] += -gain_s * 4.0 * (rho3[k] - mid) / half**2
+        try:
+            rate = resolve_rates(J, (p[k + 1] - p[k]) / ds, z)
+        except SingularityError as exc:
+            raise UnreachableError(f"{strategy}: sample {k} of the path (s = {s[k]:.6g} m): {exc}") from None
+        rho3[k + 1] = rho3[k] + ds * rate[2]
     return rho3
 
 
-def _kappa_at(design, rho):
-    from pkm.paper.analytic import forward_c
-
-    C = forward_c(design, rho[0], rho[1], strict=False)
-    if not np.all(np.isfinite(C)):
-        return np.inf
-    from pkm.paper.batch import kappa_2rows
-
-    return float(kappa_2rows(_J(design, rho, C)[None])[0])
+# -- argument checks ----------------------------------------------------------------------------
+def _positive(v, name: str, unit: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v > 0):
+        raise PkmError(f"{name} must be a positive finite number in {unit}, got {short(v)}")
+    return float(v)
 
 
-def _optimal(design, t, p, vmax, kappa_max, levels):
-    lo3, hi3 = design.rho_limits[2]
-    n = t.size
-    dtmin = float(np.min(np.diff(t))) if n > 1 else 1.0
-    # grid fine enough that the table can move at least a few cells per step
-    M = int(min(levels, max(21, math.ceil((hi3 - lo3) / (vmax[2] * dtmin / 4)) + 1))) if hi3 > lo3 else 1
-    grid = np.linspace(lo3, hi3, M)
-    ev = _eval(design, np.repeat(p[:, None, :], M, 1), np.broadcast_to(grid, (n, M)))
-    cost = np.where(ev["inside"] & (ev["kappa_op"] <= kappa_max), ev["kappa_op"], np.inf)
-    r1, r2 = ev["rho"][..., 0], ev["rho"][..., 1]
-    d3 = grid[1] - grid[0] if M > 1 else 1.0
-    best_max = cost[0].copy()
-    best_sum = cost[0].copy()
-    back = np.zeros((n, M), dtype=np.int32)
-    for k in range(n - 1):
-        dt = t[k + 1] - t[k]
-        w = int(math.floor(vmax[2] * dt / d3 + 1e-9)) if M > 1 else 0
-        new_max = np.full(M, np.inf)
-        new_sum = np.full(M, np.inf)
-        arg = np.zeros(M, dtype=np.int32)
-        for s in range(-w, w + 1):
-            j = np.arange(max(0, -s), min(M, M - s))  # previous index j -> next j + s
-            ok = (np.abs(r1[k + 1, j + s] - r1[k, j]) <= vmax[0] * dt) & (np.abs(r2[k + 1, j + s] - r2[k, j]) <= vmax[1] * dt)
-            cm = np.where(ok, np.maximum(best_max[j], cost[k + 1, j + s]), np.inf)
-            cs = np.where(ok, best_sum[j] + cost[k + 1, j + s], np.inf)
-            with np.errstate(invalid="ignore"):  # inf - inf where both are unreachable
-                tie = np.abs(cm - new_max[j + s]) <= 1e-12
-            better = np.isfinite(cm) & ((cm < new_max[j + s] - 1e-12) | (tie & (cs < new_sum[j + s])))
-            tgt = j[better] + s
-            new_max[tgt], new_sum[tgt], arg[tgt] = cm[better], cs[better], j[better]
-        best_max, best_sum = new_max, new_sum
-        back[k + 1] = arg
-        if not np.isfinite(best_max).any():
-            raise UnreachableError(f"optimal: no table motion reaches sample {k + 1} (t = {t[k + 1]:.4g} s, "
-                                   f"p = ({p[k + 1, 0]:.6g}, {p[k + 1, 1]:.6g}) m) within the joint and velocity limits")
-    j = int(np.lexsort((best_sum, best_max))[0])
-    if not np.isfinite(best_max[j]):
-        raise UnreachableError("optimal: the path cannot be followed within the limits")
-    idx = np.empty(n, dtype=np.int64)
-    idx[-1] = j
-    for k in range(n - 1, 0, -1):
-        idx[k - 1] = back[k, idx[k]]
-    return grid[idx]
+def _limits3(v, name: str, unit: str, default) -> np.ndarray:
+    if v is None:
+        return np.array(default, float)
+    if isinstance(v, numbers.Real) and not isinstance(v, bool):
+        v = [v] * 3
+    try:
+        a = np.array(v, float)
+    except (TypeError, ValueError):
+        raise PkmError(f"{name} must be one or three positive numbers in {unit}, got {short(v)}") from None
+    if a.shape != (3,) or not np.all(np.isfinite(a)) or not np.all(a > 0):
+        raise PkmError(f"{name} must be one or three positive finite numbers in {unit}, got {short(v)}")
+    return a
 
 
 def velocity_limits(design: Design) -> np.ndarray:
@@ -249,54 +258,179 @@ def velocity_limits(design: Design) -> np.ndarray:
     return np.array([lim["rho1"], lim["rho2"], lim["rho3"]], float)
 
 
-def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed: float = 0.02, dt: float = 0.05,
-         vmax=None, rho3_start=None, kappa_max: float = 100.0, gain: float = 0.05, levels: int = 401,
-         rapid: float | None = None) -> Plan:
-    """Plan actuator trajectories that follow ``path`` (table frame) at ``feed``.
+def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed_m_s: float = 0.02, dt: float = 0.05,
+         vmax=None, amax=None, rho3_start=None, kappa_max: float = 100.0, gain: float | None = None,
+         levels: int | None = None, rapid_m_s: float | None = None, progress: bool = False,
+         feed: float | None = None) -> Plan:
+    """Plan actuator trajectories that follow ``path`` (table frame) within the actuator limits.
 
     Args:
         design: The machine's design (with its table).
         path: The tool path on the workpiece, m.
         strategy: One of :data:`STRATEGIES`.
-        feed: Default feed, m/s (segments may carry their own).
-        dt: Sampling period, s.
-        vmax: Actuator velocity limits (3,), m/s; default the design's URDF
-            velocity limits (:func:`velocity_limits`: 2, 2 and 1 m/s).
-        rho3_start: Initial (and, for ``fixed``, constant) table position, m;
-            default the best-conditioned one at the first sample (0 for fixed).
+        feed_m_s: Default feed, m/s (segments may carry their own); the
+            largest path speed: the plan is slower where the limits require.
+        dt: Sampling period, s (at most ``MAX_SAMPLES`` samples).
+        vmax: Actuator velocity limits, m/s (one value or three); default the
+            design's URDF limits (:func:`velocity_limits`: 2, 2 and 1 m/s).
+        amax: Actuator acceleration limits, m/s^2 (one or three); default 1.
+        rho3_start: Initial (for ``fixed`` constant) table position, m, for
+            ``fixed`` (default 0), ``least_norm`` and ``gradient`` (default the
+            best-conditioned at the first point); an error with ``optimal``.
         kappa_max: Largest kappa_op allowed (distance from singularities).
-        gain: Null-space gain of ``gradient``, (m/s) per unit gradient.
-        levels: Largest number of rho3 levels of ``optimal``.
-        rapid: Speed of G0 moves (m/s).
+        gain: Null-space gain of ``gradient`` (default 0.05), (m/s) per unit
+            gradient at ``feed_m_s``; an error with other strategies.
+        levels: Number of rho3 levels of ``optimal`` (default 801, 3 to 20001);
+            an error with other strategies.
+        rapid_m_s: Speed of G0 moves, m/s (default 5 x ``feed_m_s``).
+        progress: Draw a progress bar on stderr for long ``optimal`` plans.
+        feed: Deprecated alias of ``feed_m_s``.
+
+    Returns:
+        The plan. Its ``summary``: samples, dt_s, duration_s,
+        nominal_duration_s (at the programmed feeds), feed_m_s, vmax_m_s,
+        amax_m_s2, kappa_op_max/mean, table_travel_m, peak_speed_m_s and
+        peak_acceleration_m_s2 (finite differences of the samples),
+        worst_error_amplification (PAPER.md section 8 ratio), and for
+        ``optimal`` levels, stations, kappa_op_max/mean_before_smoothing (the
+        DP's) and smoothing_m.
 
     Raises:
         UnreachableError: the strategy cannot follow the path (first failing
-            sample named); PkmError for bad arguments.
+            sample named); PkmError for bad arguments or a plan over the size limits.
     """
-    if strategy not in STRATEGIES:
-        raise PkmError(f"strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+    if feed is not None:
+        warnings.warn("plan(feed=...) is deprecated: use feed_m_s (m/s)", DeprecationWarning, stacklevel=2)
+        feed_m_s = feed
+    if not isinstance(strategy, str) or strategy not in STRATEGIES:
+        raise PkmError(f"strategy must be one of {', '.join(STRATEGIES)}, got {short(strategy)}")
+    if not isinstance(design, Design):
+        raise PkmError(f"design must be a Design, got {type(design).__name__}")
     if not design.table:
         raise PkmError("planning needs the table (rho3): the design has none")
-    vmax = velocity_limits(design) if vmax is None else np.array(vmax, float)
-    if vmax.shape != (3,) or not np.all(vmax > 0) or not np.all(np.isfinite(vmax)):
-        raise PkmError(f"vmax must be three positive speeds in m/s, got {vmax}")
-    t, p = path.sample(feed, dt, rapid)
+    feed_m_s = _positive(feed_m_s, "feed_m_s", "m/s")
+    dt = _positive(dt, "dt", "s")
+    kappa_max = _positive(kappa_max, "kappa_max", "(dimensionless)")
+    rapid_m_s = 5 * feed_m_s if rapid_m_s is None else _positive(rapid_m_s, "rapid_m_s", "m/s")
+    vmax = _limits3(vmax, "vmax", "m/s", velocity_limits(design))
+    amax = _limits3(amax, "amax", "m/s^2", [DEFAULT_AMAX_M_S2] * 3)
+    if rho3_start is not None:
+        if strategy == "optimal":
+            raise PkmError("rho3_start does not apply to the optimal strategy (it chooses the table's start)")
+        if isinstance(rho3_start, bool) or not isinstance(rho3_start, numbers.Real) or not math.isfinite(rho3_start):
+            raise PkmError(f"rho3_start must be a finite number in m, got {short(rho3_start)}")
+        lo3, hi3 = design.rho_limits[2]
+        if not lo3 <= rho3_start <= hi3:
+            raise PkmError(f"rho3_start = {rho3_start:.6g} m is outside the table's limits [{lo3:g}, {hi3:g}] m")
+        rho3_start = float(rho3_start)
+    if gain is not None and strategy != "gradient":
+        raise PkmError(f"gain applies only to the gradient strategy, not {strategy}")
+    if levels is not None and strategy != "optimal":
+        raise PkmError(f"levels applies only to the optimal strategy, not {strategy}")
+    gain = 0.05 if gain is None else gain
+    if isinstance(gain, bool) or not isinstance(gain, numbers.Real) or not (math.isfinite(gain) and gain >= 0):
+        raise PkmError(f"gain must be a finite number >= 0, got {short(gain)}")
+    levels = _opt.check_levels(801 if levels is None else levels)
+
+    segs = _segments(path)
+    speeds = _speeds(segs, feed_m_s, rapid_m_s)
+    nominal = float(sum(g.length / v for g, v in zip(segs, speeds)))
+    need = nominal / dt + 2
+    if not need <= MAX_SAMPLES:
+        raise PkmError(f"the plan would take at least {need:.3g} samples (path {nominal:.4g} s at its feeds, "
+                       f"dt = {dt:g} s), more than the limit {MAX_SAMPLES}; raise dt or the feed")
+    s, p, cap, corner = _nodes(segs, speeds)
+
+    extra = {}
     if strategy == "fixed":
-        rho3 = np.full(t.size, 0.0 if rho3_start is None else float(rho3_start))
+        rho3 = np.full(s.size, 0.0 if rho3_start is None else rho3_start)
     elif strategy in ("least_norm", "gradient"):
-        rho3 = _integrate(design, strategy, t, p, _start_rho3(design, p[0], rho3_start),
-                          gain if strategy == "gradient" else 0.0)
+        rho3 = _integrate(design, strategy, s, p, _start_rho3(design, p[0], rho3_start),
+                          gain / feed_m_s if strategy == "gradient" else 0.0)
     else:
-        rho3 = _optimal(design, t, p, vmax, kappa_max, levels)
-    return _finish(design, strategy, t, p, rho3, vmax, kappa_max)
+        bar = None
+        if progress and s.size * levels > 2e5:
+            from pkm.util.progress import Progress
+
+            bar = Progress(10)
+        ev_fn = lambda q, r3: _eval(design, q, r3)  # noqa: E731
+        st, r3_st, k_st = _opt.dp_rho3(ev_fn, s, p, cap, design.rho_limits[2], vmax, kappa_max, levels, bar)
+        rho3, sigma = _opt.smooth_rho3(ev_fn, s, p, st, r3_st, float(k_st.max()), kappa_max)
+        extra = {"levels": levels, "stations": int(st.size), "kappa_op_max_before_smoothing": float(k_st.max()),
+                 "kappa_op_mean_before_smoothing": float(k_st.mean()), "smoothing_m": sigma}
+    ev = _check_reachable(design, strategy, "path", s, p, rho3, kappa_max)
+    rho_nodes = np.concatenate([ev["rho"], rho3[:, None]], -1)
+
+    last = None
+    for fv, fa in _MARGINS:
+        x = feed_profile(s, rho_nodes, cap, corner, vmax * fv, amax * fa, dt)
+        tn = node_times(s, x)
+        n = math.ceil(tn[-1] / dt - 1e-9) + 1
+        if n > MAX_SAMPLES:
+            raise PkmError(f"the plan would take {n} samples ({tn[-1]:.4g} s at dt = {dt:g} s), "
+                           f"more than the limit {MAX_SAMPLES}; raise dt")
+        t = np.arange(n) * dt
+        st_ = s_at(t, s, x, tn)
+        pts = _path_at(segs, st_)
+        r3 = np.interp(st_, s, rho3)
+        evt = _check_reachable(design, strategy, "plan", st_, pts, r3, kappa_max)
+        rho = np.concatenate([evt["rho"], r3[:, None]], -1)
+        lims = np.array(design.rho_limits)
+        if np.any(rho < lims[:, 0] - 1e-12) or np.any(rho > lims[:, 1] + 1e-12):
+            raise UnreachableError(f"{strategy}: a sample leaves the joint limits")
+        try:
+            check_limits(strategy, t, rho, vmax, amax)
+        except UnreachableError as exc:
+            last = exc
+            continue
+        break
+    else:
+        raise last
+    return _finish(design, strategy, t, pts, rho, evt["kappa_op"], vmax, amax, dict(
+        feed_m_s=feed_m_s, nominal_duration_s=nominal, **extra))
+
+
+def _finish(design, strategy, t, p, rho, kap, vmax, amax, extra) -> Plan:
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    rho_dot = np.gradient(rho, dt, axis=0) if t.size > 2 else np.zeros_like(rho)
+    v, a = finite_differences(rho, dt) if t.size > 1 else (np.zeros((1, 3)), np.zeros((1, 3)))
+    C = _world(design, p, rho[:, 2])
+    J = _J(design, rho, C)
+    sv = np.linalg.svd(J, compute_uv=False)
+    # section 8: ratio of relative errors, worst direction: |J rho_p| / (|rho_p| sigma_min)
+    amp = np.linalg.norm(J @ _RHO_P, axis=-1) / (np.linalg.norm(_RHO_P) * sv[:, -1])
+    summary = {
+        "strategy": strategy,
+        "samples": int(t.size),
+        "dt_s": dt,
+        "duration_s": float(t[-1]),
+        "nominal_duration_s": extra.pop("nominal_duration_s"),
+        "feed_m_s": extra.pop("feed_m_s"),
+        "vmax_m_s": [float(x) for x in vmax],
+        "amax_m_s2": [float(x) for x in amax],
+        "kappa_op_max": float(kap.max()),
+        "kappa_op_mean": float(kap.mean()),
+        "table_travel_m": float(np.abs(np.diff(rho[:, 2])).sum()),
+        "peak_speed_m_s": [float(x) for x in np.abs(v).max(axis=0)],
+        "peak_acceleration_m_s2": [float(x) for x in np.abs(a).max(axis=0)],
+        "worst_error_amplification": float(amp.max()),
+        **extra,
+    }
+    return Plan(strategy, t, p, rho, rho_dot, kap, summary)
 
 
 def plan_all(design: Design, path: ToolPath, **kwargs) -> dict:
-    """Every strategy on the same path: ``{name: Plan or UnreachableError}``."""
+    """Every strategy on the same path: ``{name: Plan or UnreachableError}``.
+
+    Strategy-specific arguments (``rho3_start``, ``gain``, ``levels``) are
+    passed only to the strategies they apply to.
+    """
     out = {}
+    only = {"rho3_start": ("fixed", "least_norm", "gradient"), "gain": ("gradient",), "levels": ("optimal",)}
     for s in STRATEGIES:
+        kw = {k: v for k, v in kwargs.items() if k not in only or s in only[k]}
         try:
-            out[s] = plan(design, path, s, **kwargs)
+            out[s] = plan(design, path, s, **kw)
         except UnreachableError as exc:
             out[s] = exc
     return out
