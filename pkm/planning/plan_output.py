@@ -1,27 +1,54 @@
-"""Files of ``pkm-kinematics plan``: CSV trajectories, summary table, plots (all-or-nothing)."""
+"""Files of ``pkm-kinematics plan``: CSV trajectories, summary table, plots (all-or-nothing).
+
+Every CSV is read back after writing and checked against the velocity and
+acceleration limits (:func:`pkm.planning.limits.check_limits`) before any file
+is moved into the output folder.
+"""
 
 from __future__ import annotations
 
 import json
+import math
+import warnings
+from collections.abc import Callable
 from importlib.metadata import entry_points
 from pathlib import Path
 
 import numpy as np
 
+from pkm.errors import PkmWarning
+from pkm.planning.limits import check_limits
 from pkm.util.staging import staged_output
 
-__all__ = ["CSV_HEADER", "write_plans"]
+__all__ = ["CSV_HEADER", "VIZ_HINT", "clean_numbers", "read_plan_csv", "write_plans"]
 
-CSV_HEADER = "t, rho1, rho2, rho3, rho1_dot, rho2_dot, rho3_dot"
+#: header row of ``plan_<strategy>.csv`` (columns in s, m, m/s)
+CSV_HEADER = "t,rho1,rho2,rho3,rho1_dot,rho2_dot,rho3_dot"
+#: how to get the animation pages when the viewer is not installed
+VIZ_HINT = "install the viewer for the animation pages: pip install 'pkm-kinematics[viz]'"
+_FMT = "%.12g"
+
+
+def clean_numbers(v):
+    """``v`` (nested dicts/lists of floats) with every float at 12 significant digits (no ``59.99999999999999``)."""
+    if isinstance(v, dict):
+        return {k: clean_numbers(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [clean_numbers(x) for x in v]
+    if isinstance(v, float) and math.isfinite(v):
+        return float(f"{v:.12g}")
+    return v
 
 
 def _csv(plan, path: Path) -> None:
     data = np.column_stack([plan.t, plan.rho, plan.rho_dot])
-    np.savetxt(path, data, delimiter=", ", header=CSV_HEADER + "  # s, m, m/s", comments="", fmt="%.12g")
-    # the header row is exactly CSV_HEADER followed by the units note
-    text = path.read_text().splitlines()
-    text[0] = CSV_HEADER
-    path.write_text("\n".join(text) + "\n")
+    np.savetxt(path, data, delimiter=",", header=CSV_HEADER, comments="", fmt=_FMT)
+
+
+def read_plan_csv(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t (s), rho (n, 3) m, rho_dot (n, 3) m/s) of a written plan."""
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return data[:, 0], data[:, 1:4], data[:, 4:7]
 
 
 def _plots(plans: dict, out: Path) -> list[str]:
@@ -55,42 +82,94 @@ def _plots(plans: dict, out: Path) -> list[str]:
 
 
 def _markdown(plans: dict, failures: dict) -> str:
-    L = ["| strategy | max κ_op | mean κ_op | table travel (m) | peak speeds ρ̇1, ρ̇2, ρ̇3 (m/s) | worst error amplification |",
-         "|---|---|---|---|---|---|"]
+    L = ["| strategy | duration (s) | max κ_op | mean κ_op | table travel (m) | peak speeds ρ̇1, ρ̇2, ρ̇3 (m/s) "
+         "| peak accelerations (m/s²) | worst error amplification |",
+         "|---|---|---|---|---|---|---|---|"]
     for s, p in plans.items():
         m = p.summary
-        L.append(f"| {s} | {m['kappa_op_max']:.4f} | {m['kappa_op_mean']:.4f} | {m['table_travel_m']:.4f} | "
-                 + ", ".join(f"{v:.4f}" for v in m["peak_speed_m_s"]) + f" | {m['worst_error_amplification']:.4f} |")
+        L.append(f"| {s} | {m['duration_s']:.2f} | {m['kappa_op_max']:.4f} | {m['kappa_op_mean']:.4f} | "
+                 f"{m['table_travel_m']:.4f} | " + ", ".join(f"{v:.4f}" for v in m["peak_speed_m_s"]) + " | "
+                 + ", ".join(f"{v:.3f}" for v in m["peak_acceleration_m_s2"])
+                 + f" | {m['worst_error_amplification']:.4f} |")
     for s, e in failures.items():
-        L.append(f"| {s} | cannot follow the path: {e} | | | | |")
+        L.append(f"| {s} | cannot follow the path: {e} | | | | | | |")
+    for s, p in plans.items():
+        m = p.summary
+        if "kappa_op_max_before_smoothing" in m:
+            L.append("")
+            L.append(f"{s}: DP over {m['levels']} rho3 levels at {m['stations']} stations: max κ_op "
+                     f"{m['kappa_op_max_before_smoothing']:.4f} (mean {m['kappa_op_mean_before_smoothing']:.4f}); "
+                     f"after smoothing over {m['smoothing_m'] * 1000:g} mm of path: max {m['kappa_op_max']:.4f} "
+                     f"(mean {m['kappa_op_mean']:.4f}).")
+    if plans:
+        m = next(iter(plans.values())).summary
+        L.append("")
+        L.append(f"Limits: velocity {', '.join(f'{v:g}' for v in m['vmax_m_s'])} m/s, acceleration "
+                 f"{', '.join(f'{v:g}' for v in m['amax_m_s2'])} m/s² (checked on the written samples); "
+                 f"sampling period {m['dt_s']:g} s.")
     return "\n".join(L) + "\n"
 
 
-def write_plans(plans: dict, failures: dict, out, design=None, path=None, animate: bool = True) -> list[Path]:
-    """Write every successful plan and the comparison into ``out``.
+def _animation_writers(note: Callable[[str], None]) -> list:
+    writers = []
+    for ep in entry_points(group="pkm_kinematics.plan_animations"):
+        try:
+            writers.append(ep.load())
+        except ImportError:
+            note(VIZ_HINT)
+    return writers
 
-    Files: ``plan_<strategy>.csv`` (header ``t, rho1, rho2, rho3, rho1_dot,
-    rho2_dot, rho3_dot``; s, m, m/s), ``summary.json``, ``summary.md``,
-    ``kappa_vs_time.png``, ``actuators_<strategy>.png`` and, when a plugin for
-    the entry-point group ``pkm_kinematics.plan_animations`` is installed (viz),
-    ``animation_<strategy>.html``.
+
+def write_plans(plans: dict, failures: dict, out, design=None, path=None, animate: bool = True,
+                force: bool = False, note: Callable[[str], None] | None = None) -> list[Path]:
+    """Write every successful plan and the comparison into ``out`` (all or nothing).
+
+    Files: ``plan_<strategy>.csv`` (header :data:`CSV_HEADER`; s, m, m/s),
+    ``summary.json`` (written last), ``summary.md``, ``kappa_vs_time.png``,
+    ``actuators_<strategy>.png`` and, when a plugin for the entry-point group
+    ``pkm_kinematics.plan_animations`` loads (the viewer, ``[viz]`` extra),
+    ``animation_<strategy>.html``. Without the viewer everything else is
+    written and ``note`` receives :data:`VIZ_HINT` (default: a :class:`PkmWarning`).
+
+    Args:
+        force: Replace files of the same name already in ``out``.
+
+    Raises:
+        UnreachableError: a written CSV exceeds its plan's limits (nothing is written).
+        PkmError: ``out`` cannot be written, or holds a file of the same name (without ``force``).
     """
     out = Path(out)
-    with staged_output(out, None) as stage:
+    notes: list[str] = []
+
+    def _note(msg: str) -> None:
+        if msg not in notes:
+            notes.append(msg)
+
+    order: list[str] = []
+    with staged_output(out, order, force=force) as stage:
         for s, p in plans.items():
             _csv(p, stage / f"plan_{s}.csv")
+            t, rho, _ = read_plan_csv(stage / f"plan_{s}.csv")
+            check_limits(f"{s} (written)", t, rho, p.summary["vmax_m_s"], p.summary["amax_m_s2"], rtol=1e-6)
         _plots(plans, stage)
-        if animate and design is not None:
-            for ep in entry_points(group="pkm_kinematics.plan_animations"):
+        if animate and design is not None and plans:
+            for writer in _animation_writers(_note):
                 try:
-                    writer = ep.load()
+                    for s, p in plans.items():
+                        writer(design, p, stage / f"animation_{s}.html")
                 except ImportError:
-                    continue
-                for s, p in plans.items():
-                    writer(design, p, stage / f"animation_{s}.html")
+                    for s in plans:
+                        (stage / f"animation_{s}.html").unlink(missing_ok=True)
+                    _note(VIZ_HINT)
         (stage / "summary.md").write_text(_markdown(plans, failures))
-        (stage / "summary.json").write_text(json.dumps(
-            {"plans": {s: p.summary for s, p in plans.items()}, "failures": {s: str(e) for s, e in failures.items()}},
-            indent=2))
+        (stage / "summary.json").write_text(json.dumps(clean_numbers(
+            {"plans": {s: p.summary for s, p in plans.items()}, "failures": {s: str(e) for s, e in failures.items()}}),
+            indent=2) + "\n")
         names = sorted(q.name for q in stage.iterdir())
-    return [out / n for n in names]
+        order.extend([n for n in names if n != "summary.json"] + ["summary.json"])
+    for msg in notes:
+        if note is None:
+            warnings.warn(msg, PkmWarning, stacklevel=2)
+        else:
+            note(msg)
+    return [out / n for n in order]
