@@ -1,4 +1,4 @@
-"""Tool paths and the planar G-code reader."""
+"""Tool paths and path descriptions (the G-code reader: test_gcode.py)."""
 
 import math
 
@@ -27,7 +27,7 @@ def test_gcode_with_arcs_parses_to_the_expected_geometry():
     assert kinds == ["line", "line", "arc", "line", "arc", "line"]
     g0, top, a1, right, a2, bottom = p.segments
     assert g0.rapid and g0.end == pytest.approx((-0.1, 0.2))
-    assert top.feed == pytest.approx(3000 / 1000 / 60)
+    assert top.feed_m_s == pytest.approx(3000 / 1000 / 60)
     assert a1.center == pytest.approx((0.1, 0.1)) and not a1.ccw
     assert a1.length == pytest.approx(math.pi / 2 * 0.1)
     # R100 CCW from (0.2, -0.1) to (0.1, -0.2): R > 0 is the short (90 deg) arc, which runs CCW
@@ -48,26 +48,6 @@ def test_inches_and_full_circle():
     assert arc.length == pytest.approx(2 * math.pi * 0.0254)
 
 
-@pytest.mark.parametrize(
-    "text, needle",
-    [
-        ("G1 X1 F100\nG18\n", "line 2: unsupported word 'G18'"),
-        ("G1 X1 Z5 F100\n", "line 1: unsupported word 'Z5'"),
-        ("G1 X1 F100\nM3\n", "line 2: unsupported word 'M3'"),
-        ("X1 Y2\n", "line 1: a move without a motion mode"),
-        ("G1 X1 F100\nG2 X2 Y0\n", "line 2: an arc needs I/J or R"),
-        ("G1 X1 F100\nG2 X5 Y0 R1\n", "line 2: radius R too small"),
-        ("G1 X1 F100\nG2 X3 Y0 I0.5 J0\n", "line 2: arc end point is not on the circle"),
-        ("G1 X1 (open\n", "line 1: unbalanced parenthesis"),
-        ("G1 X1 Y@ F100\n", "line 1: cannot read"),
-        ("G21\n", "no moves"),
-    ],
-)
-def test_bad_gcode_names_the_line(text, needle):
-    with pytest.raises(PkmError, match=needle.replace("(", r"\(")):
-        parse_gcode(text)
-
-
 def test_descriptions():
     p = from_description({"segments": [{"line": [[0, 0], [0.1, 0]]},
                                        {"arc": {"center": [0.1, 0.1], "radius": 0.1, "start": -math.pi / 2, "end": 0}},
@@ -85,3 +65,64 @@ def test_sample_bad_arguments():
     for feed, dt in ((0, 0.1), (-1, 0.1), (1, 0), (float("nan"), 0.1)):
         with pytest.raises(PkmError):
             p.sample(feed, dt)
+
+
+@pytest.mark.parametrize(
+    "desc, needle",
+    [
+        ({"segments": [{"line": [[0, 0], [1, 0], [2, 0]]}]}, "segments[0].line must be two points"),
+        ({"segments": [{"line": 5}]}, "segments[0].line must be two points"),
+        ({"polyline": 5}, "polyline must be a list"),
+        ({"polyline": "abc"}, "polyline must be a list"),
+        ({"polyline": [[0, 0], [1, 2, 3]]}, "polyline[1] must be a point"),
+        ({"polyline": [[0, 0], [1, float("nan")]]}, "polyline[1][1] must be finite"),
+        ({"polyline": [[0, 0], [1, "1e999"]]}, "polyline[1][1] must be finite"),
+        ({"polyline": [[0, 0], [True, 1]]}, "polyline[1][0] must be a number"),
+        ({"segments": [{"arc": {"center": [0, 0], "radius": 1, "start": 0, "end": float("inf")}}]},
+         "segments[0].arc.end (rad) must be finite"),
+        ({"segments": [{"arc": {"center": [0, 0], "radius": 1, "start": 0, "end": 0}}]}, "start and end angles are equal"),
+        ({"segments": [{"arc": {"center": [0, 0], "radius": 0, "end": 1}}]}, "segments[0].arc.radius (m) must be > 0"),
+        ({"segments": [{"arc": {"center": [0, 0], "radius": 1}}]}, "segments[0].arc: missing 'end'"),
+        ({"segments": [{"arc": {"center": [0, 0], "radius": 1, "end": 1, "radious": 2}}]}, "unknown key 'radious'"),
+        ({"segments": [{"circle": {"center": [0, 0], "radius": 1, "ccw": "no"}}]}, "ccw must be true or false"),
+        ({"segments": [{"circle": [0, 0]}]}, "segments[0].circle must be a mapping"),
+        ({"segments": [{"line": [[0, 0], [1, 0]], "feed": "fast"}]}, "segments[0].feed (m/s) must be a number"),
+        ({"segments": [{"line": [[0, 0], [1, 0]], "feed": -1}]}, "segments[0].feed (m/s) must be > 0"),
+        ({"segments": [{"line": [[0, 0], [1, 0]], "arc": {}}]}, "segments[0] must be a mapping with one of"),
+        ({"segments": 3}, "segments must be a list"),
+        ({"polyline": [[0, 0], [1, 0]], "segments": []}, "exactly one of"),
+        ({"polyline": [[0, 0], [1, 0]], "speed": 1}, "unknown key 'speed'"),
+        ({"polyline": [[0, 0], [0, 0]]}, "no segment of non-zero length"),
+    ],
+)
+def test_bad_descriptions_name_the_entry(desc, needle):
+    with pytest.raises(PkmError) as e:
+        from_description(desc)
+    assert needle in str(e.value)
+
+
+def test_numeric_strings_are_numbers():
+    p = from_description({"feed": "1e-2", "polyline": [["0", "0.1"], [0.2, "1E-1"]]})
+    assert p.segments[0].feed_m_s == 0.01 and p.segments[0].end == (0.2, 0.1)
+
+
+def test_messages_are_bounded_for_huge_values():
+    big = [list(range(10**5))] * 3
+    for desc in ({"polyline": [[0, 0], big]}, {"segments": [{"line": big}]}, {"polyline": "x" * 10**6}):
+        with pytest.raises(PkmError) as e:
+            from_description(desc)
+        assert len(str(e.value)) < 200
+
+
+def test_segment_count_is_bounded(monkeypatch):
+    from pkm.planning import toolpath
+
+    monkeypatch.setattr(toolpath, "MAX_SEGMENTS", 5)
+    with pytest.raises(PkmError, match="more than the limit 6"):
+        from_description({"polyline": [[i, 0] for i in range(10)]})
+
+
+def test_sample_refuses_too_many_samples():
+    p = from_description([[0, 0], [1, 0]])
+    with pytest.raises(PkmError, match=r"would take 1e\+07 samples, more than the limit 2000000"):
+        p.sample(1.0, 1e-7)

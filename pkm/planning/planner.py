@@ -345,8 +345,9 @@ def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed_m_s: fl
     if strategy == "fixed":
         rho3 = np.full(s.size, 0.0 if rho3_start is None else rho3_start)
     elif strategy in ("least_norm", "gradient"):
-        rho3 = _integrate(design, strategy, s, p, _start_rho3(design, p[0], rho3_start),
-                          gain / feed_m_s if strategy == "gradient" else 0.0)
+        st = _opt.stations(s)  # about 5 mm steps, rho3 interpolated in between
+        rho3 = np.interp(s, s[st], _integrate(design, strategy, s[st], p[st], _start_rho3(design, p[0], rho3_start),
+                                              gain / feed_m_s if strategy == "gradient" else 0.0))
     else:
         bar = None
         if progress and s.size * levels > 2e5:
