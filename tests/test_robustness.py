@@ -78,7 +78,7 @@ def test_unreachable_poses(robot):
         lambda: pkm.load("no_such_asset"),
         lambda: pkm.load("assisted_pkm", gamma1_deg=NAN),
         lambda: pkm.planning.planner.plan(pkm.Design(), pkm.planning.toolpath.from_description([[0, 0.3], [0.1, 0.3]]), dt=NAN),
-        lambda: pkm.planning.toolpath.parse_gcode("G1 X1 F100\nT2\n"),
+        lambda: pkm.planning.toolpath.parse_gcode("G1 X1 F100\nG81 X2\n"),
     ],
 )
 def test_public_functions_raise_pkm_errors(call):
