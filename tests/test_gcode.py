@@ -134,10 +134,9 @@ def test_no_warning_without_z():
     ],
 )
 def test_bad_gcode_names_the_line(text, needle):
-    with pytest.raises(PkmError) as e:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", PkmWarning)
-            parse_gcode(text)
+    with pytest.raises(PkmError) as e, warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        parse_gcode(text)
     assert needle in str(e.value)
     assert len(str(e.value)) < 200  # bounded, whatever the input
 

@@ -240,8 +240,8 @@ def test_unreachable_path_names_the_first_sample():
         (dict(feed_m_s=-1), "feed_m_s must be a positive"),
         (dict(feed_m_s="fast"), "feed_m_s must be a positive"),
         (dict(kappa_max=float("nan")), "kappa_max must be"),
-        (dict(dt=1e-7), "more than the limit 2000000"),
-        (dict(feed_m_s=1e-9), "more than the limit 2000000"),
+        (dict(dt=1e-7), "more than the limit 1000000"),
+        (dict(feed_m_s=1e-9), "more than the limit 1000000"),
     ],
 )
 def test_bad_arguments(kw, needle):
@@ -364,8 +364,8 @@ def test_plan_cli_json_and_force(tmp_path, capsys):
         (["--levels", "-3"], "levels must be an integer"),
         (["--vmax", "1", "2"], "--vmax takes one value"),
         (["--amax", "0"], "amax must be"),
-        (["--dt", "1e-5"], "more than the limit 2000000"),
-        (["--feed", "1e-6"], "more than the limit 2000000"),
+        (["--dt", "1e-5"], "more than the limit 1000000"),
+        (["--feed", "1e-6"], "more than the limit 1000000"),
     ],
 )
 def test_plan_cli_errors(tmp_path, capsys, args, needle):
@@ -396,3 +396,12 @@ def test_plan_cli_with_animation(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (out / "animation_fixed.html").exists() and "pkm-kinematics[viz]" not in r.stdout
     assert math.isfinite(json.loads((out / "summary.json").read_text())["plans"]["fixed"]["duration_s"])
+
+
+def test_progress_bar_on_long_plans(capsys):
+    path = parse_gcode(GCODE)
+    plan(D, path, "optimal", feed_m_s=0.05, dt=0.05, progress=True)
+    err = capsys.readouterr().err
+    assert "10/10" in err and "optimal: station" in err
+    plan(D, from_description([[0.0, 0.3], [0.01, 0.3]]), "optimal", progress=True)  # short: no bar
+    assert capsys.readouterr().err == ""

@@ -124,5 +124,5 @@ def test_segment_count_is_bounded(monkeypatch):
 
 def test_sample_refuses_too_many_samples():
     p = from_description([[0, 0], [1, 0]])
-    with pytest.raises(PkmError, match=r"would take 1e\+07 samples, more than the limit 2000000"):
+    with pytest.raises(PkmError, match=r"would take 1e\+07 samples, more than the limit 1000000"):
         p.sample(1.0, 1e-7)

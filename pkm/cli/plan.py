@@ -69,8 +69,8 @@ def _cmd_plan(args) -> int:
     progress = sys.stderr.isatty() and not args.json
     plans, failures = {}, {}
     for s in names:
-        kw = dict(feed_m_s=feed, dt=args.dt if args.dt is not None else 0.05, vmax=vmax, amax=amax,
-                  kappa_max=args.kappa_max, rapid_m_s=rapid, progress=progress)
+        kw = {"feed_m_s": feed, "dt": args.dt if args.dt is not None else 0.05, "vmax": vmax, "amax": amax,
+              "kappa_max": args.kappa_max, "rapid_m_s": rapid, "progress": progress}
         if s != "optimal" and args.rho3_start is not None:
             kw["rho3_start"] = args.rho3_start
         if s == "optimal" and args.levels is not None:

@@ -19,7 +19,7 @@ from pkm.errors import UnreachableError
 __all__ = ["DEFAULT_AMAX_M_S2", "MAX_PATH_NODES", "MAX_SAMPLES", "check_limits", "finite_differences"]
 
 #: largest number of time samples of a plan (a plan is refused before allocating more)
-MAX_SAMPLES = 2_000_000
+MAX_SAMPLES = 1_000_000
 #: largest number of points of the geometric grid along the path
 MAX_PATH_NODES = 400_000
 #: default acceleration limit of every actuator, m/s^2

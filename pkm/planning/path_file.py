@@ -85,7 +85,7 @@ def load_yaml(text: str, name: str = "path description"):
     """
     _check_events(text, name)
     try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - _Loader is a SafeLoader
+        return yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
         raise PkmError(f"{name}: malformed path description: {short(str(exc).splitlines()[0], 120)}") from None
     except RecursionError:

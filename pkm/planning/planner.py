@@ -27,6 +27,7 @@ Units: m, s, m/s, m/s^2 (the CLI converts mm/min feeds).
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 import warnings
@@ -43,7 +44,13 @@ from pkm.paper.design import Design
 from pkm.paper.frames import table_to_world
 from pkm.planning import optimal as _opt
 from pkm.planning.feed_profile import feed_profile, node_times, s_at
-from pkm.planning.limits import DEFAULT_AMAX_M_S2, MAX_PATH_NODES, MAX_SAMPLES, check_limits, finite_differences
+from pkm.planning.limits import (
+    DEFAULT_AMAX_M_S2,
+    MAX_PATH_NODES,
+    MAX_SAMPLES,
+    check_limits,
+    finite_differences,
+)
 from pkm.planning.toolpath import ToolPath, short
 
 __all__ = ["CORNER_ANGLE_RAD", "NODE_SPACING_M", "STRATEGIES", "Plan", "plan", "plan_all", "velocity_limits"]
@@ -354,7 +361,7 @@ def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed_m_s: fl
             from pkm.util.progress import Progress
 
             bar = Progress(10)
-        ev_fn = lambda q, r3: _eval(design, q, r3)  # noqa: E731
+        ev_fn = functools.partial(_eval, design)
         st, r3_st, k_st = _opt.dp_rho3(ev_fn, s, p, cap, design.rho_limits[2], vmax, kappa_max, levels, bar)
         rho3, sigma = _opt.smooth_rho3(ev_fn, s, p, st, r3_st, float(k_st.max()), kappa_max)
         extra = {"levels": levels, "stations": int(st.size), "kappa_op_max_before_smoothing": float(k_st.max()),
