@@ -70,5 +70,7 @@ class DesignError(PkmError):
 
 
 class PkmWarning(UserWarning):
-    """A warning about an input that loads but is probably not what was meant
-    (a URDF with closure frames and no sidecar, a conversion naming an unknown joint)."""
+    """A warning about an input that was accepted but is probably not what was meant, or
+    accepted with a change: a URDF with closure frames and no sidecar, a conversion naming
+    an unknown joint, idle motions resolved by minimum norm, Z words ignored by the planar
+    planner."""
