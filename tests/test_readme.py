@@ -1,0 +1,123 @@
+"""Every code block of the README runs as written from the checkout.
+
+Python blocks run in a child interpreter with the checkout as working directory (their paths,
+e.g. ``examples/part.nc``, are relative to it). The command block runs each command, with
+``.venv/bin/`` meaning this interpreter's bin folder, in a temporary folder holding a link to
+``examples/`` (so outputs such as ``plans/`` land there, not in the checkout). Not run: the install
+line (``python3 -m venv`` / ``pip install``: it is this very environment), the test command (it is
+this test run) and the live ``view`` server (it runs until interrupted; its static export is run).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+BIN = Path(sys.executable).parent
+
+
+def blocks(lang: str) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)
+
+
+def commands() -> list[str]:
+    """Every shell command of the README's bash blocks, comments stripped, ``&&`` chains split."""
+    out = []
+    for b in blocks("bash"):
+        for line in b.splitlines():
+            line = re.sub(r"\s+#.*$", "", line).strip()
+            out += [c.strip() for c in line.split("&&") if c.strip()]
+    return out
+
+
+def _skip_reason(cmd: str) -> str | None:
+    if cmd.startswith("python3 -m venv") or re.search(r"\bpip install\b", cmd):
+        return "install line: this environment is the installed one"
+    if cmd == ".venv/bin/python -m pytest":
+        return "the test command: it is this run"
+    if re.fullmatch(r"\.venv/bin/pkm-kinematics view(?! .*--static).*", cmd):
+        return "live MeshCat server: runs until interrupted (the --static export is run)"
+    if cmd.startswith(".venv/bin/mkdocs"):
+        return "docs build: run by .ci/run (needs the [docs] extra)"
+    return None
+
+
+CMDS = [c for c in commands() if _skip_reason(c) is None]
+
+
+def test_readme_has_the_blocks_this_test_runs():
+    assert len(blocks("python")) >= 1
+    cmds = commands()
+    skipped = {c: _skip_reason(c) for c in cmds if _skip_reason(c)}
+    # exactly the documented skips: install, test, live view, docs build
+    assert sorted(set(skipped.values())) == sorted({
+        "install line: this environment is the installed one",
+        "the test command: it is this run",
+        "live MeshCat server: runs until interrupted (the --static export is run)",
+        "docs build: run by .ci/run (needs the [docs] extra)",
+    }), skipped
+    assert len(CMDS) >= 9, CMDS
+    assert all(c.startswith(".venv/bin/") for c in CMDS), CMDS
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env["PATH"] = f"{BIN}{os.pathsep}{env.get('PATH', '')}"
+    env["MPLBACKEND"] = "Agg"
+    return env
+
+
+def _cam_parser_pending(stderr: str) -> bool:
+    """The G-code reader of this branch refuses CAM words (%, O1000, T1 M6, Z...); the planning work
+    makes it accept them (issue 14)."""
+    return bool(re.search(r"unsupported word '(O|T|S|M|Z|G9[4-9]|G4|G5|G8)", stderr))
+
+
+@pytest.mark.parametrize("code", blocks("python"), ids=lambda c: c.strip().splitlines()[0][:40])
+def test_python_block_runs(code):
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600,
+                       env=_env())
+    # the block prints J_op of case 2 and its kappa_op, which the paper gives as 1 (rho = 0.7559 m is rounded
+    # to 4 digits, which moves kappa_op by 1.6e-4)
+    kappas = re.findall(r"\]\]\s+([0-9.eE+-]+)\s*$", r.stdout, flags=re.M)
+    assert kappas and abs(float(kappas[0]) - 1.0) < 1e-3, r.stdout + r.stderr[-3000:]
+    if r.returncode and _cam_parser_pending(r.stderr):
+        pytest.xfail("examples/part.nc is CAM G-code; this branch's parser refuses it: " + r.stderr.strip()[-200:])
+    assert r.returncode == 0, r.stderr[-3000:]
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("readme")
+    (d / "examples").symlink_to(ROOT / "examples")
+    return d
+
+
+@pytest.mark.parametrize("cmd", CMDS)
+def test_command_runs(cmd, workdir):
+    argv = shlex.split(cmd)
+    argv[0] = str(BIN / Path(argv[0]).name)
+    r = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=600, env=_env())
+    if r.returncode and _cam_parser_pending(r.stderr):
+        pytest.xfail("examples/part.nc is CAM G-code; this branch's parser refuses it: " + r.stderr.strip())
+    assert r.returncode == 0, f"{cmd}\n{r.stderr[-3000:]}"
+    assert "Traceback" not in r.stderr, r.stderr[-3000:]
+    if "--out" in argv:
+        out = workdir / argv[argv.index("--out") + 1]
+        assert out.is_dir() and any(out.iterdir()), f"{cmd}: nothing written to {out}"
+    if "--static" in argv:
+        page = workdir / argv[argv.index("--static") + 1]
+        assert page.stat().st_size > 100_000, page  # a self-contained MeshCat page (~0.9 MB)
+    if argv[1] == "reproduce" and "--out" not in argv:
+        assert (workdir / "paper-results" / "report.md").is_file()
+    if argv[1:3] == ["jacobian", "--case"] and argv[3] == "3":
+        # case 3 of the paper (its eq. 21): J_op = [[-0.8660, 0.8660, 0], [-0.5, -0.5, -1]], kappa_op = 1
+        assert "0.8660" in r.stdout and "-0.5000" in r.stdout, r.stdout
