@@ -4,8 +4,8 @@
   subcommand and option, generated from :func:`pkm.cli.main.build_parser`;
 - ``api/<module>.md``: one mkdocstrings page per public module found under ``pkm/`` (no leading
   underscore, not the deprecated aliases of ``pkm/_compat.py``);
-- ``tutorials/<notebook>.ipynb``: the notebooks of ``notebooks/`` (rendered by mkdocs-jupyter,
-  not executed).
+- the nav's "Tutorials": the notebooks of ``notebooks/``, which ``docs/tutorials`` links to (a
+  symbolic link; mkdocs-jupyter renders them without executing them).
 
 The generated pages are appended to the nav of ``mkdocs.yml`` ("Tutorials", "API reference").
 The functions below are plain Python so the tests can call them without MkDocs.
@@ -14,6 +14,7 @@ The functions below are plain Python so the tests can call them without MkDocs.
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -37,6 +38,8 @@ def api_modules(root: Path = ROOT) -> list[str]:
             parts = parts[:-1]
         if any(p.startswith("_") for p in parts) or "__pycache__" in parts:
             continue
+        if parts[:2] == ["pkm", "cli"] and len(parts) == 3 and parts[2] != "main":
+            continue  # one module per subcommand: documented on the CLI page
         names.append(".".join(parts))
 
     def key(name: str):
@@ -135,7 +138,21 @@ def notebooks(root: Path = ROOT) -> list[Path]:
 
 
 def notebook_title(path: Path) -> str:
-    """'01_reproduce_the_paper.ipynb' -> 'Reproduce the paper'."""
+    """The notebook's first Markdown heading without its number ('1. Reproducing X' -> 'Reproducing X'),
+    else its file name ('01_reproduce_the_paper.ipynb' -> 'Reproduce the paper')."""
+    import json
+
+    try:
+        cells = json.loads(path.read_text(encoding="utf-8")).get("cells", [])
+    except (OSError, ValueError):
+        cells = []
+    for cell in cells:
+        if cell.get("cell_type") == "markdown":
+            src = "".join(cell.get("source", []))
+            m = re.search(r"^#\s+(?:\d+\.\s*)?(.+?)\s*$", src, flags=re.M)
+            if m:
+                return m.group(1)
+            break
     stem = path.stem.split("_", 1)[-1] if path.stem[:2].isdigit() else path.stem
     return stem.replace("_", " ").capitalize()
 
@@ -151,14 +168,35 @@ def on_config(config, **kwargs):
     return config
 
 
+def _first(fn):
+    """Run this event before the plugins' (mkdocs-jupyter must see the notebook files)."""
+    try:
+        from mkdocs.plugins import event_priority
+    except ImportError:  # plain Python (tests): no MkDocs needed
+        return fn
+    return event_priority(100)(fn)
+
+
+@_first
 def on_files(files, config, **kwargs):
     from mkdocs.structure.files import File
 
     for m in api_modules():
         files.append(File.generated(config, api_uri(m), content=api_page(m)))
-    for p in notebooks():
-        files.append(File.generated(config, f"tutorials/{p.name}", abs_src_path=str(p)))
     return files
+
+
+_SPHINX_ROLE = re.compile(r":(?:class|func|meth|mod|data|attr|exc|obj):(?=<code>)")
+
+
+def strip_sphinx_roles(html: str) -> str:
+    """``:class:<code>X</code>`` -> ``<code>X</code>``: docstrings written with Sphinx roles render
+    as plain code (mkdocstrings does not resolve reST roles)."""
+    return _SPHINX_ROLE.sub("", html)
+
+
+def on_page_content(html, page, config, files, **kwargs):
+    return strip_sphinx_roles(html)
 
 
 def on_page_markdown(markdown, page, config, files, **kwargs):
