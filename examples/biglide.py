@@ -50,8 +50,10 @@ def main() -> None:
         J = robot.jacobian(q, frame="tool", reference="world")
         err_c = np.linalg.norm(c - analytic_tool(*rho))
         err_j = np.abs(J - analytic_jacobian(*rho)).max()
-        print(f"rho = {rho} m: C = {c.round(6).tolist()} m (|error| {err_c:.1e} m), "
-              f"kappa = {pkm.kappa(J):.4f}, max |J - J_analytic| = {err_j:.1e}")
+        print(
+            f"rho = {rho} m: C = {c.round(6).tolist()} m (|error| {err_c:.1e} m), "
+            f"kappa = {pkm.kappa(J):.4f}, max |J - J_analytic| = {err_j:.1e}"
+        )
         assert err_c < 1e-9 and err_j < 1e-9
 
     e = (math.sqrt(2) * L - (B0 - A0)) / 2  # |AB| = sqrt(2) L at rho = (-e, e)

@@ -43,8 +43,10 @@ def main(argv=None) -> None:
             print(f"{name:10s} cannot follow the path: {p}")
         else:
             s = p.summary
-            print(f"{name:10s} max kappa_op {s['kappa_op_max']:.4f}, table travel {s['table_travel_m']:.3f} m, "
-                  f"{p.t[-1]:.1f} s")
+            print(
+                f"{name:10s} max kappa_op {s['kappa_op_max']:.4f}, table travel {s['table_travel_m']:.3f} m, "
+                f"{p.t[-1]:.1f} s"
+            )
 
 
 if __name__ == "__main__":

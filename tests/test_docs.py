@@ -34,6 +34,7 @@ HOOK = _hook()
 
 # --- generated pages ----------------------------------------------------------------------------
 
+
 def test_cli_page_lists_every_subcommand_and_option():
     from pkm.cli.main import build_parser
 
@@ -81,8 +82,10 @@ def test_tutorials_are_the_notebooks():
 
 
 def test_sphinx_roles_are_stripped():
-    assert HOOK.strip_sphinx_roles("see :class:<code>Design</code> and :func:<code>load</code>") == \
-        "see <code>Design</code> and <code>load</code>"
+    assert (
+        HOOK.strip_sphinx_roles("see :class:<code>Design</code> and :func:<code>load</code>")
+        == "see <code>Design</code> and <code>load</code>"
+    )
     assert HOOK.strip_sphinx_roles("a:b <code>x</code>") == "a:b <code>x</code>"
 
 
@@ -100,8 +103,16 @@ def section(n: int) -> str:
 
 def test_model_sections_that_docstrings_cite_exist():
     """Docstrings cite 'docs/model.md section N' for N = 1..8 (PAPER.md's numbering)."""
-    titles = {1: "The machine", 2: "Frames and sign conventions", 3: "Velocity equations", 4: "Singularities",
-              5: "Condition number and isotropy", 6: "The three cases", 7: "Workspace", 8: "Velocity-error study"}
+    titles = {
+        1: "The machine",
+        2: "Frames and sign conventions",
+        3: "Velocity equations",
+        4: "Singularities",
+        5: "Condition number and isotropy",
+        6: "The three cases",
+        7: "Workspace",
+        8: "Velocity-error study",
+    }
     for n, title in titles.items():
         assert re.search(rf"^## {n}\. {re.escape(title)}", MODEL, flags=re.M), (n, title)
 
@@ -117,7 +128,7 @@ def test_model_case_table_is_what_the_code_computes():
     rows = re.findall(r"^\| ([123]) \|.*$", text, flags=re.M)
     assert rows == ["1", "2", "3"]
     for c in cases():
-        line = next(l for l in text.splitlines() if l.startswith(f"| {c.number} |"))
+        line = next(ln for ln in text.splitlines() if ln.startswith(f"| {c.number} |"))
         cells = [x.strip() for x in line.strip("|").split("|")]
         J = np.array([[_num(v) for v in row.split(",")] for row in re.findall(r"\[([^\[\]]+)\]", cells[5])])
         assert np.abs(J - c.J_op).max() < 5e-5, (c.number, J, c.J_op)  # 4 printed digits
@@ -133,8 +144,12 @@ def test_model_equations_match_the_closed_form():
     for _ in range(20):
         g1, g2, g3 = rng.uniform(0.2, 1.2, 3)
         d = 1 / np.sin(g2 + g3)
-        page = d * np.array([[-np.cos(g2) * np.cos(g1 - g3), np.cos(g3) * np.cos(g1 - g2), 0],
-                             [-np.sin(g2) * np.cos(g1 - g3), -np.sin(g3) * np.cos(g1 - g2), -np.sin(g2 + g3)]])
+        page = d * np.array(
+            [
+                [-np.cos(g2) * np.cos(g1 - g3), np.cos(g3) * np.cos(g1 - g2), 0],
+                [-np.sin(g2) * np.cos(g1 - g3), -np.sin(g3) * np.cos(g1 - g2), -np.sin(g2 + g3)],
+            ]
+        )
         assert np.abs(page - pkm.J_op(g1, g2, g3)).max() < 1e-12
     assert "d = 1 / sin(γ2 + γ3)" in MODEL and "−sin γ2 cos(γ1−γ3),  −sin γ3 cos(γ1−γ2),  −sin(γ2+γ3)" in MODEL
 
@@ -145,7 +160,7 @@ def test_model_error_study_table_is_what_the_code_computes():
 
     text = section(8)
     for c in cases():
-        line = next(l for l in text.splitlines() if l.startswith(f"| {c.number} |"))
+        line = next(ln for ln in text.splitlines() if ln.startswith(f"| {c.number} |"))
         eps, ratio = (x.strip() for x in line.strip("|").split("|")[1:3])
         s = error_study(c.J_op)
         assert float(eps) == pytest.approx(s.abs_error.min(), abs=5e-5)
@@ -163,11 +178,12 @@ def test_model_gamma_max():
 
 # --- docs/sidecar.md --------------------------------------------------------------------------------
 
+
 def test_sidecar_examples_parse():
     import yaml
 
     text = (DOCS / "sidecar.md").read_text(encoding="utf-8")
-    examples = text[text.index("## The `design` extension"):]
+    examples = text[text.index("## The `design` extension") :]
     blocks = re.findall(r"```yaml\n(.*?)```", examples, flags=re.S)
     assert len(blocks) == 4
     for b in blocks:
@@ -190,14 +206,20 @@ def test_readme_points_to_the_docs():
 
 # --- the site -----------------------------------------------------------------------------------------
 
+
 def test_mkdocs_build_strict(tmp_path):
     pytest.importorskip("mkdocs", reason="the [docs] extra is not installed (.ci/run builds the site)")
     pytest.importorskip("mkdocstrings", reason="the [docs] extra is not installed")
     pytest.importorskip("mkdocs_jupyter", reason="the [docs] extra is not installed")
     exe = shutil.which("mkdocs", path=str(Path(sys.executable).parent)) or "mkdocs"
-    r = subprocess.run([exe, "build", "--strict", "-q", "-d", str(tmp_path / "site")], cwd=ROOT,
-                       capture_output=True, text=True, timeout=600, env={**__import__("os").environ,
-                                                                         "NO_MKDOCS_2_WARNING": "1"})
+    r = subprocess.run(
+        [exe, "build", "--strict", "-q", "-d", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**__import__("os").environ, "NO_MKDOCS_2_WARNING": "1"},
+    )
     assert r.returncode == 0, r.stderr[-4000:]
     site = tmp_path / "site"
     cli = (site / "cli.html").read_text(encoding="utf-8")

@@ -39,6 +39,7 @@ def test_every_example_file_is_used():
 
 # --- the biglide -------------------------------------------------------------------------------
 
+
 def biglide_c(rho1, rho2):
     """Apex C (m) of the triangle on A = (-0.3 + rho1, 0), B = (0.3 + rho2, 0), legs L (elbow up)."""
     a, b = -0.3 + rho1, 0.3 + rho2
@@ -85,8 +86,9 @@ def test_biglide_jacobian_matches_central_differences(biglide):
     h = 1e-6
     for rho in ([0.0, 0.0], [0.1, -0.05], [-0.12, 0.14], [0.13, 0.12]):
         J = biglide.jacobian(biglide.forward(rho), frame="tool", reference="world")
-        fd = np.column_stack([(biglide_c(*(np.array(rho) + h * e)) - biglide_c(*(np.array(rho) - h * e))) / (2 * h)
-                              for e in np.eye(2)])
+        fd = np.column_stack(
+            [(biglide_c(*(np.array(rho) + h * e)) - biglide_c(*(np.array(rho) - h * e))) / (2 * h) for e in np.eye(2)]
+        )
         assert np.abs(J - fd).max() < 1e-6, (rho, J, fd)
 
 
@@ -96,7 +98,8 @@ def test_biglide_isotropic_where_the_formula_has_it(biglide):
     assert pkm.kappa(biglide.jacobian(biglide.forward([-e, e]), reference="world")) == pytest.approx(1.0, abs=1e-9)
     d, hgt = 0.6, 0.4  # rho = 0: kappa = max(1/2, d/4h) / min(...) * ... = (1/2) / (3/8)
     assert pkm.kappa(biglide.jacobian(biglide.forward([0.0, 0.0]), reference="world")) == pytest.approx(
-        0.5 / (d / (4 * hgt)), rel=1e-9)
+        0.5 / (d / (4 * hgt)), rel=1e-9
+    )
 
 
 def test_biglide_refuses_an_unreachable_pair(biglide):
@@ -105,8 +108,9 @@ def test_biglide_refuses_an_unreachable_pair(biglide):
 
 
 def _run(script: str, *args: str, timeout: int = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(EX / script), *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=EX.parent)
+    return subprocess.run(
+        [sys.executable, str(EX / script), *args], capture_output=True, text=True, timeout=timeout, cwd=EX.parent
+    )
 
 
 def test_biglide_script():
@@ -116,6 +120,7 @@ def test_biglide_script():
 
 
 # --- tool paths --------------------------------------------------------------------------------
+
 
 def _cam_pending(exc: Exception) -> bool:
     return bool(re.search(r"unsupported word '(O|T|S|M|Z|G9[4-9]|G4|G5|G8)", str(exc)))

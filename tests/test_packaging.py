@@ -20,8 +20,12 @@ def test_license_file_is_the_declared_license():
     text = (ROOT / "LICENSE").read_text(encoding="utf-8")
     assert text.startswith("BSD 3-Clause License")
     # the three clauses and the disclaimer of the SPDX BSD-3-Clause text
-    for clause in ("Redistributions of source code must retain", "Redistributions in binary form must reproduce",
-                   "Neither the name of the copyright holder", 'PROVIDED BY THE COPYRIGHT HOLDERS AND CONTRIBUTORS "AS IS"'):
+    for clause in (
+        "Redistributions of source code must retain",
+        "Redistributions in binary form must reproduce",
+        "Neither the name of the copyright holder",
+        'PROVIDED BY THE COPYRIGHT HOLDERS AND CONTRIBUTORS "AS IS"',
+    ):
         assert clause in text, clause
 
 
@@ -58,8 +62,18 @@ def test_test_extra_has_what_the_tests_import():
     reqs = set(_reqs("test"))
     # imported or run by tests/: nbformat + nbclient (notebooks), hypothesis, example-robot-data, yourdfpy,
     # build (wheel test), mujoco, meshcat + ipykernel (viewer, notebook kernel)
-    assert {"pytest", "nbformat", "nbclient", "ipykernel", "hypothesis", "example-robot-data", "yourdfpy", "build",
-            "mujoco", "meshcat"} <= reqs
+    assert {
+        "pytest",
+        "nbformat",
+        "nbclient",
+        "ipykernel",
+        "hypothesis",
+        "example-robot-data",
+        "yourdfpy",
+        "build",
+        "mujoco",
+        "meshcat",
+    } <= reqs
 
 
 def test_docs_extra_and_tool_config():

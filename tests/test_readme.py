@@ -58,12 +58,14 @@ def test_readme_has_the_blocks_this_test_runs():
     cmds = commands()
     skipped = {c: _skip_reason(c) for c in cmds if _skip_reason(c)}
     # exactly the documented skips: install, test, live view, docs build
-    assert sorted(set(skipped.values())) == sorted({
-        "install line: this environment is the installed one",
-        "the test command: it is this run",
-        "live MeshCat server: runs until interrupted (the --static export is run)",
-        "docs build: run by .ci/run (needs the [docs] extra)",
-    }), skipped
+    assert sorted(set(skipped.values())) == sorted(
+        {
+            "install line: this environment is the installed one",
+            "the test command: it is this run",
+            "live MeshCat server: runs until interrupted (the --static export is run)",
+            "docs build: run by .ci/run (needs the [docs] extra)",
+        }
+    ), skipped
     assert len(CMDS) >= 9, CMDS
     assert all(c.startswith(".venv/bin/") for c in CMDS), CMDS
 
@@ -83,8 +85,7 @@ def _cam_parser_pending(stderr: str) -> bool:
 
 @pytest.mark.parametrize("code", blocks("python"), ids=lambda c: c.strip().splitlines()[0][:40])
 def test_python_block_runs(code):
-    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600,
-                       env=_env())
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600, env=_env())
     # the block prints J_op of case 2 and its kappa_op, which the paper gives as 1 (rho = 0.7559 m is rounded
     # to 4 digits, which moves kappa_op by 1.6e-4)
     kappas = re.findall(r"\]\]\s+([0-9.eE+-]+)\s*$", r.stdout, flags=re.M)

@@ -21,11 +21,22 @@ ROOT = Path(__file__).resolve().parents[2]
 MARKER = "<!-- pkm-cli-reference -->"
 
 #: layer order of the API reference (pkm's layers, bottom up), then anything else found
-LAYERS = ("pkm", "pkm.errors", "pkm.util", "pkm.core", "pkm.paper", "pkm.describe", "pkm.analysis",
-          "pkm.reproduction", "pkm.planning", "pkm.cli")
+LAYERS = (
+    "pkm",
+    "pkm.errors",
+    "pkm.util",
+    "pkm.core",
+    "pkm.paper",
+    "pkm.describe",
+    "pkm.analysis",
+    "pkm.reproduction",
+    "pkm.planning",
+    "pkm.cli",
+)
 
 
 # --- API reference ------------------------------------------------------------------------------
+
 
 def api_modules(root: Path = ROOT) -> list[str]:
     """Dotted names of the public modules and packages of ``pkm`` (file system walk, no import)."""
@@ -43,8 +54,7 @@ def api_modules(root: Path = ROOT) -> list[str]:
         names.append(".".join(parts))
 
     def key(name: str):
-        top = next((i for i, layer in enumerate(LAYERS) if name == layer or name.startswith(layer + ".")),
-                   len(LAYERS))
+        top = next((i for i, layer in enumerate(LAYERS) if name == layer or name.startswith(layer + ".")), len(LAYERS))
         return (top, name.count(".") > 1 if top else 0, name)
 
     return sorted(names, key=key)
@@ -64,6 +74,7 @@ def api_uri(module: str) -> str:
 
 
 # --- CLI reference ------------------------------------------------------------------------------
+
 
 def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
     for action in parser._actions:
@@ -123,7 +134,7 @@ def cli_markdown(parser: argparse.ArgumentParser | None = None) -> str:
             out += [sub.description, ""]
         usage = sub.format_usage().strip()
         if usage.startswith("usage: "):
-            usage = usage[len("usage: "):]
+            usage = usage[len("usage: ") :]
         out += ["```text", usage, "```", ""]
         rows = _option_rows(sub)
         if rows:
@@ -132,6 +143,7 @@ def cli_markdown(parser: argparse.ArgumentParser | None = None) -> str:
 
 
 # --- tutorials ----------------------------------------------------------------------------------
+
 
 def notebooks(root: Path = ROOT) -> list[Path]:
     return sorted((root / "notebooks").glob("*.ipynb"))
@@ -159,9 +171,11 @@ def notebook_title(path: Path) -> str:
 
 # --- MkDocs events ------------------------------------------------------------------------------
 
+
 def on_config(config, **kwargs):
-    nav = [item for item in config["nav"] if not (isinstance(item, dict) and
-                                                   set(item) & {"Tutorials", "API reference"})]
+    nav = [
+        item for item in config["nav"] if not (isinstance(item, dict) and set(item) & {"Tutorials", "API reference"})
+    ]
     nav.append({"Tutorials": [{notebook_title(p): f"tutorials/{p.name}"} for p in notebooks()]})
     nav.append({"API reference": [{m: api_uri(m)} for m in api_modules()]})
     config["nav"] = nav
