@@ -228,3 +228,16 @@ def test_mkdocs_build_strict(tmp_path):
     assert "ClosedLoopRobot" in (site / "api" / "pkm.core.robot.html").read_text(encoding="utf-8")
     assert (site / "tutorials" / "01_reproduce_the_paper.html").is_file()
     assert "PointAnchorConstraintModel" in (site / "model.html").read_text(encoding="utf-8")
+    _renders_offline(site / "model.html", tmp_path / "model.png")
+
+
+def _renders_offline(page: Path, png: Path) -> None:
+    """The built page renders in headless Chromium from the file system (no network): Material's
+    indigo header (#3f51b5) is on screen, so the theme's CSS loaded."""
+    from .browser import chromium, colour_pixels, screenshot
+
+    if chromium() is None:
+        pytest.skip("no Chromium (apt-get install chromium): the rendering check is skipped")
+    img = screenshot(page.as_uri(), png, budget_ms=3000)
+    assert colour_pixels(img, (0x3F, 0x51, 0xB5), tol=20) > 10_000, "the theme's header is not on screen"
+    assert (img.min(axis=-1) < 100).sum() > 5_000  # dark text on the page
