@@ -241,3 +241,13 @@ def _renders_offline(page: Path, png: Path) -> None:
     img = screenshot(page.as_uri(), png, budget_ms=3000)
     assert colour_pixels(img, (0x3F, 0x51, 0xB5), tol=20) > 10_000, "the theme's header is not on screen"
     assert (img.min(axis=-1) < 100).sum() > 5_000  # dark text on the page
+
+
+def test_index_python_block_runs():
+    """docs/index.md's example runs from the checkout, as the README's do (tests/test_readme.py)."""
+    text = (DOCS / "index.md").read_text(encoding="utf-8")
+    (code,) = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    kappa = float(re.findall(r"\]\]\s+([0-9.eE+-]+)\s*$", r.stdout, flags=re.M)[0])
+    assert abs(kappa - 1.0) < 1e-6  # case 2 of the paper

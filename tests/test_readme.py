@@ -86,10 +86,9 @@ def _cam_parser_pending(stderr: str) -> bool:
 @pytest.mark.parametrize("code", blocks("python"), ids=lambda c: c.strip().splitlines()[0][:40])
 def test_python_block_runs(code):
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600, env=_env())
-    # the block prints J_op of case 2 and its kappa_op, which the paper gives as 1 (rho = 0.7559 m is rounded
-    # to 4 digits, which moves kappa_op by 1.6e-4)
+    # the block prints J_op of case 2 and its kappa_op, which the paper gives as 1 (at rho = 0.75579 m, 5 digits)
     kappas = re.findall(r"\]\]\s+([0-9.eE+-]+)\s*$", r.stdout, flags=re.M)
-    assert kappas and abs(float(kappas[0]) - 1.0) < 1e-3, r.stdout + r.stderr[-3000:]
+    assert kappas and abs(float(kappas[0]) - 1.0) < 1e-6, r.stdout + r.stderr[-3000:]
     if r.returncode and _cam_parser_pending(r.stderr):
         pytest.xfail("examples/part.nc is CAM G-code; this branch's parser refuses it: " + r.stderr.strip()[-200:])
     assert r.returncode == 0, r.stderr[-3000:]
