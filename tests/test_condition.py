@@ -44,3 +44,69 @@ def test_isotropic_continuum_is_the_segment_y_equals_minus_x(kmap):
 
 def test_no_continuum_for_other_designs():
     assert isotropic_continuum(condition_map(Design.from_degrees(60, 45), 101)) is None
+
+
+def _scalar_kappa_o(design, x, y):
+    """kappa_o at C = (x, y) by the scalar closed form (inf outside W_o), independent of the batch path."""
+    from pkm.paper.analytic import gammas, inverse_rho
+    from pkm.paper.closed_form import J_o, kappa
+
+    C = np.array([x, y])
+    try:
+        rho = inverse_rho(design, C)
+    except Exception:
+        return np.inf
+    (lo1, hi1), (lo2, hi2) = design.rho_limits[:2]
+    if not (np.all(np.isfinite(rho)) and lo1 <= rho[0] <= hi1 and lo2 <= rho[1] <= hi2):
+        return np.inf
+    g2, g3 = gammas(design, rho[0], rho[1], C)
+    if math.sin(g2 + g3) <= 0:
+        return np.inf
+    return kappa(J_o(design.gamma1, float(g2), float(g3)))
+
+
+@pytest.mark.parametrize("design, res", [(Design(), 201), (Design.from_degrees(45, 30, 1.2), 151)])
+def test_vectorised_search_equals_an_independent_scalar_search(design, res):
+    from scipy.optimize import minimize_scalar
+
+    km = condition_map(design, res)
+    seg = isotropic_continuum(km)
+    assert seg is not None and len(seg.points) >= 10
+    dy = km.y[1] - km.y[0]
+    k = np.where(km.inside, km.kappa_o, np.inf)
+    for x, y in seg.points:
+        j = int(np.argmin(np.abs(km.x - x)))
+        y0 = km.y[int(np.argmin(k[:, j]))]
+        r = minimize_scalar(lambda t: _scalar_kappa_o(design, x, t), bounds=(y0 - dy, y0 + dy), method="bounded",
+                            options={"xatol": 1e-12})
+        assert r.fun <= 1 + 1e-6  # kappa_o has a cusp at 1: Brent stops a few 1e-9 m away
+        assert y == pytest.approx(r.x, abs=1e-6)
+    # every column the scalar search finds isotropic is in the vectorised result
+    cols = np.nonzero(np.min(k, axis=0) <= 1.05)[0]
+    found = set(np.round(seg.points[:, 0], 12))
+    for j in cols[::7]:
+        y0 = km.y[int(np.argmin(k[:, j]))]
+        r = minimize_scalar(lambda t: _scalar_kappa_o(design, km.x[j], t), bounds=(y0 - dy, y0 + dy),
+                            method="bounded", options={"xatol": 1e-12})
+        if r.fun <= 1 + 1e-6:
+            assert round(float(km.x[j]), 12) in found
+
+
+def test_golden_min_columns_matches_scipy_per_column():
+    from scipy.optimize import minimize_scalar
+
+    from pkm.reproduction.condition import golden_min_columns
+
+    rng = np.random.default_rng(3)
+    t = rng.uniform(-1, 1, 50)
+    w = rng.uniform(0.5, 3, 50)
+
+    def f(y):  # a different quartic per column, inf left of t - 0.3 (a domain edge)
+        return np.where(y < t - 0.3, np.inf, w * (y - t) ** 2 + (y - t) ** 4)
+
+    y = golden_min_columns(f, t - 0.35, t + 0.9)
+    for k in range(t.size):
+        r = minimize_scalar(lambda s: float(f(np.full(t.size, s))[k]), bounds=(t[k] - 0.29, t[k] + 0.9),
+                            method="bounded", options={"xatol": 1e-12})
+        assert y[k] == pytest.approx(r.x, abs=1e-6)
+        assert y[k] == pytest.approx(t[k], abs=1e-6)

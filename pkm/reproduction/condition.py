@@ -16,7 +16,7 @@ import numpy as np
 from pkm.paper.batch import KappaMap, kappa_map
 from pkm.paper.design import Design
 
-__all__ = ["IsotropicSegment", "condition_map", "isotropic_continuum"]
+__all__ = ["IsotropicSegment", "condition_map", "golden_min_columns", "isotropic_continuum"]
 
 
 def condition_map(design: Design, resolution: int = 400) -> KappaMap:
@@ -44,19 +44,35 @@ class IsotropicSegment:
     max_offset: float
 
 
-def _golden_min(f, a: float, b: float, iters: int = 80) -> float:
-    g = (math.sqrt(5) - 1) / 2
-    c, d = b - g * (b - a), a + g * (b - a)
+_GOLDEN = (math.sqrt(5) - 1) / 2
+
+
+def golden_min_columns(f, a: np.ndarray, b: np.ndarray, iters: int = 80) -> np.ndarray:
+    """Golden-section minimisation of ``f`` on many brackets at once.
+
+    Every element runs the classic scalar golden-section search on its own
+    bracket ``[a[k], b[k]]``; the steps are the same as the scalar algorithm's,
+    element by element (each iteration shrinks the bracket by 0.618).
+
+    Args:
+        f: Vectorised objective: an array of abscissae (n,) to values (n,)
+            (``inf`` allowed, e.g. outside the domain).
+        a, b: Lower and upper ends of the brackets, shape (n,).
+        iters: Number of shrinking steps.
+
+    Returns:
+        Midpoints of the final brackets, shape (n,).
+    """
+    a, b = np.array(a, float), np.array(b, float)
+    c, d = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
     fc, fd = f(c), f(d)
     for _ in range(iters):
-        if fc < fd:
-            b, d, fd = d, c, fc
-            c = b - g * (b - a)
-            fc = f(c)
-        else:
-            a, c, fc = c, d, fd
-            d = a + g * (b - a)
-            fd = f(d)
+        left = fc < fd  # the minimum is in [a, d]: drop (d, b]; otherwise drop [a, c)
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        probe = np.where(left, b - _GOLDEN * (b - a), a + _GOLDEN * (b - a))
+        fp = f(probe)
+        c, d, fc, fd = (np.where(left, probe, d), np.where(left, c, probe),
+                        np.where(left, fp, fd), np.where(left, fc, fp))
     return 0.5 * (a + b)
 
 
@@ -65,7 +81,9 @@ def isotropic_continuum(kmap: KappaMap, tol: float = 1e-9, coarse: float = 0.05)
 
     For every map column (fixed x) whose smallest kappa_o is below 1 + coarse,
     the minimum of kappa_o along y is refined by golden-section search on the
-    closed form; the refined points with kappa_o <= 1 + tol form the locus.
+    closed form (all such columns at once, :func:`golden_min_columns`, within
+    one grid step of the map's minimum); the refined points with
+    kappa_o <= 1 + tol form the locus.
 
     Returns None when fewer than 3 such points exist.
     """
@@ -74,22 +92,22 @@ def isotropic_continuum(kmap: KappaMap, tol: float = 1e-9, coarse: float = 0.05)
     d = kmap.design
     k = np.where(kmap.inside, kmap.kappa_o, np.inf)
     dy = float(kmap.y[1] - kmap.y[0])
-    pts = []
-    for j, x in enumerate(kmap.x):
-        i = int(np.argmin(k[:, j]))
-        if not k[i, j] <= 1.0 + coarse:
-            continue
+    i = np.argmin(k, axis=0)
+    cols = np.nonzero(k[i, np.arange(k.shape[1])] <= 1.0 + coarse)[0]
+    x = np.asarray(kmap.x, float)[cols]
 
-        def f(y, x=x):
-            v = evaluate_points(d, np.array([x, y]))
-            return float(v["kappa_o"]) if bool(v["inside"]) else np.inf
+    def f(y):
+        v = evaluate_points(d, np.stack([x, y], -1))
+        return np.where(v["inside"], v["kappa_o"], np.inf)
 
-        y = _golden_min(f, float(kmap.y[i]) - dy, float(kmap.y[i]) + dy)
-        if f(y) <= 1.0 + tol:
-            pts.append((float(x), y))
-    if len(pts) < 3:
+    if cols.size < 3:
         return None
-    P = np.array(pts)
+    y0 = np.asarray(kmap.y, float)[i[cols]]
+    y = golden_min_columns(f, y0 - dy, y0 + dy)
+    keep = f(y) <= 1.0 + tol
+    if np.count_nonzero(keep) < 3:
+        return None
+    P = np.stack([x[keep], y[keep]], -1)
     c = P.mean(axis=0)
     _, _, vt = np.linalg.svd(P - c)
     u = vt[0]
