@@ -81,3 +81,81 @@ def test_failure_midway_leaves_no_report(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError):
         reproduce.reproduce(tmp_path, progress=False, cell=0.04, map_resolution=51)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_report_names_the_paper_design_and_links_its_figures(out):
+    r = json.loads((out / "report.json").read_text())
+    assert r["design"]["is_paper_design"] is True and r["design"]["name"] == "the paper's design"
+    assert r["design"]["gamma1_deg"] == 45 and r["design"]["length"] == 1 and r["design"]["rho_limits"][2] == [-1, 1]
+    assert r["paper_checks_not_applicable"] == [] and r["design_findings"] == []
+    md = (out / "report.md").read_text()
+    assert md.startswith("# Reproduction of Moreno & Pámanes (2011)")
+    assert "| γ1, half the angle between the slider axes | 45° |" in md
+    import re
+
+    links = set(re.findall(r"\]\(([^)]+)\)", md))
+    assert links == set(FIGURES)  # relative links, every figure, nothing else
+    assert all((out / f).is_file() for f in links)
+
+
+@pytest.fixture(scope="module")
+def custom(tmp_path_factory):
+    """A design that is not the paper's, drawn with every figure's artists recorded."""
+    from pkm import Design
+    from pkm.reproduction import figures, reproduce
+
+    d = tmp_path_factory.mktemp("custom")
+    design = Design.from_degrees(50, 30, 1.0, ((0, 1.2), (0.1, 1.5), (-0.5, 1)))  # a long name
+    seen = {}
+    save = figures._save
+
+    def record(fig, path):
+        renderer = fig.canvas.get_renderer()
+        fig.draw_without_rendering()
+        seen[path.name] = {"tight": fig.get_tightbbox(renderer),  # inches
+                           "size": fig.get_size_inches(),
+                           "titles": [ax.get_title() for ax in fig.axes if ax.get_title()]}
+        return save(fig, path)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(figures, "_save", record)
+    try:
+        rep = reproduce.reproduce(d, design=design, progress=False, cell=0.02, map_resolution=101)
+    finally:
+        mp.undo()
+    return d, rep, seen
+
+
+def test_report_for_another_design_names_it_and_says_what_does_not_apply(custom):
+    d, rep, _ = custom
+    r = json.loads((d / "report.json").read_text())
+    assert r["design"]["is_paper_design"] is False
+    assert r["design"]["name"] == "γ1 = 50°, θ1 = 30°, L = 1 m, ρ1 ∈ [0, 1.2] m, ρ2 ∈ [0.1, 1.5] m, ρ3 ∈ [-0.5, 1] m"
+    assert (r["design"]["gamma1_deg"], r["design"]["theta1_deg"], r["design"]["length"]) == (50, 30, 1)
+    assert r["design"]["rho_limits"] == [[0, 1.2], [0.1, 1.5], [-0.5, 1]]
+    # the paper's checks that remain are those on its own cases; the rest is said not to apply
+    assert {c["scope"] for c in r["paper_checks"]} == {"paper's cases"}
+    assert len(r["paper_checks"]) == 18 and r["all_agree"] is True
+    na = " ".join(c["quantity"] + c["why"] for c in r["paper_checks_not_applicable"])
+    assert "gamma1 = 45°" in na and "Fig. 4" in na
+    assert [f["quantity"] for f in r["design_findings"]][0].startswith("the paper's relation area(W_op)")
+    md = (d / "report.md").read_text()
+    assert md.startswith("# Design study: γ1 = 50°, θ1 = 30°, L = 1 m, ρ1 ∈ [0, 1.2] m, ρ2 ∈ [0.1, 1.5] m")
+    assert "Reproduction of Moreno" not in md and "do not apply to this design" in md
+    assert "| ρ1 limits | [0, 1.2] m |" in md and "| ρ3 (table) limits | [-0.5, 1] m |" in md and "| θ1, direction of the table axis from x0 | 30° |" in md
+    for f in FIGURES:
+        assert f"]({f})" in md and (d / f).is_file()
+
+
+def test_figure_titles_fit_and_name_the_design(custom):
+    _, rep, seen = custom
+    assert set(seen) == set(FIGURES)
+    mine = {f["file"] for f in rep["figures"] if f["design"] != "the paper's design"}
+    assert mine == {"fig4a_workspace_Wo.png", "fig4b_workspace_Wop.png", "kappa_o_map.png", "kappa_op_map.png"}
+    for name, s in seen.items():
+        w, h = s["size"]
+        b = s["tight"]
+        # everything drawn (titles, labels, legends, colour bars) lies inside the figure
+        assert b.x0 >= -0.01 and b.y0 >= -0.01 and b.x1 <= w + 0.01 and b.y1 <= h + 0.01, (name, b, w, h)
+        title = " ".join(s["titles"])
+        assert ("γ1 = 50°, θ1 = 30°" in title) == (name in mine), (name, title)

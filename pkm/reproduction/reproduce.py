@@ -1,6 +1,11 @@
 """``pkm-kinematics reproduce``: every number and figure of the paper, recomputed.
 
 Writes PNG figures, ``report.json`` and ``report.md`` into an output folder.
+The paper's three cases, its isotropic designs (Fig. 6) and its velocity-error
+study (Fig. 11) are always the paper's; the workspaces (Fig. 4) and condition
+maps are those of the design studied (default the paper's). The report names
+that design, and compares with the paper's printed numbers only what applies
+to it.
 Files are written into a staging folder first and moved into place only when
 everything succeeded, ``report.json`` last, so a failed run never leaves a
 report that looks complete.
@@ -20,6 +25,7 @@ from pkm.reproduction.condition import condition_map, isotropic_continuum
 from pkm.paper.design import Design
 from pkm.reproduction.error_study import RHO_P, error_study
 from pkm.reproduction.isotropy import GAMMA2_MAX, gamma1_isotropic, isotropy_residual
+from pkm.reproduction.naming import PAPER_DESIGN, design_label, design_parameters, is_paper_design
 from pkm.core.loader import load_design
 from pkm.util.progress import Progress
 from pkm.reproduction.singularity import classify, loci
@@ -94,18 +100,20 @@ def reproduce(out="paper-results", design: Design | None = None, progress: bool 
 
     design = design or Design()
     t_start = time.perf_counter()
-    bar = Progress(len(FIGURES) + 4, enabled=progress)
-    with staged_output(out, [*FIGURES, "report.md", "report.json"]) as stage:
+    with Progress(len(FIGURES) + 4, enabled=progress) as bar, \
+            staged_output(out, [*FIGURES, "report.md", "report.json"]) as stage:
         report = _compute_and_draw(stage, design, bar, cell, map_resolution, F)
         report["seconds"] = round(time.perf_counter() - t_start, 2)
         (stage / "report.md").write_text(_markdown(report))
         (stage / "report.json").write_text(json.dumps(_finite(report), indent=2, allow_nan=False))
-    bar.step("report.json, report.md")
+        bar.step("report.json, report.md")
     return report
 
 
 def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, res: int, F) -> dict:
-    rep: dict = {"design": design.as_dict()}
+    rep: dict = {"design": design_parameters(design),
+                 "paper_design": design_parameters(PAPER_DESIGN),
+                 "figures": _figure_list(design)}
 
     # -- cases, both methods --------------------------------------------------------
     cs = cases()
@@ -222,16 +230,53 @@ def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, r
         F.plot_case(c, stage / f"case{c.number}.png")
         bar.step(f"case{c.number}.png")
 
-    rep["paper_checks"] = _checks(rep, cs)
+    rep["paper_checks"], rep["design_findings"], rep["paper_checks_not_applicable"] = _checks(rep, design)
     rep["all_agree"] = all(chk["agree"] for chk in rep["paper_checks"])
     return rep
 
 
-def _checks(rep: dict, cs) -> list[dict]:
-    out = []
+#: What each figure shows: the paper's cases and designs, or the design studied.
+_FIGURE_SCOPE = {
+    "fig4a_workspace_Wo.png": ("design", "workspace W_o of the 2 dof PKM without the table (Fig. 4a)"),
+    "fig4b_workspace_Wop.png": ("design", "workspace W_op of the assisted PKM on the table (Fig. 4b)"),
+    "fig6_isotropic_designs.png": ("paper", "isotropic designs, eq. (18) (Fig. 6)"),
+    "fig11_error_ratio.png": ("paper", "ratio of relative velocity errors of the three cases (Fig. 11)"),
+    "fig11_abs_error.png": ("paper", "absolute velocity error of the three cases (Fig. 11)"),
+    "kappa_o_map.png": ("design", "κ_o over W_o, singularity loci"),
+    "kappa_op_map.png": ("design", "κ_op over W_o, singularity loci"),
+    "case1.png": ("paper", "case 1: the Orthoglide's isotropic configuration"),
+    "case2.png": ("paper", "case 2: isotropic configuration of the assisted Orthoglide"),
+    "case3.png": ("paper", "case 3: the isotropic design"),
+}
 
-    def add(what, printed, computed, agree, note=""):
-        out.append({"quantity": what, "paper": printed, "computed": computed, "agree": bool(agree), "note": note})
+
+def _figure_list(design: Design) -> list[dict]:
+    name = design_label(design)
+    return [{"file": f, "shows": what, "design": name if scope == "design" else "the paper's design"}
+            for f, (scope, what) in _FIGURE_SCOPE.items()]
+
+
+def _checks(rep: dict, design: Design) -> tuple[list[dict], list[dict], list[dict]]:
+    """The comparisons with the paper that apply to ``design``, this design's findings, and what does not apply.
+
+    Each check has ``scope``: ``"paper's cases"`` (computed on the paper's own
+    cases and designs, valid whatever design is studied) or ``"design"``
+    (computed on the paper's design studied). For another design, the
+    workspace and continuum relations become findings (``expected``,
+    ``computed``, ``holds``): the paper prints nothing for that design.
+    """
+    out: list[dict] = []
+    findings: list[dict] = []
+    not_applicable: list[dict] = []
+    paper = is_paper_design(design)
+
+    def add(what, printed, computed, agree, note="", scope="paper's cases"):
+        out.append({"quantity": what, "paper": printed, "computed": computed, "agree": bool(agree), "note": note,
+                    "scope": scope})
+
+    def find(what, expected, computed, holds, note=""):
+        findings.append({"quantity": what, "expected": expected, "computed": computed, "holds": bool(holds),
+                         "note": note})
 
     for k, eq in (("1", "19"), ("2", "20"), ("3", "21")):
         c = rep["cases"][k]
@@ -258,17 +303,45 @@ def _checks(rep: dict, cs) -> list[dict]:
     add("Fig. 11: case 2 is second", True, o["case2_second_at_every_alpha"], o["case2_second_at_every_alpha"])
     add("Fig. 11: cases 2 and 3 closer together than cases 2 and 1", True, o["cases_2_3_closer_than_2_1"],
         o["cases_2_3_closer_than_2_1"])
+    # the design's workspace and condition map: the paper's checks for its design,
+    # findings (no printed number to compare with) for another design
     w = rep["workspace"]
-    add("W_op = W_o + l_t * delta_rho3 (m²)", round(w["formula_area"], 4), round(w["area_Wop"], 4),
-        abs(w["formula_error"]) <= w["grid_error_bound"], f"difference {w['formula_error']:.2e} m² "
-        f"within the grid's error {w['grid_error_bound']:.2e} m²")
+    ok = abs(w["formula_error"]) <= w["grid_error_bound"]
+    note = (f"difference {w['formula_error']:.2e} m² {'within' if ok else 'beyond'} the grid's error "
+            f"{w['grid_error_bound']:.2e} m²")
+    if paper:
+        add("W_op = W_o + l_t * delta_rho3 (m²)", round(w["formula_area"], 4), round(w["area_Wop"], 4), ok, note,
+            scope="design")
+    else:
+        find("the paper's relation area(W_op) = area(W_o) + l_t Δρ3 (m²)", round(w["formula_area"], 4),
+             round(w["area_Wop"], 4), ok, note + "; the paper states it for its design: it needs every line "
+             "parallel to the table axis to cross W_o in one piece, and W_o's widest chord across the axis to be l_t")
     seg = rep["condition_maps"]["isotropic_segment"]
-    if seg is not None:
+    if abs(design.gamma1 - math.pi / 4) > 1e-12:
+        not_applicable.append({
+            "quantity": "Orthoglide's isotropic continuum (kappa_o = 1 on a straight segment at 45° in x0-y0)",
+            "why": f"it needs gamma1 = 45° (perpendicular slider axes); this design has gamma1 = "
+                   f"{design.gamma1_deg:.6g}°"})
+    elif seg is None:
+        (add if paper else find)("Orthoglide's isotropic continuum: kappa_o = 1 on a straight segment",
+                                 "a segment", "not found", False)
+    else:
         ang = seg["angle_deg"]
-        add("Orthoglide's isotropic continuum: kappa_o = 1 on a straight segment at 45° in x0-y0",
-            "45° segment", f"{ang:.4f}° (i.e. {abs(ang):.1f}°, across the table axis), length {seg['length']:.3f} m",
-            abs(abs(ang) - 45) < 1e-6 and seg["max_offset"] < 1e-9)
-    return out
+        want = (design.theta1_deg - 90.0 + 90.0) % 180.0 - 90.0  # across the table axis, in [-90, 90)
+        agree = abs((ang - want + 90.0) % 180.0 - 90.0) < 1e-6 and seg["max_offset"] < 1e-9
+        if paper:
+            add("Orthoglide's isotropic continuum: kappa_o = 1 on a straight segment at 45° in x0-y0",
+                "45° segment", f"{ang:.4f}° (i.e. {abs(ang):.1f}°, across the table axis), length {seg['length']:.3f} m",
+                agree, scope="design")
+        else:
+            find("kappa_o = 1 on a straight segment across the table axis (the paper's 45° segment is at "
+                 "theta1 − 90° in x0-y0)", f"{want:.4f}°", f"{ang:.4f}°, length {seg['length']:.3f} m", agree)
+    if not paper:
+        not_applicable.append({
+            "quantity": "the paper's workspace (Fig. 4) and its W_op formula check, as printed",
+            "why": "they are for the paper's design: for this design the workspace and condition maps are "
+                   "reported as findings, with nothing printed to compare them with"})
+    return out, findings, not_applicable
 
 
 def _fmt(v):
@@ -280,13 +353,44 @@ def _fmt(v):
 
 
 def _markdown(rep: dict) -> str:
-    L = ["# Reproduction of Moreno & Pámanes (2011)", "",
-         "Every number the paper prints, recomputed by pkm-kinematics (closed form, eqs. 11–18, and the generic "
-         "Pinocchio closed-loop Jacobian).", "",
-         "| quantity | paper | computed | agree | note |", "|---|---|---|---|---|"]
+    d = rep["design"]
+    paper = d["is_paper_design"]
+    lim = d["rho_limits"]
+    if paper:
+        L = ["# Reproduction of Moreno & Pámanes (2011)", "",
+             "Every number the paper prints, recomputed by pkm-kinematics (closed form, eqs. 11–18, and the generic "
+             "Pinocchio closed-loop Jacobian), for the paper's design.", ""]
+    else:
+        L = [f"# Design study: {d['name']}", "",
+             "The analyses of Moreno & Pámanes (2011), recomputed by pkm-kinematics for a design that is **not** the "
+             "paper's. The workspaces (Fig. 4) and the condition maps are this design's. The three cases, the "
+             "isotropic designs (Fig. 6) and the velocity-error study (Fig. 11) are the paper's own and do not depend "
+             "on the design studied: only they, and the general relations below, are compared with the paper.", ""]
+    L += ["## Design", "", "| parameter | value |", "|---|---|",
+          f"| name | {d['name']}{' (preset ' + repr(d['preset']) + ')' if d['preset'] else ''} |",
+          f"| γ1, half the angle between the slider axes | {_fmt(d['gamma1_deg'])}° |",
+          f"| θ1, direction of the table axis from x0 | {_fmt(d['theta1_deg'])}° |",
+          f"| L, link length | {_fmt(d['length'])} m |",
+          f"| ρ1 limits | [{_fmt(lim[0][0])}, {_fmt(lim[0][1])}] m |",
+          f"| ρ2 limits | [{_fmt(lim[1][0])}, {_fmt(lim[1][1])}] m |",
+          f"| ρ3 (table) limits | [{_fmt(lim[2][0])}, {_fmt(lim[2][1])}] m |", ""]
+    L += ["## Checks against the paper", "",
+          "Scope *paper's cases*: computed on the paper's own cases and designs, valid whatever design is studied; "
+          "scope *design*: computed on the design above.", "",
+          "| quantity | paper | computed | agree | scope | note |", "|---|---|---|---|---|---|"]
     for c in rep["paper_checks"]:
         L.append(f"| {c['quantity']} | {_fmt(c['paper'])} | {_fmt(c['computed'])} | "
-                 f"{'yes' if c['agree'] else '**no**'} | {c['note']} |")
+                 f"{'yes' if c['agree'] else '**no**'} | {c['scope']} | {c['note']} |")
+    if rep["paper_checks_not_applicable"]:
+        L += ["", "The paper's checks that do not apply to this design:", ""]
+        L += [f"- {c['quantity']}: {c['why']}." for c in rep["paper_checks_not_applicable"]]
+    if rep["design_findings"]:
+        L += ["", "## Findings for this design", "", "Relations the paper states for its own design, evaluated on "
+              "this one (nothing printed to compare with; a relation that does not hold is not a failed check).", "",
+              "| relation | expected | computed | holds | note |", "|---|---|---|---|---|"]
+        for c in rep["design_findings"]:
+            L.append(f"| {c['quantity']} | {_fmt(c['expected'])} | {_fmt(c['computed'])} | "
+                     f"{'yes' if c['holds'] else 'no'} | {c['note']} |")
     L += ["", "## Cases", "", "| case | γ1, γ2, γ3 (deg) | ρ (m) | J_op | κ_op | κ_o | generic − closed form |",
           "|---|---|---|---|---|---|---|"]
     for k, c in rep["cases"].items():
@@ -294,7 +398,7 @@ def _markdown(rep: dict) -> str:
                  f"{_fmt(np.round(c['J_op'], 4).tolist())} | {c['kappa_op']:.4f} | {c['kappa_o']:.4f} | "
                  f"{c['generic_minus_closed_form_max']:.1e} |")
     w = rep["workspace"]
-    L += ["", "## Workspace", "",
+    L += ["", "## Workspace" + ("" if paper else f" of {d['name']}"), "",
           f"- area(W_o) = {w['area_Wo']:.4f} m² (grid), {w['area_Wo_by_jacobian_integral']:.4f} m² (integral of |det J_o| over the sliders)",
           f"- area(W_op) = {w['area_Wop']:.4f} m², l_t = {w['l_t']:.4f} m, Δρ3 = {w['delta_rho3']:.4f} m",
           f"- area(W_o) + l_t Δρ3 = {w['formula_area']:.4f} m² (difference {w['formula_error']:.2e} m², grid error ≤ {w['grid_error_bound']:.2e} m²)",
@@ -304,5 +408,12 @@ def _markdown(rep: dict) -> str:
         s = rep["error_study"][k]
         L.append(f"| {k} | {s['abs_error_min']:.4f} | {s['abs_error_max']:.4f} | {s['ratio_min']:.4f} | {s['ratio_max']:.4f} |")
     L += ["", "ε_x does not depend on α: x_e − x_r = J ρ̇_p because J J⁺ = I.", "",
-          f"All checks agree: {'yes' if rep['all_agree'] else 'no'}. Run time {rep.get('seconds', 0):.1f} s.", ""]
+          "## Figures", ""]
+    for f in rep["figures"]:
+        L += [f"- [{f['file']}]({f['file']}): {f['shows']}; {f['design']}"]
+    L += [""]
+    for f in rep["figures"]:
+        L += [f"![{f['shows']}]({f['file']})", ""]
+    L += [f"All {len(rep['paper_checks'])} applicable checks agree: {'yes' if rep['all_agree'] else 'no'}. "
+          f"Run time {rep.get('seconds', 0):.1f} s.", ""]
     return "\n".join(L)
