@@ -63,7 +63,7 @@ def _title(ax, text: str, design=None, fontsize: float = 12.0) -> None:
 
 def _save(fig, path) -> Path:
     path = Path(path)
-    fig.savefig(path, dpi=_DPI)
+    fig.savefig(path, dpi=_DPI, pil_kwargs={"compress_level": 2})  # zlib level 2: ~2x faster than 6, files ~25 % larger
     _plt().close(fig)
     return path
 

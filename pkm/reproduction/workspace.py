@@ -108,8 +108,13 @@ def workspace(design: Design, cell: float = 0.005) -> Workspace:
     lo3, hi3 = design.rho_limits[2]
     tx = _centres(corners[:, 0].min(), corners[:, 0].max(), cell)
     ty = _centres(corners[:, 1].min() - hi3, corners[:, 1].max() - lo3, cell)
-    P = np.stack(np.meshgrid(tx, ty), -1)
-    Wo_T = Region(tx, ty, kappa_points(design, P @ R.T)["inside"], "table")
+    # W_o lies inside its bounding box: only the rows of ty that box covers need evaluating (the
+    # others, added for the sweep, are outside W_o)
+    rows = np.flatnonzero((ty >= corners[:, 1].min() - cell) & (ty <= corners[:, 1].max() + cell))
+    mask_T = np.zeros((ty.size, tx.size), bool)
+    P = np.stack(np.meshgrid(tx, ty[rows]), -1)
+    mask_T[rows] = kappa_points(design, P @ R.T)["inside"]
+    Wo_T = Region(tx, ty, mask_T, "table")
     # dilation along y_T: p in W_op iff p + rho3 y_T in W_o for some rho3 in [lo3, hi3]
     k_lo = int(round(lo3 / cell))
     k_hi = int(round(hi3 / cell))
