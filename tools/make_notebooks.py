@@ -13,6 +13,8 @@ def nb(cells):
     book = nbf.v4.new_notebook()
     book.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     book.cells = [nbf.v4.new_markdown_cell(c[3:]) if c.startswith("md:") else nbf.v4.new_code_cell(c) for c in cells]
+    for i, cell in enumerate(book.cells):
+        cell.id = f"cell-{i:02d}"  # stable ids: regenerating changes nothing when the cells did not change
     return book
 
 
@@ -27,14 +29,14 @@ PAPER = [
     "from pkm.reproduction.reproduce import reproduce\n\nout = Path(tempfile.mkdtemp())\nreport = reproduce(out, progress=False)\nprint('all printed numbers agree:', report['all_agree'])",
     "for name in ('fig4a_workspace_Wo.png', 'fig4b_workspace_Wop.png', 'fig6_isotropic_designs.png',\n             'fig11_abs_error.png', 'kappa_o_map.png', 'kappa_op_map.png'):\n    display(Image(filename=str(out / name), width=480))",
     "display(Markdown((out / 'report.md').read_text().split('## Figures')[0]))",
-    "md:## Your own design\n\n`reproduce(out, design=...)` studies another design: the report names it and its "
+    ("md:## Your own design\n\n`reproduce(out, design=...)` studies another design: the report names it and its "
     "parameters, keeps the paper's checks that still apply (those on the paper's own cases), reports the paper's "
-    "relations evaluated on this design as findings, and says which of the paper's checks do not apply.",
-    "mine = reproduce(out / 'gamma1_50', design=pkm.Design.from_degrees(50, 45), progress=False)\n"
+    "relations evaluated on this design as findings, and says which of the paper's checks do not apply."),
+    ("mine = reproduce(out / 'gamma1_50', design=pkm.Design.from_degrees(50, 45), progress=False)\n"
     "print(mine['design']['name'], '| paper checks that apply:', len(mine['paper_checks']),\n"
     "      '| all agree:', mine['all_agree'])\nfor c in mine['paper_checks_not_applicable']:\n"
     "    print('does not apply:', c['quantity'])\n"
-    "display(Image(filename=str(out / 'gamma1_50' / 'kappa_op_map.png'), width=480))",
+    "display(Image(filename=str(out / 'gamma1_50' / 'kappa_op_map.png'), width=480))"),
 ]
 
 POSES = [
@@ -42,12 +44,12 @@ POSES = [
     "import numpy as np\nfrom IPython.display import display\n\nimport pkm\nimport viz",
     "md:## The three cases\n\nThe blue curve is the velocity ellipse of J_op at the tool (a circle where κ_op = 1); the tool marker is green when J_op is well conditioned, red near a singularity.",
     "server = viz.MeshcatServer()\nfor n in (1, 2, 3):\n    v = viz.case_viewer(n, server=server)\n    print(f'case {n}: kappa_op = {v.kappa:.4f}')\n    display(v.vis.render_static())\n    v.close()",
-    "md:## An animation\n\nThe table travels while the sliders move. `Viewer.animate` closes the loop at every frame "
+    ("md:## An animation\n\nThe table travels while the sliders move. `Viewer.animate` closes the loop at every frame "
     "(each solve seeded with the previous one); the configurations are then recorded as a MeshCat animation "
     "(`meshcat.animation.Animation`, one keyframe per configuration: Pinocchio's `MeshcatVisualizer.display` writes "
     "the placements into the frame), so the exported page plays it. The magenta trace is the tool's path on the "
-    "workpiece: it rides on the table. Use the *Animations* panel of *Open Controls* to replay or scrub.",
-    "from meshcat.animation import Animation\nimport pinocchio as pin\n\n"
+    "workpiece: it rides on the table. Use the *Animations* panel of *Open Controls* to replay or scrub."),
+    ("from meshcat.animation import Animation\nimport pinocchio as pin\n\n"
     "v = viz.Viewer(pkm.load('assisted_pkm'))  # its own server: the animation stays in this scene only\n"
     "seq = np.linspace([0.8, 0.8, -0.6], [1.0, 0.7, 0.6], 40)  # rho1, rho2, rho3 (m), 40 frames\n"
     "qs = v.animate(seq, sleep=False)\nprint(len(qs), 'frames, last kappa_op', round(v.kappa, 4))\n"
@@ -59,7 +61,7 @@ POSES = [
     "            v.pviz.display(q)\n            pin.framesForwardKinematics(model, data, q)\n"
     "            frame['overlays/trace'].set_transform(data.oMf[table].homogeneous)  # the trace rides on the table\n"
     "finally:\n    v.pviz.viewer = live\nv.vis.set_animation(anim, play=True, repetitions=1)  # plays once; replay it from Open Controls > Animations\n"
-    "display(v.vis.render_static())\nv.close()",
+    "display(v.vis.render_static())\nv.close()"),
     "md:## A tool path through the redundancy resolution (eq. 7)",
     "v = viz.Viewer(pkm.load('assisted_pkm'), server=server)\nstart = v.display([0.8, 0.8, 0.0])\nv.clear_trace()\np0 = v.robot.frame_position(start, 'tool', 'table')[:2]\npath = [p0 + 0.15 * np.array([np.cos(a) - 1, np.sin(a)]) for a in np.linspace(0, 2 * np.pi, 24)]\nqs = v.follow_path(path, [0.8, 0.8, 0.0])\nprint('end error (m):', np.linalg.norm(v.robot.frame_position(qs[-1], 'tool', 'table')[:2] - path[-1]))\ndisplay(v.vis.render_static())",
     "md:## Bad input\n\nActuated values that cannot close raise a `pkm.errors` exception; the viewer keeps its last pose and stays usable.",
@@ -68,17 +70,17 @@ POSES = [
 ]
 
 OWN = [
-    "md:# 3. Your own closed-loop robot\n\nA planar five-bar described here with the project's description API "
+    ("md:# 3. Your own closed-loop robot\n\nA planar five-bar described here with the project's description API "
     "(`pkm.describe.description`: `Link`, `Joint`, `Shape`, `Description`), written as a URDF plus a closure sidecar, "
-    "loaded with `pkm.load`, its Jacobian and κ map, shown in MeshCat.",
-    "import tempfile\nfrom pathlib import Path\n\nimport matplotlib.pyplot as plt\nimport numpy as np\nfrom IPython.display import display\n\n"
+    "loaded with `pkm.load`, its Jacobian and κ map, shown in MeshCat."),
+    ("import tempfile\nfrom pathlib import Path\n\nimport matplotlib.pyplot as plt\nimport numpy as np\nfrom IPython.display import display\n\n"
     "import pkm\nimport viz\nfrom pkm.describe.description import Description, Joint, Link, Shape\n"
-    "from pkm.describe.urdf_gen import description_sidecar_text, description_urdf_text",
-    "md:## The description\n\nTwo proximal bars on motors `m1`, `m2` at x = ∓d/2, two distal bars on elbows `e1`, `e2`, "
+    "from pkm.describe.urdf_gen import description_sidecar_text, description_urdf_text"),
+    ("md:## The description\n\nTwo proximal bars on motors `m1`, `m2` at x = ∓d/2, two distal bars on elbows `e1`, `e2`, "
     "and a tip frame at the end of each distal bar; the closure sidecar welds `tip1` to `tip2` (a '3d' closure: the "
     "points coincide). Lengths in m, masses in kg, inertias in kg m² (solid aluminium boxes); materials are the "
-    "project's (`pkm.describe.description.MATERIALS`).",
-    "d, l1, l2 = 0.4, 0.5, 0.7  # base distance, proximal and distal lengths (m)\n\n"
+    "project's (`pkm.describe.description.MATERIALS`)."),
+    ("d, l1, l2 = 0.4, 0.5, 0.7  # base distance, proximal and distal lengths (m)\n\n"
     "def bar(name, length, material, z, width=0.03, height=0.02):\n"
     "    \"\"\"A box-shaped bar along its frame's x axis, from 0 to length (m).\"\"\"\n"
     "    m = 2700.0 * length * width * height\n"
@@ -98,10 +100,10 @@ OWN = [
     "             inertia=(1e-6, 1e-6, 1e-6)),\n    ]\n"
     "desc = Description('my_fivebar', None, tuple(elements), closure=('tip1', 'tip2'), closure_type='3d',\n"
     "                   actuated=('m1', 'm2'))\n"
-    "print(len(desc.links), 'links,', len(desc.joints), 'joints')",
-    "folder = Path(tempfile.mkdtemp())\n(folder / 'my_fivebar.urdf').write_text(description_urdf_text(desc))\n"
+    "print(len(desc.links), 'links,', len(desc.joints), 'joints')"),
+    ("folder = Path(tempfile.mkdtemp())\n(folder / 'my_fivebar.urdf').write_text(description_urdf_text(desc))\n"
     "(folder / 'my_fivebar.closures.yaml').write_text(description_sidecar_text(desc))\n"
-    "print((folder / 'my_fivebar.closures.yaml').read_text())\nrobot = pkm.load(folder / 'my_fivebar.urdf')\nrobot",
+    "print((folder / 'my_fivebar.closures.yaml').read_text())\nrobot = pkm.load(folder / 'my_fivebar.urdf')\nrobot"),
     "md:## Forward kinematics and the Jacobian\n\nThe seed picks the assembly mode (here the elbows out, tool above the base).",
     "seed = np.array([2.0, -1.2, 1.1, 1.2])\nq = robot.forward([2.0, 1.1], seed=seed)\nJ = robot.jacobian(q, frame='tip1', reference='world')\nprint('tool at', robot.frame_position(q, 'tip1')[:2].round(4), 'm')\nprint('J (m/rad) =\\n', J.round(4), '\\nkappa =', round(pkm.kappa(J), 4))",
     "md:Check against central finite differences of the closed-loop forward kinematics:",

@@ -358,14 +358,14 @@ def _markdown(rep: dict) -> str:
     lim = d["rho_limits"]
     if paper:
         L = ["# Reproduction of Moreno & Pámanes (2011)", "",
-             "Every number the paper prints, recomputed by pkm-kinematics (closed form, eqs. 11–18, and the generic "
-             "Pinocchio closed-loop Jacobian), for the paper's design.", ""]
+             ("Every number the paper prints, recomputed by pkm-kinematics (closed form, eqs. 11–18, and the generic "
+             "Pinocchio closed-loop Jacobian), for the paper's design."), ""]
     else:
         L = [f"# Design study: {d['name']}", "",
-             "The analyses of Moreno & Pámanes (2011), recomputed by pkm-kinematics for a design that is **not** the "
+             ("The analyses of Moreno & Pámanes (2011), recomputed by pkm-kinematics for a design that is **not** the "
              "paper's. The workspaces (Fig. 4) and the condition maps are this design's. The three cases, the "
              "isotropic designs (Fig. 6) and the velocity-error study (Fig. 11) are the paper's own and do not depend "
-             "on the design studied: only they, and the general relations below, are compared with the paper.", ""]
+             "on the design studied: only they, and the general relations below, are compared with the paper."), ""]
     L += ["## Design", "", "| parameter | value |", "|---|---|",
           f"| name | {d['name']}{' (preset ' + repr(d['preset']) + ')' if d['preset'] else ''} |",
           f"| γ1, half the angle between the slider axes | {_fmt(d['gamma1_deg'])}° |",
@@ -375,8 +375,8 @@ def _markdown(rep: dict) -> str:
           f"| ρ2 limits | [{_fmt(lim[1][0])}, {_fmt(lim[1][1])}] m |",
           f"| ρ3 (table) limits | [{_fmt(lim[2][0])}, {_fmt(lim[2][1])}] m |", ""]
     L += ["## Checks against the paper", "",
-          "Scope *paper's cases*: computed on the paper's own cases and designs, valid whatever design is studied; "
-          "scope *design*: computed on the design above.", "",
+          ("Scope *paper's cases*: computed on the paper's own cases and designs, valid whatever design is studied; "
+          "scope *design*: computed on the design above."), "",
           "| quantity | paper | computed | agree | scope | note |", "|---|---|---|---|---|---|"]
     for c in rep["paper_checks"]:
         L.append(f"| {c['quantity']} | {_fmt(c['paper'])} | {_fmt(c['computed'])} | "
@@ -385,8 +385,8 @@ def _markdown(rep: dict) -> str:
         L += ["", "The paper's checks that do not apply to this design:", ""]
         L += [f"- {c['quantity']}: {c['why']}." for c in rep["paper_checks_not_applicable"]]
     if rep["design_findings"]:
-        L += ["", "## Findings for this design", "", "Relations the paper states for its own design, evaluated on "
-              "this one (nothing printed to compare with; a relation that does not hold is not a failed check).", "",
+        L += ["", "## Findings for this design", "", ("Relations the paper states for its own design, evaluated on "
+              "this one (nothing printed to compare with; a relation that does not hold is not a failed check)."), "",
               "| relation | expected | computed | holds | note |", "|---|---|---|---|---|"]
         for c in rep["design_findings"]:
             L.append(f"| {c['quantity']} | {_fmt(c['expected'])} | {_fmt(c['computed'])} | "
@@ -414,6 +414,6 @@ def _markdown(rep: dict) -> str:
     L += [""]
     for f in rep["figures"]:
         L += [f"![{f['shows']}]({f['file']})", ""]
-    L += [f"All {len(rep['paper_checks'])} applicable checks agree: {'yes' if rep['all_agree'] else 'no'}. "
-          f"Run time {rep.get('seconds', 0):.1f} s.", ""]
+    L += [(f"All {len(rep['paper_checks'])} applicable checks agree: {'yes' if rep['all_agree'] else 'no'}. "
+          f"Run time {rep.get('seconds', 0):.1f} s."), ""]
     return "\n".join(L)
