@@ -30,9 +30,9 @@ from bench_jacobian import straightforward_jacobian  # noqa: E402
 from common import machine, median_time, peak_memory_mb  # noqa: E402
 
 import pkm  # noqa: E402
+from pkm.paper.analytic import gammas, inverse_rho  # noqa: E402
 from pkm.paper.batch import bounding_box, evaluate_points, generic_jacobians, kappa_map  # noqa: E402
 from pkm.paper.closed_form import J_op, kappa  # noqa: E402
-from pkm.paper.analytic import gammas, inverse_rho  # noqa: E402
 
 
 def straightforward_forward(robot, rho, seed, tol=1e-12, max_iter=50):
@@ -96,7 +96,9 @@ def main(argv=None):
     # generic J_op per configuration
     robot = pkm.load("assisted_pkm")
     rng = np.random.default_rng(0)
-    Q = np.array([robot.forward([rng.uniform(0.6, 1.1), rng.uniform(0.6, 1.1), rng.uniform(-1, 1)]) for _ in range(2000)])
+    Q = np.array(
+        [robot.forward([rng.uniform(0.6, 1.1), rng.uniform(0.6, 1.1), rng.uniform(-1, 1)]) for _ in range(2000)]
+    )
     t_batch = median_time(lambda: generic_jacobians(robot, Q), 1, repeat=7) / len(Q)
     it = itertools.cycle(Q)
     t_single = median_time(lambda: robot.jacobian(next(it)), 4000)
@@ -123,9 +125,25 @@ def main(argv=None):
         shown = f"{t:.3f} s" if unit == "s" else f"{t * 1e6:.2f} us"
         print(f"{name:44s} {shown:>12s} {ratio:8.3g}x {rate:12.0f} {'' if math.isnan(mem) else f'{mem:8.1f}'}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"machine": machine(), "rows": [
-            {"name": n, "median": t, "unit": u, "ratio_to_baseline": r, "per_second": p,
-             "peak_mb": None if math.isnan(m) else m} for n, t, u, r, p, m in rows]}, indent=2))
+        Path(args.json).write_text(
+            json.dumps(
+                {
+                    "machine": machine(),
+                    "rows": [
+                        {
+                            "name": n,
+                            "median": t,
+                            "unit": u,
+                            "ratio_to_baseline": r,
+                            "per_second": p,
+                            "peak_mb": None if math.isnan(m) else m,
+                        }
+                        for n, t, u, r, p, m in rows
+                    ],
+                },
+                indent=2,
+            )
+        )
 
 
 if __name__ == "__main__":

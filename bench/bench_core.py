@@ -107,8 +107,10 @@ def main(argv=None):
     it = itertools.cycle(qs)
     t_j = median_time(lambda: robot.jacobian(next(it)), number)
     t_j0 = median_time(lambda: straightforward_jacobian(robot, next(it)), number)
-    rows += [("assisted_pkm: robot.jacobian(q)", t_j, t_j0 / t_j, 0, "<= 10 us"),
-             ("  baseline: straightforward_jacobian", t_j0, 1.0, 0, "")]
+    rows += [
+        ("assisted_pkm: robot.jacobian(q)", t_j, t_j0 / t_j, 0, "<= 10 us"),
+        ("  baseline: straightforward_jacobian", t_j0, 1.0, 0, ""),
+    ]
 
     warm = _warm_cases(robot, rhos, 64, rng)
     for a, s in warm:
@@ -116,8 +118,10 @@ def main(argv=None):
     it2 = itertools.cycle(warm)
     t_f = median_time(lambda: robot.forward(*next(it2)), number)
     t_f0 = median_time(lambda: straightforward_forward(robot, *next(it2)), number // 3)
-    rows += [("assisted_pkm: warm robot.forward (seed 0.01 away)", t_f, t_f0 / t_f, 0, "<= 20 us"),
-             ("  baseline: straightforward Newton", t_f0, 1.0, 0, "")]
+    rows += [
+        ("assisted_pkm: warm robot.forward (seed 0.01 away)", t_f, t_f0 / t_f, 0, "<= 20 us"),
+        ("  baseline: straightforward Newton", t_f0, 1.0, 0, ""),
+    ]
 
     def neutral(a, r=robot):
         q = pin.neutral(r.model)
@@ -141,8 +145,7 @@ def main(argv=None):
             frame = "foot" if "digit" in name or "cassie" in name else "effector"
             qs_c = [r.forward(a) for a in cases]
             itc = itertools.cycle(qs_c)
-            t_jc = median_time(lambda: r.jacobian(next(itc), frame=frame, reference="world", rows="xyz"),
-                               number // 10)
+            t_jc = median_time(lambda: r.jacobian(next(itc), frame=frame, reference="world", rows="xyz"), number // 10)
             rows.append((f"{tag}: robot.jacobian (world, xyz)", t_jc, float("nan"), 0, ""))
             warm_c = _warm_cases(r, cases, len(cases), rng)
             itw = itertools.cycle(warm_c)
@@ -157,9 +160,18 @@ def main(argv=None):
         rs = f"{ratio:6.2f}x" if ratio == ratio else "      -"
         print(f"{name:62s} {t * 1e6:10.1f} {rs} {fails:5d}  {target}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"machine": machine(), "rows": [
-            {"name": n, "median_s": t, "ratio": r if r == r else None, "failures": f, "target": g}
-            for n, t, r, f, g in rows]}, indent=2))
+        Path(args.json).write_text(
+            json.dumps(
+                {
+                    "machine": machine(),
+                    "rows": [
+                        {"name": n, "median_s": t, "ratio": r if r == r else None, "failures": f, "target": g}
+                        for n, t, r, f, g in rows
+                    ],
+                },
+                indent=2,
+            )
+        )
 
 
 if __name__ == "__main__":

@@ -30,7 +30,9 @@ _BASE_BUFFERS: dict = {}  # the baseline reuses its Data too: only the algorithm
 def straightforward_jacobian(robot, q, frame="tool", reference="table"):
     """Baseline J_op: no cached plans, pinv, vstack (same maths as pkm.core.jacobian)."""
     model = robot.model
-    data, cds = _BASE_BUFFERS.setdefault(id(robot), (model.createData(), [cm.createData() for cm in robot.constraint_models]))
+    data, cds = _BASE_BUFFERS.setdefault(
+        id(robot), (model.createData(), [cm.createData() for cm in robot.constraint_models])
+    )
     pin.computeJointJacobians(model, data, q)
     Jc = []
     for cm, cd in zip(robot.constraint_models, cds):
@@ -72,8 +74,11 @@ def main(argv=None):
     for name, t, ratio in rows:
         print(f"{name:34s} {t * 1e6:17.2f} {ratio:8.2f}x {1 / t:10.0f}")
     if args.json:
-        Path(args.json).write_text(json.dumps(
-            {"machine": machine(), "rows": [{"name": n, "median_s": t, "ratio": r} for n, t, r in rows]}, indent=2))
+        Path(args.json).write_text(
+            json.dumps(
+                {"machine": machine(), "rows": [{"name": n, "median_s": t, "ratio": r} for n, t, r in rows]}, indent=2
+            )
+        )
 
 
 if __name__ == "__main__":

@@ -38,8 +38,10 @@ def main(argv=None) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PkmWarning)
         contour = parse_gcode((ROOT / "tests" / "data" / "cam" / "fanuc_contour.nc").read_text())
-    cases = {"fanuc contour": (contour, 0.02, "fixed"),
-             "2 m line": (from_description({"polyline": [[0.0, -1.4], [0.0, 0.6]]}), 0.05, "least_norm")}
+    cases = {
+        "fanuc contour": (contour, 0.02, "fixed"),
+        "2 m line": (from_description({"polyline": [[0.0, -1.4], [0.0, 0.6]]}), 0.05, "least_norm"),
+    }
     rows = []
     print(machine())
     for name, (path, feed, base) in cases.items():
@@ -52,10 +54,20 @@ def main(argv=None) -> int:
             times[s] = (median_time(lambda s=s: plan(D, path, s, feed_m_s=feed), 1, args.repeat), p)
         for s, (t, p) in times.items():
             ratio = t / times[base][0]
-            rows.append({"path": name, "strategy": s, "median_s": t, "ratio_to_" + base: ratio,
-                         "samples": p.summary["samples"], "duration_s": p.summary["duration_s"]})
-            print(f"{name:14s} {s:10s} {t:7.3f} s  {ratio:5.2f}x {base:10s} {p.summary['samples']:6d} samples, "
-                  f"plan {p.summary['duration_s']:.2f} s (nominal {p.summary['nominal_duration_s']:.2f} s)")
+            rows.append(
+                {
+                    "path": name,
+                    "strategy": s,
+                    "median_s": t,
+                    "ratio_to_" + base: ratio,
+                    "samples": p.summary["samples"],
+                    "duration_s": p.summary["duration_s"],
+                }
+            )
+            print(
+                f"{name:14s} {s:10s} {t:7.3f} s  {ratio:5.2f}x {base:10s} {p.summary['samples']:6d} samples, "
+                f"plan {p.summary['duration_s']:.2f} s (nominal {p.summary['nominal_duration_s']:.2f} s)"
+            )
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))
     return 0

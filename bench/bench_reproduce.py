@@ -125,7 +125,11 @@ def _search_times() -> tuple[float, float, bool]:
 
     km = condition_map(Design(), 401)
     same = bool(np.array_equal(isotropic_continuum(km).points, old_isotropic_continuum(km).points))
-    return median_time(lambda: isotropic_continuum(km), 3, 5), median_time(lambda: old_isotropic_continuum(km), 1, 3), same
+    return (
+        median_time(lambda: isotropic_continuum(km), 3, 5),
+        median_time(lambda: old_isotropic_continuum(km), 1, 3),
+        same,
+    )
 
 
 def main(argv=None):
@@ -148,18 +152,35 @@ def main(argv=None):
     s_new, s_old, same = _search_times()
     print(f"machine: {machine()}, load average {os.getloadavg()[0]:.1f}")
     print(f"pkm-kinematics reproduce (process start to exit), median of {args.runs} alternating runs:")
-    print(f"  current   wall {mc:.2f} s (min {min(r[0] for r in cur):.2f}), CPU {cc:.2f} s   target <= {TARGET_S:.1f} s")
+    print(
+        f"  current   wall {mc:.2f} s (min {min(r[0] for r in cur):.2f}), CPU {cc:.2f} s   target <= {TARGET_S:.1f} s"
+    )
     print(f"  previous  wall {mb:.2f} s (min {min(r[0] for r in base):.2f}), CPU {cb:.2f} s")
     print(f"  ratio previous / current: wall {mb / mc:.2f}x, CPU {cb / cc:.2f}x")
-    print(f"isotropic_continuum on the 401 x 401 map: {s_new * 1e3:.1f} ms vectorised, {s_old * 1e3:.0f} ms scalar "
-          f"({s_old / s_new:.0f}x), identical points: {same}")
+    print(
+        f"isotropic_continuum on the 401 x 401 map: {s_new * 1e3:.1f} ms vectorised, {s_old * 1e3:.0f} ms scalar "
+        f"({s_old / s_new:.0f}x), identical points: {same}"
+    )
     if args.json:
-        Path(args.json).write_text(json.dumps({
-            "machine": machine(), "load_average": os.getloadavg()[0], "current_wall_cpu_s": cur,
-            "previous_wall_cpu_s": base, "current_median_wall_s": mc, "previous_median_wall_s": mb,
-            "current_median_cpu_s": cc, "previous_median_cpu_s": cb, "ratio_wall": mb / mc, "ratio_cpu": cb / cc,
-            "search_vectorised_s": s_new, "search_scalar_s": s_old,
-            "search_identical_points": same}))
+        Path(args.json).write_text(
+            json.dumps(
+                {
+                    "machine": machine(),
+                    "load_average": os.getloadavg()[0],
+                    "current_wall_cpu_s": cur,
+                    "previous_wall_cpu_s": base,
+                    "current_median_wall_s": mc,
+                    "previous_median_wall_s": mb,
+                    "current_median_cpu_s": cc,
+                    "previous_median_cpu_s": cb,
+                    "ratio_wall": mb / mc,
+                    "ratio_cpu": cb / cc,
+                    "search_vectorised_s": s_new,
+                    "search_scalar_s": s_old,
+                    "search_identical_points": same,
+                }
+            )
+        )
     return 0
 
 

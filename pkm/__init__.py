@@ -35,6 +35,7 @@ from pkm.errors import (
 
 _compat.install()
 
+
 def _version() -> str:
     """The installed distribution's version (defined once, in pyproject.toml)."""
     from importlib.metadata import PackageNotFoundError, version

@@ -35,10 +35,7 @@ class JointLimitError(PkmError):
 
     def __init__(self, joint: str, value: float, lower: float, upper: float):
         self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
-        super().__init__(
-            f"joint '{joint}': value {value:.6g} is outside its limits "
-            f"[{lower:.6g}, {upper:.6g}]"
-        )
+        super().__init__(f"joint '{joint}': value {value:.6g} is outside its limits [{lower:.6g}, {upper:.6g}]")
 
 
 class UnreachableError(PkmError):

@@ -25,11 +25,25 @@ def screenshot(url: str, out: Path, budget_ms: int = 8000) -> np.ndarray:
 
     with tempfile.TemporaryDirectory() as prof:
         r = subprocess.run(
-            [chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-             "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             f"--user-data-dir={prof}", "--window-size=800,600", f"--virtual-time-budget={budget_ms}",
-             f"--screenshot={out}", url],
-            capture_output=True, text=True, timeout=120,
+            [
+                chromium(),
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--enable-unsafe-swiftshader",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                f"--user-data-dir={prof}",
+                "--window-size=800,600",
+                f"--virtual-time-budget={budget_ms}",
+                f"--screenshot={out}",
+                url,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
     assert out.is_file(), r.stderr[-2000:]
     img = mpimg.imread(str(out))

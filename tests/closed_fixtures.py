@@ -26,13 +26,22 @@ import math
 import re
 from pathlib import Path
 
-__all__ = ["coaxial_fivebar", "far_fivebar", "floating_fourbar_mjcf", "floating_leg_mjcf", "gap_fivebar", "rssr",
-           "write"]
+__all__ = [
+    "coaxial_fivebar",
+    "far_fivebar",
+    "floating_fourbar_mjcf",
+    "floating_leg_mjcf",
+    "gap_fivebar",
+    "rssr",
+    "write",
+]
 
 
 def _link(name: str) -> str:
-    return (f'  <link name="{name}"><inertial><mass value="0.1"/><origin xyz="0 0 0"/>'
-            f'<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+    return (
+        f'  <link name="{name}"><inertial><mass value="0.1"/><origin xyz="0 0 0"/>'
+        f'<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+    )
 
 
 def _joint(name, kind, parent, child, xyz=(0, 0, 0), axis=(0, 0, 1), limits=None) -> str:
@@ -40,11 +49,16 @@ def _joint(name, kind, parent, child, xyz=(0, 0, 0), axis=(0, 0, 1), limits=None
     ax = " ".join(repr(float(v)) for v in axis)
     lim = ""
     if kind != "fixed":
-        lim = ('<limit effort="1" velocity="1"/>' if limits is None
-               else f'<limit lower="{limits[0]!r}" upper="{limits[1]!r}" effort="1" velocity="1"/>')
+        lim = (
+            '<limit effort="1" velocity="1"/>'
+            if limits is None
+            else f'<limit lower="{limits[0]!r}" upper="{limits[1]!r}" effort="1" velocity="1"/>'
+        )
     axis_s = f'<axis xyz="{ax}"/>' if kind != "fixed" else ""
-    return (f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="{xyz_s}" rpy="0 0 0"/>{axis_s}{lim}</joint>')
+    return (
+        f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz_s}" rpy="0 0 0"/>{axis_s}{lim}</joint>'
+    )
 
 
 def _robot(name: str, parts: list[str]) -> str:
@@ -55,10 +69,14 @@ def coaxial_fivebar(d: float = 0.5, l1: float = 0.6, l2: float = 0.8) -> tuple[s
     """URDF and sidecar of the coaxial five-bar ('6d' closure of end_1 and end_2)."""
     parts = [_link("base_link")]
     for i, x in ((1, -d / 2), (2, d / 2)):
-        parts += [_link(f"prox_{i}"), _link(f"dist_{i}"), _link(f"end_{i}"),
-                  _joint(f"q{i}", "revolute", "base_link", f"prox_{i}", (x, 0, 0)),
-                  _joint(f"p{i}", "revolute", f"prox_{i}", f"dist_{i}", (l1, 0, 0)),
-                  _joint(f"e{i}", "revolute", f"dist_{i}", f"end_{i}", (l2, 0, 0))]
+        parts += [
+            _link(f"prox_{i}"),
+            _link(f"dist_{i}"),
+            _link(f"end_{i}"),
+            _joint(f"q{i}", "revolute", "base_link", f"prox_{i}", (x, 0, 0)),
+            _joint(f"p{i}", "revolute", f"prox_{i}", f"dist_{i}", (l1, 0, 0)),
+            _joint(f"e{i}", "revolute", f"dist_{i}", f"end_{i}", (l2, 0, 0)),
+        ]
     side = {"closed_loop": [["end_1", "end_2"]], "type": ["6d"], "name_mot": ["q1", "q2"]}
     return _robot("coaxial_fivebar", parts), side
 
@@ -84,10 +102,14 @@ def _fivebar_3d(name: str, d: float, l1: float, l2: float, lift: float) -> tuple
     parts = [_link("base_link")]
     for i, x in ((1, -d / 2), (2, d / 2)):
         tip = "tool" if i == 1 else "tip_2"
-        parts += [_link(f"prox_{i}"), _link(f"dist_{i}"), _link(tip),
-                  _joint(f"q{i}", "revolute", "base_link", f"prox_{i}", (x, 0, 0), limits=(-math.pi, math.pi)),
-                  _joint(f"p{i}", "revolute", f"prox_{i}", f"dist_{i}", (l1, 0, 0), limits=(-math.pi, math.pi)),
-                  _joint(f"joint_{tip}", "fixed", f"dist_{i}", tip, (l2, 0, lift if i == 2 else 0.0))]
+        parts += [
+            _link(f"prox_{i}"),
+            _link(f"dist_{i}"),
+            _link(tip),
+            _joint(f"q{i}", "revolute", "base_link", f"prox_{i}", (x, 0, 0), limits=(-math.pi, math.pi)),
+            _joint(f"p{i}", "revolute", f"prox_{i}", f"dist_{i}", (l1, 0, 0), limits=(-math.pi, math.pi)),
+            _joint(f"joint_{tip}", "fixed", f"dist_{i}", tip, (l2, 0, lift if i == 2 else 0.0)),
+        ]
     side = {"closed_loop": [["tool", "tip_2"]], "type": ["3d"], "name_mot": ["q1", "q2"]}
     return _robot(name, parts), side
 

@@ -62,8 +62,20 @@ def _mutate_urdf(text: str, rng: random.Random) -> tuple[str, str]:
 
 
 def _mutate_sidecar(text: str, rng: random.Random) -> tuple[str, str]:
-    op = rng.choice(["delete_key", "wrong_type", "unknown_frame", "unknown_joint", "lengths", "bad_type",
-                     "junk", "binary", "empty", "design"])
+    op = rng.choice(
+        [
+            "delete_key",
+            "wrong_type",
+            "unknown_frame",
+            "unknown_joint",
+            "lengths",
+            "bad_type",
+            "junk",
+            "binary",
+            "empty",
+            "design",
+        ]
+    )
     if op == "junk":
         return op, rng.choice(["closed_loop: [[a, b]", ": : :", "[1, 2", "{a: 1", "closed_loop: *x", "- - -\n  x: ["])
     if op == "binary":
@@ -85,8 +97,15 @@ def _mutate_sidecar(text: str, rng: random.Random) -> tuple[str, str]:
     elif op == "bad_type":
         doc["type"] = [rng.choice(["4d", "3D", "6d", "", "point", 3])]
     elif op == "design":
-        doc["design"] = rng.choice([{"gamma1_deg": 100}, {"gamma1_deg": "x"}, [], {"gamma1_deg": 45, "theta1_deg": 45,
-                                    "length": -1, "rho_limits": [[0, 1]] * 3, "table": True}, None])
+        doc["design"] = rng.choice(
+            [
+                {"gamma1_deg": 100},
+                {"gamma1_deg": "x"},
+                [],
+                {"gamma1_deg": 45, "theta1_deg": 45, "length": -1, "rho_limits": [[0, 1]] * 3, "table": True},
+                None,
+            ]
+        )
     return op, yaml.safe_dump(doc)
 
 
@@ -109,8 +128,15 @@ def main(n: int, seed: int) -> dict:
     rng = random.Random(seed)
     base_urdf = (asset_dir() / "assisted_pkm.urdf").read_text()
     base_side = (asset_dir() / "assisted_pkm.closures.yaml").read_text()
-    counts = {"cases": 0, "rejected": 0, "loaded_works": 0, "loaded_refuses": 0, "failures": [], "ops": {},
-              "max_seconds": 0.0}
+    counts = {
+        "cases": 0,
+        "rejected": 0,
+        "loaded_works": 0,
+        "loaded_refuses": 0,
+        "failures": [],
+        "ops": {},
+        "max_seconds": 0.0,
+    }
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(n):
             which = "urdf" if i % 2 == 0 else "sidecar"
@@ -136,8 +162,14 @@ def main(n: int, seed: int) -> dict:
                     counts["failures"].append({"case": i, "op": key, "error": f"message names no file: {msg}"})
                 counts["rejected"] += 1
             except BaseException as exc:  # anything else is a defect
-                counts["failures"].append({"case": i, "op": key, "error": f"{type(exc).__name__}: {exc}",
-                                           "trace": traceback.format_exc()[-800:]})
+                counts["failures"].append(
+                    {
+                        "case": i,
+                        "op": key,
+                        "error": f"{type(exc).__name__}: {exc}",
+                        "trace": traceback.format_exc()[-800:],
+                    }
+                )
             counts["max_seconds"] = max(counts["max_seconds"], time.perf_counter() - t0)
             counts["cases"] += 1
     return counts

@@ -134,6 +134,8 @@ def test_serial_loci_match_the_closed_form_loci():
     G2, G3 = _angles(a.samples.actuated, strict=False)
     Jref = J_o(DESIGN.gamma1, np.where(np.isfinite(G2), G2, 0.5), np.where(np.isfinite(G3), G3, 0.5), strict=False)
     det = np.linalg.det(Jref).reshape(a.grid.shape)
-    n_ref = int(np.sum(ok[1:] & ok[:-1] & (np.sign(det[1:]) != np.sign(det[:-1])))
-                + np.sum(ok[:, 1:] & ok[:, :-1] & (np.sign(det[:, 1:]) != np.sign(det[:, :-1]))))
+    n_ref = int(
+        np.sum(ok[1:] & ok[:-1] & (np.sign(det[1:]) != np.sign(det[:-1])))
+        + np.sum(ok[:, 1:] & ok[:, :-1] & (np.sign(det[:, 1:]) != np.sign(det[:, :-1])))
+    )
     assert L.shape[0] + a.loci["parallel"].shape[0] == n_ref

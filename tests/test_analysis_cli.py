@@ -4,18 +4,31 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
 from pkm.cli.main import main
 
-KEYS = {"samples", "workspace_area_m2", "kappa_min", "kappa_min_actuated", "kappa_min_point", "gci", "singularities",
-        "robot", "frame", "reference", "rows", "grid", "actuated_units"}
+KEYS = {
+    "samples",
+    "workspace_area_m2",
+    "kappa_min",
+    "kappa_min_actuated",
+    "kappa_min_point",
+    "gci",
+    "singularities",
+    "robot",
+    "frame",
+    "reference",
+    "rows",
+    "grid",
+    "actuated_units",
+}
 
 
 def test_writes_analysis_json_and_figures(tmp_path, capsys):
     out = tmp_path / "res"
-    assert main(["analyze", "orthoglide_2dof", "--frame", "tool", "--grid", "16", "--out", str(out), "--json",
-                 "--quiet"]) == 0
+    assert (
+        main(["analyze", "orthoglide_2dof", "--frame", "tool", "--grid", "16", "--out", str(out), "--json", "--quiet"])
+        == 0
+    )
     printed = json.loads(capsys.readouterr().out)
     doc = json.loads((out / "analysis.json").read_text())
     assert KEYS <= set(doc)
@@ -29,14 +42,17 @@ def test_writes_analysis_json_and_figures(tmp_path, capsys):
     assert set(doc["singularities"]) >= {"serial", "parallel"}
     for f in ("workspace.png", "kappa_map.png", "best_configuration.png"):
         assert (out / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert sorted(p.name for p in out.iterdir()) == sorted([".pkm-outputs.json", "analysis.json", "workspace.png",
-                                                            "kappa_map.png", "best_configuration.png"])
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [".pkm-outputs.json", "analysis.json", "workspace.png", "kappa_map.png", "best_configuration.png"]
+    )
 
 
 def test_summary_in_degrees_free_units_and_rows_xyz(tmp_path, capsys):
     out = tmp_path / "fb"
-    assert main(["analyze", "fivebar", "--frame", "tool", "--rows", "xyz", "--grid", "12", "--out", str(out),
-                 "--quiet"]) == 0
+    assert (
+        main(["analyze", "fivebar", "--frame", "tool", "--rows", "xyz", "--grid", "12", "--out", str(out), "--quiet"])
+        == 0
+    )
     text = capsys.readouterr().out
     assert "fivebar: tool in world, rows xyz" in text and " rad" in text and "wrote analysis.json" in text
     doc = json.loads((out / "analysis.json").read_text())
@@ -61,7 +77,8 @@ def test_existing_files_need_force(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("pkm-kinematics: error: ") and "--force" in err and err.count("\n") == 1
     assert (mine / "analysis.json").read_text() == "my notes\n" and sorted(p.name for p in mine.iterdir()) == [
-        "analysis.json"]
+        "analysis.json"
+    ]
     assert main(user + ["--force"]) == 0
     assert json.loads((mine / "analysis.json").read_text())["grid"]["shape"] == [8, 8]
 

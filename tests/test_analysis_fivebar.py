@@ -104,6 +104,8 @@ def test_serial_loci_lie_where_a_proximal_and_distal_link_align(case):
         # nearest solved sample's mode gives the tool point
         k = int(np.argmin(np.sum((a.samples.actuated - [q1, q2]) ** 2, axis=1) + np.where(a.samples.solved, 0, 1e9)))
         p = FB.forward(q1, q2, _mode(*a.samples.actuated[k], a.points[k]))
-        b = [abs((p - e) @ (FB.l1 * np.array([-math.sin(t), math.cos(t)]))) / (FB.l1 * FB.l2)
-             for e, t in ((e1, q1), (e2, q2))]
+        b = [
+            abs((p - e) @ (FB.l1 * np.array([-math.sin(t), math.cos(t)]))) / (FB.l1 * FB.l2)
+            for e, t in ((e1, q1), (e2, q2))
+        ]
         assert min(b) < 2 * h  # within a cell of the analytic locus (the measure moves ~1 per rad)

@@ -32,14 +32,17 @@ def test_bad_resolution(ortho, n, needle):
         actuated_grid(ortho, n)
 
 
-@pytest.mark.parametrize("bounds, err, needle", [
-    ({"rho7": (0, 1)}, PkmError, "unknown joint"),
-    ({"rho1": (0, 2)}, JointLimitError, "rho1"),
-    ({"rho1": (1, 0.5)}, PkmError, "lo < hi"),
-    ({"rho1": (0, math.nan)}, PkmError, "finite"),
-    ({"rho1": "ab"}, PkmError, "two numbers"),
-    ([("rho1", 0, 1)], PkmError, "mapping"),
-])
+@pytest.mark.parametrize(
+    "bounds, err, needle",
+    [
+        ({"rho7": (0, 1)}, PkmError, "unknown joint"),
+        ({"rho1": (0, 2)}, JointLimitError, "rho1"),
+        ({"rho1": (1, 0.5)}, PkmError, "lo < hi"),
+        ({"rho1": (0, math.nan)}, PkmError, "finite"),
+        ({"rho1": "ab"}, PkmError, "two numbers"),
+        ([("rho1", 0, 1)], PkmError, "mapping"),
+    ],
+)
 def test_bad_bounds(ortho, bounds, err, needle):
     with pytest.raises(err, match=needle):
         actuated_grid(ortho, 4, bounds)
@@ -55,8 +58,12 @@ def test_grid_values_and_bounds(ortho):
 
 
 def test_infinite_limits_need_bounds_naming_the_joint(tmp_path):
-    urdf = re.sub(r'(<joint name="q2" type="revolute">.*?<limit) lower="[^"]*" upper="[^"]*"', r"\1",
-                  fivebar_urdf_text(), flags=re.S)
+    urdf = re.sub(
+        r'(<joint name="q2" type="revolute">.*?<limit) lower="[^"]*" upper="[^"]*"',
+        r"\1",
+        fivebar_urdf_text(),
+        flags=re.S,
+    )
     assert urdf != fivebar_urdf_text()
     (tmp_path / "fb.urdf").write_text(urdf)
     (tmp_path / "fb.closures.yaml").write_text(fivebar_sidecar_text())
@@ -113,12 +120,15 @@ def test_kappa_of_and_gci():
         gci(np.array([1.0]), np.array([0.0]))
 
 
-@pytest.mark.parametrize("kw, needle", [
-    ({"frame": "nope"}, "unknown frame 'nope'"),
-    ({"frame": "tool", "reference": "nope"}, "unknown reference 'nope'"),
-    ({"frame": "tool", "rows": "xz"}, "rows must be one of"),
-    ({"frame": "tool", "grid": 1}, "grid"),
-])
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        ({"frame": "nope"}, "unknown frame 'nope'"),
+        ({"frame": "tool", "reference": "nope"}, "unknown reference 'nope'"),
+        ({"frame": "tool", "rows": "xz"}, "rows must be one of"),
+        ({"frame": "tool", "grid": 1}, "grid"),
+    ],
+)
 def test_analyze_argument_errors(ortho, kw, needle):
     with pytest.raises(PkmError, match=needle):
         analyze(ortho, **kw)

@@ -52,7 +52,9 @@ def test_batch_agrees_with_generic_at_1000_points(samples):
     assert np.abs(generic_jacobians(robot, Q) - Jg).max() <= 1e-12
 
 
-@pytest.mark.parametrize("reference, rows", [("world", "full"), ("table", "full"), ("link_BC", "xyz"), ("table", "xyz")])
+@pytest.mark.parametrize(
+    "reference, rows", [("world", "full"), ("table", "full"), ("link_BC", "xyz"), ("table", "xyz")]
+)
 def test_generic_batch_other_references(samples, reference, rows):
     d, robot, rhos, Q = samples
     Jb = generic_jacobians(robot, Q[:40], reference=reference, rows=rows)
@@ -76,8 +78,8 @@ def test_generic_batch_errors_name_the_configuration(samples):
 
 def test_generic_batch_parallel_singularity(samples):
     d, robot, rhos, Q = samples
-    from pkm.paper.seed import _signed_angle
     from pkm.paper.frames import slider_axes_world
+    from pkm.paper.seed import _signed_angle
 
     r1, r2, _ = slider_axes_world(d)
     rho1, rho2 = 1.2, math.sqrt(4 - 1.44)

@@ -35,7 +35,12 @@ def test_json_keys_and_values(method, capsys):
 def test_methods_agree_on_rho(capsys):
     outs = []
     for m in ("generic", "closed_form"):
-        assert main(["jacobian", "--rho", "0.7", "0.9", "-0.2", "--gamma1", "50", "--theta1", "10", "--json", "--method", m]) == 0
+        assert (
+            main(
+                ["jacobian", "--rho", "0.7", "0.9", "-0.2", "--gamma1", "50", "--theta1", "10", "--json", "--method", m]
+            )
+            == 0
+        )
         outs.append(json.loads(capsys.readouterr().out))
     np.testing.assert_allclose(outs[0]["J_op"], outs[1]["J_op"], atol=1e-10)
     np.testing.assert_allclose(outs[0]["gamma_deg"], outs[1]["gamma_deg"], atol=1e-8)
@@ -73,9 +78,14 @@ def test_version_from_metadata(capsys):
     assert pkm.__version__ == version("pkm-kinematics")
 
 
-@pytest.mark.parametrize("argv", [["jacobian", "--case", "3", "--gamma1", "50", "--json"],
-                                  ["jacobian", "--rho", "1.5", "1.5", "0", "--json"],
-                                  ["jacobian", "--rho", "a", "1", "0", "--json"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["jacobian", "--case", "3", "--gamma1", "50", "--json"],
+        ["jacobian", "--rho", "1.5", "1.5", "0", "--json"],
+        ["jacobian", "--rho", "a", "1", "0", "--json"],
+    ],
+)
 def test_json_errors_are_one_object_on_stdout(argv, capsys):
     assert main(argv) == 2
     cap = capsys.readouterr()
@@ -86,16 +96,20 @@ def test_json_errors_are_one_object_on_stdout(argv, capsys):
 def _raising(exc):
     def cmd(args):
         raise exc
+
     return cmd
 
 
-@pytest.mark.parametrize("exc, status, needle", [
-    (RuntimeError("boom"), 1, "internal error: RuntimeError: boom"),
-    (KeyboardInterrupt(), 130, "interrupted"),
-    (OSError(28, "No space left on device"), 1, "No space left on device"),
-    (MemoryError(), 1, "out of memory"),
-    (RecursionError("deep"), 1, "internal error: RecursionError"),
-])
+@pytest.mark.parametrize(
+    "exc, status, needle",
+    [
+        (RuntimeError("boom"), 1, "internal error: RuntimeError: boom"),
+        (KeyboardInterrupt(), 130, "interrupted"),
+        (OSError(28, "No space left on device"), 1, "No space left on device"),
+        (MemoryError(), 1, "out of memory"),
+        (RecursionError("deep"), 1, "internal error: RecursionError"),
+    ],
+)
 def test_every_exception_is_one_line(monkeypatch, capsys, exc, status, needle):
     from pkm.cli import jacobian as jac
 
@@ -105,15 +119,18 @@ def test_every_exception_is_one_line(monkeypatch, capsys, exc, status, needle):
     assert len(err.strip().splitlines()) == 1 and needle in err and "Traceback" not in err, err
 
 
-@pytest.mark.parametrize("args", [["--case", "3", "--gamma1", "50"], ["--case", "1", "--length", "2"],
-                                  ["--case", "2", "--rho1-limits", "0", "1"]])
+@pytest.mark.parametrize(
+    "args",
+    [["--case", "3", "--gamma1", "50"], ["--case", "1", "--length", "2"], ["--case", "2", "--rho1-limits", "0", "1"]],
+)
 def test_design_options_with_a_case_are_refused(args):
     rc, out, err = run("jacobian", *args)
     assert rc == 2 and "cannot apply with --case" in err and out == ""
 
 
-@pytest.mark.parametrize("opt, value", [("--length", "1e200"), ("--gamma1", "nan"), ("--theta1", "inf"),
-                                        ("--length", "-inf")])
+@pytest.mark.parametrize(
+    "opt, value", [("--length", "1e200"), ("--gamma1", "nan"), ("--theta1", "inf"), ("--length", "-inf")]
+)
 def test_non_finite_or_huge_numbers_are_refused(opt, value):
     rc, out, err = run("jacobian", "--rho", "1", "1", "0", f"{opt}={value}")
     assert rc == 2 and opt in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err

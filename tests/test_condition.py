@@ -77,8 +77,12 @@ def test_vectorised_search_equals_an_independent_scalar_search(design, res):
     for x, y in seg.points:
         j = int(np.argmin(np.abs(km.x - x)))
         y0 = km.y[int(np.argmin(k[:, j]))]
-        r = minimize_scalar(lambda t, x=x: _scalar_kappa_o(design, x, t), bounds=(y0 - dy, y0 + dy), method="bounded",
-                            options={"xatol": 1e-12})
+        r = minimize_scalar(
+            lambda t, x=x: _scalar_kappa_o(design, x, t),
+            bounds=(y0 - dy, y0 + dy),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
         assert r.fun <= 1 + 1e-6  # kappa_o has a cusp at 1: Brent stops a few 1e-9 m away
         assert y == pytest.approx(r.x, abs=1e-6)
     # every column the scalar search finds isotropic is in the vectorised result
@@ -86,8 +90,12 @@ def test_vectorised_search_equals_an_independent_scalar_search(design, res):
     found = set(np.round(seg.points[:, 0], 12))
     for j in cols[::7]:
         y0 = km.y[int(np.argmin(k[:, j]))]
-        r = minimize_scalar(lambda t, j=j: _scalar_kappa_o(design, km.x[j], t), bounds=(y0 - dy, y0 + dy),
-                            method="bounded", options={"xatol": 1e-12})
+        r = minimize_scalar(
+            lambda t, j=j: _scalar_kappa_o(design, km.x[j], t),
+            bounds=(y0 - dy, y0 + dy),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
         if r.fun <= 1 + 1e-6:
             assert round(float(km.x[j]), 12) in found
 
@@ -106,7 +114,11 @@ def test_golden_min_columns_matches_scipy_per_column():
 
     y = golden_min_columns(f, t - 0.35, t + 0.9)
     for k in range(t.size):
-        r = minimize_scalar(lambda s, k=k: float(f(np.full(t.size, s))[k]), bounds=(t[k] - 0.29, t[k] + 0.9),
-                            method="bounded", options={"xatol": 1e-12})
+        r = minimize_scalar(
+            lambda s, k=k: float(f(np.full(t.size, s))[k]),
+            bounds=(t[k] - 0.29, t[k] + 0.9),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
         assert y[k] == pytest.approx(r.x, abs=1e-6)
         assert y[k] == pytest.approx(t[k], abs=1e-6)

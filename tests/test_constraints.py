@@ -29,8 +29,13 @@ def _central(robot, q, h=1e-6):
     for k in range(robot.model.nv):
         v = np.zeros(robot.model.nv)
         v[k] = h
-        cols.append((robot.constraint_residual(pin.integrate(robot.model, q, v))
-                     - robot.constraint_residual(pin.integrate(robot.model, q, -v))) / (2 * h))
+        cols.append(
+            (
+                robot.constraint_residual(pin.integrate(robot.model, q, v))
+                - robot.constraint_residual(pin.integrate(robot.model, q, -v))
+            )
+            / (2 * h)
+        )
     return np.column_stack(cols)
 
 
@@ -70,7 +75,9 @@ def test_no_row_is_skipped_the_out_of_plane_gap(tmp_path):
     robot = _load(tmp_path, "gap_fivebar")
     assert robot.residual_size == 3 and list(robot.constraint_rows) == [0, 1]  # z row of J is zero here...
     for _ in range(5):
-        assert robot.constraint_residual(_random_q(robot))[2] == pytest.approx(0.1, abs=1e-12)  # ...not of r (tip_2 in the tool frame)
+        assert robot.constraint_residual(_random_q(robot))[2] == pytest.approx(
+            0.1, abs=1e-12
+        )  # ...not of r (tip_2 in the tool frame)
     for a in ([0.0, 0.0], [0.3, 0.5], [1.0, 1.2]):
         with pytest.raises(UnreachableError, match="cannot close"):
             robot.forward(a)
@@ -90,8 +97,9 @@ def test_residual_every_row_of_every_closure(assisted, tmp_path):
 def test_unsupported_constraint_model_is_refused():
     r = pkm.load("fivebar")
     m = r.model
-    rigid = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, m, 2, pin.SE3.Identity(), 4, pin.SE3.Identity(),
-                                     pin.ReferenceFrame.LOCAL)
+    rigid = pin.RigidConstraintModel(
+        pin.ContactType.CONTACT_3D, m, 2, pin.SE3.Identity(), 4, pin.SE3.Identity(), pin.ReferenceFrame.LOCAL
+    )
     with pytest.raises(ClosureSpecError, match="RigidConstraintModel"):
         ConstraintStack(m, [rigid])
 

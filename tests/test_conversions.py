@@ -29,24 +29,34 @@ def _link(name, m=1.0):
 def _joint(name, kind, parent, child, xyz="0 0 0", rpy="0 0 0", axis="0 0 1", limit=True):
     lim = '<limit lower="-3" upper="3" effort="1" velocity="1"/>' if limit and kind != "fixed" else ""
     ax = f'<axis xyz="{axis}"/>' if kind != "fixed" else ""
-    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="{xyz}" rpy="{rpy}"/>{ax}{lim}</joint>')
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz}" rpy="{rpy}"/>{ax}{lim}</joint>'
+    )
 
 
 def _robot(middle: str) -> str:
     """base -j1-> l1 -[middle: joint(s) 'jb' from l1 to l2]-> l2 -j3-> l3, with a fixed
     'tip' link on l3 and a closedloop-named link on l2."""
-    return "".join([
-        '<robot name="conv">', _link("base", 0), _link("l1"), _link("l2", 2.0), _link("l3"), _link("tip", 0.5),
-        _link("closedloop1_A", 0), _link("l4", 0.3),
-        _joint("j1", "revolute", "base", "l1", "0 0 0.1", "0 0 0", "0 0 1"),
-        middle,
-        _joint("j3", "revolute", "l2", "l3", "0.3 0 0", "0 0.2 0", "0 0.6 0.8"),  # unaligned axis
-        _joint("j4", "continuous", "l3", "l4", "0.1 0 0", axis="1 0 0", limit=False),  # nq = 2
-        _joint("tipj", "fixed", "l3", "tip", "0.2 0.05 0"),
-        _joint("cl", "fixed", "l2", "closedloop1_A", "0.1 0.1 0"),
-        "</robot>",
-    ])
+    return "".join(
+        [
+            '<robot name="conv">',
+            _link("base", 0),
+            _link("l1"),
+            _link("l2", 2.0),
+            _link("l3"),
+            _link("tip", 0.5),
+            _link("closedloop1_A", 0),
+            _link("l4", 0.3),
+            _joint("j1", "revolute", "base", "l1", "0 0 0.1", "0 0 0", "0 0 1"),
+            middle,
+            _joint("j3", "revolute", "l2", "l3", "0.3 0 0", "0 0.2 0", "0 0.6 0.8"),  # unaligned axis
+            _joint("j4", "continuous", "l3", "l4", "0.1 0 0", axis="1 0 0", limit=False),  # nq = 2
+            _joint("tipj", "fixed", "l3", "tip", "0.2 0.05 0"),
+            _joint("cl", "fixed", "l2", "closedloop1_A", "0.1 0.1 0"),
+            "</robot>",
+        ]
+    )
 
 
 JB = _joint("jb", "revolute", "l1", "l2", "0.4 0 0", "0.3 0 0.1", "1 0 0")
@@ -68,7 +78,7 @@ def _q(model, **vals):
     q = pin.neutral(model)
     for name, v in vals.items():
         jm = model.joints[model.getJointId(name)]
-        q[jm.idx_q:jm.idx_q + jm.nq] = v
+        q[jm.idx_q : jm.idx_q + jm.nq] = v
     return q
 
 
@@ -77,13 +87,16 @@ def test_spherical_matches_three_revolutes_about_one_point():
     jm = conv.joints[conv.getJointId("jb")]
     assert jm.shortname() == "JointModelSpherical" and (conv.nq, conv.nv) == (8, 6)
     # independent: the ball written as revolutes z, y, x at jb's placement (massless links between)
-    middle = "".join([
-        _link("m1", 0), _link("m2", 0),
-        f'<joint name="bz" type="revolute"><parent link="l1"/><child link="m1"/><origin {JB_PLACEMENT}/>'
-        '<axis xyz="0 0 1"/><limit lower="-4" upper="4" effort="1" velocity="1"/></joint>',
-        _joint("by", "revolute", "m1", "m2", axis="0 1 0", limit=True),
-        _joint("bx", "revolute", "m2", "l2", axis="1 0 0", limit=True),
-    ])
+    middle = "".join(
+        [
+            _link("m1", 0),
+            _link("m2", 0),
+            f'<joint name="bz" type="revolute"><parent link="l1"/><child link="m1"/><origin {JB_PLACEMENT}/>'
+            '<axis xyz="0 0 1"/><limit lower="-4" upper="4" effort="1" velocity="1"/></joint>',
+            _joint("by", "revolute", "m1", "m2", axis="0 1 0", limit=True),
+            _joint("bx", "revolute", "m2", "l2", axis="1 0 0", limit=True),
+        ]
+    )
     ref = pin.buildModelFromXML(_robot(middle))
     for _ in range(10):
         a, b, c, q1, q3 = RNG.uniform(-1.5, 1.5, 5)
@@ -96,8 +109,9 @@ def test_spherical_matches_three_revolutes_about_one_point():
             np.testing.assert_allclose(fa[name], fb[name], atol=1e-12, err_msg=name)
     # mass and centre of mass are carried over
     qa, qb = _q(conv, jb=quat), _q(ref, bz=a, by=b, bx=c)
-    np.testing.assert_allclose(pin.centerOfMass(conv, conv.createData(), qa),
-                               pin.centerOfMass(ref, ref.createData(), qb), atol=1e-12)
+    np.testing.assert_allclose(
+        pin.centerOfMass(conv, conv.createData(), qa), pin.centerOfMass(ref, ref.createData(), qb), atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("a, b", [("X", "Y"), ("Z", "X"), ("Y", "Z")])
@@ -107,12 +121,14 @@ def test_ujoint_matches_two_revolutes(a, b):
     assert first.shortname() == f"JointModelR{a}" and second.shortname() == f"JointModelR{b}"
     assert conv.parents[conv.getJointId("jb")] == conv.getJointId(f"jb_{a}")
     ax = {"X": "1 0 0", "Y": "0 1 0", "Z": "0 0 1"}
-    middle = "".join([
-        _link("mid", 0),
-        f'<joint name="ua" type="revolute"><parent link="l1"/><child link="mid"/><origin {JB_PLACEMENT}/>'
-        f'<axis xyz="{ax[a]}"/><limit lower="-4" upper="4" effort="1" velocity="1"/></joint>',
-        _joint("ub", "revolute", "mid", "l2", axis=ax[b]),
-    ])
+    middle = "".join(
+        [
+            _link("mid", 0),
+            f'<joint name="ua" type="revolute"><parent link="l1"/><child link="mid"/><origin {JB_PLACEMENT}/>'
+            f'<axis xyz="{ax[a]}"/><limit lower="-4" upper="4" effort="1" velocity="1"/></joint>',
+            _joint("ub", "revolute", "mid", "l2", axis=ax[b]),
+        ]
+    )
     ref = pin.buildModelFromXML(_robot(middle))
     for _ in range(10):
         t1, t2, q1, q3 = RNG.uniform(-1.5, 1.5, 4)

@@ -18,8 +18,12 @@ def cli(*args):
 def test_urdf_cli_writes_a_description_package(tmp_path):
     r = cli("urdf", "--design", "symmetric", "--length", "0.8", "--rho3-limits", "-0.5", "0.5", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
-    assert {p.name for p in tmp_path.iterdir()} == {"assisted_pkm.urdf", "assisted_pkm.closures.yaml", "package.xml",
-                                                  ".pkm-outputs.json"}
+    assert {p.name for p in tmp_path.iterdir()} == {
+        "assisted_pkm.urdf",
+        "assisted_pkm.closures.yaml",
+        "package.xml",
+        ".pkm-outputs.json",
+    }
     pk = ET.parse(tmp_path / "package.xml").getroot()
     assert pk.tag == "package" and pk.find("name").text == "assisted_pkm_description"
     robot = pkm.load(tmp_path / "assisted_pkm.urdf")

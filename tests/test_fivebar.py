@@ -31,8 +31,10 @@ def _reachable(fb, n):
             continue
         e1, e2 = fb.elbows(q1, q2)
         # away from singularities: distal links not aligned, proximal not along distal
-        if abs(cross(P - e1, P - e2)) > 0.05 and min(abs(cross(e1 - fb.bases()[0], P - e1)),
-                                                        abs(cross(e2 - fb.bases()[1], P - e2))) > 0.05:
+        if (
+            abs(cross(P - e1, P - e2)) > 0.05
+            and min(abs(cross(e1 - fb.bases()[0], P - e1)), abs(cross(e2 - fb.bases()[1], P - e2))) > 0.05
+        ):
             out.append((q1, q2))
     return out
 

@@ -38,8 +38,8 @@ def test_other_assembly_mode_through_the_seed(assisted):
     d = assisted.design
     Cm = forward_c(d, rho[0], rho[1], mode=-1)
     # seed: passive angles of the other intersection
-    from pkm.paper.seed import _signed_angle
     from pkm.paper.frames import slider_axes_world
+    from pkm.paper.seed import _signed_angle
 
     r1, r2, _ = slider_axes_world(d)
     seed = assisted.forward(rho).copy()
@@ -242,18 +242,34 @@ def test_floating_base_pose_is_an_input(tmp_path):
         q = robot.forward([0.3], base_pose=pose)
         np.testing.assert_allclose(q[:7], pin.SE3ToXYZQUAT(M), atol=1e-15)
         np.testing.assert_allclose(q[7:], q0[7:], atol=1e-9)  # the mechanism does not care where its base is
-        np.testing.assert_allclose(robot.frame_position(q, "coupler_end", "base"),
-                                   robot.frame_position(q0, "coupler_end", "base"), atol=1e-9)
-    for bad, match in (([0.0] * 6, "7 numbers"), ([0, 0, 0, 0, 0, 0, 2.0], "norm 1"),
-                       ([0, 0, math.nan, 0, 0, 0, 1.0], "non-finite"), ("abc", "numbers")):
+        np.testing.assert_allclose(
+            robot.frame_position(q, "coupler_end", "base"), robot.frame_position(q0, "coupler_end", "base"), atol=1e-9
+        )
+    for bad, match in (
+        ([0.0] * 6, "7 numbers"),
+        ([0, 0, 0, 0, 0, 0, 2.0], "norm 1"),
+        ([0, 0, math.nan, 0, 0, 0, 1.0], "non-finite"),
+        ("abc", "numbers"),
+    ):
         with pytest.raises(PkmError, match=match):
             robot.forward([0.3], base_pose=bad)
     with pytest.raises(PkmError, match="fixed base"):
         pkm.load("fivebar").forward([0.0, 0.0], base_pose=pin.SE3.Identity())
 
 
-@pytest.mark.parametrize("kw", [{"max_iter": 2.5}, {"max_iter": 0}, {"max_iter": True}, {"max_iter": "5"},
-                                {"max_iter": 10**9}, {"tol": -1.0}, {"tol": math.nan}, {"tol": "1e-12"}])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"max_iter": 2.5},
+        {"max_iter": 0},
+        {"max_iter": True},
+        {"max_iter": "5"},
+        {"max_iter": 10**9},
+        {"tol": -1.0},
+        {"tol": math.nan},
+        {"tol": "1e-12"},
+    ],
+)
 def test_bad_solver_options(assisted, kw):
     with pytest.raises(PkmError, match="max_iter|tol"):
         assisted.forward([0.8, 0.9, 0.0], **kw)

@@ -34,8 +34,9 @@ def test_fanuc_contour():
     assert p.segments[0].rapid and p.segments[1].feed_m_s == pytest.approx(3000 / 60000)
     # by hand: rapid from (0, 0) to (-0.1, 0.2), 0.2 line, quarter arc r 0.1, 0.2 line, quarter arc r 0.1, 0.2 line
     assert p.length == pytest.approx(math.hypot(0.1, 0.2) + 0.6 + math.pi * 0.1, abs=1e-12)
-    assert _ends(p) == pytest.approx(np.array([[-0.1, 0.2], [0.1, 0.2], [0.2, 0.1], [0.2, -0.1], [0.1, -0.2],
-                                               [-0.1, -0.2]]), abs=1e-12)
+    assert _ends(p) == pytest.approx(
+        np.array([[-0.1, 0.2], [0.1, 0.2], [0.2, 0.1], [0.2, -0.1], [0.1, -0.2], [-0.1, -0.2]]), abs=1e-12
+    )
     assert p.segments[2].center == pytest.approx((0.1, 0.1)) and not p.segments[2].ccw
     assert p.segments[4].center == pytest.approx((0.2, -0.2), abs=1e-12) and p.segments[4].ccw
 

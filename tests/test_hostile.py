@@ -14,8 +14,16 @@ from tests.hostile.corpus import counts, generate
 from tests.hostile.run import run_corpus
 
 OWNERS = ("reliability", "core-format", "core-numerics", "planning")
-ISSUE_CATEGORIES = {"crash", "memory", "silent_wrong", "lost_files", "traceback", "plain_exception",
-                    "ignored_argument", "holds"}
+ISSUE_CATEGORIES = {
+    "crash",
+    "memory",
+    "silent_wrong",
+    "lost_files",
+    "traceback",
+    "plain_exception",
+    "ignored_argument",
+    "holds",
+}
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +49,11 @@ def test_corpus_size_and_categories(corpus):
 
 @pytest.mark.parametrize("owner", OWNERS)
 def test_every_case_is_handled(corpus, results, owner):
-    bad = [(c["id"], str(c.get("code") or c.get("argv") or c.get("script"))[:120], results[c["id"]]["why"][:200])
-           for c in corpus if c["owner"] == owner and not results[c["id"]]["ok"]]
+    bad = [
+        (c["id"], str(c.get("code") or c.get("argv") or c.get("script"))[:120], results[c["id"]]["why"][:200])
+        for c in corpus
+        if c["owner"] == owner and not results[c["id"]]["ok"]
+    ]
     n = sum(c["owner"] == owner for c in corpus)
     assert not bad, f"{len(bad)} of {n} cases owned by {owner} mishandled:\n" + "\n".join(map(str, bad[:40]))
 
@@ -53,11 +64,15 @@ _SELF_CHECK = [
     ({"kind": "api", "code": "__import__('time').sleep(60)", "timeout": 1}, "hang"),
     ({"kind": "api", "code": "bytearray(16 << 30)"}, "MemoryError"),
     ({"kind": "api", "code": "int('x')"}, "plain ValueError"),
-    ({"kind": "api", "code": "(W / 'keep.txt').write_text('changed')", "files": {"keep.txt": "k"}, "expect": "any"},
-     "pre-existing file changed"),
+    (
+        {"kind": "api", "code": "(W / 'keep.txt').write_text('changed')", "files": {"keep.txt": "k"}, "expect": "any"},
+        "pre-existing file changed",
+    ),
     ({"kind": "api", "code": "[(W / 'new.txt').write_text('x'), pkm.Design(length=-1)]"}, "left files"),
-    ({"kind": "api", "code": "__import__('subprocess').Popen(['sleep', '30']) and None", "expect": "any"},
-     "left behind"),
+    (
+        {"kind": "api", "code": "__import__('subprocess').Popen(['sleep', '30']) and None", "expect": "any"},
+        "left behind",
+    ),
     ({"kind": "api", "code": "pkm.Design()"}, "accepted"),
     ({"kind": "api", "code": "np.zeros(5)", "expect": "any", "check": "closes"}, "wrong answer"),
     ({"kind": "api", "code": "Q0 + 0.01", "expect": "any", "check": "closes"}, "does not close"),
@@ -71,12 +86,45 @@ _SELF_CHECK = [
 def test_the_runner_catches_each_kind_of_mishandling():
     cases = []
     for i, (c, _) in enumerate(_SELF_CHECK):
-        cases.append({"cat": "self", "owner": "self", "expect": "error", "files": {}, "timeout": 10,
-                      "isolate": False, **c, "id": f"self-{i}"})
-    cases.append({"cat": "self", "owner": "self", "kind": "api", "expect": "error", "files": {}, "timeout": 10,
-                  "isolate": False, "id": "self-good", "code": "pkm.Design(length=-1)"})
-    cases.append({"cat": "self", "owner": "self", "kind": "api", "expect": "any", "files": {}, "timeout": 10,
-                  "isolate": False, "id": "self-good-q", "code": "R.forward([0.8, 0.9, 0.1])", "check": "closes"})
+        cases.append(
+            {
+                "cat": "self",
+                "owner": "self",
+                "expect": "error",
+                "files": {},
+                "timeout": 10,
+                "isolate": False,
+                **c,
+                "id": f"self-{i}",
+            }
+        )
+    cases.append(
+        {
+            "cat": "self",
+            "owner": "self",
+            "kind": "api",
+            "expect": "error",
+            "files": {},
+            "timeout": 10,
+            "isolate": False,
+            "id": "self-good",
+            "code": "pkm.Design(length=-1)",
+        }
+    )
+    cases.append(
+        {
+            "cat": "self",
+            "owner": "self",
+            "kind": "api",
+            "expect": "any",
+            "files": {},
+            "timeout": 10,
+            "isolate": False,
+            "id": "self-good-q",
+            "code": "R.forward([0.8, 0.9, 0.1])",
+            "check": "closes",
+        }
+    )
     res = run_corpus(cases, batch=50)
     for i, (_, why) in enumerate(_SELF_CHECK):
         r = res[f"self-{i}"]

@@ -95,8 +95,8 @@ def test_rotation_rate_of_the_tool_by_finite_differences(assisted):
 
 def _closed_q(d, rho1, rho2, C):
     """Full configuration of the bundled assets' tree placing C (world) for sliders rho1, rho2."""
-    from pkm.paper.seed import _signed_angle
     from pkm.paper.frames import slider_axes_world
+    from pkm.paper.seed import _signed_angle
 
     r1, r2, _ = slider_axes_world(d)
     q = np.zeros(5)
@@ -226,14 +226,17 @@ def _fd_check(robot, a, frame, reference, base_pose=None, h=1e-5, atol=1e-6):
     return J
 
 
-@pytest.mark.parametrize("name, frame, reference", [
-    ("coaxial_fivebar", "end_1", "world"),
-    ("coaxial_fivebar", "dist_2", "prox_1"),
-    ("rssr", "rocker_tip", "world"),
-    ("rssr", "rod_end", "crank"),
-    ("floating_fourbar_mjcf", "coupler_end", "base"),
-    ("floating_leg_mjcf", "foot", "pelvis"),
-])
+@pytest.mark.parametrize(
+    "name, frame, reference",
+    [
+        ("coaxial_fivebar", "end_1", "world"),
+        ("coaxial_fivebar", "dist_2", "prox_1"),
+        ("rssr", "rocker_tip", "world"),
+        ("rssr", "rod_end", "crank"),
+        ("floating_fourbar_mjcf", "coupler_end", "base"),
+        ("floating_leg_mjcf", "foot", "pelvis"),
+    ],
+)
 def test_fixture_jacobians_equal_central_differences_of_forward(tmp_path, name, frame, reference):
     robot = _fixture(tmp_path, name)
     for a in (np.zeros(len(robot.actuated)), np.full(len(robot.actuated), 0.1)):
@@ -259,7 +262,7 @@ def test_parallel_singularity_with_idle_motions_still_raises(tmp_path):
     # elbows 1.6 m apart: q1 = pi (E1 = (-0.85, 0)), q2 = 0 (E2 = (0.85, 0)) is 1.7; solve for q2
     q1 = math.pi
     e1 = np.array([-fb.d / 2 - fb.l1, 0.0])
-    c = (fb.d / 2 - e1[0])
+    c = fb.d / 2 - e1[0]
     # |(d/2 + l1 cos q2) - e1x, l1 sin q2| = 2 l2
     cosq = ((2 * fb.l2) ** 2 - c**2 - fb.l1**2) / (2 * c * fb.l1)
     q2 = math.acos(cosq)
@@ -286,11 +289,13 @@ def test_floating_base_pose_does_not_change_body_relative_jacobians(tmp_path):
 
 
 def test_one_dof_robot(tmp_path):
-    urdf = ('<robot name="pendulum"><link name="base"/><link name="arm"/><link name="tip"/>'
-            '<joint name="hinge" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
-            '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
-            '<joint name="tip_joint" type="fixed"><parent link="arm"/><child link="tip"/>'
-            '<origin xyz="0.5 0 0"/></joint></robot>')
+    urdf = (
+        '<robot name="pendulum"><link name="base"/><link name="arm"/><link name="tip"/>'
+        '<joint name="hinge" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+        '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+        '<joint name="tip_joint" type="fixed"><parent link="arm"/><child link="tip"/>'
+        '<origin xyz="0.5 0 0"/></joint></robot>'
+    )
     p = tmp_path / "pendulum.urdf"
     p.write_text(urdf)
     r = pkm.load(p)
@@ -323,8 +328,10 @@ def test_robot_without_joints_is_refused_before_pinocchio(tmp_path):
     assert out.stdout.count("PkmError") == 2 and "no joints" in out.stdout
 
 
-@pytest.mark.parametrize("kw", [{"rows": ["x"]}, {"rows": "x"}, {"frame": ["tool"]}, {"frame": 3},
-                                {"reference": ["table"]}, {"reference": None}])
+@pytest.mark.parametrize(
+    "kw",
+    [{"rows": ["x"]}, {"rows": "x"}, {"frame": ["tool"]}, {"frame": 3}, {"reference": ["table"]}, {"reference": None}],
+)
 def test_bad_frames_and_rows_are_pkm_errors(assisted, kw):
     q = assisted.forward([0.8, 0.7, 0.0])
     with pytest.raises(PkmError):

@@ -15,8 +15,17 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "pkm"
 
 #: layer -> rank (a module may import only modules of a lower or equal rank, equal = same layer)
-RANK = {"errors": 0, "util": 0, "core": 1, "paper": 2, "describe": 3, "analysis": 4,
-        "reproduction": 5, "planning": 6, "cli": 7}
+RANK = {
+    "errors": 0,
+    "util": 0,
+    "core": 1,
+    "paper": 2,
+    "describe": 3,
+    "analysis": 4,
+    "reproduction": 5,
+    "planning": 6,
+    "cli": 7,
+}
 #: top-level glue that may import any layer (lazy public API, deprecated aliases)
 GLUE = {"__init__", "_compat"}
 #: layers that must not share a rank's modules with each other
@@ -86,8 +95,14 @@ def _violations() -> list[str]:
                 continue
             if dst not in RANK:
                 continue  # a name that is not a pkm module (e.g. from pkm import PkmError handled above)
-            if RANK[dst] > RANK[src] or (RANK[dst] == RANK[src] and dst != src and src != "util" and dst != "util"
-                                         and src != "errors" and dst != "errors"):
+            if RANK[dst] > RANK[src] or (
+                RANK[dst] == RANK[src]
+                and dst != src
+                and src != "util"
+                and dst != "util"
+                and src != "errors"
+                and dst != "errors"
+            ):
                 bad.append(f"{path}:{line} ({src}) imports {mod} ({dst}): a layer above or beside it")
     return bad
 
@@ -130,13 +145,13 @@ print(json.dumps({"modules": sorted(m for m in sys.modules if m.startswith(("pkm
 
 
 def test_the_core_loads_and_runs_alone():
-    r = subprocess.run([sys.executable, "-c", _CHILD], capture_output=True, text=True, timeout=120,
-                       cwd=str(PKG.parent))
+    r = subprocess.run([sys.executable, "-c", _CHILD], capture_output=True, text=True, timeout=120, cwd=str(PKG.parent))
     assert r.returncode == 0, r.stderr[-2000:]
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert out["nq"] == 2 and len(out["J"]) == 2
-    leaked = [m for m in out["modules"] if m == "viz" or m.startswith(tuple(p + "." for p in ABOVE_CORE))
-              or m in ABOVE_CORE]
+    leaked = [
+        m for m in out["modules"] if m == "viz" or m.startswith(tuple(p + "." for p in ABOVE_CORE)) or m in ABOVE_CORE
+    ]
     assert not leaked, f"importing the core loaded {leaked}"
     assert "pkm.core.loader" in out["modules"]
 

@@ -105,28 +105,47 @@ from pkm.errors import PkmWarning  # noqa: E402
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "robots"
 #: nq, nv after conversions (shared/robots/README.md)
-SHARED_TABLE = {"5bar_linkage": (6, 6), "robot_delta": (14, 14), "cassie_like": (19, 19),
-                "digit_like_2legs_6D": (48, 48)}
+SHARED_TABLE = {
+    "5bar_linkage": (6, 6),
+    "robot_delta": (14, 14),
+    "cassie_like": (19, 19),
+    "digit_like_2legs_6D": (48, 48),
+}
 
 
-def _loop_urdf(limit_b='<limit effort="1" velocity="20"/>', limit_a='<limit effort="1" velocity="20"/>',
-               extra_joint="", extra_link=""):
+def _loop_urdf(
+    limit_b='<limit effort="1" velocity="20"/>',
+    limit_a='<limit effort="1" velocity="20"/>',
+    extra_joint="",
+    extra_link="",
+):
     """A planar four-bar as an open tree: a (actuated), b, c from the base; d from the base;
     closure frames closedloop1_A (end of c) and closedloop1_B (end of d)."""
+
     def j(name, parent, child, xyz, lim):
-        return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
-                f'<origin xyz="{xyz}"/><axis xyz="0 0 1"/>{lim}</joint>')
+        return (
+            f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{xyz}"/><axis xyz="0 0 1"/>{lim}</joint>'
+        )
+
     lk = '<inertial><mass value="1"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial>'
-    return "".join([
-        '<robot name="fourbar">', '<link name="base"/>',
-        *(f'<link name="{n}">{lk}</link>' for n in ("la", "lb", "ld")), '<link name="closedloop1_A"/>',
-        '<link name="closedloop1_B"/>', extra_link,
-        j("a", "base", "la", "0 0 0", limit_a), j("b", "la", "lb", "0.2 0 0", limit_b),
-        '<joint name="fa" type="fixed"><parent link="lb"/><child link="closedloop1_A"/><origin xyz="0.5 0 0"/></joint>',
-        j("d", "base", "ld", "0.5 0 0", limit_b),
-        '<joint name="fb" type="fixed"><parent link="ld"/><child link="closedloop1_B"/><origin xyz="0.2 0 0"/></joint>',
-        extra_joint, "</robot>",
-    ])
+    return "".join(
+        [
+            '<robot name="fourbar">',
+            '<link name="base"/>',
+            *(f'<link name="{n}">{lk}</link>' for n in ("la", "lb", "ld")),
+            '<link name="closedloop1_A"/>',
+            '<link name="closedloop1_B"/>',
+            extra_link,
+            j("a", "base", "la", "0 0 0", limit_a),
+            j("b", "la", "lb", "0.2 0 0", limit_b),
+            '<joint name="fa" type="fixed"><parent link="lb"/><child link="closedloop1_A"/><origin xyz="0.5 0 0"/></joint>',
+            j("d", "base", "ld", "0.5 0 0", limit_b),
+            '<joint name="fb" type="fixed"><parent link="ld"/><child link="closedloop1_B"/><origin xyz="0.2 0 0"/></joint>',
+            extra_joint,
+            "</robot>",
+        ]
+    )
 
 
 LOOP_YAML = "closed_loop: [[closedloop1_A, closedloop1_B]]\ntype: ['3D']\nname_mot: [a]\n"
@@ -194,18 +213,23 @@ def test_package_dirs_forms():
     assert pkm.load("fivebar", package_dirs="abc").package_dirs == ["abc"]
 
 
-@pytest.mark.parametrize("change, match", [
-    ("name_mot: [universe]", "'universe'"),
-    ("name_mot: [fa]", "'fa', a fixed joint"),
-    ("name_mot: [nope]", "unknown joint 'nope'"),
-])
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ("name_mot: [universe]", "'universe'"),
+        ("name_mot: [fa]", "'fa', a fixed joint"),
+        ("name_mot: [nope]", "unknown joint 'nope'"),
+    ],
+)
 def test_name_mot_must_name_a_movable_joint(change, match):
     with pytest.raises(ClosureSpecError, match=match):
         core.load(_loop_urdf(), closures=LOOP_YAML.replace("name_mot: [a]", change))
 
 
 def test_mimic_is_refused_clearly():
-    mimic = _loop_urdf().replace('<joint name="d" type="revolute">', '<joint name="d" type="revolute"><mimic joint="a"/>')
+    mimic = _loop_urdf().replace(
+        '<joint name="d" type="revolute">', '<joint name="d" type="revolute"><mimic joint="a"/>'
+    )
     with pytest.raises(ClosureSpecError, match="mimic joints are not supported: joint 'd' mimics 'a'"):
         core.load(mimic, closures=LOOP_YAML)
 
@@ -224,14 +248,18 @@ def test_wrong_number_count_is_refused():
 
 
 def test_doctype_and_entities_are_refused():
-    bomb = ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;">]>'
-            '<robot name="&b;"><link name="x"/></robot>')
+    bomb = (
+        '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;">]>'
+        '<robot name="&b;"><link name="x"/></robot>'
+    )
     with pytest.raises(ClosureSpecError, match="DOCTYPE"):
         core.load(bomb)
 
 
 def test_xml_size_and_nesting_limits(monkeypatch):
-    deep = "<robot name='r'>" + "<a>" * (xmlcheck.MAX_XML_DEPTH + 5) + "</a>" * (xmlcheck.MAX_XML_DEPTH + 5) + "</robot>"
+    deep = (
+        "<robot name='r'>" + "<a>" * (xmlcheck.MAX_XML_DEPTH + 5) + "</a>" * (xmlcheck.MAX_XML_DEPTH + 5) + "</robot>"
+    )
     with pytest.raises(ClosureSpecError, match="nested deeper than"):
         core.load(deep)
     monkeypatch.setattr(xmlcheck, "MAX_XML_BYTES", 1000)
@@ -254,9 +282,11 @@ def test_big_files_are_refused_before_reading(tmp_path, monkeypatch):
 def _chain(n, kind):
     parts = ['<robot name="c"><link name="l0"/>']
     for i in range(n):
-        parts.append(f'<link name="l{i + 1}"/><joint name="j{i}" type="{kind}"><parent link="l{i}"/>'
-                     f'<child link="l{i + 1}"/><origin xyz="0.1 0 0"/><axis xyz="0 0 1"/>'
-                     '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+        parts.append(
+            f'<link name="l{i + 1}"/><joint name="j{i}" type="{kind}"><parent link="l{i}"/>'
+            f'<child link="l{i + 1}"/><origin xyz="0.1 0 0"/><axis xyz="0 0 1"/>'
+            '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        )
     return "".join(parts) + "</robot>"
 
 
@@ -264,15 +294,19 @@ def _in_child(code: str):
     """Run code in a child process limited to 2 GB of address space: a crash or an
     allocation inside Pinocchio fails the test instead of the test run."""
     pre = "import resource; resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))\n"
-    return subprocess.run([sys.executable, "-c", pre + textwrap.dedent(code)], capture_output=True, text=True,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-c", pre + textwrap.dedent(code)], capture_output=True, text=True, timeout=120
+    )
 
 
-@pytest.mark.parametrize("n, kind, match", [
-    (5000, "fixed", "5000 joints; at most 2000"),  # segfaults Pinocchio's parser unguarded
-    (1500, "fixed", "chain of more than 1000 links"),
-    (500, "revolute", "500 movable joints; at most 128"),  # gigabytes in createData unguarded
-])
+@pytest.mark.parametrize(
+    "n, kind, match",
+    [
+        (5000, "fixed", "5000 joints; at most 2000"),  # segfaults Pinocchio's parser unguarded
+        (1500, "fixed", "chain of more than 1000 links"),
+        (500, "revolute", "500 movable joints; at most 128"),  # gigabytes in createData unguarded
+    ],
+)
 def test_big_trees_are_refused_before_pinocchio(n, kind, match):
     r = _in_child(f"""
         import sys
@@ -370,8 +404,15 @@ def test_mjcf_spring_held_at_its_reference_keeps_the_closure(tmp_path, compiler,
     default or in radians), at random configurations."""
     path = _mjcf(tmp_path, springref=springref, **{"<worldbody>": compiler + "<worldbody>"})
     held = core.load(path)
-    full = core.load(_mjcf(tmp_path, actuators=TWO_MOTORS, springref=springref, name="full.xml",
-                           **{"<worldbody>": compiler + "<worldbody>"}))  # flex driven: not held
+    full = core.load(
+        _mjcf(
+            tmp_path,
+            actuators=TWO_MOTORS,
+            springref=springref,
+            name="full.xml",
+            **{"<worldbody>": compiler + "<worldbody>"},
+        )
+    )  # flex driven: not held
     rng = np.random.default_rng(3)
     for _ in range(5):
         crank, c1, rocker = rng.uniform(-1, 1, 3)
@@ -418,29 +459,40 @@ def test_mjcf_joint_coupling_is_refused(tmp_path):
 
 # -- the community's robots ---------------------------------------------------------------------
 
+
 @pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} is absent (CI keeps a copy of shared/ beside the clone)")
 @pytest.mark.parametrize("name", sorted(SHARED_TABLE))
 def test_shared_robots_load_with_their_sidecar(name):
     d = SHARED / name
     with warnings_as_errors(), warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*idle motion", category=PkmWarning)  # counted in test_community_robots
+        warnings.filterwarnings(
+            "ignore", message=".*idle motion", category=PkmWarning
+        )  # counted in test_community_robots
         r = pkm.load(d / "robot.urdf", package_dirs=d)
     assert (r.model.nq, r.model.nv) == SHARED_TABLE[name]
     assert len(r.constraint_models) == len(r.spec.pairs) > 0
     for j in range(1, r.model.njoints):  # every revolute of these files has no lower/upper but one
         i = r.model.joints[j].idx_q
         lo, hi = r.model.lowerPositionLimit[i], r.model.upperPositionLimit[i]
-        assert (lo, hi) == (-math.inf, math.inf) or (name, r.model.names[j], hi) == ("robot_delta", "mot1_rod1", pytest.approx(math.pi / 2)) or hi == pytest.approx(math.pi / 2)
+        assert (
+            (lo, hi) == (-math.inf, math.inf)
+            or (name, r.model.names[j], hi) == ("robot_delta", "mot1_rod1", pytest.approx(math.pi / 2))
+            or hi == pytest.approx(math.pi / 2)
+        )
 
 
 def test_mjcf_floating_base_ball_joint_and_degrees(tmp_path):
     """The shape of Pinocchio's closed_chain.xml (a Cassie): a free-flyer root, a ball joint,
     hinge ranges in degrees, no <actuator> (actuated joints given), springs held."""
-    p = _mjcf(tmp_path, actuators="", **{
-        '<body name="root">': '<body name="root" pos="0 0 1"><freejoint/>',
-        '<joint name="rocker" type="hinge" axis="0 0 1"/>': '<joint name="rocker" type="ball"/>',
-        '<joint name="c1" type="hinge" axis="0 0 1"/>': '<joint name="c1" type="hinge" axis="0 0 1" range="-15 22.5"/>',
-    })
+    p = _mjcf(
+        tmp_path,
+        actuators="",
+        **{
+            '<body name="root">': '<body name="root" pos="0 0 1"><freejoint/>',
+            '<joint name="rocker" type="hinge" axis="0 0 1"/>': '<joint name="rocker" type="ball"/>',
+            '<joint name="c1" type="hinge" axis="0 0 1"/>': '<joint name="c1" type="hinge" axis="0 0 1" range="-15 22.5"/>',
+        },
+    )
     with pytest.warns(PkmWarning, match="idle motion.*rocker"):  # the ball joint spins about the rod
         r = core.load(p, actuated=["crank"])
     m = r.model
@@ -452,19 +504,26 @@ def test_mjcf_floating_base_ball_joint_and_degrees(tmp_path):
 
 
 def test_mjcf_spring_stiffness_from_default_classes(tmp_path):
-    p = _mjcf(tmp_path, **{
-        "<worldbody>": '<default><default class="spring"><joint stiffness="10" springref="0.2"/></default>'
-                       '<default class="stiff"><joint stiffness="5"/></default></default><worldbody>',
-        'stiffness="50" springref="0"': 'class="spring"',
-    })
+    p = _mjcf(
+        tmp_path,
+        **{
+            "<worldbody>": '<default><default class="spring"><joint stiffness="10" springref="0.2"/></default>'
+            '<default class="stiff"><joint stiffness="5"/></default></default><worldbody>',
+            'stiffness="50" springref="0"': 'class="spring"',
+        },
+    )
     r = core.load(p)
     assert not r.model.existJointName("flex") and r.model.nq == 3
     # a childclass on a body reaches its joints
-    p2 = _mjcf(tmp_path, name="c.xml", **{
-        "<worldbody>": '<default><default class="stiff"><joint stiffness="5"/></default></default><worldbody>',
-        'stiffness="50" springref="0"': "",
-        '<body name="rtip" pos="0.1 0 0">': '<body name="rtip" pos="0.1 0 0" childclass="stiff">',
-    })
+    p2 = _mjcf(
+        tmp_path,
+        name="c.xml",
+        **{
+            "<worldbody>": '<default><default class="stiff"><joint stiffness="5"/></default></default><worldbody>',
+            'stiffness="50" springref="0"': "",
+            '<body name="rtip" pos="0.1 0 0">': '<body name="rtip" pos="0.1 0 0" childclass="stiff">',
+        },
+    )
     assert not core.load(p2).model.existJointName("flex")
     # no stiffness anywhere: a free joint
     p3 = _mjcf(tmp_path, name="d.xml", **{'stiffness="50" springref="0"': ""})
@@ -507,24 +566,46 @@ def test_shared_robots_close_at_motors_zero_with_the_readme_rank(name):
     assert (rank, r.model.nv - rank) == SHARED_CLOSED[name]
 
 
-_J = ('<joint name="{n}" type="revolute"><parent link="{p}"/><child link="{c}"/><axis xyz="0 0 1"/>'
-      '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+_J = (
+    '<joint name="{n}" type="revolute"><parent link="{p}"/><child link="{c}"/><axis xyz="0 0 1"/>'
+    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+)
 
 
-@pytest.mark.parametrize("text, match", [
-    ('<robot name="r"></robot>', "at least one <link>"),
-    ('<robot name="r"><link name="a"/><link name="b"/></robot>', "one root link; this one has 2: 'a', 'b'"),
-    ('<robot name="r"><link name="a"/><link name="a"/></robot>', "two <link> elements named 'a'"),
-    ('<robot name="r"><link name="a"/><link name="b"/><link name="c"/>' + _J.format(n="j", p="a", c="b")
-     + _J.format(n="j", p="b", c="c") + "</robot>", "two <joint> elements named 'j'"),
-    ('<robot name="r"><link name="a"/>' + _J.format(n="j", p="a", c="zz") + "</robot>",
-     "joint 'j': child link 'zz' is not a <link>"),
-    ('<robot name="r"><link name="a"/><link name="b"/>' + _J.format(n="j", p="a", c="b")
-     + _J.format(n="k", p="b", c="a") + "</robot>", "loop of links"),
-    ('<robot name="r"><link name="a"/><link name="b"/><link name="c"/>' + _J.format(n="j", p="a", c="b")
-     + _J.format(n="k", p="c", c="b") + "</robot>", "link 'b' has two parent joints"),
-    ("<mujoco/>", "root element must be <robot>, got 'mujoco'"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ('<robot name="r"></robot>', "at least one <link>"),
+        ('<robot name="r"><link name="a"/><link name="b"/></robot>', "one root link; this one has 2: 'a', 'b'"),
+        ('<robot name="r"><link name="a"/><link name="a"/></robot>', "two <link> elements named 'a'"),
+        (
+            '<robot name="r"><link name="a"/><link name="b"/><link name="c"/>'
+            + _J.format(n="j", p="a", c="b")
+            + _J.format(n="j", p="b", c="c")
+            + "</robot>",
+            "two <joint> elements named 'j'",
+        ),
+        (
+            '<robot name="r"><link name="a"/>' + _J.format(n="j", p="a", c="zz") + "</robot>",
+            "joint 'j': child link 'zz' is not a <link>",
+        ),
+        (
+            '<robot name="r"><link name="a"/><link name="b"/>'
+            + _J.format(n="j", p="a", c="b")
+            + _J.format(n="k", p="b", c="a")
+            + "</robot>",
+            "loop of links",
+        ),
+        (
+            '<robot name="r"><link name="a"/><link name="b"/><link name="c"/>'
+            + _J.format(n="j", p="a", c="b")
+            + _J.format(n="k", p="c", c="b")
+            + "</robot>",
+            "link 'b' has two parent joints",
+        ),
+        ("<mujoco/>", "root element must be <robot>, got 'mujoco'"),
+    ],
+)
 def test_urdf_structure_is_checked_before_pinocchio(text, match):
     """Refused with a message naming what is wrong (urdfdom would print to stderr or misparse)."""
     with pytest.raises(ClosureSpecError, match=match):

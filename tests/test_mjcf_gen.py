@@ -32,10 +32,12 @@ def test_mujoco_forward_kinematics_equals_pinocchio(tmp_path):
     pd = robot.model.createData()
     pin.framesForwardKinematics(robot.model, pd, q)
     for body in ("slider1", "link_AC", "tool", "C_BC", "table"):
-        np.testing.assert_allclose(data.xpos[m.body(body).id], pd.oMf[robot.model.getFrameId(body)].translation,
-                                   atol=1e-12)
-    np.testing.assert_allclose(data.site_xpos[m.site("tool_site").id], data.site_xpos[m.site("C_BC_site").id],
-                               atol=1e-10)
+        np.testing.assert_allclose(
+            data.xpos[m.body(body).id], pd.oMf[robot.model.getFrameId(body)].translation, atol=1e-12
+        )
+    np.testing.assert_allclose(
+        data.site_xpos[m.site("tool_site").id], data.site_xpos[m.site("C_BC_site").id], atol=1e-10
+    )
 
 
 def test_one_root_body_and_the_closure():

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import pkm
-from pkm.errors import ClosureSpecError, PkmWarning, UnreachableError
 from pkm.core.mobility import analyze, loop_joints
+from pkm.errors import ClosureSpecError, PkmWarning, UnreachableError
 
 from . import closed_fixtures as F
 
@@ -48,16 +48,19 @@ def test_dependent_actuator_is_named():
     from pkm.describe.assets import asset_path
 
     with pytest.raises(ClosureSpecError, match=r"3 actuated joint\(s\).*2 degree\(s\).*p1 cannot move independently"):
-        pkm.load(asset_path("fivebar"), closures={"closed_loop": [["tool", "tip_2"]], "type": ["3d"],
-                                                   "name_mot": ["q1", "q2", "p1"]})
+        pkm.load(
+            asset_path("fivebar"),
+            closures={"closed_loop": [["tool", "tip_2"]], "type": ["3d"], "name_mot": ["q1", "q2", "p1"]},
+        )
 
 
 def test_missing_actuator_names_the_uncontrolled_joints():
     from pkm.describe.assets import asset_path
 
     with pytest.raises(ClosureSpecError, match=r"1 actuated joint\(s\).*2 degree\(s\).*not driven by any actuator"):
-        pkm.load(asset_path("fivebar"), closures={"closed_loop": [["tool", "tip_2"]], "type": ["3d"],
-                                                   "name_mot": ["q1"]})
+        pkm.load(
+            asset_path("fivebar"), closures={"closed_loop": [["tool", "tip_2"]], "type": ["3d"], "name_mot": ["q1"]}
+        )
 
 
 def test_actuating_an_idle_joint_makes_it_controlled(tmp_path):

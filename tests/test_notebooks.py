@@ -26,8 +26,12 @@ def executed(tmp_path_factory):
     def run(path):
         if path.name not in done:
             nb = nbformat.read(path, as_version=4)
-            client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
-                                             resources={"metadata": {"path": str(tmp_path_factory.mktemp("nb"))}})
+            client = nbclient.NotebookClient(
+                nb,
+                timeout=300,
+                kernel_name="python3",
+                resources={"metadata": {"path": str(tmp_path_factory.mktemp("nb"))}},
+            )
             client.execute()
             done[path.name] = nb
         return done[path.name]
@@ -53,12 +57,16 @@ def test_stored_as_the_generator_writes_them():
         import make_notebooks
     finally:
         sys.path.pop(0)
-    books = {"01_reproduce_the_paper.ipynb": make_notebooks.PAPER, "02_poses_in_meshcat.ipynb": make_notebooks.POSES,
-             "03_your_own_closed_loop_robot.ipynb": make_notebooks.OWN}
+    books = {
+        "01_reproduce_the_paper.ipynb": make_notebooks.PAPER,
+        "02_poses_in_meshcat.ipynb": make_notebooks.POSES,
+        "03_your_own_closed_loop_robot.ipynb": make_notebooks.OWN,
+    }
     for name, cells in books.items():
         stored = nbformat.read(ROOT / "notebooks" / name, as_version=4)
-        assert [c.source for c in stored.cells] == [c.source for c in make_notebooks.nb(cells).cells], \
+        assert [c.source for c in stored.cells] == [c.source for c in make_notebooks.nb(cells).cells], (
             f"{name}: run python tools/make_notebooks.py"
+        )
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
@@ -85,8 +93,10 @@ def _animation_page(executed) -> tuple[str, list[dict]]:
             if not m:
                 continue
             page = html.unescape(m.group(1))
-            cmds = [umsgpack.unpackb(base64.b64decode(m))
-                    for m in re.findall(r'data:application/octet-binary;base64,([^"]+)"', page)]
+            cmds = [
+                umsgpack.unpackb(base64.b64decode(m))
+                for m in re.findall(r'data:application/octet-binary;base64,([^"]+)"', page)
+            ]
             if any(cmd["type"] == "set_animation" for cmd in cmds):
                 found.append((page, cmds))
     assert len(found) == 1, "exactly one exported scene carries the animation"
@@ -106,8 +116,17 @@ def test_notebook2_exports_a_real_animation(executed):
     assert np.linalg.norm(p1 - p0) == pytest.approx(1.2, abs=1e-9)
     assert (p1 - p0)[:2] / 1.2 == pytest.approx([2**-0.5, 2**-0.5], abs=1e-9)
     # the sliders move too, and the trace rides on the table
-    assert len({tuple(k["value"]) for t in clips["/meshcat/pinocchio/visuals/slider1_0"]["tracks"]
-                if t["name"] == ".position" for k in t["keys"]}) > 30
+    assert (
+        len(
+            {
+                tuple(k["value"])
+                for t in clips["/meshcat/pinocchio/visuals/slider1_0"]["tracks"]
+                if t["name"] == ".position"
+                for k in t["keys"]
+            }
+        )
+        > 30
+    )
     trace = [t for t in clips["/meshcat/overlays/trace"]["tracks"] if t["name"] == ".position"][0]["keys"]
     assert [k["value"][:2] for k in trace] == [k["value"][:2] for k in pos]  # the table's visual sits lower in z
 
@@ -129,9 +148,10 @@ def test_notebook2_animation_plays_in_a_browser(executed, tmp_path):
 
 
 def test_description_writers_used_by_notebook3_match_the_bundled_fivebar():
+    import yaml
+
     from pkm.describe.fivebar import describe_fivebar, fivebar_sidecar_text, fivebar_urdf_text
     from pkm.describe.urdf_gen import description_sidecar_text, description_urdf_text
-    import yaml
 
     urdf = description_urdf_text(describe_fivebar())
     own = fivebar_urdf_text()

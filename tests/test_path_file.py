@@ -10,13 +10,21 @@ from pkm.planning import path_file
 from pkm.planning.path_file import load_yaml, read_path
 
 # 9 levels of 9 aliases each: 9**9 (387 million) strings once expanded, from about 440 bytes
-BOMB = "a: &a [lol,lol,lol,lol,lol,lol,lol,lol,lol]\n" + "".join(
-    f"{n}: &{n} [{', '.join(['*' + p] * 9)}]\n" for p, n in zip("abcdefgh", "bcdefghi")) + "polyline: *i\n"
+BOMB = (
+    "a: &a [lol,lol,lol,lol,lol,lol,lol,lol,lol]\n"
+    + "".join(f"{n}: &{n} [{', '.join(['*' + p] * 9)}]\n" for p, n in zip("abcdefgh", "bcdefghi"))
+    + "polyline: *i\n"
+)
 
 
 def test_yaml_12_floats():
-    assert load_yaml("feed: 1e-2\nx: -3E+2\ny: .5e1\nz: 1.5\nn: 3") == {"feed": 0.01, "x": -300.0, "y": 5.0,
-                                                                       "z": 1.5, "n": 3}
+    assert load_yaml("feed: 1e-2\nx: -3E+2\ny: .5e1\nz: 1.5\nn: 3") == {
+        "feed": 0.01,
+        "x": -300.0,
+        "y": 5.0,
+        "z": 1.5,
+        "n": 3,
+    }
     assert load_yaml("a: '1e-2'")["a"] == "1e-2"  # quoted stays a string
 
 
@@ -41,8 +49,14 @@ def test_expanded_size_is_bounded(monkeypatch):
         load_yaml(BOMB)
 
 
-@pytest.mark.parametrize("text", ["[" * 100_000 + "]" * 100_000, "a:\n" + "".join(" " * i + "- \n" for i in range(1, 200)),
-                                  json.dumps({"polyline": [[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[0]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]})])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "[" * 100_000 + "]" * 100_000,
+        "a:\n" + "".join(" " * i + "- \n" for i in range(1, 200)),
+        json.dumps({"polyline": [[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[0]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]}),
+    ],
+)
 def test_deep_nesting_is_refused(text):
     with pytest.raises(PkmError, match="nested deeper than 32"):
         load_yaml(text)

@@ -67,20 +67,24 @@ def dist_to_arc(q, c, r, a0, a1):
     ang = np.arctan2(d[:, 1], d[:, 0])
     ang = np.where(ang < a0 - 1e-9, ang + 2 * np.pi, ang)
     on = (ang >= a0 - 1e-9) & (ang <= a1 + 1e-9)
-    ends = np.minimum(np.linalg.norm(q - (c + r * np.array([np.cos(a0), np.sin(a0)])), axis=1),
-                      np.linalg.norm(q - (c + r * np.array([np.cos(a1), np.sin(a1)])), axis=1))
+    ends = np.minimum(
+        np.linalg.norm(q - (c + r * np.array([np.cos(a0), np.sin(a0)])), axis=1),
+        np.linalg.norm(q - (c + r * np.array([np.cos(a1), np.sin(a1)])), axis=1),
+    )
     return np.where(on, np.abs(np.linalg.norm(d, axis=1) - r), ends)
 
 
 def dist_to_contour(q):
     """The GCODE / fanuc_contour.nc part, geometry written by hand (m)."""
-    return np.minimum.reduce([
-        dist_to_polyline(q, [[0, 0], [-0.1, 0.2], [0.1, 0.2]]),
-        dist_to_arc(q, np.array([0.1, 0.1]), 0.1, 0.0, np.pi / 2),
-        dist_to_polyline(q, [[0.2, 0.1], [0.2, -0.1]]),
-        dist_to_arc(q, np.array([0.2, -0.2]), 0.1, np.pi / 2, np.pi),
-        dist_to_polyline(q, [[0.1, -0.2], [-0.1, -0.2]]),
-    ])
+    return np.minimum.reduce(
+        [
+            dist_to_polyline(q, [[0, 0], [-0.1, 0.2], [0.1, 0.2]]),
+            dist_to_arc(q, np.array([0.1, 0.1]), 0.1, 0.0, np.pi / 2),
+            dist_to_polyline(q, [[0.2, 0.1], [0.2, -0.1]]),
+            dist_to_arc(q, np.array([0.2, -0.2]), 0.1, np.pi / 2, np.pi),
+            dist_to_polyline(q, [[0.1, -0.2], [-0.1, -0.2]]),
+        ]
+    )
 
 
 # -- fixtures ----------------------------------------------------------------------------------
@@ -176,7 +180,7 @@ def test_feed_slowed_at_corners_and_ends():
     for corner in ([0.2, 0.3], [0.2, 0.5]):
         k = int(np.argmin(np.linalg.norm(p.points - corner, axis=1)))
         assert np.linalg.norm(p.points[k] - corner) < 1e-3
-        assert speed[max(0, k - 1):k + 1].max() < 0.5 * feed  # slowed at the corner
+        assert speed[max(0, k - 1) : k + 1].max() < 0.5 * feed  # slowed at the corner
     assert p.summary["duration_s"] > p.summary["nominal_duration_s"]
 
 
@@ -281,8 +285,9 @@ def _run(args, capsys):
 
 def test_plan_cli_writes_plans_within_limits(tmp_path, capsys):
     out = tmp_path / "o"
-    code, stdout, err = _run(["plan", CAM / "fanuc_contour.nc", "--strategy", "all", "--no-animation",
-                              "--out", out], capsys)
+    code, stdout, err = _run(
+        ["plan", CAM / "fanuc_contour.nc", "--strategy", "all", "--no-animation", "--out", out], capsys
+    )
     assert code == 0, err
     assert "ignored 4 Z word(s)" in stdout
     names = {p.name for p in out.iterdir()}
@@ -380,8 +385,12 @@ def test_plan_cli_errors(tmp_path, capsys, args, needle):
 def test_plan_cli_subprocess_bad_gcode(tmp_path):
     src = tmp_path / "bad.nc"
     src.write_text("G1 X1 F100\nG81 X1 Y1 Z-2 R1\n")
-    r = subprocess.run([sys.executable, "-m", "pkm.cli", "plan", str(src), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "pkm.cli", "plan", str(src), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "line 2: unsupported word 'G81'" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
 
@@ -391,8 +400,12 @@ def test_plan_cli_with_animation(tmp_path):
     src = tmp_path / "line.json"
     src.write_text('{"polyline": [[0.0, 0.3], [0.05, 0.3]]}')
     out = tmp_path / "o"
-    r = subprocess.run([sys.executable, "-m", "pkm.cli", "plan", str(src), "--strategy", "fixed", "--out", str(out)],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "pkm.cli", "plan", str(src), "--strategy", "fixed", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert (out / "animation_fixed.html").exists() and "pkm-kinematics[viz]" not in r.stdout
     assert math.isfinite(json.loads((out / "summary.json").read_text())["plans"]["fixed"]["duration_s"])

@@ -8,13 +8,17 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import pkm
+from pkm.analysis.redundancy import least_norm_rates, null_space_projector, resolve_rates
 from pkm.paper.analytic import forward_c, gammas, inverse_rho
 from pkm.paper.batch import forward_points, inverse_points
 from pkm.paper.closed_form import J_op, kappa
-from pkm.analysis.redundancy import least_norm_rates, null_space_projector, resolve_rates
 
-SETTINGS = settings(max_examples=200, deadline=None, derandomize=True,
-                    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
+SETTINGS = settings(
+    max_examples=200,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
+)
 _ROBOTS: dict = {}
 
 
@@ -26,7 +30,9 @@ def _robot(d):
 
 designs = st.builds(
     lambda g, t, L: pkm.Design(math.radians(g), math.radians(t), L, ((0, 1.5 * L), (0, 1.5 * L), (-1, 1))),
-    st.floats(20, 70), st.floats(-180, 180), st.floats(0.5, 2.0),
+    st.floats(20, 70),
+    st.floats(-180, 180),
+    st.floats(0.5, 2.0),
 )
 
 
@@ -71,8 +77,10 @@ def test_generic_J_op_equals_closed_form_and_finite_differences(cfg):
         lo, hi = d.rho_limits[k]
         if not (lo <= rho[k] - h and rho[k] + h <= hi):
             continue
-        fd = (r.frame_position(r.forward(rho + e, seed=q), "tool", "table")
-              - r.frame_position(r.forward(rho - e, seed=q), "tool", "table"))[:2] / (2 * h)
+        fd = (
+            r.frame_position(r.forward(rho + e, seed=q), "tool", "table")
+            - r.frame_position(r.forward(rho - e, seed=q), "tool", "table")
+        )[:2] / (2 * h)
         np.testing.assert_allclose(J[:, k], fd, atol=1e-6)
 
 

@@ -4,8 +4,14 @@ import numpy as np
 import pytest
 
 from pkm import PkmError, SingularityError
+from pkm.analysis.redundancy import (
+    hold_table_z,
+    kappa_gradient_z,
+    least_norm_rates,
+    null_space_projector,
+    resolve_rates,
+)
 from pkm.reproduction.cases import case
-from pkm.analysis.redundancy import hold_table_z, kappa_gradient_z, least_norm_rates, null_space_projector, resolve_rates
 
 rng = np.random.default_rng(6)
 

@@ -56,8 +56,9 @@ def test_report_keys_and_values(out):
 )
 def test_bad_design_exits_2_and_writes_nothing(tmp_path, extra, needle):
     d = tmp_path / "o"
-    r = subprocess.run([sys.executable, "-m", "pkm.cli", "reproduce", "--out", str(d), *extra],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "pkm.cli", "reproduce", "--out", str(d), *extra], capture_output=True, text=True
+    )
     assert r.returncode == 2 and needle in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not d.exists() or not any(d.iterdir())
 
@@ -65,8 +66,9 @@ def test_bad_design_exits_2_and_writes_nothing(tmp_path, extra, needle):
 def test_unwritable_out_exits_2(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
-    r = subprocess.run([sys.executable, "-m", "pkm.cli", "reproduce", "--out", str(f / "sub")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "pkm.cli", "reproduce", "--out", str(f / "sub")], capture_output=True, text=True
+    )
     assert r.returncode == 2 and "cannot write to output folder" in r.stderr
     assert "Traceback" not in r.stderr
 
@@ -112,9 +114,11 @@ def custom(tmp_path_factory):
     def record(fig, path):
         renderer = fig.canvas.get_renderer()
         fig.draw_without_rendering()
-        seen[path.name] = {"tight": fig.get_tightbbox(renderer),  # inches
-                           "size": fig.get_size_inches(),
-                           "titles": [ax.get_title() for ax in fig.axes if ax.get_title()]}
+        seen[path.name] = {
+            "tight": fig.get_tightbbox(renderer),  # inches
+            "size": fig.get_size_inches(),
+            "titles": [ax.get_title() for ax in fig.axes if ax.get_title()],
+        }
         return save(fig, path)
 
     mp = pytest.MonkeyPatch()
@@ -142,7 +146,11 @@ def test_report_for_another_design_names_it_and_says_what_does_not_apply(custom)
     md = (d / "report.md").read_text()
     assert md.startswith("# Design study: γ1 = 50°, θ1 = 30°, L = 1 m, ρ1 ∈ [0, 1.2] m, ρ2 ∈ [0.1, 1.5] m")
     assert "Reproduction of Moreno" not in md and "do not apply to this design" in md
-    assert "| ρ1 limits | [0, 1.2] m |" in md and "| ρ3 (table) limits | [-0.5, 1] m |" in md and "| θ1, direction of the table axis from x0 | 30° |" in md
+    assert (
+        "| ρ1 limits | [0, 1.2] m |" in md
+        and "| ρ3 (table) limits | [-0.5, 1] m |" in md
+        and "| θ1, direction of the table axis from x0 | 30° |" in md
+    )
     for f in FIGURES:
         assert f"]({f})" in md and (d / f).is_file()
 

@@ -28,7 +28,9 @@ def wide():
 
 
 # -- bad input ----------------------------------------------------------------------------
-@pytest.mark.parametrize("bad", [[NAN, 0.5, 0], [0.5, INF, 0], [0.5, 0.5], [0.5] * 4, [[0.5, 0.5, 0]] * 2, "x", None, {}])
+@pytest.mark.parametrize(
+    "bad", [[NAN, 0.5, 0], [0.5, INF, 0], [0.5, 0.5], [0.5] * 4, [[0.5, 0.5, 0]] * 2, "x", None, {}]
+)
 def test_forward_rejects(robot, bad):
     with pytest.raises(PkmError):
         robot.forward(bad)
@@ -77,7 +79,9 @@ def test_unreachable_poses(robot):
         lambda: pkm.reproduction.cases.case(7),
         lambda: pkm.load("no_such_asset"),
         lambda: pkm.load("assisted_pkm", gamma1_deg=NAN),
-        lambda: pkm.planning.planner.plan(pkm.Design(), pkm.planning.toolpath.from_description([[0, 0.3], [0.1, 0.3]]), dt=NAN),
+        lambda: pkm.planning.planner.plan(
+            pkm.Design(), pkm.planning.toolpath.from_description([[0, 0.3], [0.1, 0.3]]), dt=NAN
+        ),
         lambda: pkm.planning.toolpath.parse_gcode("G1 X1 F100\nG81 X2\n"),
     ],
 )
@@ -104,8 +108,8 @@ def _near_parallel(delta):
 def _closed_q(wide, rho, g2, g3):
     """The closed configuration with these angles (C from the angles: across the singularity
     the analytic assembly-mode choice would flip)."""
-    from pkm.paper.seed import _signed_angle
     from pkm.paper.frames import slider_axes_world, table_rotation
+    from pkm.paper.seed import _signed_angle
 
     r1, r2, _ = slider_axes_world(WIDE)
     A, B = rho[0] * r1, rho[1] * r2

@@ -78,8 +78,9 @@ def test_more_actuators_than_mobility_are_refused():
 
 
 def test_types_any_case_and_conversions_upper_cased():
-    s = parse_sidecar({**GOOD, "type": ["6D"], "joint_name": ["a", "b", "c"],
-                       "joint_type": ["spherical", "Ujoint_xz", "FIXED"]})
+    s = parse_sidecar(
+        {**GOOD, "type": ["6D"], "joint_name": ["a", "b", "c"], "joint_type": ["spherical", "Ujoint_xz", "FIXED"]}
+    )
     assert s.types == ("6d",)
     assert s.joint_types == ("SPHERICAL", "UJOINT_XZ", "FIXED")
     assert s.conversions == {"a": "SPHERICAL", "b": "UJOINT_XZ", "c": "FIXED"}
@@ -104,7 +105,8 @@ def test_core_sidecar_imports_no_design():
 def test_yaml_alias_bomb_is_refused_fast():
     bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n"
-        for i in range(20))
+        for i in range(20)
+    )
     with pytest.raises(ClosureSpecError, match="aliases are not supported"):
         parse_sidecar(bomb)
 

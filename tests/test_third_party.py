@@ -45,8 +45,11 @@ def test_serial_jacobian_equals_pinocchio(rel, frame):
         a = rng.uniform(-2, 2, len(robot.actuated))
         q = robot.forward(a)
         for rows, sl in (("full", slice(0, 6)), ("xyz", slice(0, 3)), ("xy", slice(0, 2))):
-            np.testing.assert_allclose(robot.jacobian(q, frame=frame, reference="world", rows=rows),
-                                       _pin_frame_jacobian(robot, q, frame)[sl], atol=1e-12)
+            np.testing.assert_allclose(
+                robot.jacobian(q, frame=frame, reference="world", rows=rows),
+                _pin_frame_jacobian(robot, q, frame)[sl],
+                atol=1e-12,
+            )
 
 
 def test_planar_2r_kappa_equals_the_analytic_formula():

@@ -49,13 +49,25 @@ def test_inches_and_full_circle():
 
 
 def test_descriptions():
-    p = from_description({"segments": [{"line": [[0, 0], [0.1, 0]]},
-                                       {"arc": {"center": [0.1, 0.1], "radius": 0.1, "start": -math.pi / 2, "end": 0}},
-                                       {"circle": {"center": [0, 0], "radius": 0.05}}]})
+    p = from_description(
+        {
+            "segments": [
+                {"line": [[0, 0], [0.1, 0]]},
+                {"arc": {"center": [0.1, 0.1], "radius": 0.1, "start": -math.pi / 2, "end": 0}},
+                {"circle": {"center": [0, 0], "radius": 0.05}},
+            ]
+        }
+    )
     assert p.length == pytest.approx(0.1 + math.pi / 2 * 0.1 + 2 * math.pi * 0.05)
     assert from_description([[0, 0], [1, 0]]).length == pytest.approx(1.0)
-    for bad in ({"polyline": [[0, 0]]}, {"segments": [{"spiral": {}}]}, {"nothing": 1}, 3,
-                {"polyline": [[0, 0], [1, "x"]]}, {"segments": [{"arc": {"center": [0, 0], "radius": -1, "end": 1}}]}):
+    for bad in (
+        {"polyline": [[0, 0]]},
+        {"segments": [{"spiral": {}}]},
+        {"nothing": 1},
+        3,
+        {"polyline": [[0, 0], [1, "x"]]},
+        {"segments": [{"arc": {"center": [0, 0], "radius": -1, "end": 1}}]},
+    ):
         with pytest.raises(PkmError):
             from_description(bad)
 
@@ -78,9 +90,14 @@ def test_sample_bad_arguments():
         ({"polyline": [[0, 0], [1, float("nan")]]}, "polyline[1][1] must be finite"),
         ({"polyline": [[0, 0], [1, "1e999"]]}, "polyline[1][1] must be finite"),
         ({"polyline": [[0, 0], [True, 1]]}, "polyline[1][0] must be a number"),
-        ({"segments": [{"arc": {"center": [0, 0], "radius": 1, "start": 0, "end": float("inf")}}]},
-         "segments[0].arc.end (rad) must be finite"),
-        ({"segments": [{"arc": {"center": [0, 0], "radius": 1, "start": 0, "end": 0}}]}, "start and end angles are equal"),
+        (
+            {"segments": [{"arc": {"center": [0, 0], "radius": 1, "start": 0, "end": float("inf")}}]},
+            "segments[0].arc.end (rad) must be finite",
+        ),
+        (
+            {"segments": [{"arc": {"center": [0, 0], "radius": 1, "start": 0, "end": 0}}]},
+            "start and end angles are equal",
+        ),
         ({"segments": [{"arc": {"center": [0, 0], "radius": 0, "end": 1}}]}, "segments[0].arc.radius (m) must be > 0"),
         ({"segments": [{"arc": {"center": [0, 0], "radius": 1}}]}, "segments[0].arc: missing 'end'"),
         ({"segments": [{"arc": {"center": [0, 0], "radius": 1, "end": 1, "radious": 2}}]}, "unknown key 'radious'"),

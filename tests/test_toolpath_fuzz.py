@@ -15,8 +15,28 @@ from pkm.planning.toolpath import ToolPath, from_description, parse_gcode
 CAM = Path(__file__).parent / "data" / "cam"
 PROGRAMS = [(CAM / n).read_text() for n in ("fanuc_contour.nc", "inch_pocket.nc", "mm_circles.nc")]
 CHARS = "GXYZIJRFNMOTSH%();.-+0123456789 \n\t@e"
-HOSTILE = [None, "abc", "1e-2", "-1e-2", float("inf"), float("nan"), -1, 0, [], {}, [1, 2, 3], True, 10**400,
-           "1e999", [[[[0]]]], "x" * 5000, list(range(10**4)), {"a": 1}, 1e308, -1e308]
+HOSTILE = [
+    None,
+    "abc",
+    "1e-2",
+    "-1e-2",
+    float("inf"),
+    float("nan"),
+    -1,
+    0,
+    [],
+    {},
+    [1, 2, 3],
+    True,
+    10**400,
+    "1e999",
+    [[[[0]]]],
+    "x" * 5000,
+    list(range(10**4)),
+    {"a": 1},
+    1e308,
+    -1e308,
+]
 N_GCODE, N_DESC = 400, 400
 
 
@@ -28,7 +48,7 @@ def _mutate_gcode(rng: random.Random, text: str) -> str:
         line = lines[k]
         if op == 0 and line:
             i = rng.randrange(len(line))
-            lines[k] = line[:i] + line[i + 1:]
+            lines[k] = line[:i] + line[i + 1 :]
         elif op == 1:
             i = rng.randrange(len(line) + 1)
             lines[k] = line[:i] + rng.choice(CHARS) + line[i:]
@@ -42,8 +62,24 @@ def _mutate_gcode(rng: random.Random, text: str) -> str:
         elif op == 5:
             lines = lines[:k]
         else:
-            lines[k] = rng.choice(["G2 X1 Y1 R0", "G3 I0 J0", "G2 X5 Y5 I1 R2", "G91 G2 X1 Y0 I0.5",
-                                   "G18", "G41 D1", "G81 Z-1 R1", "G55", "G20", "G91", "M98", "Z" * 3, "(", ")"])
+            lines[k] = rng.choice(
+                [
+                    "G2 X1 Y1 R0",
+                    "G3 I0 J0",
+                    "G2 X5 Y5 I1 R2",
+                    "G91 G2 X1 Y0 I0.5",
+                    "G18",
+                    "G41 D1",
+                    "G81 Z-1 R1",
+                    "G55",
+                    "G20",
+                    "G91",
+                    "M98",
+                    "Z" * 3,
+                    "(",
+                    ")",
+                ]
+            )
         if not lines:
             lines = [""]
     return "\n".join(lines) + "\n"
@@ -70,11 +106,14 @@ def _set(obj, path, value):
 
 
 def _base_desc():
-    return {"feed": 0.02, "segments": [
-        {"line": [[0.0, 0.3], [0.1, 0.3]]},
-        {"arc": {"center": [0.1, 0.35], "radius": 0.05, "start": -math.pi / 2, "end": 0.0, "ccw": True}},
-        {"circle": {"center": [0.0, 0.4], "radius": 0.02}, "feed": 0.01},
-    ]}
+    return {
+        "feed": 0.02,
+        "segments": [
+            {"line": [[0.0, 0.3], [0.1, 0.3]]},
+            {"arc": {"center": [0.1, 0.35], "radius": 0.05, "start": -math.pi / 2, "end": 0.0, "ccw": True}},
+            {"circle": {"center": [0.0, 0.4], "radius": 0.02}, "feed": 0.01},
+        ],
+    }
 
 
 def _check(result_or_exc):
@@ -123,9 +162,11 @@ def test_mutated_descriptions(chunk):
 @pytest.mark.parametrize("chunk", range(2))
 def test_mutated_yaml_text(chunk):
     rng = random.Random(3000 + chunk)
-    base = ("feed: 1e-2\nsegments:\n  - line: [[0.0, 0.3], [0.1, 0.3]]\n"
-            "  - arc: {center: [0.1, 0.35], radius: 0.05, start: -1.5707963, end: 0}\n"
-            "  - circle: {center: &c [0.0, 0.4], radius: .inf}\n  - circle: {center: *c, radius: 0.01}\n")
+    base = (
+        "feed: 1e-2\nsegments:\n  - line: [[0.0, 0.3], [0.1, 0.3]]\n"
+        "  - arc: {center: [0.1, 0.35], radius: 0.05, start: -1.5707963, end: 0}\n"
+        "  - circle: {center: &c [0.0, 0.4], radius: .inf}\n  - circle: {center: *c, radius: 0.01}\n"
+    )
     for _ in range(100):
         t = list(base)
         for _ in range(rng.randint(1, 4)):

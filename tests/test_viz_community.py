@@ -16,8 +16,9 @@ from .closing import closed_configuration
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "robots"
 FIVEBAR = SHARED / "5bar_linkage"
-needs_shared = pytest.mark.skipif(not FIVEBAR.is_dir(),
-                                  reason=f"{FIVEBAR} is absent (CI keeps a copy of shared/ beside the clone)")
+needs_shared = pytest.mark.skipif(
+    not FIVEBAR.is_dir(), reason=f"{FIVEBAR} is absent (CI keeps a copy of shared/ beside the clone)"
+)
 #: its two closing joints share one rotation: the loader's idle-motion warning is expected
 pytestmark = pytest.mark.filterwarnings("ignore:.*idle motion:pkm.errors.PkmWarning")
 

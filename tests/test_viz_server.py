@@ -56,8 +56,12 @@ def test_context_manager():
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_view_serves_until_interrupted_and_leaves_no_process(sig):
-    p = subprocess.Popen([sys.executable, "-m", "pkm.cli", "view", "--case", "1"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "pkm.cli", "view", "--case", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = p.stdout.readline()
         assert line.startswith("serving http://127.0.0.1:"), line + p.stderr.read()
@@ -113,8 +117,12 @@ def _listening_ports(pid: int) -> set[int]:
 
 @pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT, signal.SIGKILL])
 def test_view_ended_by_any_signal_leaves_no_server(sig):
-    p = subprocess.Popen([sys.executable, "-m", "pkm.cli", "view", "--case", "1"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "pkm.cli", "view", "--case", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     children = []
     try:
         line = p.stdout.readline()

@@ -114,12 +114,20 @@ def test_view_cli_static(tmp_path):
     import sys
 
     out = tmp_path / "v.html"
-    r = subprocess.run([sys.executable, "-m", "pkm.cli", "view", "--case", "2", "--static", str(out)],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "pkm.cli", "view", "--case", "2", "--static", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     assert out.stat().st_size > 100_000 and "kappa_op = 1.0000" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "pkm.cli", "view", "--rho", "1.5", "1.5", "0"],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "pkm.cli", "view", "--rho", "1.5", "1.5", "0"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "cannot close" in r.stderr and "Traceback" not in r.stderr
 
 

@@ -96,9 +96,12 @@ def register(sub) -> None:
     """Add the ``view`` subcommand to pkm-kinematics' subparsers."""
     from pkm.cli.common import ANGLE, LENGTH
 
-    v = sub.add_parser("view", help="show a configuration in MeshCat (loopback server or static HTML)",
-                       description="Show a configuration in MeshCat: a server on 127.0.0.1 until Ctrl-C, or a "
-                                   "self-contained HTML page. Example: pkm-kinematics view --case 3 --static case3.html")
+    v = sub.add_parser(
+        "view",
+        help="show a configuration in MeshCat (loopback server or static HTML)",
+        description="Show a configuration in MeshCat: a server on 127.0.0.1 until Ctrl-C, or a "
+        "self-contained HTML page. Example: pkm-kinematics view --case 3 --static case3.html",
+    )
     src = v.add_mutually_exclusive_group()
     src.add_argument("--case", type=int, choices=(1, 2, 3), help="one of the paper's cases (default 1)")
     src.add_argument("--rho", type=LENGTH, nargs=3, metavar=("R1", "R2", "R3"), help="slider positions, m")

@@ -32,8 +32,12 @@ class MeshcatServer:
         env["PKM_VIZ_PARENT"] = str(os.getpid())
         env["PKM_VIZ_PDEATHSIG"] = "1" if threading.current_thread() is threading.main_thread() else "0"
         self.proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "viz._server"], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env, start_new_session=True,
+            [sys.executable, "-u", "-m", "viz._server"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            env=env,
+            start_new_session=True,
         )
         self.zmq_url = self.web_url = None
         try:

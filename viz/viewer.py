@@ -93,8 +93,14 @@ class Viewer:
     Use as a context manager, or call :meth:`close`, to stop the server.
     """
 
-    def __init__(self, robot, server: MeshcatServer | None = None, ellipse_scale: float = 0.3,
-                 frame: str = "tool", reference: str | None = None):
+    def __init__(
+        self,
+        robot,
+        server: MeshcatServer | None = None,
+        ellipse_scale: float = 0.3,
+        frame: str = "tool",
+        reference: str | None = None,
+    ):
         meshcat = import_meshcat()
         self._g = meshcat.geometry
         self._tf = meshcat.transformations
@@ -130,8 +136,12 @@ class Viewer:
             collision = pin.buildGeomFromMJCF(robot.model, robot.source, pin.GeometryType.COLLISION)
         else:
             dirs = robot.package_dirs or None
-            visual = pin.buildGeomFromUrdfString(robot.model, robot.urdf_xml, pin.GeometryType.VISUAL, package_dirs=dirs)
-            collision = pin.buildGeomFromUrdfString(robot.model, robot.urdf_xml, pin.GeometryType.COLLISION, package_dirs=dirs)
+            visual = pin.buildGeomFromUrdfString(
+                robot.model, robot.urdf_xml, pin.GeometryType.VISUAL, package_dirs=dirs
+            )
+            collision = pin.buildGeomFromUrdfString(
+                robot.model, robot.urdf_xml, pin.GeometryType.COLLISION, package_dirs=dirs
+            )
         self.pviz = MeshcatVisualizer(robot.model, collision, visual)
         self.pviz.initViewer(viewer=self.vis)
         self.pviz.loadViewerModel(rootNodeName="pinocchio")
@@ -226,7 +236,9 @@ class Viewer:
             self.trace.append(p_ref.copy())
         if len(self.trace) >= 2:
             pts = np.array(self.trace).T.astype(np.float32)
-            self.vis["overlays/trace"].set_object(g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0xAA00AA, linewidth=3)))
+            self.vis["overlays/trace"].set_object(
+                g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0xAA00AA, linewidth=3))
+            )
             self.vis["overlays/trace"].set_transform(ref.homogeneous)
         # velocity ellipse {J u : |u| <= 1} in the reference plane, at the tool
         if J is not None and math.isfinite(k):
@@ -234,7 +246,9 @@ class Viewer:
             a = np.linspace(0, 2 * np.pi, 73)
             pts2 = (U @ (s[:, None] * np.stack([np.cos(a), np.sin(a)]))) * self.ellipse_scale
             pts = np.vstack([pts2 + p_ref[:2, None], np.full((1, a.size), p_ref[2] + 0.01)]).astype(np.float32)
-            self.vis["overlays/ellipse"].set_object(g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x0055FF, linewidth=3)))
+            self.vis["overlays/ellipse"].set_object(
+                g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x0055FF, linewidth=3))
+            )
             self.vis["overlays/ellipse"].set_transform(ref.homogeneous)
         else:
             self.vis["overlays/ellipse"].delete()
@@ -249,7 +263,10 @@ class Viewer:
                 if not closed:
                     pts[2] += 0.1
                 self.vis[f"overlays/closure/{i}"].set_object(
-                    g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x00AA00 if closed else 0xFF0000, linewidth=6)))
+                    g.Line(
+                        g.PointsGeometry(pts), g.LineBasicMaterial(color=0x00AA00 if closed else 0xFF0000, linewidth=6)
+                    )
+                )
             self.closed = closed
         for n in self.frames_shown:
             self.vis[f"overlays/frames/{n}"].set_object(g.triad(0.15))
@@ -269,8 +286,9 @@ class Viewer:
             try:
                 q = self.robot.forward(a, seed=seed)
             except PkmError as exc:
-                raise type(exc)(*((exc.kind, f"frame {k}: {exc}") if hasattr(exc, "kind")
-                                  else (f"frame {k}: {exc}",))) from None
+                raise type(exc)(
+                    *((exc.kind, f"frame {k}: {exc}") if hasattr(exc, "kind") else (f"frame {k}: {exc}",))
+                ) from None
             self.display_q(q)
             qs.append(q)
             seed = q

@@ -11,8 +11,18 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["Analysis", "analyze", "conditioning", "figures", "pipeline", "redundancy", "report", "sampling",
-           "singularities", "workspace"]
+__all__ = [
+    "Analysis",
+    "analyze",
+    "conditioning",
+    "figures",
+    "pipeline",
+    "redundancy",
+    "report",
+    "sampling",
+    "singularities",
+    "workspace",
+]
 
 #: names defined in a submodule -> that submodule
 _ATTRS = {"Analysis": "pipeline", "analyze": "pipeline"}

@@ -55,8 +55,9 @@ def _robot_jacobian():
     return ClosedLoopRobot.jacobian
 
 
-def task_jacobians(robot, Q: np.ndarray, mask: np.ndarray, frame: str, reference: str = "world",
-                   rows: str = "xy") -> Jacobians:
+def task_jacobians(
+    robot, Q: np.ndarray, mask: np.ndarray, frame: str, reference: str = "world", rows: str = "xy"
+) -> Jacobians:
     """``robot.jacobian`` at every configuration ``Q[mask]``; a parallel singularity is recorded, not raised.
 
     Uses the core's batch path (``pkm.core.jacobian.closed_loop_jacobians``, the
@@ -147,8 +148,17 @@ class Best:
     evaluations: int
 
 
-def refine_best(robot, q0: np.ndarray, lower, upper, frame: str, reference: str = "world", rows: str = "xy",
-                xatol: float = 1e-10, maxiter: int | None = None) -> Best:
+def refine_best(
+    robot,
+    q0: np.ndarray,
+    lower,
+    upper,
+    frame: str,
+    reference: str = "world",
+    rows: str = "xy",
+    xatol: float = 1e-10,
+    maxiter: int | None = None,
+) -> Best:
     """Minimise kappa over the actuated values within [lower, upper] from the closed configuration q0.
 
     Each evaluation closes the loops with ``robot.forward`` seeded by the
@@ -188,8 +198,18 @@ def refine_best(robot, q0: np.ndarray, lower, upper, frame: str, reference: str 
         d = 0.02 * span[i]
         v[i] = v[i] + d if v[i] + d <= upper[i] else v[i] - d
         simplex.append(v)
-    res = minimize(f, a0, method="Nelder-Mead", bounds=list(zip(lower, upper)),
-                   options={"xatol": xatol, "fatol": 1e-14, "initial_simplex": np.array(simplex),
-                            "maxiter": maxiter or 400 * a0.size, "maxfev": maxiter or 600 * a0.size})
+    res = minimize(
+        f,
+        a0,
+        method="Nelder-Mead",
+        bounds=list(zip(lower, upper)),
+        options={
+            "xatol": xatol,
+            "fatol": 1e-14,
+            "initial_simplex": np.array(simplex),
+            "maxiter": maxiter or 400 * a0.size,
+            "maxfev": maxiter or 600 * a0.size,
+        },
+    )
     q = state["q"]
     return Best(q[act_q].copy(), q.copy(), float(state["k"]), float(k0), int(res.nfev))

@@ -45,14 +45,27 @@ def plot_workspace(a, path) -> Path:
     tg = a.task_grid
     if tg is not None:
         h = tg.cell
-        ax.imshow(tg.mask, origin="lower", cmap="Blues", alpha=0.5, vmin=0, vmax=1.5,
-                  extent=(tg.x[0] - h / 2, tg.x[-1] + h / 2, tg.y[0] - h / 2, tg.y[-1] + h / 2))
+        ax.imshow(
+            tg.mask,
+            origin="lower",
+            cmap="Blues",
+            alpha=0.5,
+            vmin=0,
+            vmax=1.5,
+            extent=(tg.x[0] - h / 2, tg.x[-1] + h / 2, tg.y[0] - h / 2, tg.y[-1] + h / 2),
+        )
     ok = a.samples.solved
     P = a.points
     ax.plot(P[ok, 0], P[ok, 1], ".", ms=1, color="tab:blue", label=f"{int(ok.sum())} closed samples")
     if a.boundary.any():
-        ax.plot(P[a.boundary, 0], P[a.boundary, 1], ".", ms=3, color="tab:red",
-                label="last closed samples before the boundary")
+        ax.plot(
+            P[a.boundary, 0],
+            P[a.boundary, 1],
+            ".",
+            ms=3,
+            color="tab:red",
+            label="last closed samples before the boundary",
+        )
     area = a.workspace_area
     title = f"Workspace of {a.robot} ({a.frame})"
     if area is not None:
@@ -94,8 +107,15 @@ def plot_kappa_map(a, path) -> Path:
         ax = axes[0, 1]
         g = a.grid
         img = lk.reshape(g.shape).T
-        im = ax.imshow(img, origin="lower", cmap="viridis_r", vmin=0, vmax=max(vmax, 1e-3), aspect="auto",
-                       extent=(g.lower[0], g.upper[0], g.lower[1], g.upper[1]))
+        im = ax.imshow(
+            img,
+            origin="lower",
+            cmap="viridis_r",
+            vmin=0,
+            vmax=max(vmax, 1e-3),
+            aspect="auto",
+            extent=(g.lower[0], g.upper[0], g.lower[1], g.upper[1]),
+        )
         fig.colorbar(im, ax=ax, label="log10 kappa")
         for name, colour in (("serial", "tab:orange"), ("parallel", "tab:red")):
             L = a.loci.get(name)
@@ -135,8 +155,9 @@ def plot_best(a, robot, path) -> Path:
     ax.plot(t[0], t[1], "k*", ms=14, label=f"{a.frame}, kappa = {a.best.kappa:.6g}")
     ax.plot([], [], "o", color="tab:blue", label="actuated joints")
     act = ", ".join(f"{n} = {v:.4g}" for n, v in zip(robot.actuated, a.best.actuated))
-    ax.set(xlabel="x0 (m)", ylabel="y0 (m)", title=f"Best-conditioned configuration of {a.robot}\n{act}",
-           aspect="equal")
+    ax.set(
+        xlabel="x0 (m)", ylabel="y0 (m)", title=f"Best-conditioned configuration of {a.robot}\n{act}", aspect="equal"
+    )
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     return _save(fig, path)
@@ -145,5 +166,8 @@ def plot_best(a, robot, path) -> Path:
 def write_figures(a, robot, folder) -> list[Path]:
     """Write :data:`FIGURES` into ``folder``."""
     folder = Path(folder)
-    return [plot_workspace(a, folder / FIGURES[0]), plot_kappa_map(a, folder / FIGURES[1]),
-            plot_best(a, robot, folder / FIGURES[2])]
+    return [
+        plot_workspace(a, folder / FIGURES[0]),
+        plot_kappa_map(a, folder / FIGURES[1]),
+        plot_best(a, robot, folder / FIGURES[2]),
+    ]

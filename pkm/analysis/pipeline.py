@@ -88,7 +88,6 @@ class Analysis:
         return self.task_grid.area if self.task_grid is not None else None
 
 
-
 def _check_task(robot, frame, reference, rows):
     if rows not in ROWS:
         raise PkmError(f"rows must be one of {', '.join(ROWS)}, got {str(rows)[:40]!r}")
@@ -101,8 +100,18 @@ def _check_task(robot, frame, reference, rows):
             raise PkmError(f"unknown {what} {str(name)[:60]!r} in {robot.name}; frames: {listed}")
 
 
-def analyze(robot, frame: str, reference: str = "world", rows: str = "xy", grid=50, seed=None,
-            progress: bool = False, bounds=None, tol: float = DEFAULT_TOL, refine: bool = True) -> Analysis:
+def analyze(
+    robot,
+    frame: str,
+    reference: str = "world",
+    rows: str = "xy",
+    grid=50,
+    seed=None,
+    progress: bool = False,
+    bounds=None,
+    tol: float = DEFAULT_TOL,
+    refine: bool = True,
+) -> Analysis:
     """Workspace, conditioning and singularities of a closed-loop robot on an actuated grid.
 
     Args:
@@ -160,8 +169,10 @@ def analyze(robot, frame: str, reference: str = "world", rows: str = "xy", grid=
 
     ok = solved & np.isfinite(kappa)
     if not ok.any():
-        raise PkmError(f"{robot.name}: the task Jacobian ({frame} in {reference}, rows {rows}) has lost rank "
-                       f"at every solved sample; choose other rows or frames")
+        raise PkmError(
+            f"{robot.name}: the task Jacobian ({frame} in {reference}, rows {rows}) has lost rank "
+            f"at every solved sample; choose other rows or frames"
+        )
     t0 = time.perf_counter()
     P = task_points(robot, S.q, solved, frame, reference, rows)
     square = jac.J.shape[1] == jac.J.shape[2]
@@ -170,8 +181,11 @@ def analyze(robot, frame: str, reference: str = "world", rows: str = "xy", grid=
     bnd = boundary_mask(S.status, g.shape, SOLVED, BOUNDARY)
     edge = boundary_mask(np.where(S.status == SOLVED, SOLVED, BOUNDARY), g.shape, SOLVED, BOUNDARY)
     lc = loci(jac.J, classes, g.shape, S.actuated)
-    lp = loci(jac.J, classes, g.shape, np.where(np.isfinite(P), P, 0.0)) if square else \
-        {"serial": np.zeros((0, P.shape[1])), "parallel": np.zeros((0, P.shape[1]))}
+    lp = (
+        loci(jac.J, classes, g.shape, np.where(np.isfinite(P), P, 0.0))
+        if square
+        else {"serial": np.zeros((0, P.shape[1])), "parallel": np.zeros((0, P.shape[1]))}
+    )
     if square:
         Jm = np.where(np.isfinite(jac.J), jac.J, 0.0)
         w = np.where(solved, np.abs(np.linalg.det(Jm)) * g.cell_volume, np.nan)
@@ -195,5 +209,28 @@ def analyze(robot, frame: str, reference: str = "world", rows: str = "xy", grid=
     t["refine"] = time.perf_counter() - t0
     bar.step("best-conditioned configuration")
     sel = {"xy": [0, 1]}.get(rows, [0, 1, 2])
-    return Analysis(robot.name, frame, reference, rows, g, S, jac.J, kappa, P, classes, lc, lp, bnd, A_jac, A_err, tg,
-                    G, weighting, best, kb, robot.frame_position(best.q, frame, reference)[sel], tol, t)
+    return Analysis(
+        robot.name,
+        frame,
+        reference,
+        rows,
+        g,
+        S,
+        jac.J,
+        kappa,
+        P,
+        classes,
+        lc,
+        lp,
+        bnd,
+        A_jac,
+        A_err,
+        tg,
+        G,
+        weighting,
+        best,
+        kb,
+        robot.frame_position(best.q, frame, reference)[sel],
+        tol,
+        t,
+    )

@@ -64,14 +64,21 @@ def analysis_document(a, robot) -> dict:
         "rows": a.rows,
         "actuated": list(g.names),
         "actuated_units": units,
-        "grid": {"shape": list(g.shape), "lower": _list(g.lower), "upper": _list(g.upper), "steps": _list(g.steps),
-                 "cell_volume": g.cell_volume},
+        "grid": {
+            "shape": list(g.shape),
+            "lower": _list(g.lower),
+            "upper": _list(g.upper),
+            "steps": _list(g.steps),
+            "cell_volume": g.cell_volume,
+        },
         "samples": {"total": g.size, **counts, "restarts": a.samples.restarts},
         "workspace_area_m2": _num(a.workspace_area),
-        "workspace_area_methods_m2": {"jacobian_integral": _num(a.area_jacobian),
-                                      "task_grid": _num(tg.area) if tg is not None else None,
-                                      "sampling_error": _num(a.area_error),
-                                      "task_grid_cell_m": _num(tg.cell) if tg is not None else None},
+        "workspace_area_methods_m2": {
+            "jacobian_integral": _num(a.area_jacobian),
+            "task_grid": _num(tg.area) if tg is not None else None,
+            "sampling_error": _num(a.area_error),
+            "task_grid_cell_m": _num(tg.cell) if tg is not None else None,
+        },
         "kappa_min": _num(a.best.kappa),
         "kappa_min_actuated": _list(a.best.actuated),
         "kappa_min_actuated_deg": _deg(a.best.actuated, units),
@@ -83,9 +90,11 @@ def analysis_document(a, robot) -> dict:
         "singularities": sing,
         "singularity_tolerance": a.tol,
         "passive_rank": a.classes.passive_rank,
-        "boundary": {"samples": int(boundary_idx.size),
-                     "solved_next_to_boundary": int(np.sum(a.boundary)),
-                     "actuated": [_list(a.samples.actuated[k], 9) for k in boundary_idx[:2000]]},
+        "boundary": {
+            "samples": int(boundary_idx.size),
+            "solved_next_to_boundary": int(np.sum(a.boundary)),
+            "actuated": [_list(a.samples.actuated[k], 9) for k in boundary_idx[:2000]],
+        },
         "seconds": {k: round(v, 4) for k, v in a.seconds.items()},
     }
 
@@ -97,16 +106,27 @@ def summary_lines(doc: dict) -> list[str]:
     act = ", ".join(f"{n}={v:.6g} {u}" for n, v, u in zip(doc["actuated"], doc["kappa_min_actuated"], units))
     area = doc["workspace_area_m2"]
     m = doc["workspace_area_methods_m2"]
-    lines = [f"{doc['robot']}: {doc['frame']} in {doc['reference']}, rows {doc['rows']}, grid "
-             f"{'x'.join(map(str, doc['grid']['shape']))}: {s['solved']} of {s['total']} samples closed, "
-             f"{s['boundary']} at the workspace boundary, {s['unreached']} unreached"]
+    lines = [
+        f"{doc['robot']}: {doc['frame']} in {doc['reference']}, rows {doc['rows']}, grid "
+        f"{'x'.join(map(str, doc['grid']['shape']))}: {s['solved']} of {s['total']} samples closed, "
+        f"{s['boundary']} at the workspace boundary, {s['unreached']} unreached"
+    ]
     if area is not None:
-        both = ", ".join(f"{k.replace('_', ' ')} {v:.6g}" for k, v in m.items() if v is not None and k in ("jacobian_integral", "task_grid"))
+        both = ", ".join(
+            f"{k.replace('_', ' ')} {v:.6g}"
+            for k, v in m.items()
+            if v is not None and k in ("jacobian_integral", "task_grid")
+        )
         err = m.get("sampling_error")
         lines.append(f"workspace area {area:.6g} m^2" + (f" +- {err:.2g}" if err is not None else "") + f" ({both})")
     k = doc["kappa_min"]
-    lines.append(f"kappa_min {k:.6g} at {act}; point {', '.join(f'{v:.6g}' for v in doc['kappa_min_point'])} m"
-                 if k is not None else "kappa_min: none finite")
-    lines.append(f"GCI {doc['gci']:.6g} ({doc['gci_weighting'].replace('_', ' ')} weighted); singular samples: "
-                 + ", ".join(f"{k} {v}" for k, v in doc["singularities"].items()))
+    lines.append(
+        f"kappa_min {k:.6g} at {act}; point {', '.join(f'{v:.6g}' for v in doc['kappa_min_point'])} m"
+        if k is not None
+        else "kappa_min: none finite"
+    )
+    lines.append(
+        f"GCI {doc['gci']:.6g} ({doc['gci_weighting'].replace('_', ' ')} weighted); singular samples: "
+        + ", ".join(f"{k} {v}" for k, v in doc["singularities"].items())
+    )
     return lines

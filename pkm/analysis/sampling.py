@@ -89,7 +89,11 @@ def _resolution(n, k: int) -> tuple[int, ...]:
             ns = tuple(n)
         except TypeError:
             ns = ()
-    if isinstance(n, (bool, str)) or len(ns) != k or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 2 for v in ns):
+    if (
+        isinstance(n, (bool, str))
+        or len(ns) != k
+        or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 2 for v in ns)
+    ):
         raise PkmError(f"grid must be an integer >= 2 or {k} such integers (one per actuated joint), got {str(n)[:80]}")
     return tuple(int(v) for v in ns)
 
@@ -126,8 +130,9 @@ def actuated_grid(robot, n=50, bounds=None) -> ActuatedGrid:
             try:
                 a, b = (float(v) for v in bounds[name])
             except (TypeError, ValueError):
-                raise PkmError(f"bounds of joint '{name}' must be two numbers (lo, hi), "
-                               f"got {str(bounds[name])[:80]}") from None
+                raise PkmError(
+                    f"bounds of joint '{name}' must be two numbers (lo, hi), got {str(bounds[name])[:80]}"
+                ) from None
             if not (math.isfinite(a) and math.isfinite(b) and a < b):
                 raise PkmError(f"bounds of joint '{name}' must be finite with lo < hi, got ({a}, {b})")
             for v in (a, b):
@@ -135,8 +140,10 @@ def actuated_grid(robot, n=50, bounds=None) -> ActuatedGrid:
                     raise JointLimitError(name, v, float(lo[i]), float(hi[i]))
             lo[i], hi[i] = a, b
         elif not (math.isfinite(lo[i]) and math.isfinite(hi[i])):
-            raise PkmError(f"joint '{name}' has infinite limits [{lo[i]}, {hi[i]}]: give its sampling bounds "
-                           f"(bounds={{'{name}': (lo, hi)}}, CLI --bounds {name} LO HI)")
+            raise PkmError(
+                f"joint '{name}' has infinite limits [{lo[i]}, {hi[i]}]: give its sampling bounds "
+                f"(bounds={{'{name}': (lo, hi)}}, CLI --bounds {name} LO HI)"
+            )
     axes = tuple(a + (b - a) * (np.arange(k) + 0.5) / k for a, b, k in zip(lo, hi, shape))
     return ActuatedGrid(names, lo, hi, axes)
 
@@ -169,8 +176,11 @@ class Samples:
 
     def counts(self) -> dict:
         """Number of samples by status."""
-        return {"solved": int(np.sum(self.status == SOLVED)), "boundary": int(np.sum(self.status == BOUNDARY)),
-                "unreached": int(np.sum(self.status == UNREACHED))}
+        return {
+            "solved": int(np.sum(self.status == SOLVED)),
+            "boundary": int(np.sum(self.status == BOUNDARY)),
+            "unreached": int(np.sum(self.status == UNREACHED)),
+        }
 
 
 def _neighbours(idx: int, shape, strides):
@@ -190,8 +200,9 @@ def _euclidean(model) -> bool:
     return model.nq == model.nv and all(model.joints[j].nq == 1 for j in range(1, model.njoints))
 
 
-def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFAULT_MAX_JUMP,
-                 max_restarts: int = 0, progress=None) -> Samples:
+def continuation(
+    robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFAULT_MAX_JUMP, max_restarts: int = 0, progress=None
+) -> Samples:
     """Solve ``robot.forward`` at every grid sample by continuation from one seed.
 
     Args:
@@ -217,7 +228,7 @@ def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFA
     A = grid.values()
     N = A.shape[0]
     shape = grid.shape
-    strides = tuple(int(np.prod(shape[k + 1:])) for k in range(len(shape)))
+    strides = tuple(int(np.prod(shape[k + 1 :])) for k in range(len(shape)))
     Q = np.full((N, model.nq), np.nan)
     status = np.zeros(N, dtype=np.int8)
     parent = np.full(N, -1, dtype=np.int64)
@@ -285,8 +296,10 @@ def continuation(robot, grid: ActuatedGrid, seed=None, *, max_jump: float = DEFA
             start = int(k)
             break
     if start < 0:
-        raise UnreachableError(f"{robot.name}: no sample near the start of the grid closes from the seed; "
-                               "give a seed configuration inside the workspace")
+        raise UnreachableError(
+            f"{robot.name}: no sample near the start of the grid closes from the seed; "
+            "give a seed configuration inside the workspace"
+        )
     done = 0
     total = N
     restarts = 0

@@ -89,8 +89,14 @@ class SampleClasses:
         return {k: int(np.sum(self.kind == i)) for i, k in enumerate(KINDS) if k != "none"}
 
 
-def classify_samples(kappa: np.ndarray, core_parallel: np.ndarray, parallel_distance: np.ndarray,
-                     passive_rank: int, mask: np.ndarray, tol: float = DEFAULT_TOL) -> SampleClasses:
+def classify_samples(
+    kappa: np.ndarray,
+    core_parallel: np.ndarray,
+    parallel_distance: np.ndarray,
+    passive_rank: int,
+    mask: np.ndarray,
+    tol: float = DEFAULT_TOL,
+) -> SampleClasses:
     """Classify samples from their kappa, the core's parallel flags and the passive distances."""
     with np.errstate(divide="ignore"):
         ser = np.where(mask, 1.0 / np.asarray(kappa, float), np.nan)
@@ -102,8 +108,15 @@ def classify_samples(kappa: np.ndarray, core_parallel: np.ndarray, parallel_dist
     return SampleClasses(kind, ser, par, passive_rank)
 
 
-def classify(robot, q, frame: str, reference: str = "world", rows: str = "xy", tol: float = DEFAULT_TOL,
-             passive_rank: int | None = None) -> dict:
+def classify(
+    robot,
+    q,
+    frame: str,
+    reference: str = "world",
+    rows: str = "xy",
+    tol: float = DEFAULT_TOL,
+    passive_rank: int | None = None,
+) -> dict:
     """Classify one closed configuration q.
 
     Args:

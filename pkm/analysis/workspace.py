@@ -29,8 +29,9 @@ __all__ = ["TaskGrid", "area_jacobian", "boundary_mask", "task_grid", "task_poin
 _ROW_COORDS = {"xy": (0, 1), "xyz": (0, 1, 2), "full": (0, 1, 2)}
 
 
-def task_points(robot, Q: np.ndarray, mask: np.ndarray, frame: str, reference: str = "world",
-                rows: str = "xy") -> np.ndarray:
+def task_points(
+    robot, Q: np.ndarray, mask: np.ndarray, frame: str, reference: str = "world", rows: str = "xy"
+) -> np.ndarray:
     """Positions (m) of ``frame`` in ``reference`` at ``Q[mask]`` (nan elsewhere), the rows' coordinates."""
     sel = list(_ROW_COORDS[rows])
     P = np.full((Q.shape[0], len(sel)), np.nan)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 
-
 from pkm.errors import PkmError
 
 __all__ = ["register"]
@@ -20,8 +19,9 @@ def _bounds(items) -> dict | None:
         try:
             lo_f, hi_f = float(lo), float(hi)
         except ValueError:
-            raise PkmError(f"--bounds {str(name)[:40]}: LO and HI must be numbers, got {str(lo)[:20]!r} "
-                           f"{str(hi)[:20]!r}") from None
+            raise PkmError(
+                f"--bounds {str(name)[:40]}: LO and HI must be numbers, got {str(lo)[:20]!r} {str(hi)[:20]!r}"
+            ) from None
         if name in out:
             raise PkmError(f"--bounds given twice for joint '{str(name)[:40]}'")
         out[name] = (lo_f, hi_f)
@@ -38,8 +38,15 @@ def _cmd_analyze(args) -> int:
     if args.grid < 2:
         raise PkmError(f"--grid must be at least 2 samples per actuated joint, got {args.grid}")
     robot = load(args.robot)
-    a = analyze(robot, args.frame, reference=args.reference, rows=args.rows, grid=args.grid,
-                progress=not (args.quiet or args.json), bounds=_bounds(args.bounds))
+    a = analyze(
+        robot,
+        args.frame,
+        reference=args.reference,
+        rows=args.rows,
+        grid=args.grid,
+        progress=not (args.quiet or args.json),
+        bounds=_bounds(args.bounds),
+    )
     doc = analysis_document(a, robot)
     with staged_output(args.out, [*FIGURES, "analysis.json"], force=args.force) as stage:
         write_figures(a, robot, stage)
@@ -55,29 +62,47 @@ def _cmd_analyze(args) -> int:
 
 def register(sub) -> None:
     """Add the ``analyze`` subcommand to ``sub``."""
-    r = sub.add_parser("analyze", help="workspace, kappa map, singularities and best configuration of a robot",
-                       description="Sample the actuated space of a closed-loop robot on a grid, solve the forward "
-                                   "kinematics by continuation, and write analysis.json (workspace area in m^2, "
-                                   "kappa, GCI, classified singularities) and figures. Actuated values in m or rad. "
-                                   + _EXAMPLE)
-    r.add_argument("robot", metavar="ROBOT", help="bundled robot name (orthoglide_2dof, assisted_pkm, fivebar) or "
-                                                  "a URDF/MJCF path, as pkm.load takes it")
+    r = sub.add_parser(
+        "analyze",
+        help="workspace, kappa map, singularities and best configuration of a robot",
+        description="Sample the actuated space of a closed-loop robot on a grid, solve the forward "
+        "kinematics by continuation, and write analysis.json (workspace area in m^2, "
+        "kappa, GCI, classified singularities) and figures. Actuated values in m or rad. " + _EXAMPLE,
+    )
+    r.add_argument(
+        "robot",
+        metavar="ROBOT",
+        help="bundled robot name (orthoglide_2dof, assisted_pkm, fivebar) or a URDF/MJCF path, as pkm.load takes it",
+    )
     r.add_argument("--frame", required=True, help="task frame whose position and velocity are analysed")
     r.add_argument("--reference", default="world", help="frame the task is measured in (default world)")
-    r.add_argument("--rows", choices=("xy", "xyz", "full"), default="xy",
-                   help="task rows: xy (two rows, areas in m^2; default), xyz, or full (with rotations)")
-    r.add_argument("--grid", type=int, default=60, metavar="N",
-                   help="samples per actuated joint (default 60; N^k forward solves for k actuators)")
-    r.add_argument("--bounds", nargs=3, action="append", metavar=("JOINT", "LO", "HI"),
-                   help="sampling bounds of an actuated joint (m or rad), required for joints without "
-                        "limits; repeat for several joints")
-    r.add_argument("--out", default="analysis-results", metavar="DIR",
-                   help="output folder (default ./analysis-results)")
+    r.add_argument(
+        "--rows",
+        choices=("xy", "xyz", "full"),
+        default="xy",
+        help="task rows: xy (two rows, areas in m^2; default), xyz, or full (with rotations)",
+    )
+    r.add_argument(
+        "--grid",
+        type=int,
+        default=60,
+        metavar="N",
+        help="samples per actuated joint (default 60; N^k forward solves for k actuators)",
+    )
+    r.add_argument(
+        "--bounds",
+        nargs=3,
+        action="append",
+        metavar=("JOINT", "LO", "HI"),
+        help="sampling bounds of an actuated joint (m or rad), required for joints without "
+        "limits; repeat for several joints",
+    )
+    r.add_argument(
+        "--out", default="analysis-results", metavar="DIR", help="output folder (default ./analysis-results)"
+    )
     r.add_argument("--force", action="store_true", help="replace files of the same name in --out")
-    r.add_argument("--json", action="store_true", help="print the analysis.json document on stdout instead of "
-                                                       "the summary")
+    r.add_argument(
+        "--json", action="store_true", help="print the analysis.json document on stdout instead of the summary"
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_analyze)
-
-
-

@@ -53,8 +53,9 @@ def _finite(name: str, unit: str, lo: float = -1e6, hi: float = 1e6):
         except ValueError:
             raise argparse.ArgumentTypeError(f"invalid float value: {short(repr(text), 40)}") from None
         if not math.isfinite(v) or not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{name} must be a finite number in [{lo:g}, {hi:g}] {unit}, "
-                                             f"got {short(text, 40)}")
+            raise argparse.ArgumentTypeError(
+                f"{name} must be a finite number in [{lo:g}, {hi:g}] {unit}, got {short(text, 40)}"
+            )
         return v
 
     conv.__name__ = name
@@ -71,14 +72,25 @@ _DESIGN_DESTS = ("gamma1", "theta1", "length", "rho1_limits", "rho2_limits", "rh
 def design_args(p: argparse.ArgumentParser, presets: bool = False) -> None:
     """Design options (defaults: the paper's Orthoglide, or the ``--design`` preset)."""
     if presets:
-        p.add_argument("--design", choices=("orthoglide", "symmetric"), default="orthoglide",
-                       help="preset: orthoglide (gamma1 45 deg) or symmetric (case 3, gamma1 60 deg)")
-    p.add_argument("--gamma1", type=ANGLE, metavar="DEG", help="half the angle between the slider axes, deg (default 45)")
+        p.add_argument(
+            "--design",
+            choices=("orthoglide", "symmetric"),
+            default="orthoglide",
+            help="preset: orthoglide (gamma1 45 deg) or symmetric (case 3, gamma1 60 deg)",
+        )
+    p.add_argument(
+        "--gamma1", type=ANGLE, metavar="DEG", help="half the angle between the slider axes, deg (default 45)"
+    )
     p.add_argument("--theta1", type=ANGLE, metavar="DEG", help="direction of the table axis from x0, deg (default 45)")
     p.add_argument("--length", type=LENGTH, metavar="M", help="link length L, m (default 1)")
     for i in (1, 2, 3):
-        p.add_argument(f"--rho{i}-limits", type=LENGTH, nargs=2, metavar=("LO", "HI"),
-                       help=f"limits of rho{i}, m (default the paper's)")
+        p.add_argument(
+            f"--rho{i}-limits",
+            type=LENGTH,
+            nargs=2,
+            metavar=("LO", "HI"),
+            help=f"limits of rho{i}, m (default the paper's)",
+        )
     if presets:
         p.add_argument("--no-table", action="store_true", help="the Orthoglide alone (fixed table)")
 
@@ -95,5 +107,10 @@ def design_from(args):
     base = PRESETS[getattr(args, "design", "orthoglide")]
     lims = tuple(tuple(getattr(args, f"rho{i}_limits") or base.rho_limits[i - 1]) for i in (1, 2, 3))
     pick = lambda v, d: d if v is None else v  # noqa: E731
-    return Design.from_degrees(pick(args.gamma1, base.gamma1_deg), pick(args.theta1, base.theta1_deg),
-                               pick(args.length, base.length), lims, table=not getattr(args, "no_table", False))
+    return Design.from_degrees(
+        pick(args.gamma1, base.gamma1_deg),
+        pick(args.theta1, base.theta1_deg),
+        pick(args.length, base.length),
+        lims,
+        table=not getattr(args, "no_table", False),
+    )

@@ -31,22 +31,29 @@ def _cmd_mjcf(args) -> int:
 
 def _out_args(p) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created when missing)")
-    p.add_argument("--force", action="store_true",
-                   help="replace files of the same name that pkm-kinematics did not write there")
-    p.add_argument("--json", action="store_true", help="print one JSON object {\"files\": [...]} (errors too)")
+    p.add_argument(
+        "--force", action="store_true", help="replace files of the same name that pkm-kinematics did not write there"
+    )
+    p.add_argument("--json", action="store_true", help='print one JSON object {"files": [...]} (errors too)')
 
 
 def register(sub) -> None:
     """Add the subcommand(s) of this module to ``sub``."""
-    u = sub.add_parser("urdf", help="write a design's URDF, closure sidecar and package.xml",
-                       description="Write a design's URDF, its closure sidecar and a ROS package.xml into a "
-                                   "folder, all or nothing. Example: pkm-kinematics urdf --design symmetric --out desc")
+    u = sub.add_parser(
+        "urdf",
+        help="write a design's URDF, closure sidecar and package.xml",
+        description="Write a design's URDF, its closure sidecar and a ROS package.xml into a "
+        "folder, all or nothing. Example: pkm-kinematics urdf --design symmetric --out desc",
+    )
     design_args(u, presets=True)
     _out_args(u)
     u.set_defaults(func=_cmd_urdf)
-    m = sub.add_parser("mjcf", help="write a design's MJCF (closure as equality/connect)",
-                       description="Write a design's MJCF (the loop closure as an equality/connect constraint). "
-                                   "Example: pkm-kinematics mjcf --gamma1 50 --out mj")
+    m = sub.add_parser(
+        "mjcf",
+        help="write a design's MJCF (closure as equality/connect)",
+        description="Write a design's MJCF (the loop closure as an equality/connect constraint). "
+        "Example: pkm-kinematics mjcf --gamma1 50 --out mj",
+    )
     design_args(m, presets=True)
     _out_args(m)
     m.set_defaults(func=_cmd_mjcf)

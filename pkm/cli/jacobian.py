@@ -20,8 +20,10 @@ def _cmd_jacobian(args) -> int:
     if args.case is not None:
         extra = given(args)
         if extra:
-            raise PkmError(f"{', '.join(extra)} cannot apply with --case (the case fixes the design); "
-                           "use --rho with the design options instead")
+            raise PkmError(
+                f"{', '.join(extra)} cannot apply with --case (the case fixes the design); "
+                "use --rho with the design options instead"
+            )
         c = case(args.case)
         design, rho = c.design, c.rho
     else:
@@ -37,8 +39,13 @@ def _cmd_jacobian(args) -> int:
     print(f"design: gamma1 = {g1:.4f} deg, theta1 = {design.theta1_deg:.4f} deg, L = {design.length:g} m")
     print("rho = (" + ", ".join(fmt(v) for v in rep["rho"]) + ") m")
     print(f"gamma2 = {g2:.4f} deg, gamma3 = {g3:.4f} deg")
-    print("C = (" + ", ".join(fmt(v) for v in rep["c_world"]) + ") m in world, ("
-          + ", ".join(fmt(v) for v in rep["c_table"]) + ") m on the table")
+    print(
+        "C = ("
+        + ", ".join(fmt(v) for v in rep["c_world"])
+        + ") m in world, ("
+        + ", ".join(fmt(v) for v in rep["c_table"])
+        + ") m on the table"
+    )
     if "q" in rep:
         print("q = [" + ", ".join(fmt(v, ".6f") for v in rep["q"]) + "] (Pinocchio order)")
     print("J_op (table frame, m/s per m/s) =")
@@ -62,18 +69,31 @@ def _json_safe(x):
 
 def register(sub) -> None:
     """Add the subcommand(s) of this module to ``sub``."""
-    j = sub.add_parser("jacobian", help="J_op, kappa_op and kappa_o at a configuration",
-                       description="J_op (table frame), kappa_op and kappa_o at one configuration: one of the "
-                                   "paper's cases, or slider positions of a design. "
-                                   "Example: pkm-kinematics jacobian --rho 0.7 0.9 -0.2 --gamma1 50 --json")
+    j = sub.add_parser(
+        "jacobian",
+        help="J_op, kappa_op and kappa_o at a configuration",
+        description="J_op (table frame), kappa_op and kappa_o at one configuration: one of the "
+        "paper's cases, or slider positions of a design. "
+        "Example: pkm-kinematics jacobian --rho 0.7 0.9 -0.2 --gamma1 50 --json",
+    )
     src = j.add_mutually_exclusive_group(required=True)
-    src.add_argument("--case", type=int, choices=(1, 2, 3),
-                     help="one of the paper's three cases (fixes the design: no design options with it)")
+    src.add_argument(
+        "--case",
+        type=int,
+        choices=(1, 2, 3),
+        help="one of the paper's three cases (fixes the design: no design options with it)",
+    )
     src.add_argument("--rho", type=LENGTH, nargs=3, metavar=("R1", "R2", "R3"), help="slider positions, m")
     design_args(j)
-    j.add_argument("--method", choices=("generic", "closed_form"), default="generic",
-                   help="generic: Pinocchio's closed-loop constraint Jacobians (default); "
-                        "closed_form: the paper's eq. (13)")
-    j.add_argument("--json", action="store_true",
-                   help="print one JSON object (errors too: {\"error\": ..., \"type\": ...}); inf as null")
+    j.add_argument(
+        "--method",
+        choices=("generic", "closed_form"),
+        default="generic",
+        help="generic: Pinocchio's closed-loop constraint Jacobians (default); closed_form: the paper's eq. (13)",
+    )
+    j.add_argument(
+        "--json",
+        action="store_true",
+        help='print one JSON object (errors too: {"error": ..., "type": ...}); inf as null',
+    )
     j.set_defaults(func=_cmd_jacobian)

@@ -36,12 +36,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     Its ``error`` raises :class:`pkm.cli.common.UsageError` (a PkmError) instead of exiting.
     """
-    p = Parser(prog="pkm-kinematics",
-               description="Kinematic design of the 2-PRR Orthoglide with a translational table "
-                           "(Moreno & Pamanes, 2011) on Pinocchio. Angles in deg, lengths in m. "
-                           "Example: pkm-kinematics jacobian --case 3")
-    p.add_argument("--version", action="version", version=f"%(prog)s {version()}",
-                   help="print the version and exit")
+    p = Parser(
+        prog="pkm-kinematics",
+        description="Kinematic design of the 2-PRR Orthoglide with a translational table "
+        "(Moreno & Pamanes, 2011) on Pinocchio. Angles in deg, lengths in m. "
+        "Example: pkm-kinematics jacobian --case 3",
+    )
+    p.add_argument("--version", action="version", version=f"%(prog)s {version()}", help="print the version and exit")
     sub = p.add_subparsers(dest="command", parser_class=Parser, required=True, metavar="COMMAND")
     for mod in COMMANDS:
         mod.register(sub)
@@ -107,8 +108,7 @@ def main(argv=None) -> int:
     except SystemExit as exc:  # --help, --version
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except Exception as exc:  # noqa: BLE001 - never a traceback
-        _report(as_json, f"{type(exc).__name__}: {short(str(exc), 300)} ({_REPORT})", "InternalError",
-                "internal error")
+        _report(as_json, f"{type(exc).__name__}: {short(str(exc), 300)} ({_REPORT})", "InternalError", "internal error")
         return 1
 
 

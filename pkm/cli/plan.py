@@ -44,8 +44,10 @@ def _cmd_plan(args) -> int:
 
     names = STRATEGIES if args.strategy == "all" else (args.strategy,)
     if args.rho3_start is not None and "optimal" in names:
-        raise PkmError(f"--rho3-start does not apply to --strategy {args.strategy} "
-                       "(the optimal strategy chooses the table's start)")
+        raise PkmError(
+            f"--rho3-start does not apply to --strategy {args.strategy} "
+            "(the optimal strategy chooses the table's start)"
+        )
     if args.levels is not None and "optimal" not in names:
         raise PkmError(f"--levels applies only to --strategy optimal, not {args.strategy}")
     if args.dt is not None and not args.dt > 0:
@@ -69,8 +71,15 @@ def _cmd_plan(args) -> int:
     progress = sys.stderr.isatty() and not args.json
     plans, failures = {}, {}
     for s in names:
-        kw = {"feed_m_s": feed, "dt": args.dt if args.dt is not None else 0.05, "vmax": vmax, "amax": amax,
-              "kappa_max": args.kappa_max, "rapid_m_s": rapid, "progress": progress}
+        kw = {
+            "feed_m_s": feed,
+            "dt": args.dt if args.dt is not None else 0.05,
+            "vmax": vmax,
+            "amax": amax,
+            "kappa_max": args.kappa_max,
+            "rapid_m_s": rapid,
+            "progress": progress,
+        }
         if s != "optimal" and args.rho3_start is not None:
             kw["rho3_start"] = args.rho3_start
         if s == "optimal" and args.levels is not None:
@@ -83,25 +92,41 @@ def _cmd_plan(args) -> int:
             failures[s] = exc
     if not plans:
         raise PkmError("no strategy can follow the path: " + "; ".join(str(e) for e in failures.values()))
-    files = write_plans(plans, failures, args.out, design, path, animate=not args.no_animation,
-                        force=args.force, note=notes.append)
+    files = write_plans(
+        plans, failures, args.out, design, path, animate=not args.no_animation, force=args.force, note=notes.append
+    )
     if args.json:
-        print(json.dumps(clean_numbers({"out": str(args.out), "files": [f.name for f in files],
-                                        "plans": {s: p.summary for s, p in plans.items()},
-                                        "failures": {s: str(e) for s, e in failures.items()},
-                                        "notes": notes})))
+        print(
+            json.dumps(
+                clean_numbers(
+                    {
+                        "out": str(args.out),
+                        "files": [f.name for f in files],
+                        "plans": {s: p.summary for s, p in plans.items()},
+                        "failures": {s: str(e) for s, e in failures.items()},
+                        "notes": notes,
+                    }
+                )
+            )
+        )
         return 0
     for msg in notes:
         print(f"note: {msg}")
     for s, p in plans.items():
         m = p.summary
-        print(f"{s:10s} {m['duration_s']:.2f} s, max kappa_op {m['kappa_op_max']:.4f}, mean {m['kappa_op_mean']:.4f}, "
-              f"table travel {m['table_travel_m']:.4f} m, peak speeds "
-              + ", ".join(f"{v:.4f}" for v in m["peak_speed_m_s"]) + " m/s, peak accelerations "
-              + ", ".join(f"{v:.3f}" for v in m["peak_acceleration_m_s2"]) + " m/s^2")
+        print(
+            f"{s:10s} {m['duration_s']:.2f} s, max kappa_op {m['kappa_op_max']:.4f}, mean {m['kappa_op_mean']:.4f}, "
+            f"table travel {m['table_travel_m']:.4f} m, peak speeds "
+            + ", ".join(f"{v:.4f}" for v in m["peak_speed_m_s"])
+            + " m/s, peak accelerations "
+            + ", ".join(f"{v:.3f}" for v in m["peak_acceleration_m_s2"])
+            + " m/s^2"
+        )
         if "kappa_op_max_before_smoothing" in m:
-            print(f"{'':10s} DP max kappa_op {m['kappa_op_max_before_smoothing']:.4f} before smoothing, "
-                  f"{m['kappa_op_max']:.4f} after")
+            print(
+                f"{'':10s} DP max kappa_op {m['kappa_op_max_before_smoothing']:.4f} before smoothing, "
+                f"{m['kappa_op_max']:.4f} after"
+            )
     for s, e in failures.items():
         print(f"{s:10s} cannot follow the path: {e}")
     print(f"wrote {len(files)} files to {args.out}")
@@ -111,26 +136,50 @@ def _cmd_plan(args) -> int:
 def register(sub) -> None:
     """Add the subcommand(s) of this module to ``sub``."""
     pl = sub.add_parser(
-        "plan", help="follow a tool path on the workpiece with the table relocating it",
+        "plan",
+        help="follow a tool path on the workpiece with the table relocating it",
         description="Plan actuator trajectories that follow a tool path (G-code in mm or inch, or a .json/.yaml "
-                    "path description in m) on the table, within the actuators' velocity and acceleration limits. "
-                    "Feeds in mm/min. Example: pkm-kinematics plan part.nc --strategy all --feed 1200 --out plans")
+        "path description in m) on the table, within the actuators' velocity and acceleration limits. "
+        "Feeds in mm/min. Example: pkm-kinematics plan part.nc --strategy all --feed 1200 --out plans",
+    )
     pl.add_argument("path", metavar="PATH", help="G-code file, or a .json/.yaml path description (m)")
-    pl.add_argument("--strategy", choices=("fixed", "least_norm", "gradient", "optimal", "all"), default="optimal",
-                    help="how the table moves: fixed (stays at --rho3-start), least_norm (least-norm rates, eq. 7), "
-                         "gradient (null-space steering to lower kappa_op), optimal (DP minimising the worst "
-                         "kappa_op, then smoothed), all (compare them); default optimal")
-    pl.add_argument("--feed", type=float, metavar="MM_PER_MIN",
-                    help=f"feed, mm/min (overrides every F; default F, or {DEFAULT_FEED_MM_MIN:g})")
+    pl.add_argument(
+        "--strategy",
+        choices=("fixed", "least_norm", "gradient", "optimal", "all"),
+        default="optimal",
+        help="how the table moves: fixed (stays at --rho3-start), least_norm (least-norm rates, eq. 7), "
+        "gradient (null-space steering to lower kappa_op), optimal (DP minimising the worst "
+        "kappa_op, then smoothed), all (compare them); default optimal",
+    )
+    pl.add_argument(
+        "--feed",
+        type=float,
+        metavar="MM_PER_MIN",
+        help=f"feed, mm/min (overrides every F; default F, or {DEFAULT_FEED_MM_MIN:g})",
+    )
     pl.add_argument("--rapid", type=float, metavar="MM_PER_MIN", help="speed of G0 moves, mm/min (default 5 x feed)")
     pl.add_argument("--dt", type=float, metavar="S", help="sampling period, s (default 0.05)")
-    pl.add_argument("--vmax", type=float, nargs="+", metavar="V",
-                    help="actuator velocity limits, m/s: one value or three (default the URDF's: 2 2 1)")
-    pl.add_argument("--amax", type=float, nargs="+", metavar="A",
-                    help="actuator acceleration limits, m/s^2: one value or three (default 1)")
-    pl.add_argument("--rho3-start", type=float, metavar="M",
-                    help="table position, m, for fixed (default 0), least_norm and gradient "
-                         "(default the best-conditioned); not with optimal")
+    pl.add_argument(
+        "--vmax",
+        type=float,
+        nargs="+",
+        metavar="V",
+        help="actuator velocity limits, m/s: one value or three (default the URDF's: 2 2 1)",
+    )
+    pl.add_argument(
+        "--amax",
+        type=float,
+        nargs="+",
+        metavar="A",
+        help="actuator acceleration limits, m/s^2: one value or three (default 1)",
+    )
+    pl.add_argument(
+        "--rho3-start",
+        type=float,
+        metavar="M",
+        help="table position, m, for fixed (default 0), least_norm and gradient "
+        "(default the best-conditioned); not with optimal",
+    )
     pl.add_argument("--levels", type=int, metavar="N", help="rho3 levels of the optimal DP (default 801)")
     pl.add_argument("--kappa-max", type=float, default=100.0, help="largest kappa_op allowed (default 100)")
     design_args(pl)

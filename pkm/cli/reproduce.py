@@ -16,9 +16,18 @@ def _cmd_reproduce(args) -> int:
     bad = [c["quantity"] for c in rep["paper_checks"] if not c["agree"]]
     n = len(rep["paper_checks"])
     if args.json:
-        print(json.dumps({"out": str(args.out), "files": [*FIGURES, "report.md", "report.json"],
-                          "seconds": rep["seconds"], "paper_checks_agree": n - len(bad),
-                          "paper_checks": n, "disagree": bad}))
+        print(
+            json.dumps(
+                {
+                    "out": str(args.out),
+                    "files": [*FIGURES, "report.md", "report.json"],
+                    "seconds": rep["seconds"],
+                    "paper_checks_agree": n - len(bad),
+                    "paper_checks": n,
+                    "disagree": bad,
+                }
+            )
+        )
         return 0
     print(f"wrote {len(FIGURES)} figures, report.json and report.md to {args.out} in {rep['seconds']:.1f} s")
     print(f"paper checks: {n - len(bad)}/{n} agree" + ("" if not bad else "; disagree: " + "; ".join(bad)))
@@ -27,12 +36,16 @@ def _cmd_reproduce(args) -> int:
 
 def register(sub) -> None:
     """Add the subcommand(s) of this module to ``sub``."""
-    r = sub.add_parser("reproduce", help="recompute the paper: figures, report.json, report.md",
-                       description="Recompute every number and figure of the paper (or of your design) into a "
-                                   "folder, all or nothing. Example: pkm-kinematics reproduce --out results --quiet")
+    r = sub.add_parser(
+        "reproduce",
+        help="recompute the paper: figures, report.json, report.md",
+        description="Recompute every number and figure of the paper (or of your design) into a "
+        "folder, all or nothing. Example: pkm-kinematics reproduce --out results --quiet",
+    )
     r.add_argument("--out", default="paper-results", metavar="DIR", help="output folder (default ./paper-results)")
-    r.add_argument("--force", action="store_true",
-                   help="replace files of the same name that pkm-kinematics did not write there")
+    r.add_argument(
+        "--force", action="store_true", help="replace files of the same name that pkm-kinematics did not write there"
+    )
     design_args(r)
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--json", action="store_true", help="print one JSON object (errors too); implies --quiet")

@@ -91,8 +91,9 @@ class ConstraintStack:
             out[sl] = cd.constraint_position_error
         return out
 
-    def residual_jacobian(self, model: pin.Model, data: pin.Data, cdatas, q: np.ndarray, r: np.ndarray,
-                          J: np.ndarray, exact: bool = True) -> None:
+    def residual_jacobian(
+        self, model: pin.Model, data: pin.Data, cdatas, q: np.ndarray, r: np.ndarray, J: np.ndarray, exact: bool = True
+    ) -> None:
         """Stacked residual and constraint Jacobian at q, written into ``r`` and ``J``.
 
         Runs ``computeJointJacobians`` (which also places the joints) and each

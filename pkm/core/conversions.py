@@ -29,9 +29,21 @@ from pkm.util.text import brief
 __all__ = ["apply_conversions", "convert_joints", "lock_joints"]
 
 #: Per-coordinate model arrays copied for unconverted joints (the first three are q-sized, the others v-sized).
-_ARRAYS = ("lowerPositionLimit", "upperPositionLimit", "positionLimitMargin", "lowerEffortLimit", "upperEffortLimit",
-           "lowerVelocityLimit", "upperVelocityLimit", "lowerDryFrictionLimit", "upperDryFrictionLimit",
-           "armature", "damping", "rotorInertia", "rotorGearRatio")
+_ARRAYS = (
+    "lowerPositionLimit",
+    "upperPositionLimit",
+    "positionLimitMargin",
+    "lowerEffortLimit",
+    "upperEffortLimit",
+    "lowerVelocityLimit",
+    "upperVelocityLimit",
+    "lowerDryFrictionLimit",
+    "upperDryFrictionLimit",
+    "armature",
+    "damping",
+    "rotorInertia",
+    "rotorGearRatio",
+)
 _Q_SIZED = ("lowerPositionLimit", "upperPositionLimit", "positionLimitMargin")
 
 
@@ -44,13 +56,13 @@ def _copy_limits(src: pin.Model, dst: pin.Model, pairs, converted) -> None:
         for js, jd in pairs:
             ms, md = src.joints[js], dst.joints[jd]
             if on_q:
-                b[md.idx_q:md.idx_q + md.nq] = a[ms.idx_q:ms.idx_q + ms.nq]
+                b[md.idx_q : md.idx_q + md.nq] = a[ms.idx_q : ms.idx_q + ms.nq]
             else:
-                b[md.idx_v:md.idx_v + md.nv] = a[ms.idx_v:ms.idx_v + ms.nv]
+                b[md.idx_v : md.idx_v + md.nv] = a[ms.idx_v : ms.idx_v + ms.nv]
         if attr in ("lowerPositionLimit", "upperPositionLimit"):
             for jd in converted:
                 md = dst.joints[jd]
-                b[md.idx_q:md.idx_q + md.nq] = -np.inf if attr.startswith("lower") else np.inf
+                b[md.idx_q : md.idx_q + md.nq] = -np.inf if attr.startswith("lower") else np.inf
         setattr(dst, attr, b)
 
 
@@ -167,7 +179,9 @@ def apply_conversions(model: pin.Model, names, kinds, source: str = "<sidecar>")
             if fid and kind == "FIXED":
                 continue
             if fid:
-                raise ClosureSpecError(f"{source}: joint {brief(name)} is a fixed joint in the URDF; cannot make it {kind}")
+                raise ClosureSpecError(
+                    f"{source}: joint {brief(name)} is a fixed joint in the URDF; cannot make it {kind}"
+                )
             missing.append(name)
             continue
         jm = model.joints[model.getJointId(name)]

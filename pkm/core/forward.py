@@ -66,7 +66,6 @@ def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
     return hooks.default_seed(robot, actuated)
 
 
-
 def passive_limits(robot) -> tuple:
     """(idx_q, lower, upper, revolute, name) of each passive 1-dof joint with finite
     limits (infinite limits and URDF's lower = upper = 0 mean none)."""
@@ -112,8 +111,11 @@ def _fit_limits(limits, q: np.ndarray):
 def _options(tol, max_iter) -> float:
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or not 1 <= max_iter <= MAX_ITER:
         raise PkmError(f"max_iter must be an integer in [1, {MAX_ITER}], got {brief(max_iter)}")
-    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)) or not (
-            abs(tol) < 1e300 and math.isfinite(tol) and tol > 0):
+    if (
+        isinstance(tol, bool)
+        or not isinstance(tol, (int, float, np.floating, np.integer))
+        or not (abs(tol) < 1e300 and math.isfinite(tol) and tol > 0)
+    ):
         raise PkmError(f"tol must be a positive number (m), got {brief(tol)}")
     return min(float(tol), ACCEPT_TOL)
 
@@ -230,8 +232,9 @@ def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.nd
     return q, f2
 
 
-def solve_closure(robot, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100,
-                  _analyze: bool = True) -> np.ndarray:
+def solve_closure(
+    robot, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100, _analyze: bool = True
+) -> np.ndarray:
     """Full configuration q closing every loop for the given actuated values.
 
     Args:
@@ -299,8 +302,7 @@ def solve_closure(robot, actuated_values, seed=None, *, base_pose=None, tol: flo
             f"the loop closes only with passive joint '{name}' at {v:.6g}, outside its limits [{lo:.6g}, {hi:.6g}]"
         )
     raise UnreachableError(
-        f"the loop cannot close for {_values_text(robot, a)}: "
-        f"closure residual stays at {math.sqrt(best):.3g} (m, rad)"
+        f"the loop cannot close for {_values_text(robot, a)}: closure residual stays at {math.sqrt(best):.3g} (m, rad)"
     )
 
 

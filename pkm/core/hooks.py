@@ -11,7 +11,7 @@ with none, the seed is the neutral configuration with the actuated values set.
 from __future__ import annotations
 
 import threading
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

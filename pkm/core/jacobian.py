@@ -48,7 +48,13 @@ CLOSURE_TOL = 1e-8
 FRAME_TOL = 1e-7
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Joints that only translate (a reference frame behind only these has a constant rotation).
-_TRANSLATIONAL = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned", "JointModelTranslation"}
+_TRANSLATIONAL = {
+    "JointModelPX",
+    "JointModelPY",
+    "JointModelPZ",
+    "JointModelPrismaticUnaligned",
+    "JointModelTranslation",
+}
 
 
 def _singular(ratio: float, k: int | None = None):
@@ -272,8 +278,14 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
 
 def _skew_stack(d: np.ndarray) -> np.ndarray:
     z = np.zeros(d.shape[0])
-    return np.stack([np.stack([z, -d[:, 2], d[:, 1]], -1), np.stack([d[:, 2], z, -d[:, 0]], -1),
-                     np.stack([-d[:, 1], d[:, 0], z], -1)], -2)
+    return np.stack(
+        [
+            np.stack([z, -d[:, 2], d[:, 1]], -1),
+            np.stack([d[:, 2], z, -d[:, 0]], -1),
+            np.stack([-d[:, 1], d[:, 0], z], -1),
+        ],
+        -2,
+    )
 
 
 def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
@@ -346,8 +358,9 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
             ok = ~slow
             Sp = np.zeros((N, pas.size, act.size))
             if ok.any():
-                Sp[ok] = -(np.linalg.solve(Jp[ok], Ja[ok]) if Jp.shape[1] == Jp.shape[2]
-                           else np.linalg.pinv(Jp[ok]) @ Ja[ok])
+                Sp[ok] = -(
+                    np.linalg.solve(Jp[ok], Ja[ok]) if Jp.shape[1] == Jp.shape[2] else np.linalg.pinv(Jp[ok]) @ Ja[ok]
+                )
     sel = plan.sel
     if rid is None:
         Jrel = JF[:, sel]

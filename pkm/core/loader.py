@@ -104,8 +104,11 @@ def _validate_model(model: pin.Model, source: str) -> None:
         pin.computeJointJacobians(model, data, pin.neutral(model))
         dead = np.flatnonzero(np.abs(data.J).max(axis=0) == 0)
         if dead.size:
-            j = next(k for k in range(1, model.njoints)
-                     if model.joints[k].idx_v <= dead[0] < model.joints[k].idx_v + model.joints[k].nv)
+            j = next(
+                k
+                for k in range(1, model.njoints)
+                if model.joints[k].idx_v <= dead[0] < model.joints[k].idx_v + model.joints[k].nv
+            )
             raise ClosureSpecError(f"{source}: joint {brief(model.names[j])} has a zero axis")
 
 
@@ -218,8 +221,9 @@ def load_urdf(urdf, closures=None, package_dirs=None, *, robot_class=ClosedLoopR
     return build_from_urdf(xml, source, spec, dirs, robot_class=robot_class)
 
 
-def build_from_urdf(xml: str, source: str, spec: ClosureSpec | None, package_dirs=None, *,
-                    robot_class=ClosedLoopRobot) -> ClosedLoopRobot:
+def build_from_urdf(
+    xml: str, source: str, spec: ClosureSpec | None, package_dirs=None, *, robot_class=ClosedLoopRobot
+) -> ClosedLoopRobot:
     """The robot of URDF text and a parsed spec (see :func:`load_urdf`)."""
     facts = check_urdf(parse_xml(xml, source), source)
     try:
@@ -232,8 +236,11 @@ def build_from_urdf(xml: str, source: str, spec: ClosureSpec | None, package_dir
             model = apply_conversions(model, spec.joint_names, spec.joint_types, spec.source)
         _check_actuated_names(model, spec.actuated, facts.fixed_joints, spec.source)
     else:
-        _warn_closure_frames(model, source, "pass closures=" if source.startswith("<") else
-                             "looked for X.closures.yaml and X.yaml beside the URDF")
+        _warn_closure_frames(
+            model,
+            source,
+            "pass closures=" if source.startswith("<") else "looked for X.closures.yaml and X.yaml beside the URDF",
+        )
     _unlimit(model, facts.unlimited)
     _validate_model(model, source)
     cms = build_constraint_models(model, spec) if spec is not None else ()
@@ -298,8 +305,9 @@ def _mjcf_joint_attributes(root, attrs) -> dict:
     return out
 
 
-def load_mjcf(path, closures=None, package_dirs=None, *, actuated=None, free=(),
-              robot_class=ClosedLoopRobot) -> ClosedLoopRobot:
+def load_mjcf(
+    path, closures=None, package_dirs=None, *, actuated=None, free=(), robot_class=ClosedLoopRobot
+) -> ClosedLoopRobot:
     """Load an MJCF file: closures from its ``<equality>`` (``<connect>``, ``<weld>``).
 
     Args:
@@ -395,8 +403,9 @@ def load_mjcf(path, closures=None, package_dirs=None, *, actuated=None, free=(),
     return _checked(robot_class(model, cms, spec, xml, dirs, source))
 
 
-def load(source, closures=None, package_dirs=None, *, actuated=None, free=(),
-         robot_class=ClosedLoopRobot) -> ClosedLoopRobot:
+def load(
+    source, closures=None, package_dirs=None, *, actuated=None, free=(), robot_class=ClosedLoopRobot
+) -> ClosedLoopRobot:
     """Load a robot from a URDF (path or text) or an MJCF file (``.xml``/``.mjcf``).
 
     See :func:`load_urdf` and :func:`load_mjcf`; ``actuated`` and ``free`` apply to MJCF only.
@@ -404,8 +413,11 @@ def load(source, closures=None, package_dirs=None, *, actuated=None, free=(),
     Raises:
         PkmError: a flag that does not apply (``actuated``/``free`` with a URDF).
     """
-    is_mjcf = isinstance(source, (str, os.PathLike)) and not (isinstance(source, str) and source.lstrip().startswith(
-        "<")) and Path(source).suffix.lower() in (".xml", ".mjcf")
+    is_mjcf = (
+        isinstance(source, (str, os.PathLike))
+        and not (isinstance(source, str) and source.lstrip().startswith("<"))
+        and Path(source).suffix.lower() in (".xml", ".mjcf")
+    )
     if is_mjcf:
         return load_mjcf(source, closures, package_dirs, actuated=actuated, free=free, robot_class=robot_class)
     if actuated is not None or tuple(free):

@@ -183,8 +183,10 @@ def check_actuation(robot, info: Mobility) -> None:
             every actuator locked (and not idly).
     """
     n = len(robot.actuated)
-    head = (f"{robot.source}: name_mot lists {n} actuated joint(s) but the closed-loop mechanism has "
-            f"{info.mobility} degree(s) of freedom ({info.idle} idle)")
+    head = (
+        f"{robot.source}: name_mot lists {n} actuated joint(s) but the closed-loop mechanism has "
+        f"{info.mobility} degree(s) of freedom ({info.idle} idle)"
+    )
     if info.dependent:
         raise ClosureSpecError(
             f"{head}: actuated joint(s) {', '.join(info.dependent)} cannot move independently of the others"
@@ -232,8 +234,11 @@ def _closures(robot) -> list[np.ndarray]:
     out = [q0]
     span = np.where(np.isfinite(robot.upper - robot.lower), 0.05 * (robot.upper - robot.lower), 0.05)
     for sign in (1.0, -1.0):
-        a = np.clip(home + sign * span * np.array([1.0 if i % 2 == 0 else -1.0 for i in range(home.size)]),
-                    robot.lower, robot.upper)
+        a = np.clip(
+            home + sign * span * np.array([1.0 if i % 2 == 0 else -1.0 for i in range(home.size)]),
+            robot.lower,
+            robot.upper,
+        )
         try:
             out.append(solve_closure(robot, a, seed=q0, max_iter=_LOAD_ITER, _analyze=False))
         except PkmError:
@@ -255,8 +260,9 @@ def analyze_robot(robot) -> Mobility:
     if not found:
         # generic configurations: the rank and the dependent actuators (idle motions need a closure)
         generic = max((analyze(robot, q) for q in robot._sample_configurations()), key=lambda m: m.rank)
-        info = Mobility(int(cols - robot._generic_rank), int(robot._generic_rank), dependent=generic.dependent,
-                        closed=False)
+        info = Mobility(
+            int(cols - robot._generic_rank), int(robot._generic_rank), dependent=generic.dependent, closed=False
+        )
         if info.dependent:
             check_actuation(robot, info)
         return info

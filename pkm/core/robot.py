@@ -96,8 +96,15 @@ class ClosedLoopRobot:
     #: Set by subclasses of layers above the core (see ``pkm.paper.robot``).
     design = None
 
-    def __init__(self, model: pin.Model, constraint_models, spec: ClosureSpec | None,
-                 urdf_xml: str, package_dirs=None, source: str = "<xml>"):
+    def __init__(
+        self,
+        model: pin.Model,
+        constraint_models,
+        spec: ClosureSpec | None,
+        urdf_xml: str,
+        package_dirs=None,
+        source: str = "<xml>",
+    ):
         self.model = model
         self.constraint_models = tuple(constraint_models)
         self.spec = spec
@@ -105,15 +112,14 @@ class ClosedLoopRobot:
         self.urdf_xml = urdf_xml
         self.package_dirs = list(package_dirs or [])
         self.source = source
-        self.floating = bool(model.njoints > 1 and model.parents[1] == 0
-                             and model.joints[1].shortname() == "JointModelFreeFlyer")
+        self.floating = bool(
+            model.njoints > 1 and model.parents[1] == 0 and model.joints[1].shortname() == "JointModelFreeFlyer"
+        )
         self.base_idx_q = np.arange(7 if self.floating else 0)
         self.base_idx_v = np.arange(6 if self.floating else 0)
         first = 2 if self.floating else 1
         if spec is None:
-            self.actuated = tuple(
-                model.names[j] for j in range(first, model.njoints) if model.joints[j].nv > 0
-            )
+            self.actuated = tuple(model.names[j] for j in range(first, model.njoints) if model.joints[j].nv > 0)
         else:
             self.actuated = spec.actuated
         ids = [model.getJointId(n) for n in self.actuated]
@@ -129,9 +135,7 @@ class ClosedLoopRobot:
         free = self.lower == self.upper
         self.lower[free], self.upper[free] = -np.inf, np.inf
         #: True when every joint has nq = nv = 1 (q and v coordinates coincide)
-        self.euclidean = model.nq == model.nv and all(
-            model.joints[j].nq == 1 for j in range(1, model.njoints)
-        )
+        self.euclidean = model.nq == model.nv and all(model.joints[j].nq == 1 for j in range(1, model.njoints))
         self._local = threading.local()
         self._lock = threading.Lock()
         self.constraints = ConstraintStack(model, self.constraint_models)
@@ -144,8 +148,16 @@ class ClosedLoopRobot:
         self._row_list, self._zero_list = rows.tolist(), zero.tolist()
         #: two passive joints and two rows not structurally zero: closed-form 2 x 2 shortcuts
         self._square2 = self.passive_idx_v.size == 2 and rows.size == 2
-        for a in (self.actuated_idx_q, self.actuated_idx_v, self.passive_idx_v, self.lower, self.upper,
-                  self.constraint_rows, self.base_idx_q, self.base_idx_v):
+        for a in (
+            self.actuated_idx_q,
+            self.actuated_idx_v,
+            self.passive_idx_v,
+            self.lower,
+            self.upper,
+            self.constraint_rows,
+            self.base_idx_q,
+            self.base_idx_v,
+        ):
             a.setflags(write=False)
         from pkm.core.mobility import analyze_robot
 
@@ -223,7 +235,7 @@ class ClosedLoopRobot:
                     a, b_ = max(a, -10.0), min(b_, 10.0)
                     q[jm.idx_q] = rng.uniform(a, b_)
                 elif jm.nv and jm.idx_v not in base:
-                    v[jm.idx_v:jm.idx_v + jm.nv] = rng.uniform(-_SAMPLE_SPAN, _SAMPLE_SPAN, jm.nv)
+                    v[jm.idx_v : jm.idx_v + jm.nv] = rng.uniform(-_SAMPLE_SPAN, _SAMPLE_SPAN, jm.nv)
             out.append(pin.integrate(self.model, q, v) if v.any() else q)
         return out
 
@@ -325,8 +337,9 @@ class ClosedLoopRobot:
 
         return default_seed(self, self.check_actuated(actuated))
 
-    def forward(self, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12,
-                max_iter: int = 100) -> np.ndarray:
+    def forward(
+        self, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100
+    ) -> np.ndarray:
         """Closed-loop forward kinematics (globally convergent damped least squares).
 
         Args:

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Mapping
 
 import pinocchio as pin
 import yaml
@@ -195,8 +195,7 @@ def parse_sidecar(doc, source: str = "<dict>") -> ClosureSpec:
     for i, t in enumerate(jt):
         if not CONVERSIONS.match(t) or (t.startswith("UJOINT_") and t[7] == t[8]):
             raise ClosureSpecError(
-                f"{source}: joint_type[{i}] = {brief(t)} is not SPHERICAL, FIXED or UJOINT_ab "
-                "(a != b in X, Y, Z)"
+                f"{source}: joint_type[{i}] = {brief(t)} is not SPHERICAL, FIXED or UJOINT_ab (a != b in X, Y, Z)"
             )
     for i, j in enumerate(jn):
         if j in act:

@@ -64,11 +64,31 @@ URDF_NUMBERS = {
 }
 #: MJCF element -> attribute -> allowed numbers of values (checked wherever the attribute appears).
 MJCF_NUMBERS = {
-    "pos": {3}, "quat": {4}, "axisangle": {4}, "euler": {3}, "xyaxes": {6}, "zaxis": {3},
-    "axis": {3}, "range": {2}, "mass": {1}, "diaginertia": {3}, "fullinertia": {6},
-    "size": {1, 2, 3}, "fromto": {6}, "stiffness": {1}, "springref": {1}, "ref": {1},
-    "damping": {1}, "armature": {1}, "frictionloss": {1}, "gear": {1, 2, 3, 4, 5, 6},
-    "ctrlrange": {2}, "anchor": {3}, "relpose": {7}, "density": {1}, "scale": {3},
+    "pos": {3},
+    "quat": {4},
+    "axisangle": {4},
+    "euler": {3},
+    "xyaxes": {6},
+    "zaxis": {3},
+    "axis": {3},
+    "range": {2},
+    "mass": {1},
+    "diaginertia": {3},
+    "fullinertia": {6},
+    "size": {1, 2, 3},
+    "fromto": {6},
+    "stiffness": {1},
+    "springref": {1},
+    "ref": {1},
+    "damping": {1},
+    "armature": {1},
+    "frictionloss": {1},
+    "gear": {1, 2, 3, 4, 5, 6},
+    "ctrlrange": {2},
+    "anchor": {3},
+    "relpose": {7},
+    "density": {1},
+    "scale": {3},
 }
 _MJCF_SKIP = {"numeric", "text", "tuple", "key"}  # free-form data
 
@@ -105,7 +125,7 @@ def parse_xml(text: str, source: str) -> ET.Element:
     root = None
     try:
         for i in range(0, len(text), 1 << 16):
-            parser.feed(text[i:i + (1 << 16)])
+            parser.feed(text[i : i + (1 << 16)])
             for ev, el in parser.read_events():
                 if ev == "start":
                     depth += 1
@@ -191,7 +211,9 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
             e = j.find(end)
             if e is None or e.get("link") not in known:
                 got = "none" if e is None else brief(e.get("link"), 60)
-                raise ClosureSpecError(f"{source}: joint {brief(name, 60)}: {end} link {got} is not a <link> of the file")
+                raise ClosureSpecError(
+                    f"{source}: joint {brief(name, 60)}: {end} link {got} is not a <link> of the file"
+                )
         mimic = j.find("mimic")
         if mimic is not None:
             raise ClosureSpecError(
@@ -201,7 +223,12 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
         if jt == "fixed":
             fixed.add(name)
         lim = j.find("limit")
-        if jt in ("revolute", "prismatic") and lim is not None and lim.get("lower") is None and lim.get("upper") is None:
+        if (
+            jt in ("revolute", "prismatic")
+            and lim is not None
+            and lim.get("lower") is None
+            and lim.get("upper") is None
+        ):
             unlimited.add(name)
         p, c = j.find("parent"), j.find("child")
         if p is not None and c is not None:

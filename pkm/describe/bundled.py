@@ -49,12 +49,12 @@ def load_design(design: Design) -> PaperRobot:
         raise PkmError(f"expected a Design, got {type(design).__name__}")
     xml = urdf_text(design)
     spec = parse_sidecar(sidecar_text(design), source=f"<generated {design.as_dict()}>")
-    return core_loader.build_from_urdf(xml, f"<generated {xml.splitlines()[5].strip()}>", spec, None,
-                                       robot_class=PaperRobot)
+    return core_loader.build_from_urdf(
+        xml, f"<generated {xml.splitlines()[5].strip()}>", spec, None, robot_class=PaperRobot
+    )
 
 
-def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, free=(),
-         **design) -> ClosedLoopRobot:
+def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, free=(), **design) -> ClosedLoopRobot:
     """Load a robot with its loop closures.
 
     Args:
@@ -101,13 +101,15 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, 
             if closures is not None:
                 raise PkmError("give either design parameters or a closure sidecar, not both")
             base = design_for_asset(src)
-            return load_design(Design.from_degrees(
-                design.get("gamma1_deg", base.gamma1_deg),
-                design.get("theta1_deg", base.theta1_deg),
-                design.get("length", base.length),
-                design.get("rho_limits", base.rho_limits),
-                table=base.table,
-            ))
+            return load_design(
+                Design.from_degrees(
+                    design.get("gamma1_deg", base.gamma1_deg),
+                    design.get("theta1_deg", base.theta1_deg),
+                    design.get("length", base.length),
+                    design.get("rho_limits", base.rho_limits),
+                    table=base.table,
+                )
+            )
         src = asset_path(src)
     else:
         if design:
@@ -115,8 +117,13 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, 
         if not isinstance(src, (str, os.PathLike)):
             raise PkmError(f"expected an asset name, a URDF path or URDF text, got {brief(src)}")
         is_text = isinstance(src, str) and src.lstrip().startswith("<")
-        if isinstance(src, str) and not is_text and "/" not in src and os.sep not in src and not src.endswith(
-                (".urdf", ".xml", ".mjcf")):
+        if (
+            isinstance(src, str)
+            and not is_text
+            and "/" not in src
+            and os.sep not in src
+            and not src.endswith((".urdf", ".xml", ".mjcf"))
+        ):
             raise PkmError(f"unknown asset {brief(src)}; bundled: {', '.join((*ASSET_NAMES, FIVEBAR_NAME))}")
         if not is_text and not Path(src).is_file():
             raise PkmError(

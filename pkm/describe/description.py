@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from pkm.paper.design import Design
 from pkm.errors import DesignError
+from pkm.paper.design import Design
 from pkm.paper.frames import slider_axes_world, table_angle
 
 __all__ = ["Description", "Joint", "Link", "MATERIALS", "Shape", "describe", "default_name"]
@@ -132,57 +132,138 @@ def describe(design: Design, name: str | None = None, closure: str = "3d") -> De
         lo, hi = design.rho_limits[i]
         mid, span = (lo + hi) / 2.0, (hi - lo) + 0.2 * L
         ang = math.atan2(r[1], r[0])
-        shapes.append(Shape("box", (mid * r[0], mid * r[1], -0.05 * L), (0, 0, ang), (span, 0.06 * L, 0.04 * L), "rail"))
+        shapes.append(
+            Shape("box", (mid * r[0], mid * r[1], -0.05 * L), (0, 0, ang), (span, 0.06 * L, 0.04 * L), "rail")
+        )
     if design.table:
         lo, hi = design.rho_limits[2]
         mid, span = (lo + hi) / 2.0, (hi - lo) + 0.8 * L
         ang = math.atan2(r3[1], r3[0])
         for off in (-0.25 * L, 0.25 * L):  # two guide rails parallel to r3
             n = (-r3[1] * off, r3[0] * off)
-            shapes.append(Shape("box", (mid * r3[0] + n[0], mid * r3[1] + n[1], -0.3 * L), (0, 0, ang),
-                                (span, 0.05 * L, 0.04 * L), "rail"))
+            shapes.append(
+                Shape(
+                    "box",
+                    (mid * r3[0] + n[0], mid * r3[1] + n[1], -0.3 * L),
+                    (0, 0, ang),
+                    (span, 0.05 * L, 0.04 * L),
+                    "rail",
+                )
+            )
     el.append(_solid("base_link", shapes, ((0, 0, -0.05 * L), (0.4 * L, 0.4 * L, 0.04 * L)), _STEEL))
 
     slider = (0.16 * L, 0.10 * L, 0.06 * L)
     for i, r, side, leg in ((1, r1, "A", "AC"), (2, r2, "B", "BC")):
         lo, hi = design.rho_limits[i - 1]
         ang = math.atan2(r[1], r[0])
-        el.append(Joint(f"rho{i}", "prismatic", "base_link", f"slider{i}", rpy=(0, 0, ang), axis=(1, 0, 0),
-                        limits=(lo, hi, 2000.0, 2.0)))
-        el.append(_solid(f"slider{i}", [Shape("box", (0, 0, -0.01 * L), (0, 0, 0), slider, "slider")],
-                         ((0, 0, -0.01 * L), slider), _ALU))
-        el.append(Joint(f"joint_{side}", "revolute", f"slider{i}", f"link_{leg}", rpy=(0, 0, math.pi),
-                        axis=(0, 0, 1), limits=(-math.pi, math.pi, 0.0, 10.0)))
+        el.append(
+            Joint(
+                f"rho{i}",
+                "prismatic",
+                "base_link",
+                f"slider{i}",
+                rpy=(0, 0, ang),
+                axis=(1, 0, 0),
+                limits=(lo, hi, 2000.0, 2.0),
+            )
+        )
+        el.append(
+            _solid(
+                f"slider{i}",
+                [Shape("box", (0, 0, -0.01 * L), (0, 0, 0), slider, "slider")],
+                ((0, 0, -0.01 * L), slider),
+                _ALU,
+            )
+        )
+        el.append(
+            Joint(
+                f"joint_{side}",
+                "revolute",
+                f"slider{i}",
+                f"link_{leg}",
+                rpy=(0, 0, math.pi),
+                axis=(0, 0, 1),
+                limits=(-math.pi, math.pi, 0.0, 10.0),
+            )
+        )
         z = (0.04 if leg == "AC" else 0.07) * L
         bar = (L, 0.04 * L, 0.02 * L)
-        el.append(_solid(f"link_{leg}", [
-            Shape("box", (L / 2.0, 0, z), (0, 0, 0), bar, f"link_{leg.lower()}"),
-            Shape("cylinder", (0, 0, z / 2.0), (0, 0, 0), (0.03 * L, z + 0.03 * L), "joint"),
-        ], ((L / 2.0, 0, z), bar), _ALU))
+        el.append(
+            _solid(
+                f"link_{leg}",
+                [
+                    Shape("box", (L / 2.0, 0, z), (0, 0, 0), bar, f"link_{leg.lower()}"),
+                    Shape("cylinder", (0, 0, z / 2.0), (0, 0, 0), (0.03 * L, z + 0.03 * L), "joint"),
+                ],
+                ((L / 2.0, 0, z), bar),
+                _ALU,
+            )
+        )
     el.append(Joint("joint_tool", "fixed", "link_AC", "tool", xyz=(L, 0, 0)))
     tool_len = 0.25 * L
-    el.append(_solid("tool", [Shape("cylinder", (0, 0, 0.1 * L - tool_len / 2.0), (0, 0, 0), (0.015 * L, tool_len), "tool")],
-                     ((0, 0, 0.1 * L - tool_len / 2.0), (0.03 * L, 0.03 * L, tool_len)), _STEEL))
+    el.append(
+        _solid(
+            "tool",
+            [Shape("cylinder", (0, 0, 0.1 * L - tool_len / 2.0), (0, 0, 0), (0.015 * L, tool_len), "tool")],
+            ((0, 0, 0.1 * L - tool_len / 2.0), (0.03 * L, 0.03 * L, tool_len)),
+            _STEEL,
+        )
+    )
     if closure == "6d":
-        el.append(Joint("joint_C", "revolute", "link_AC", "C_link", xyz=(L, 0, 0), axis=(0, 0, 1),
-                        limits=(-math.pi, math.pi, 0.0, 10.0)))
-        el.append(_solid("C_link", [Shape("cylinder", (0, 0, 0.03 * L), (0, 0, 0), (0.02 * L, 0.03 * L), "joint")],
-                         ((0, 0, 0.03 * L), (0.04 * L, 0.04 * L, 0.03 * L)), _STEEL))
+        el.append(
+            Joint(
+                "joint_C",
+                "revolute",
+                "link_AC",
+                "C_link",
+                xyz=(L, 0, 0),
+                axis=(0, 0, 1),
+                limits=(-math.pi, math.pi, 0.0, 10.0),
+            )
+        )
+        el.append(
+            _solid(
+                "C_link",
+                [Shape("cylinder", (0, 0, 0.03 * L), (0, 0, 0), (0.02 * L, 0.03 * L), "joint")],
+                ((0, 0, 0.03 * L), (0.04 * L, 0.04 * L, 0.03 * L)),
+                _STEEL,
+            )
+        )
     el.append(Joint("joint_C_BC", "fixed", "link_BC", "C_BC", xyz=(L, 0, 0)))
-    el.append(_solid("C_BC", [Shape("cylinder", (0, 0, 0.07 * L), (0, 0, 0), (0.025 * L, 0.05 * L), "joint")],
-                     ((0, 0, 0.07 * L), (0.05 * L, 0.05 * L, 0.05 * L)), _STEEL))
+    el.append(
+        _solid(
+            "C_BC",
+            [Shape("cylinder", (0, 0, 0.07 * L), (0, 0, 0), (0.025 * L, 0.05 * L), "joint")],
+            ((0, 0, 0.07 * L), (0.05 * L, 0.05 * L, 0.05 * L)),
+            _STEEL,
+        )
+    )
 
     tab, work = (0.9 * L, 0.9 * L, 0.05 * L), (0.6 * L, 0.6 * L, 0.05 * L)
     if design.table:
         lo, hi = design.rho_limits[2]
-        el.append(Joint("rho3", "prismatic", "base_link", "table", rpy=(0, 0, table_angle(design)), axis=(0, 1, 0),
-                        limits=(lo, hi, 2000.0, 1.0)))
+        el.append(
+            Joint(
+                "rho3",
+                "prismatic",
+                "base_link",
+                "table",
+                rpy=(0, 0, table_angle(design)),
+                axis=(0, 1, 0),
+                limits=(lo, hi, 2000.0, 1.0),
+            )
+        )
     else:
         el.append(Joint("table_mount", "fixed", "base_link", "table", rpy=(0, 0, table_angle(design))))
-    el.append(_solid("table", [Shape("box", (0, 0, -0.25 * L), (0, 0, 0), tab, "table")], ((0, 0, -0.25 * L), tab), _ALU))
+    el.append(
+        _solid("table", [Shape("box", (0, 0, -0.25 * L), (0, 0, 0), tab, "table")], ((0, 0, -0.25 * L), tab), _ALU)
+    )
     el.append(Joint("joint_workpiece", "fixed", "table", "workpiece"))
-    el.append(_solid("workpiece", [Shape("box", (0, 0, -0.2 * L), (0, 0, 0), work, "workpiece")],
-                     ((0, 0, -0.2 * L), work), _ALU))
+    el.append(
+        _solid(
+            "workpiece", [Shape("box", (0, 0, -0.2 * L), (0, 0, 0), work, "workpiece")], ((0, 0, -0.2 * L), work), _ALU
+        )
+    )
     act = ("rho1", "rho2", "rho3") if design.table else ("rho1", "rho2")
     pair = ("tool", "C_BC") if closure == "3d" else ("C_link", "C_BC")
     return Description(name, design, tuple(el), pair, closure, act)

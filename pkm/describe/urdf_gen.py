@@ -11,11 +11,19 @@ from pathlib import Path
 import yaml
 
 from pkm.describe.description import MATERIALS, Description, default_name, describe
-from pkm.paper.design import Design
 from pkm.errors import DesignError
+from pkm.paper.design import Design
 
-__all__ = ["ASSET_NAMES", "description_sidecar_text", "description_urdf_text", "design_for_asset", "fmt_float",
-           "sidecar_text", "urdf_text", "write_assets"]
+__all__ = [
+    "ASSET_NAMES",
+    "description_sidecar_text",
+    "description_urdf_text",
+    "design_for_asset",
+    "fmt_float",
+    "sidecar_text",
+    "urdf_text",
+    "write_assets",
+]
 
 #: Bundled asset names (the paper's machine; the five-bar is written by :mod:`pkm.describe.fivebar`).
 ASSET_NAMES = ("assisted_pkm", "orthoglide_2dof")
@@ -49,28 +57,45 @@ def _urdf_lines(desc: Description, header: list[str]) -> list[str]:
     for e in desc.elements:
         if hasattr(e, "shapes"):
             w.append(f'  <link name="{e.name}">')
-            w += ["    <inertial>", f'      <origin xyz="{_v(*e.com)}" rpy="0 0 0"/>', f'      <mass value="{fmt_float(e.mass)}"/>',
-                  f'      <inertia ixx="{fmt_float(e.inertia[0])}" ixy="0" ixz="0" iyy="{fmt_float(e.inertia[1])}" '
-                  f'iyz="0" izz="{fmt_float(e.inertia[2])}"/>', "    </inertial>"]
+            w += [
+                "    <inertial>",
+                f'      <origin xyz="{_v(*e.com)}" rpy="0 0 0"/>',
+                f'      <mass value="{fmt_float(e.mass)}"/>',
+                f'      <inertia ixx="{fmt_float(e.inertia[0])}" ixy="0" ixz="0" iyy="{fmt_float(e.inertia[1])}" '
+                f'iyz="0" izz="{fmt_float(e.inertia[2])}"/>',
+                "    </inertial>",
+            ]
             for tag in ("visual", "collision"):
                 for s in e.shapes:
-                    geo = (f'<box size="{_v(*s.dims)}"/>' if s.kind == "box"
-                           else f'<cylinder radius="{fmt_float(s.dims[0])}" length="{fmt_float(s.dims[1])}"/>')
-                    w += [f"    <{tag}>", f'      <origin xyz="{_v(*s.xyz)}" rpy="{_v(*s.rpy)}"/>',
-                          f"      <geometry>{geo}</geometry>"]
+                    geo = (
+                        f'<box size="{_v(*s.dims)}"/>'
+                        if s.kind == "box"
+                        else f'<cylinder radius="{fmt_float(s.dims[0])}" length="{fmt_float(s.dims[1])}"/>'
+                    )
+                    w += [
+                        f"    <{tag}>",
+                        f'      <origin xyz="{_v(*s.xyz)}" rpy="{_v(*s.rpy)}"/>',
+                        f"      <geometry>{geo}</geometry>",
+                    ]
                     if tag == "visual":
                         w.append(f'      <material name="{s.material}"/>')
                     w.append(f"    </{tag}>")
             w.append("  </link>")
         else:
-            w += [f'  <joint name="{e.name}" type="{e.kind}">', f'    <parent link="{e.parent}"/>',
-                  f'    <child link="{e.child}"/>', f'    <origin xyz="{_v(*e.xyz)}" rpy="{_v(*e.rpy)}"/>']
+            w += [
+                f'  <joint name="{e.name}" type="{e.kind}">',
+                f'    <parent link="{e.parent}"/>',
+                f'    <child link="{e.child}"/>',
+                f'    <origin xyz="{_v(*e.xyz)}" rpy="{_v(*e.rpy)}"/>',
+            ]
             if e.axis is not None:
                 w.append(f'    <axis xyz="{_v(*e.axis)}"/>')
             if e.limits is not None:
                 lo, hi, eff, vel = e.limits
-                w.append(f'    <limit lower="{fmt_float(lo)}" upper="{fmt_float(hi)}" effort="{fmt_float(eff)}" '
-                         f'velocity="{fmt_float(vel)}"/>')
+                w.append(
+                    f'    <limit lower="{fmt_float(lo)}" upper="{fmt_float(hi)}" effort="{fmt_float(eff)}" '
+                    f'velocity="{fmt_float(vel)}"/>'
+                )
             w.append("  </joint>")
     w.append("</robot>")
     return w
@@ -96,7 +121,9 @@ def urdf_text(design: Design, name: str | None = None, closure: str = "3d") -> s
     """
     desc = describe(design, name, closure)
     head = design_comment(design, "pkm.describe.urdf_gen")
-    head.append(f"     Loop closure C ({desc.closure[0]} = {desc.closure[1]}) is in the closure sidecar next to this file. -->")
+    head.append(
+        f"     Loop closure C ({desc.closure[0]} = {desc.closure[1]}) is in the closure sidecar next to this file. -->"
+    )
     return "\n".join(_urdf_lines(desc, head)) + "\n"
 
 
@@ -140,7 +167,8 @@ def description_sidecar_text(desc: Description) -> str:
     """
     doc = {"closed_loop": [list(desc.closure)], "type": [desc.closure_type], "name_mot": list(desc.actuated)}
     return f"# Loop closure of {desc.name}.urdf (Extended URDF community format).\n" + yaml.safe_dump(
-        doc, sort_keys=False, default_flow_style=None)
+        doc, sort_keys=False, default_flow_style=None
+    )
 
 
 def write_assets(design: Design, out_dir, name: str | None = None, closure: str = "3d") -> tuple[Path, Path]:

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pkm.paper.design import Design
 from pkm.errors import PkmError, UnreachableError
+from pkm.paper.design import Design
 from pkm.paper.frames import slider_axes_world, table_rotation
 
 __all__ = [

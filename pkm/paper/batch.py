@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from pkm.errors import DesignError, PkmError
 from pkm.paper.analytic import gammas, working_mode_rho
 from pkm.paper.closed_form import J_op
 from pkm.paper.design import Design
-from pkm.errors import DesignError, PkmError
 from pkm.paper.frames import slider_axes_world
 
 __all__ = [
@@ -238,8 +238,14 @@ def _resolution(resolution) -> int:
     return int(r)
 
 
-def kappa_map(resolution: int = 1000, gamma1_deg: float = 45.0, theta1_deg: float = 45.0,
-              length: float = 1.0, limits=None, design: Design | None = None) -> KappaMap:
+def kappa_map(
+    resolution: int = 1000,
+    gamma1_deg: float = 45.0,
+    theta1_deg: float = 45.0,
+    length: float = 1.0,
+    limits=None,
+    design: Design | None = None,
+) -> KappaMap:
     """kappa_o and kappa_op over resolution x resolution points of W_o's bounding box.
 
     Args:
@@ -295,9 +301,8 @@ def forward_points(design: Design, rho) -> dict:
         (rad), ``J_op`` (N, 2, 3), ``kappa_o``, ``kappa_op``; nan where not valid.
     """
     from pkm.paper.analytic import forward_c
-    from pkm.paper.frames import world_to_table
-
     from pkm.paper.closed_form import _real_array
+    from pkm.paper.frames import world_to_table
 
     if not isinstance(design, Design):
         raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
@@ -336,9 +341,8 @@ def inverse_points(design: Design, c_table, rho3) -> dict:
         dict with ``inside`` (reachable in the working mode within the slider
         limits), ``rho`` (N, 3) in m, ``kappa_o``, ``kappa_op``; nan where not inside.
     """
-    from pkm.paper.frames import table_to_world
-
     from pkm.paper.closed_form import _real_array
+    from pkm.paper.frames import table_to_world
 
     c_table = _real_array(c_table, "c_table (m)")
     if c_table.ndim < 1 or c_table.shape[-1] != 2:

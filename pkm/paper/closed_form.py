@@ -66,9 +66,7 @@ def A_op(gamma2, gamma3, strict: bool = True) -> np.ndarray:
     Shape ``(..., 2, 2)``. Non-finite angles raise PkmError (``strict``).
     """
     g2, g3 = _angles(strict, gamma2, gamma3)
-    return np.stack(
-        [np.stack([np.sin(g3), np.cos(g3)], -1), np.stack([-np.sin(g2), np.cos(g2)], -1)], -2
-    )
+    return np.stack([np.stack([np.sin(g3), np.cos(g3)], -1), np.stack([-np.sin(g2), np.cos(g2)], -1)], -2)
 
 
 def B_op(gamma1, gamma2, gamma3, strict: bool = True) -> np.ndarray:
@@ -137,8 +135,11 @@ def J_op(gamma1, gamma2, gamma3, strict: bool = True) -> np.ndarray:
     if strict:
         dist = np.abs(np.sin(g2 + g3))
         if np.any(dist <= PARALLEL_TOL):
-            raise SingularityError("parallel", f"links AC and BC are parallel (|sin(gamma2 + gamma3)| = "
-                                   f"{float(dist.min()):.3g}): J_op does not exist", float(dist.min()))
+            raise SingularityError(
+                "parallel",
+                f"links AC and BC are parallel (|sin(gamma2 + gamma3)| = {float(dist.min()):.3g}): J_op does not exist",
+                float(dist.min()),
+            )
     with np.errstate(divide="ignore", invalid="ignore"):
         d = 1.0 / np.sin(g2 + g3)
     ca, cb = np.cos(g1 - g3), np.cos(g1 - g2)

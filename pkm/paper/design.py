@@ -103,7 +103,9 @@ class Design:
             raise DesignError(f"link length L = {length:.6g} m must be in [{MIN_LENGTH:g}, {MAX_LENGTH:g}] m")
         lims = self.rho_limits
         if _len(lims) != 3:
-            raise DesignError(f"rho_limits needs three (lower, upper) pairs in m (rho1, rho2, rho3), got {_short(lims)}")
+            raise DesignError(
+                f"rho_limits needs three (lower, upper) pairs in m (rho1, rho2, rho3), got {_short(lims)}"
+            )
         lims = tuple(_check_limits(f"rho{i + 1}", lim) for i, lim in enumerate(lims))
         if not isinstance(self.table, (bool, np.bool_)):
             raise DesignError(f"table must be True or False, got {_short(self.table)}")
@@ -121,7 +123,7 @@ class Design:
         length: float = 1.0,
         rho_limits=_DEFAULT_LIMITS,
         table: bool = True,
-    ) -> "Design":
+    ) -> Design:
         """Build a design from angles in degrees (gamma1_deg, theta1_deg) and L in m.
 
         Raises:
@@ -143,7 +145,7 @@ class Design:
         """theta1 in degrees."""
         return math.degrees(self.theta1)
 
-    def with_(self, **changes) -> "Design":
+    def with_(self, **changes) -> Design:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
@@ -158,12 +160,15 @@ class Design:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Design":
+    def from_dict(cls, d: dict) -> Design:
         """Inverse of :meth:`as_dict`."""
         try:
             return cls.from_degrees(
-                d["gamma1_deg"], d["theta1_deg"], d["length"],
-                tuple(tuple(x) for x in d["rho_limits"]), bool(d["table"]),
+                d["gamma1_deg"],
+                d["theta1_deg"],
+                d["length"],
+                tuple(tuple(x) for x in d["rho_limits"]),
+                bool(d["table"]),
             )
         except (KeyError, TypeError) as exc:
             raise DesignError(f"malformed design mapping {_short(d)}: {_short(exc)}") from None

@@ -65,8 +65,9 @@ def _mvc(a: np.ndarray, b: np.ndarray, amax: np.ndarray) -> np.ndarray:
     return xmax
 
 
-def feed_profile(s: np.ndarray, rho: np.ndarray, feed_cap: np.ndarray, corner: np.ndarray, vmax, amax,
-                 dt: float) -> np.ndarray:
+def feed_profile(
+    s: np.ndarray, rho: np.ndarray, feed_cap: np.ndarray, corner: np.ndarray, vmax, amax, dt: float
+) -> np.ndarray:
     """Squared path speed ``x = s_dot**2`` ((m/s)^2) at the nodes, within every limit of the module docstring.
 
     Args:

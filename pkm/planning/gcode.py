@@ -43,9 +43,14 @@ _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
 _MOTION = {0, 1, 2, 3}
 _IGNORED_G = {17, 40, 49, 80, 94}
 _OFFSETS = {54, 55, 56, 57, 58, 59}
-_WHY_G = {18: "only the XY plane (G17) is supported", 19: "only the XY plane (G17) is supported",
-          41: "cutter compensation is not supported", 42: "cutter compensation is not supported",
-          93: "only feed per minute (G94) is supported", 95: "only feed per minute (G94) is supported"}
+_WHY_G = {
+    18: "only the XY plane (G17) is supported",
+    19: "only the XY plane (G17) is supported",
+    41: "cutter compensation is not supported",
+    42: "cutter compensation is not supported",
+    93: "only feed per minute (G94) is supported",
+    95: "only feed per minute (G94) is supported",
+}
 _ACCEPTED_M = {3, 4, 5, 6, 7, 8, 9}
 _END_M = {2, 30}
 
@@ -58,13 +63,12 @@ def _words(no: int, raw: str, line: str) -> list[tuple[str, float, str]]:
     """(letter, value, text) of every word of a cleaned line."""
     pos, words = 0, []
     for m in _WORD.finditer(line):
-        if line[pos:m.start()].strip():
-            raise _bad(no, raw, f"cannot read '{short(line[pos:m.start()].strip(), 20)}'")
+        if line[pos : m.start()].strip():
+            raise _bad(no, raw, f"cannot read '{short(line[pos : m.start()].strip(), 20)}'")
         text = m.group(2)
         v = float(text)
         if not math.isfinite(v):
-            raise PkmError(f"line {no}: the number in word '{m.group(1).upper()}' overflows "
-                           f"({len(text)} characters)")
+            raise PkmError(f"line {no}: the number in word '{m.group(1).upper()}' overflows ({len(text)} characters)")
         words.append((m.group(1).upper(), v, f"{m.group(1).upper()}{short(text, 20)}"))
         pos = m.end()
     if line[pos:].strip():
@@ -92,8 +96,10 @@ def _arc_centre(no, mode, x, y, nx, ny, vals, unit):
         if dd == 0:
             raise PkmError(f"line {no}: an R arc needs an end point different from its start (use I/J for a circle)")
         if abs(r) < dd / 2 * (1 - 1e-9):
-            raise PkmError(f"line {no}: radius R too small for the arc's end points "
-                           f"(|R| = {abs(r):.6g} m, half chord {dd / 2:.6g} m)")
+            raise PkmError(
+                f"line {no}: radius R too small for the arc's end points "
+                f"(|R| = {abs(r):.6g} m, half chord {dd / 2:.6g} m)"
+            )
         h = math.sqrt(max(r * r - dd * dd / 4, 0.0))
         # centre to the left of the chord for a short CCW arc (or a long CW one)
         sgn = 1.0 if (mode == 3) == (r > 0) else -1.0
@@ -165,8 +171,10 @@ def parse_gcode(text: str, start=(0.0, 0.0)) -> ToolPath:
                     home = True
                 elif g in _OFFSETS:
                     if offset is not None and offset != g:
-                        raise PkmError(f"line {no}: a second work offset {wtext} after G{offset} is not supported "
-                                       "(the path must be in one coordinate system)")
+                        raise PkmError(
+                            f"line {no}: a second work offset {wtext} after G{offset} is not supported "
+                            "(the path must be in one coordinate system)"
+                        )
                     offset = g
                 elif g in _IGNORED_G:
                     pass
@@ -214,8 +222,9 @@ def parse_gcode(text: str, start=(0.0, 0.0)) -> ToolPath:
             if mode in (0, 1):
                 if "I" in vals or "J" in vals or "R" in vals:
                     raise PkmError(f"line {no}: I/J/R on a straight move")
-                seg = Segment("line", (x, y), (nx, ny), feed_m_s=None if mode == 0 else feed, rapid=mode == 0,
-                              line_no=no)
+                seg = Segment(
+                    "line", (x, y), (nx, ny), feed_m_s=None if mode == 0 else feed, rapid=mode == 0, line_no=no
+                )
             else:
                 if feed is None:
                     raise PkmError(f"line {no}: an arc before any feed F")
@@ -231,8 +240,12 @@ def parse_gcode(text: str, start=(0.0, 0.0)) -> ToolPath:
         if stop:
             break
     if z_words:
-        warnings.warn(f"ignored {z_words} Z word(s) (first on line {z_first}): the machine is planar, "
-                      "the path is the XY projection", PkmWarning, stacklevel=2)
+        warnings.warn(
+            f"ignored {z_words} Z word(s) (first on line {z_first}): the machine is planar, "
+            "the path is the XY projection",
+            PkmWarning,
+            stacklevel=2,
+        )
     if not segs:
         raise PkmError("the G-code program has no moves in XY")
     return ToolPath(tuple(segs))

@@ -58,5 +58,7 @@ def check_limits(strategy: str, t: np.ndarray, rho: np.ndarray, vmax, amax, rtol
         if over.any():
             k, i = (int(x) for x in np.argwhere(over)[0])
             k = min(k, t.size - 1)
-            raise UnreachableError(f"{strategy}: sample {k} (t = {t[k]:.4g} s): rho{i + 1} {what} "
-                                   f"{arr[k, i]:.4g} {unit} exceeds its limit {lim[i]:g} {unit}")
+            raise UnreachableError(
+                f"{strategy}: sample {k} (t = {t[k]:.4g} s): rho{i + 1} {what} "
+                f"{arr[k, i]:.4g} {unit} exceeds its limit {lim[i]:g} {unit}"
+            )

@@ -20,8 +20,16 @@ import numpy as np
 
 from pkm.errors import PkmError, UnreachableError
 
-__all__ = ["MAX_STATIONS", "MAX_STEP_LEVELS", "SMOOTHING_M", "SMOOTHING_TOLERANCE", "check_levels", "dp_rho3",
-           "smooth_rho3", "stations"]
+__all__ = [
+    "MAX_STATIONS",
+    "MAX_STEP_LEVELS",
+    "SMOOTHING_M",
+    "SMOOTHING_TOLERANCE",
+    "check_levels",
+    "dp_rho3",
+    "smooth_rho3",
+    "stations",
+]
 
 #: most DP stations along the path
 MAX_STATIONS = 600
@@ -43,8 +51,17 @@ def stations(s: np.ndarray, spacing: float = 0.005) -> np.ndarray:
     return np.unique(idx)
 
 
-def dp_rho3(evaluate: Callable, s: np.ndarray, p: np.ndarray, cap: np.ndarray, lims3, vmax, kappa_max: float,
-            levels: int, progress=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def dp_rho3(
+    evaluate: Callable,
+    s: np.ndarray,
+    p: np.ndarray,
+    cap: np.ndarray,
+    lims3,
+    vmax,
+    kappa_max: float,
+    levels: int,
+    progress=None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The DP's table positions at the stations.
 
     Args:
@@ -71,21 +88,24 @@ def dp_rho3(evaluate: Callable, s: np.ndarray, p: np.ndarray, cap: np.ndarray, l
     d3 = grid[1] - grid[0] if M > 1 else 1.0
     best_max, best_sum = cost[0].copy(), cost[0].copy()
     if not np.isfinite(best_max).any():
-        raise UnreachableError(f"optimal: sample 0 of the path (p = ({p[0, 0]:.6g}, {p[0, 1]:.6g}) m) "
-                               "is not reachable at any rho3 within kappa_max")
+        raise UnreachableError(
+            f"optimal: sample 0 of the path (p = ({p[0, 0]:.6g}, {p[0, 1]:.6g}) m) "
+            "is not reachable at any rho3 within kappa_max"
+        )
     back = np.zeros((n, M), dtype=np.int32)
     marks = set(np.linspace(0, n - 1, 11).round().astype(int)[1:].tolist())
     for k in range(n - 1):
         a, b = st[k], st[k + 1]
         ds = s[b] - s[a]
-        f = float(np.max(cap[a:b + 1]))
+        f = float(np.max(cap[a : b + 1]))
         w = min(MAX_STEP_LEVELS, int(math.floor(vmax[2] / f * ds / d3 + 1e-9))) if M > 1 else 0
         new_max, new_sum = np.full(M, np.inf), np.full(M, np.inf)
         arg = np.zeros(M, dtype=np.int32)
         for sh in range(-w, w + 1):
             j = np.arange(max(0, -sh), min(M, M - sh))  # previous level j -> next j + sh
-            ok = ((np.abs(r1[k + 1, j + sh] - r1[k, j]) <= vmax[0] / f * ds)
-                  & (np.abs(r2[k + 1, j + sh] - r2[k, j]) <= vmax[1] / f * ds))
+            ok = (np.abs(r1[k + 1, j + sh] - r1[k, j]) <= vmax[0] / f * ds) & (
+                np.abs(r2[k + 1, j + sh] - r2[k, j]) <= vmax[1] / f * ds
+            )
             cm = np.where(ok, np.maximum(best_max[j], cost[k + 1, j + sh]), np.inf)
             cs = np.where(ok, best_sum[j] + cost[k + 1, j + sh] + _TRAVEL * abs(sh), np.inf)
             with np.errstate(invalid="ignore"):  # inf - inf where both are unreachable
@@ -97,9 +117,11 @@ def dp_rho3(evaluate: Callable, s: np.ndarray, p: np.ndarray, cap: np.ndarray, l
         back[k + 1] = arg
         if not np.isfinite(best_max).any():
             q = p[st[k + 1]]
-            raise UnreachableError(f"optimal: no table motion reaches sample {st[k + 1]} of the path "
-                                   f"(s = {s[st[k + 1]]:.6g} m, p = ({q[0]:.6g}, {q[1]:.6g}) m) "
-                                   "within the joint and velocity limits")
+            raise UnreachableError(
+                f"optimal: no table motion reaches sample {st[k + 1]} of the path "
+                f"(s = {s[st[k + 1]]:.6g} m, p = ({q[0]:.6g}, {q[1]:.6g}) m) "
+                "within the joint and velocity limits"
+            )
         if progress is not None and k + 1 in marks:
             progress.step(f"optimal: station {k + 1}/{n - 1}")
     j = int(np.lexsort((best_sum, best_max))[0])
@@ -127,8 +149,15 @@ def _gauss(y: np.ndarray, s: np.ndarray, sigma: float) -> np.ndarray:
     return np.interp(s, u, np.convolve(padded, ker, mode="valid"))
 
 
-def smooth_rho3(evaluate: Callable, s: np.ndarray, p: np.ndarray, st: np.ndarray, rho3_st: np.ndarray,
-                kappa_dp_max: float, kappa_max: float) -> tuple[np.ndarray, float]:
+def smooth_rho3(
+    evaluate: Callable,
+    s: np.ndarray,
+    p: np.ndarray,
+    st: np.ndarray,
+    rho3_st: np.ndarray,
+    kappa_dp_max: float,
+    kappa_max: float,
+) -> tuple[np.ndarray, float]:
     """Smoothed table positions at every node (m), and the Gaussian width used (m).
 
     Raises:
@@ -145,8 +174,10 @@ def smooth_rho3(evaluate: Callable, s: np.ndarray, p: np.ndarray, st: np.ndarray
         if sigma == 0.0 and ok.all():
             return r3, sigma
     bad = int(np.flatnonzero(~ok)[0])
-    raise UnreachableError(f"optimal: sample {bad} of the path (s = {s[bad]:.6g} m) is not reachable between "
-                           "the DP stations; use more levels")
+    raise UnreachableError(
+        f"optimal: sample {bad} of the path (s = {s[bad]:.6g} m) is not reachable between "
+        "the DP stations; use more levels"
+    )
 
 
 def check_levels(levels) -> int:

@@ -108,7 +108,9 @@ def read_path(path) -> ToolPath:
             raise PkmError(f"tool path '{short(str(p), 80)}' has {size} bytes, more than the limit {MAX_BYTES}")
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise PkmError(f"cannot read tool path '{short(str(p), 80)}': {getattr(exc, 'strerror', None) or exc}") from None
+        raise PkmError(
+            f"cannot read tool path '{short(str(p), 80)}': {getattr(exc, 'strerror', None) or exc}"
+        ) from None
     label = short(str(p), 80)
     try:
         if p.suffix.lower() in DESCRIPTION_SUFFIXES:

@@ -82,31 +82,41 @@ def _plots(plans: dict, out: Path) -> list[str]:
 
 
 def _markdown(plans: dict, failures: dict) -> str:
-    L = ["| strategy | duration (s) | max κ_op | mean κ_op | table travel (m) | peak speeds ρ̇1, ρ̇2, ρ̇3 (m/s) "
-         "| peak accelerations (m/s²) | worst error amplification |",
-         "|---|---|---|---|---|---|---|---|"]
+    L = [
+        "| strategy | duration (s) | max κ_op | mean κ_op | table travel (m) | peak speeds ρ̇1, ρ̇2, ρ̇3 (m/s) "
+        "| peak accelerations (m/s²) | worst error amplification |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for s, p in plans.items():
         m = p.summary
-        L.append(f"| {s} | {m['duration_s']:.2f} | {m['kappa_op_max']:.4f} | {m['kappa_op_mean']:.4f} | "
-                 f"{m['table_travel_m']:.4f} | " + ", ".join(f"{v:.4f}" for v in m["peak_speed_m_s"]) + " | "
-                 + ", ".join(f"{v:.3f}" for v in m["peak_acceleration_m_s2"])
-                 + f" | {m['worst_error_amplification']:.4f} |")
+        L.append(
+            f"| {s} | {m['duration_s']:.2f} | {m['kappa_op_max']:.4f} | {m['kappa_op_mean']:.4f} | "
+            f"{m['table_travel_m']:.4f} | "
+            + ", ".join(f"{v:.4f}" for v in m["peak_speed_m_s"])
+            + " | "
+            + ", ".join(f"{v:.3f}" for v in m["peak_acceleration_m_s2"])
+            + f" | {m['worst_error_amplification']:.4f} |"
+        )
     for s, e in failures.items():
         L.append(f"| {s} | cannot follow the path: {e} | | | | | | |")
     for s, p in plans.items():
         m = p.summary
         if "kappa_op_max_before_smoothing" in m:
             L.append("")
-            L.append(f"{s}: DP over {m['levels']} rho3 levels at {m['stations']} stations: max κ_op "
-                     f"{m['kappa_op_max_before_smoothing']:.4f} (mean {m['kappa_op_mean_before_smoothing']:.4f}); "
-                     f"after smoothing over {m['smoothing_m'] * 1000:g} mm of path: max {m['kappa_op_max']:.4f} "
-                     f"(mean {m['kappa_op_mean']:.4f}).")
+            L.append(
+                f"{s}: DP over {m['levels']} rho3 levels at {m['stations']} stations: max κ_op "
+                f"{m['kappa_op_max_before_smoothing']:.4f} (mean {m['kappa_op_mean_before_smoothing']:.4f}); "
+                f"after smoothing over {m['smoothing_m'] * 1000:g} mm of path: max {m['kappa_op_max']:.4f} "
+                f"(mean {m['kappa_op_mean']:.4f})."
+            )
     if plans:
         m = next(iter(plans.values())).summary
         L.append("")
-        L.append(f"Limits: velocity {', '.join(f'{v:g}' for v in m['vmax_m_s'])} m/s, acceleration "
-                 f"{', '.join(f'{v:g}' for v in m['amax_m_s2'])} m/s² (checked on the written samples); "
-                 f"sampling period {m['dt_s']:g} s.")
+        L.append(
+            f"Limits: velocity {', '.join(f'{v:g}' for v in m['vmax_m_s'])} m/s, acceleration "
+            f"{', '.join(f'{v:g}' for v in m['amax_m_s2'])} m/s² (checked on the written samples); "
+            f"sampling period {m['dt_s']:g} s."
+        )
     return "\n".join(L) + "\n"
 
 
@@ -120,8 +130,16 @@ def _animation_writers(note: Callable[[str], None]) -> list:
     return writers
 
 
-def write_plans(plans: dict, failures: dict, out, design=None, path=None, animate: bool = True,
-                force: bool = False, note: Callable[[str], None] | None = None) -> list[Path]:
+def write_plans(
+    plans: dict,
+    failures: dict,
+    out,
+    design=None,
+    path=None,
+    animate: bool = True,
+    force: bool = False,
+    note: Callable[[str], None] | None = None,
+) -> list[Path]:
     """Write every successful plan and the comparison into ``out`` (all or nothing).
 
     Files: ``plan_<strategy>.csv`` (header :data:`CSV_HEADER`; s, m, m/s),
@@ -162,9 +180,18 @@ def write_plans(plans: dict, failures: dict, out, design=None, path=None, animat
                         (stage / f"animation_{s}.html").unlink(missing_ok=True)
                     _note(VIZ_HINT)
         (stage / "summary.md").write_text(_markdown(plans, failures))
-        (stage / "summary.json").write_text(json.dumps(clean_numbers(
-            {"plans": {s: p.summary for s, p in plans.items()}, "failures": {s: str(e) for s, e in failures.items()}}),
-            indent=2) + "\n")
+        (stage / "summary.json").write_text(
+            json.dumps(
+                clean_numbers(
+                    {
+                        "plans": {s: p.summary for s, p in plans.items()},
+                        "failures": {s: str(e) for s, e in failures.items()},
+                    }
+                ),
+                indent=2,
+            )
+            + "\n"
+        )
         names = sorted(q.name for q in stage.iterdir())
         order.extend([n for n in names if n != "summary.json"] + ["summary.json"])
     for msg in notes:

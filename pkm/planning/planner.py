@@ -131,13 +131,17 @@ def _check_reachable(design, strategy, where: str, s, p, rho3, kappa_max) -> dic
     bad = np.flatnonzero(~ev["inside"])
     if bad.size:
         k = int(bad[0])
-        raise UnreachableError(f"{strategy}: sample {k} of the {where} (s = {s[k]:.6g} m, "
-                               f"p = ({p[k, 0]:.6g}, {p[k, 1]:.6g}) m): " + _why(design, p[k], rho3[k]))
+        raise UnreachableError(
+            f"{strategy}: sample {k} of the {where} (s = {s[k]:.6g} m, "
+            f"p = ({p[k, 0]:.6g}, {p[k, 1]:.6g}) m): " + _why(design, p[k], rho3[k])
+        )
     bad = np.flatnonzero(~(ev["kappa_op"] <= kappa_max))
     if bad.size:
         k = int(bad[0])
-        raise UnreachableError(f"{strategy}: sample {k} of the {where} (s = {s[k]:.6g} m) is too close to a "
-                               f"singularity (kappa_op = {ev['kappa_op'][k]:.4g} > {kappa_max:g})")
+        raise UnreachableError(
+            f"{strategy}: sample {k} of the {where} (s = {s[k]:.6g} m) is too close to a "
+            f"singularity (kappa_op = {ev['kappa_op'][k]:.4g} > {kappa_max:g})"
+        )
     return ev
 
 
@@ -217,10 +221,12 @@ def _integrate(design, strategy, s, p, rho3_0, gain_s):
     mid, half = 0.5 * (lo3 + hi3), 0.5 * (hi3 - lo3)
     for k in range(s.size - 1):
         ds = s[k + 1] - s[k]
-        ev = _eval(design, p[k:k + 1], rho3[k:k + 1])
+        ev = _eval(design, p[k : k + 1], rho3[k : k + 1])
         if not ev["inside"][0]:
-            raise UnreachableError(f"{strategy}: sample {k} of the path (s = {s[k]:.6g} m, "
-                                   f"p = ({p[k, 0]:.6g}, {p[k, 1]:.6g}) m): " + _why(design, p[k], rho3[k]))
+            raise UnreachableError(
+                f"{strategy}: sample {k} of the path (s = {s[k]:.6g} m, "
+                f"p = ({p[k, 0]:.6g}, {p[k, 1]:.6g}) m): " + _why(design, p[k], rho3[k])
+            )
         rho = np.append(ev["rho"][0], rho3[k])
         J = _J(design, rho, _world(design, p[k], rho3[k]))
         z = None
@@ -265,10 +271,22 @@ def velocity_limits(design: Design) -> np.ndarray:
     return np.array([lim["rho1"], lim["rho2"], lim["rho3"]], float)
 
 
-def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed_m_s: float = 0.02, dt: float = 0.05,
-         vmax=None, amax=None, rho3_start=None, kappa_max: float = 100.0, gain: float | None = None,
-         levels: int | None = None, rapid_m_s: float | None = None, progress: bool = False,
-         feed: float | None = None) -> Plan:
+def plan(
+    design: Design,
+    path: ToolPath,
+    strategy: str = "optimal",
+    feed_m_s: float = 0.02,
+    dt: float = 0.05,
+    vmax=None,
+    amax=None,
+    rho3_start=None,
+    kappa_max: float = 100.0,
+    gain: float | None = None,
+    levels: int | None = None,
+    rapid_m_s: float | None = None,
+    progress: bool = False,
+    feed: float | None = None,
+) -> Plan:
     """Plan actuator trajectories that follow ``path`` (table frame) within the actuator limits.
 
     Args:
@@ -344,8 +362,10 @@ def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed_m_s: fl
     nominal = float(sum(g.length / v for g, v in zip(segs, speeds)))
     need = nominal / dt + 2
     if not need <= MAX_SAMPLES:
-        raise PkmError(f"the plan would take at least {need:.3g} samples (path {nominal:.4g} s at its feeds, "
-                       f"dt = {dt:g} s), more than the limit {MAX_SAMPLES}; raise dt or the feed")
+        raise PkmError(
+            f"the plan would take at least {need:.3g} samples (path {nominal:.4g} s at its feeds, "
+            f"dt = {dt:g} s), more than the limit {MAX_SAMPLES}; raise dt or the feed"
+        )
     s, p, cap, corner = _nodes(segs, speeds)
 
     extra = {}
@@ -353,8 +373,18 @@ def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed_m_s: fl
         rho3 = np.full(s.size, 0.0 if rho3_start is None else rho3_start)
     elif strategy in ("least_norm", "gradient"):
         st = _opt.stations(s)  # about 5 mm steps, rho3 interpolated in between
-        rho3 = np.interp(s, s[st], _integrate(design, strategy, s[st], p[st], _start_rho3(design, p[0], rho3_start),
-                                              gain / feed_m_s if strategy == "gradient" else 0.0))
+        rho3 = np.interp(
+            s,
+            s[st],
+            _integrate(
+                design,
+                strategy,
+                s[st],
+                p[st],
+                _start_rho3(design, p[0], rho3_start),
+                gain / feed_m_s if strategy == "gradient" else 0.0,
+            ),
+        )
     else:
         bar = None
         if progress and s.size * levels > 2e5:
@@ -364,8 +394,13 @@ def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed_m_s: fl
         ev_fn = functools.partial(_eval, design)
         st, r3_st, k_st = _opt.dp_rho3(ev_fn, s, p, cap, design.rho_limits[2], vmax, kappa_max, levels, bar)
         rho3, sigma = _opt.smooth_rho3(ev_fn, s, p, st, r3_st, float(k_st.max()), kappa_max)
-        extra = {"levels": levels, "stations": int(st.size), "kappa_op_max_before_smoothing": float(k_st.max()),
-                 "kappa_op_mean_before_smoothing": float(k_st.mean()), "smoothing_m": sigma}
+        extra = {
+            "levels": levels,
+            "stations": int(st.size),
+            "kappa_op_max_before_smoothing": float(k_st.max()),
+            "kappa_op_mean_before_smoothing": float(k_st.mean()),
+            "smoothing_m": sigma,
+        }
     ev = _check_reachable(design, strategy, "path", s, p, rho3, kappa_max)
     rho_nodes = np.concatenate([ev["rho"], rho3[:, None]], -1)
 
@@ -375,8 +410,10 @@ def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed_m_s: fl
         tn = node_times(s, x)
         n = math.ceil(tn[-1] / dt - 1e-9) + 1
         if n > MAX_SAMPLES:
-            raise PkmError(f"the plan would take {n} samples ({tn[-1]:.4g} s at dt = {dt:g} s), "
-                           f"more than the limit {MAX_SAMPLES}; raise dt")
+            raise PkmError(
+                f"the plan would take {n} samples ({tn[-1]:.4g} s at dt = {dt:g} s), "
+                f"more than the limit {MAX_SAMPLES}; raise dt"
+            )
         t = np.arange(n) * dt
         st_ = s_at(t, s, x, tn)
         pts = _path_at(segs, st_)
@@ -394,8 +431,17 @@ def plan(design: Design, path: ToolPath, strategy: str = "optimal", feed_m_s: fl
         break
     else:
         raise last
-    return _finish(design, strategy, t, pts, rho, evt["kappa_op"], vmax, amax, dict(
-        feed_m_s=feed_m_s, nominal_duration_s=nominal, **extra))
+    return _finish(
+        design,
+        strategy,
+        t,
+        pts,
+        rho,
+        evt["kappa_op"],
+        vmax,
+        amax,
+        dict(feed_m_s=feed_m_s, nominal_duration_s=nominal, **extra),
+    )
 
 
 def _finish(design, strategy, t, p, rho, kap, vmax, amax, extra) -> Plan:

@@ -148,8 +148,9 @@ class ToolPath:
         n = T / dt + 2
         limit = MAX_SAMPLES if max_samples is None else max_samples
         if not n <= limit:
-            raise PkmError(f"sampling the path would take {n:.3g} samples, more than the limit {limit} "
-                           "(raise dt or the feed)")
+            raise PkmError(
+                f"sampling the path would take {n:.3g} samples, more than the limit {limit} (raise dt or the feed)"
+            )
         t = np.arange(0.0, T, dt)
         if T - t[-1] > 1e-12:
             t = np.append(t, T)
@@ -201,7 +202,9 @@ def _feed(d: dict, what: str, default):
 def _arc(item: dict, kind: str, what: str, feed) -> Segment:
     a = item[kind]
     if not isinstance(a, dict):
-        raise PkmError(f"{what}.{kind} must be a mapping with center, radius, start" + (", end" if kind == "arc" else ""))
+        raise PkmError(
+            f"{what}.{kind} must be a mapping with center, radius, start" + (", end" if kind == "arc" else "")
+        )
     allowed = {"center", "radius", "start", "ccw"} | ({"end"} if kind == "arc" else set())
     extra = sorted(map(str, set(a) - allowed))
     if extra:
@@ -252,7 +255,9 @@ def from_description(desc) -> ToolPath:
     known = {"polyline", "segments", "feed", "feed_m_s"}
     extra = sorted(map(str, set(desc) - known))
     if extra:
-        raise PkmError(f"unknown key '{short(extra[0], 30)}' in the path description (allowed: {', '.join(sorted(known))})")
+        raise PkmError(
+            f"unknown key '{short(extra[0], 30)}' in the path description (allowed: {', '.join(sorted(known))})"
+        )
     if ("polyline" in desc) == ("segments" in desc):
         raise PkmError("a path description needs exactly one of 'polyline' or 'segments'")
     feed = _feed(desc, "the path", None)

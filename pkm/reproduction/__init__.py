@@ -5,7 +5,17 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["cases", "condition", "error_study", "figures", "isotropy", "report_jacobian", "reproduce", "singularity", "workspace"]
+__all__ = [
+    "cases",
+    "condition",
+    "error_study",
+    "figures",
+    "isotropy",
+    "report_jacobian",
+    "reproduce",
+    "singularity",
+    "workspace",
+]
 
 
 def __getattr__(name: str):

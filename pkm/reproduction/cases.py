@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
+from pkm.errors import PkmError
 from pkm.paper.analytic import joint_values_from_gammas
 from pkm.paper.closed_form import J_o, J_op, kappa
 from pkm.paper.design import Design
-from pkm.errors import PkmError
 from pkm.reproduction.isotropy import find_isotropic_design, min_kappa_configuration
 
 __all__ = ["Case", "case", "cases"]
@@ -69,19 +69,24 @@ class Case:
         return kappa(J_o(self.design.gamma1, self.gamma2, self.gamma3))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _cases() -> tuple[Case, ...]:
     d1 = Design.from_degrees(45.0, 45.0)
     g = math.pi / 4
     r1, r2 = joint_values_from_gammas(d1, g, g)
     c1 = Case(1, "Orthoglide's isotropic configuration (C at O)", d1, g, g, (float(r1), float(r2), 0.0))
     p = min_kappa_configuration(d1)
-    c2 = Case(2, "isotropic configuration of the assisted Orthoglide (minimum kappa_op)", d1,
-              p.gamma2, p.gamma3, (p.rho[0], p.rho[1], 0.0))
+    c2 = Case(
+        2,
+        "isotropic configuration of the assisted Orthoglide (minimum kappa_op)",
+        d1,
+        p.gamma2,
+        p.gamma3,
+        (p.rho[0], p.rho[1], 0.0),
+    )
     d3, g3 = find_isotropic_design(theta1=math.pi / 4)
     r1, r2 = joint_values_from_gammas(d3, g3, g3)
-    c3 = Case(3, "isotropic design: slider axes and table axis 120 deg apart", d3, g3, g3,
-              (float(r1), float(r2), 0.0))
+    c3 = Case(3, "isotropic design: slider axes and table axis 120 deg apart", d3, g3, g3, (float(r1), float(r2), 0.0))
     return (c1, c2, c3)
 
 

@@ -71,8 +71,12 @@ def golden_min_columns(f, a: np.ndarray, b: np.ndarray, iters: int = 80) -> np.n
         a, b = np.where(left, a, c), np.where(left, d, b)
         probe = np.where(left, b - _GOLDEN * (b - a), a + _GOLDEN * (b - a))
         fp = f(probe)
-        c, d, fc, fd = (np.where(left, probe, d), np.where(left, c, probe),
-                        np.where(left, fp, fd), np.where(left, fc, fp))
+        c, d, fc, fd = (
+            np.where(left, probe, d),
+            np.where(left, c, probe),
+            np.where(left, fp, fd),
+            np.where(left, fc, fp),
+        )
     return 0.5 * (a + b)
 
 

@@ -104,8 +104,13 @@ def plot_workspace_Wo(ws, path) -> Path:
     ax.plot(0, 0, "k+", ms=12, label="O")
     ax.set(xlabel="x0 (m)", ylabel="y0 (m)", aspect="equal")
     paper = is_paper_design(ws.design)
-    _title(ax, "Workspace W_o of the 2 dof Orthoglide (Fig. 4a)" if paper else
-           "Workspace W_o of the 2 dof PKM (as the paper's Fig. 4a)", ws.design)
+    _title(
+        ax,
+        "Workspace W_o of the 2 dof Orthoglide (Fig. 4a)"
+        if paper
+        else "Workspace W_o of the 2 dof PKM (as the paper's Fig. 4a)",
+        ws.design,
+    )
     _crop(ax, ws.W_o.x, ws.W_o.y, ws.W_o.mask, 0.6)
     ax.legend(loc="upper right")
     ax.grid(alpha=0.3)
@@ -116,8 +121,15 @@ def plot_workspace_Wop(ws, path) -> Path:
     """Fig. 4b: W_op on the workpiece (table frame), W_o at rho3 = 0 inside it, l_t."""
     fig, ax = _figure((6, 7.4), left=0.13, right=0.97, bottom=0.07, top=0.89)
     ax.imshow(ws.W_op.mask, origin="lower", extent=_extent(ws.W_op), cmap="Oranges", alpha=0.5, vmin=0, vmax=1.5)
-    ax.imshow(np.where(ws.W_o_table.mask, 1.0, np.nan), origin="lower", extent=_extent(ws.W_o_table),
-              cmap="Blues", alpha=0.7, vmin=0, vmax=1.5)
+    ax.imshow(
+        np.where(ws.W_o_table.mask, 1.0, np.nan),
+        origin="lower",
+        extent=_extent(ws.W_o_table),
+        cmap="Blues",
+        alpha=0.7,
+        vmin=0,
+        vmax=1.5,
+    )
     if ws.l_t_segment is not None:
         (xa, ya), (xb, yb) = ws.l_t_segment
         ax.plot([xa, xb], [ya, yb], "k-", lw=2, label=f"l_t = {ws.l_t:.4f} m")
@@ -127,9 +139,16 @@ def plot_workspace_Wop(ws, path) -> Path:
     ax.text(0.05, 0.3, "table axis y_T", fontsize=9)
     ax.set(xlabel="x_T (m)", ylabel="y_T (m)", aspect="equal")
     paper = is_paper_design(ws.design)
-    _title(ax, ("Workspace W_op of the assisted PKM (Fig. 4b)" if paper else
-                "Workspace W_op of the assisted PKM (as the paper's Fig. 4b)") + f"\nΔρ3 = {ws.delta_rho3:g} m",
-           ws.design)
+    _title(
+        ax,
+        (
+            "Workspace W_op of the assisted PKM (Fig. 4b)"
+            if paper
+            else "Workspace W_op of the assisted PKM (as the paper's Fig. 4b)"
+        )
+        + f"\nΔρ3 = {ws.delta_rho3:g} m",
+        ws.design,
+    )
     _crop(ax, ws.W_op.x, ws.W_op.y, ws.W_op.mask, 0.3)
     ax.legend(loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
@@ -164,8 +183,9 @@ def _plot_vs_alpha(studies, attr: str, ylabel: str, title: str, path) -> Path:
 
 def plot_error_ratio(studies, path) -> Path:
     """Fig. 11 (left): ratio of relative errors against alpha, per case."""
-    return _plot_vs_alpha(studies, "ratio", "(|x_r−x_e|/|x_r|) / (|ρ̇_e−ρ̇_r|/|ρ̇_r|)",
-                          "Ratio of relative errors (Fig. 11)", path)
+    return _plot_vs_alpha(
+        studies, "ratio", "(|x_r−x_e|/|x_r|) / (|ρ̇_e−ρ̇_r|/|ρ̇_r|)", "Ratio of relative errors (Fig. 11)", path
+    )
 
 
 def plot_abs_error(studies, path) -> Path:
@@ -185,8 +205,11 @@ def plot_kappa_map(kmap, which, loci, case_points, segment, path) -> Path:
     im = ax.imshow(finite, origin="lower", extent=ext, cmap="viridis", norm=LogNorm(vmin=1, vmax=20))
     fig.colorbar(im, ax=ax, label=("κ_o" if which == "kappa_o" else "κ_op") + " (log scale)")
     X, Y = np.meshgrid(loci["x"], loci["y"])
-    styles = [("signed_parallel", "red", "parallel singularity"), ("serial_AC", "orange", "serial (AC)"),
-              ("serial_BC", "magenta", "serial (BC)")]
+    styles = [
+        ("signed_parallel", "red", "parallel singularity"),
+        ("serial_AC", "orange", "serial (AC)"),
+        ("serial_BC", "magenta", "serial (BC)"),
+    ]
     for key, col, lab in styles:
         fld = loci[key]
         if np.nanmin(fld) < 0 < np.nanmax(fld):
@@ -226,8 +249,11 @@ def plot_case(case, path) -> Path:
     ax.plot(0, 0, "k+", ms=12)
     g1, g2, g3 = case.gamma_deg
     ax.set(xlabel="x0 (m)", ylabel="y0 (m)", aspect="equal")
-    _title(ax, f"The paper's case {case.number}: γ1 = {g1:.2f}°, γ2 = {g2:.4f}°, γ3 = {g3:.4f}°\n"
-               f"ρ = ({rho1:.4f}, {rho2:.4f}, {rho3:.4f}) m, κ_op = {case.kappa_op:.4f}, κ_o = {case.kappa_o:.4f}")
+    _title(
+        ax,
+        f"The paper's case {case.number}: γ1 = {g1:.2f}°, γ2 = {g2:.4f}°, γ3 = {g3:.4f}°\n"
+        f"ρ = ({rho1:.4f}, {rho2:.4f}, {rho3:.4f}) m, κ_op = {case.kappa_op:.4f}, κ_o = {case.kappa_o:.4f}",
+    )
     ax.legend(fontsize=8, loc="lower left")
     ax.grid(alpha=0.3)
     lim = 1.7

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pkm.errors import DesignError, UnreachableError
 from pkm.paper.batch import evaluate_points
 from pkm.paper.closed_form import J_op
 from pkm.paper.design import Design
-from pkm.errors import DesignError, UnreachableError
 
 __all__ = [
     "GAMMA2_MAX",
@@ -175,8 +175,13 @@ def min_kappa_configuration(design: Design, resolution: int = 201, rounds: int =
                 raise UnreachableError("the workspace of this design is empty")
             break
         cx, cy = C.reshape(-1, 2)[i]
-        best = (float(k.flat[i]), (float(cx), float(cy)), ev["rho"].reshape(-1, 2)[i],
-                float(ev["gamma2"].flat[i]), float(ev["gamma3"].flat[i]))
+        best = (
+            float(k.flat[i]),
+            (float(cx), float(cy)),
+            ev["rho"].reshape(-1, 2)[i],
+            float(ev["gamma2"].flat[i]),
+            float(ev["gamma3"].flat[i]),
+        )
         hx, hy = 4 * hx / (resolution - 1), 4 * hy / (resolution - 1)
         if max(hx, hy) < 1e-13:
             break

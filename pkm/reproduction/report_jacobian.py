@@ -9,13 +9,13 @@ import math
 
 import numpy as np
 
+from pkm.describe.bundled import load, load_design
+from pkm.errors import PkmError
 from pkm.paper.analytic import forward_c, gammas
 from pkm.paper.closed_form import J_op as J_op_closed
 from pkm.paper.closed_form import kappa
 from pkm.paper.design import Design
-from pkm.errors import PkmError
 from pkm.paper.frames import world_to_table
-from pkm.describe.bundled import load, load_design
 
 __all__ = ["METHODS", "jacobian_report"]
 

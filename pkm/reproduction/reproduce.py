@@ -20,18 +20,18 @@ from pathlib import Path
 
 import numpy as np
 
+from pkm.describe.bundled import load_design
+from pkm.errors import PkmError
+from pkm.paper.design import Design
 from pkm.reproduction.cases import cases
 from pkm.reproduction.condition import condition_map, isotropic_continuum
-from pkm.paper.design import Design
-from pkm.errors import PkmError
 from pkm.reproduction.error_study import RHO_P, error_study
 from pkm.reproduction.isotropy import GAMMA2_MAX, gamma1_isotropic, isotropy_residual
-from pkm.describe.bundled import load_design
 from pkm.reproduction.naming import PAPER_DESIGN, design_label, design_parameters, is_paper_design
-from pkm.util.progress import Progress
 from pkm.reproduction.singularity import classify, loci
-from pkm.util.staging import staged_output
 from pkm.reproduction.workspace import area_by_jacobian, grid_error, workspace
+from pkm.util.progress import Progress
+from pkm.util.staging import staged_output
 
 __all__ = ["FIGURES", "reproduce"]
 
@@ -78,8 +78,15 @@ def _finite(x):
     return x
 
 
-def reproduce(out="paper-results", design: Design | None = None, progress: bool = True,
-              cell: float = 0.005, map_resolution: int = 401, *, force: bool = False) -> dict:
+def reproduce(
+    out="paper-results",
+    design: Design | None = None,
+    progress: bool = True,
+    cell: float = 0.005,
+    map_resolution: int = 401,
+    *,
+    force: bool = False,
+) -> dict:
     """Recompute the paper and write figures and reports into ``out``.
 
     Args:
@@ -107,8 +114,10 @@ def reproduce(out="paper-results", design: Design | None = None, progress: bool 
     cell = _bounded_float("cell", cell, 1e-3, 0.1)
     map_resolution = _bounded_int("map_resolution", map_resolution, 2, 2000)
     t_start = time.perf_counter()
-    with Progress(len(FIGURES) + 4, enabled=bool(progress)) as bar, \
-            staged_output(out, [*FIGURES, "report.md", "report.json"], force=force) as stage:
+    with (
+        Progress(len(FIGURES) + 4, enabled=bool(progress)) as bar,
+        staged_output(out, [*FIGURES, "report.md", "report.json"], force=force) as stage,
+    ):
         report = _compute_and_draw(stage, design, bar, cell, map_resolution, F)
         report["seconds"] = round(time.perf_counter() - t_start, 2)
         (stage / "report.md").write_text(_markdown(report))
@@ -130,9 +139,11 @@ def _bounded_int(name: str, v, lo: int, hi: int) -> int:
 
 
 def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, res: int, F) -> dict:
-    rep: dict = {"design": design_parameters(design),
-                 "paper_design": design_parameters(PAPER_DESIGN),
-                 "figures": _figure_list(design)}
+    rep: dict = {
+        "design": design_parameters(design),
+        "paper_design": design_parameters(PAPER_DESIGN),
+        "figures": _figure_list(design),
+    }
 
     # -- cases, both methods --------------------------------------------------------
     cs = cases()
@@ -167,9 +178,14 @@ def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, r
         "case2_from_min_kappa_search_deg": cs[1].gamma_deg,
         "case3_from_isotropic_design_search_deg": cs[2].gamma_deg,
     }
-    F.plot_isotropic_designs(np.degrees(g), np.degrees(gp), np.degrees(gm), math.degrees(GAMMA2_MAX),
-                             {"case 2": (cs[1].gamma_deg[1], 45.0), "case 3": (cs[2].gamma_deg[1], cs[2].gamma_deg[0])},
-                             stage / "fig6_isotropic_designs.png")
+    F.plot_isotropic_designs(
+        np.degrees(g),
+        np.degrees(gp),
+        np.degrees(gm),
+        math.degrees(GAMMA2_MAX),
+        {"case 2": (cs[1].gamma_deg[1], 45.0), "case 3": (cs[2].gamma_deg[1], cs[2].gamma_deg[0])},
+        stage / "fig6_isotropic_designs.png",
+    )
     bar.step("isotropic designs (Fig. 6)")
 
     # -- workspace ------------------------------------------------------------------
@@ -233,7 +249,9 @@ def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, r
         "resolution": res,
         "kappa_o_min": float(np.nanmin(km.kappa_o)),
         "kappa_op_min": float(np.nanmin(km.kappa_op)),
-        "isotropic_segment": None if seg is None else {
+        "isotropic_segment": None
+        if seg is None
+        else {
             "angle_deg": seg.angle_deg,
             "endpoints": seg.endpoints.tolist(),
             "length": seg.length,
@@ -271,8 +289,10 @@ _FIGURE_SCOPE = {
 
 def _figure_list(design: Design) -> list[dict]:
     name = design_label(design)
-    return [{"file": f, "shows": what, "design": name if scope == "design" else "the paper's design"}
-            for f, (scope, what) in _FIGURE_SCOPE.items()]
+    return [
+        {"file": f, "shows": what, "design": name if scope == "design" else "the paper's design"}
+        for f, (scope, what) in _FIGURE_SCOPE.items()
+    ]
 
 
 def _checks(rep: dict, design: Design) -> tuple[list[dict], list[dict], list[dict]]:
@@ -290,76 +310,138 @@ def _checks(rep: dict, design: Design) -> tuple[list[dict], list[dict], list[dic
     paper = is_paper_design(design)
 
     def add(what, printed, computed, agree, note="", scope="paper's cases"):
-        out.append({"quantity": what, "paper": printed, "computed": computed, "agree": bool(agree), "note": note,
-                    "scope": scope})
+        out.append(
+            {
+                "quantity": what,
+                "paper": printed,
+                "computed": computed,
+                "agree": bool(agree),
+                "note": note,
+                "scope": scope,
+            }
+        )
 
     def find(what, expected, computed, holds, note=""):
-        findings.append({"quantity": what, "expected": expected, "computed": computed, "holds": bool(holds),
-                         "note": note})
+        findings.append(
+            {"quantity": what, "expected": expected, "computed": computed, "holds": bool(holds), "note": note}
+        )
 
     for k, eq in (("1", "19"), ("2", "20"), ("3", "21")):
         c = rep["cases"][k]
         p = _PRINTED[k]
         add(f"J_op of case {k} (eq. {eq})", p["J_op"], np.round(c["J_op"], 4).tolist(), _agree(p["J_op"], c["J_op"], 4))
         add(f"kappa_op of case {k}", p["kappa_op"], round(c["kappa_op"], 4), _agree(p["kappa_op"], c["kappa_op"], 4))
-        add(f"gamma2 = gamma3 of case {k} (deg)", p["gamma"], round(c["gamma_deg"][1], 4),
-            _agree(p["gamma"], c["gamma_deg"][1], 4) and abs(c["gamma_deg"][1] - c["gamma_deg"][2]) < 1e-9)
+        add(
+            f"gamma2 = gamma3 of case {k} (deg)",
+            p["gamma"],
+            round(c["gamma_deg"][1], 4),
+            _agree(p["gamma"], c["gamma_deg"][1], 4) and abs(c["gamma_deg"][1] - c["gamma_deg"][2]) < 1e-9,
+        )
         r = c["rho"][0]
         ok4 = _agree(p["rho"], r, 4)
-        add(f"rho1 = rho2 of case {k} (m)", p["rho"], round(r, 5), ok4 or abs(r - p["rho"]) <= 1.5e-4,
-            "" if ok4 else "last printed digit differs: sin(32.3049°)/sin(45°) = %.5f" % r)
+        add(
+            f"rho1 = rho2 of case {k} (m)",
+            p["rho"],
+            round(r, 5),
+            ok4 or abs(r - p["rho"]) <= 1.5e-4,
+            "" if ok4 else "last printed digit differs: sin(32.3049°)/sin(45°) = %.5f" % r,
+        )
     c1 = rep["cases"]["1"]
-    add("Orthoglide's isotropic configuration: kappa_o = 1 but not isotropic with the table (kappa_op != 1)",
-        "kappa_o = 1, kappa_op = 1.4142", f"kappa_o = {c1['kappa_o']:.4f}, kappa_op = {c1['kappa_op']:.4f}",
-        abs(c1["kappa_o"] - 1) < 1e-9 and abs(c1["kappa_op"] - math.sqrt(2)) < 1e-9)
+    add(
+        "Orthoglide's isotropic configuration: kappa_o = 1 but not isotropic with the table (kappa_op != 1)",
+        "kappa_o = 1, kappa_op = 1.4142",
+        f"kappa_o = {c1['kappa_o']:.4f}, kappa_op = {c1['kappa_op']:.4f}",
+        abs(c1["kappa_o"] - 1) < 1e-9 and abs(c1["kappa_op"] - math.sqrt(2)) < 1e-9,
+    )
     g2max = rep["isotropy"]["gamma2_max_deg"]
     add("isotropy domain: gamma2 = gamma3 <= (deg)", 32.765, round(g2max, 3), _agree(32.765, g2max, 3))
-    add("|rho_p| (m/s)", 0.866, round(rep["error_study"]["ordering"]["rho_p_norm"], 3),
-        _agree(0.866, rep["error_study"]["ordering"]["rho_p_norm"], 3))
+    add(
+        "|rho_p| (m/s)",
+        0.866,
+        round(rep["error_study"]["ordering"]["rho_p_norm"], 3),
+        _agree(0.866, rep["error_study"]["ordering"]["rho_p_norm"], 3),
+    )
     o = rep["error_study"]["ordering"]
-    add("Fig. 11: case 3 has the lowest eps_x at every alpha", True, o["case3_lowest_at_every_alpha"],
-        o["case3_lowest_at_every_alpha"])
+    add(
+        "Fig. 11: case 3 has the lowest eps_x at every alpha",
+        True,
+        o["case3_lowest_at_every_alpha"],
+        o["case3_lowest_at_every_alpha"],
+    )
     add("Fig. 11: case 2 is second", True, o["case2_second_at_every_alpha"], o["case2_second_at_every_alpha"])
-    add("Fig. 11: cases 2 and 3 closer together than cases 2 and 1", True, o["cases_2_3_closer_than_2_1"],
-        o["cases_2_3_closer_than_2_1"])
+    add(
+        "Fig. 11: cases 2 and 3 closer together than cases 2 and 1",
+        True,
+        o["cases_2_3_closer_than_2_1"],
+        o["cases_2_3_closer_than_2_1"],
+    )
     # the design's workspace and condition map: the paper's checks for its design,
     # findings (no printed number to compare with) for another design
     w = rep["workspace"]
     ok = abs(w["formula_error"]) <= w["grid_error_bound"]
-    note = (f"difference {w['formula_error']:.2e} m² {'within' if ok else 'beyond'} the grid's error "
-            f"{w['grid_error_bound']:.2e} m²")
+    note = (
+        f"difference {w['formula_error']:.2e} m² {'within' if ok else 'beyond'} the grid's error "
+        f"{w['grid_error_bound']:.2e} m²"
+    )
     if paper:
-        add("W_op = W_o + l_t * delta_rho3 (m²)", round(w["formula_area"], 4), round(w["area_Wop"], 4), ok, note,
-            scope="design")
+        add(
+            "W_op = W_o + l_t * delta_rho3 (m²)",
+            round(w["formula_area"], 4),
+            round(w["area_Wop"], 4),
+            ok,
+            note,
+            scope="design",
+        )
     else:
-        find("the paper's relation area(W_op) = area(W_o) + l_t Δρ3 (m²)", round(w["formula_area"], 4),
-             round(w["area_Wop"], 4), ok, note + "; the paper states it for its design: it needs every line "
-             "parallel to the table axis to cross W_o in one piece, and W_o's widest chord across the axis to be l_t")
+        find(
+            "the paper's relation area(W_op) = area(W_o) + l_t Δρ3 (m²)",
+            round(w["formula_area"], 4),
+            round(w["area_Wop"], 4),
+            ok,
+            note + "; the paper states it for its design: it needs every line "
+            "parallel to the table axis to cross W_o in one piece, and W_o's widest chord across the axis to be l_t",
+        )
     seg = rep["condition_maps"]["isotropic_segment"]
     if abs(design.gamma1 - math.pi / 4) > 1e-12:
-        not_applicable.append({
-            "quantity": "Orthoglide's isotropic continuum (kappa_o = 1 on a straight segment at 45° in x0-y0)",
-            "why": f"it needs gamma1 = 45° (perpendicular slider axes); this design has gamma1 = "
-                   f"{design.gamma1_deg:.6g}°"})
+        not_applicable.append(
+            {
+                "quantity": "Orthoglide's isotropic continuum (kappa_o = 1 on a straight segment at 45° in x0-y0)",
+                "why": f"it needs gamma1 = 45° (perpendicular slider axes); this design has gamma1 = "
+                f"{design.gamma1_deg:.6g}°",
+            }
+        )
     elif seg is None:
-        (add if paper else find)("Orthoglide's isotropic continuum: kappa_o = 1 on a straight segment",
-                                 "a segment", "not found", False)
+        (add if paper else find)(
+            "Orthoglide's isotropic continuum: kappa_o = 1 on a straight segment", "a segment", "not found", False
+        )
     else:
         ang = seg["angle_deg"]
         want = (design.theta1_deg - 90.0 + 90.0) % 180.0 - 90.0  # across the table axis, in [-90, 90)
         agree = abs((ang - want + 90.0) % 180.0 - 90.0) < 1e-6 and seg["max_offset"] < 1e-9
         if paper:
-            add("Orthoglide's isotropic continuum: kappa_o = 1 on a straight segment at 45° in x0-y0",
-                "45° segment", f"{ang:.4f}° (i.e. {abs(ang):.1f}°, across the table axis), length {seg['length']:.3f} m",
-                agree, scope="design")
+            add(
+                "Orthoglide's isotropic continuum: kappa_o = 1 on a straight segment at 45° in x0-y0",
+                "45° segment",
+                f"{ang:.4f}° (i.e. {abs(ang):.1f}°, across the table axis), length {seg['length']:.3f} m",
+                agree,
+                scope="design",
+            )
         else:
-            find("kappa_o = 1 on a straight segment across the table axis (the paper's 45° segment is at "
-                 "theta1 − 90° in x0-y0)", f"{want:.4f}°", f"{ang:.4f}°, length {seg['length']:.3f} m", agree)
+            find(
+                "kappa_o = 1 on a straight segment across the table axis (the paper's 45° segment is at "
+                "theta1 − 90° in x0-y0)",
+                f"{want:.4f}°",
+                f"{ang:.4f}°, length {seg['length']:.3f} m",
+                agree,
+            )
     if not paper:
-        not_applicable.append({
-            "quantity": "the paper's workspace (Fig. 4) and its W_op formula check, as printed",
-            "why": "they are for the paper's design: for this design the workspace and condition maps are "
-                   "reported as findings, with nothing printed to compare them with"})
+        not_applicable.append(
+            {
+                "quantity": "the paper's workspace (Fig. 4) and its W_op formula check, as printed",
+                "why": "they are for the paper's design: for this design the workspace and condition maps are "
+                "reported as findings, with nothing printed to compare them with",
+            }
+        )
     return out, findings, not_applicable
 
 
@@ -376,63 +458,121 @@ def _markdown(rep: dict) -> str:
     paper = d["is_paper_design"]
     lim = d["rho_limits"]
     if paper:
-        L = ["# Reproduction of Moreno & Pámanes (2011)", "",
-             ("Every number the paper prints, recomputed by pkm-kinematics (closed form, eqs. 11–18, and the generic "
-             "Pinocchio closed-loop Jacobian), for the paper's design."), ""]
+        L = [
+            "# Reproduction of Moreno & Pámanes (2011)",
+            "",
+            (
+                "Every number the paper prints, recomputed by pkm-kinematics (closed form, eqs. 11–18, and the generic "
+                "Pinocchio closed-loop Jacobian), for the paper's design."
+            ),
+            "",
+        ]
     else:
-        L = [f"# Design study: {d['name']}", "",
-             ("The analyses of Moreno & Pámanes (2011), recomputed by pkm-kinematics for a design that is **not** the "
-             "paper's. The workspaces (Fig. 4) and the condition maps are this design's. The three cases, the "
-             "isotropic designs (Fig. 6) and the velocity-error study (Fig. 11) are the paper's own and do not depend "
-             "on the design studied: only they, and the general relations below, are compared with the paper."), ""]
-    L += ["## Design", "", "| parameter | value |", "|---|---|",
-          f"| name | {d['name']}{' (preset ' + repr(d['preset']) + ')' if d['preset'] else ''} |",
-          f"| γ1, half the angle between the slider axes | {_fmt(d['gamma1_deg'])}° |",
-          f"| θ1, direction of the table axis from x0 | {_fmt(d['theta1_deg'])}° |",
-          f"| L, link length | {_fmt(d['length'])} m |",
-          f"| ρ1 limits | [{_fmt(lim[0][0])}, {_fmt(lim[0][1])}] m |",
-          f"| ρ2 limits | [{_fmt(lim[1][0])}, {_fmt(lim[1][1])}] m |",
-          f"| ρ3 (table) limits | [{_fmt(lim[2][0])}, {_fmt(lim[2][1])}] m |", ""]
-    L += ["## Checks against the paper", "",
-          ("Scope *paper's cases*: computed on the paper's own cases and designs, valid whatever design is studied; "
-          "scope *design*: computed on the design above."), "",
-          "| quantity | paper | computed | agree | scope | note |", "|---|---|---|---|---|---|"]
+        L = [
+            f"# Design study: {d['name']}",
+            "",
+            (
+                "The analyses of Moreno & Pámanes (2011), recomputed by pkm-kinematics for a design that is **not** the "
+                "paper's. The workspaces (Fig. 4) and the condition maps are this design's. The three cases, the "
+                "isotropic designs (Fig. 6) and the velocity-error study (Fig. 11) are the paper's own and do not depend "
+                "on the design studied: only they, and the general relations below, are compared with the paper."
+            ),
+            "",
+        ]
+    L += [
+        "## Design",
+        "",
+        "| parameter | value |",
+        "|---|---|",
+        f"| name | {d['name']}{' (preset ' + repr(d['preset']) + ')' if d['preset'] else ''} |",
+        f"| γ1, half the angle between the slider axes | {_fmt(d['gamma1_deg'])}° |",
+        f"| θ1, direction of the table axis from x0 | {_fmt(d['theta1_deg'])}° |",
+        f"| L, link length | {_fmt(d['length'])} m |",
+        f"| ρ1 limits | [{_fmt(lim[0][0])}, {_fmt(lim[0][1])}] m |",
+        f"| ρ2 limits | [{_fmt(lim[1][0])}, {_fmt(lim[1][1])}] m |",
+        f"| ρ3 (table) limits | [{_fmt(lim[2][0])}, {_fmt(lim[2][1])}] m |",
+        "",
+    ]
+    L += [
+        "## Checks against the paper",
+        "",
+        (
+            "Scope *paper's cases*: computed on the paper's own cases and designs, valid whatever design is studied; "
+            "scope *design*: computed on the design above."
+        ),
+        "",
+        "| quantity | paper | computed | agree | scope | note |",
+        "|---|---|---|---|---|---|",
+    ]
     for c in rep["paper_checks"]:
-        L.append(f"| {c['quantity']} | {_fmt(c['paper'])} | {_fmt(c['computed'])} | "
-                 f"{'yes' if c['agree'] else '**no**'} | {c['scope']} | {c['note']} |")
+        L.append(
+            f"| {c['quantity']} | {_fmt(c['paper'])} | {_fmt(c['computed'])} | "
+            f"{'yes' if c['agree'] else '**no**'} | {c['scope']} | {c['note']} |"
+        )
     if rep["paper_checks_not_applicable"]:
         L += ["", "The paper's checks that do not apply to this design:", ""]
         L += [f"- {c['quantity']}: {c['why']}." for c in rep["paper_checks_not_applicable"]]
     if rep["design_findings"]:
-        L += ["", "## Findings for this design", "", ("Relations the paper states for its own design, evaluated on "
-              "this one (nothing printed to compare with; a relation that does not hold is not a failed check)."), "",
-              "| relation | expected | computed | holds | note |", "|---|---|---|---|---|"]
+        L += [
+            "",
+            "## Findings for this design",
+            "",
+            (
+                "Relations the paper states for its own design, evaluated on "
+                "this one (nothing printed to compare with; a relation that does not hold is not a failed check)."
+            ),
+            "",
+            "| relation | expected | computed | holds | note |",
+            "|---|---|---|---|---|",
+        ]
         for c in rep["design_findings"]:
-            L.append(f"| {c['quantity']} | {_fmt(c['expected'])} | {_fmt(c['computed'])} | "
-                     f"{'yes' if c['holds'] else 'no'} | {c['note']} |")
-    L += ["", "## Cases", "", "| case | γ1, γ2, γ3 (deg) | ρ (m) | J_op | κ_op | κ_o | generic − closed form |",
-          "|---|---|---|---|---|---|---|"]
+            L.append(
+                f"| {c['quantity']} | {_fmt(c['expected'])} | {_fmt(c['computed'])} | "
+                f"{'yes' if c['holds'] else 'no'} | {c['note']} |"
+            )
+    L += [
+        "",
+        "## Cases",
+        "",
+        "| case | γ1, γ2, γ3 (deg) | ρ (m) | J_op | κ_op | κ_o | generic − closed form |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for k, c in rep["cases"].items():
-        L.append(f"| {k} | {_fmt([round(x, 4) for x in c['gamma_deg']])} | {_fmt([round(x, 4) for x in c['rho']])} | "
-                 f"{_fmt(np.round(c['J_op'], 4).tolist())} | {c['kappa_op']:.4f} | {c['kappa_o']:.4f} | "
-                 f"{c['generic_minus_closed_form_max']:.1e} |")
+        L.append(
+            f"| {k} | {_fmt([round(x, 4) for x in c['gamma_deg']])} | {_fmt([round(x, 4) for x in c['rho']])} | "
+            f"{_fmt(np.round(c['J_op'], 4).tolist())} | {c['kappa_op']:.4f} | {c['kappa_o']:.4f} | "
+            f"{c['generic_minus_closed_form_max']:.1e} |"
+        )
     w = rep["workspace"]
-    L += ["", "## Workspace" + ("" if paper else f" of {d['name']}"), "",
-          f"- area(W_o) = {w['area_Wo']:.4f} m² (grid), {w['area_Wo_by_jacobian_integral']:.4f} m² (integral of |det J_o| over the sliders)",
-          f"- area(W_op) = {w['area_Wop']:.4f} m², l_t = {w['l_t']:.4f} m, Δρ3 = {w['delta_rho3']:.4f} m",
-          f"- area(W_o) + l_t Δρ3 = {w['formula_area']:.4f} m² (difference {w['formula_error']:.2e} m², grid error ≤ {w['grid_error_bound']:.2e} m²)",
-          "", "## Velocity-error study (Fig. 11)", "", "| case | ε_x min (m/s) | ε_x max (m/s) | ratio min | ratio max |",
-          "|---|---|---|---|---|"]
+    L += [
+        "",
+        "## Workspace" + ("" if paper else f" of {d['name']}"),
+        "",
+        f"- area(W_o) = {w['area_Wo']:.4f} m² (grid), {w['area_Wo_by_jacobian_integral']:.4f} m² (integral of |det J_o| over the sliders)",
+        f"- area(W_op) = {w['area_Wop']:.4f} m², l_t = {w['l_t']:.4f} m, Δρ3 = {w['delta_rho3']:.4f} m",
+        f"- area(W_o) + l_t Δρ3 = {w['formula_area']:.4f} m² (difference {w['formula_error']:.2e} m², grid error ≤ {w['grid_error_bound']:.2e} m²)",
+        "",
+        "## Velocity-error study (Fig. 11)",
+        "",
+        "| case | ε_x min (m/s) | ε_x max (m/s) | ratio min | ratio max |",
+        "|---|---|---|---|---|",
+    ]
     for k in ("1", "2", "3"):
         s = rep["error_study"][k]
-        L.append(f"| {k} | {s['abs_error_min']:.4f} | {s['abs_error_max']:.4f} | {s['ratio_min']:.4f} | {s['ratio_max']:.4f} |")
-    L += ["", "ε_x does not depend on α: x_e − x_r = J ρ̇_p because J J⁺ = I.", "",
-          "## Figures", ""]
+        L.append(
+            f"| {k} | {s['abs_error_min']:.4f} | {s['abs_error_max']:.4f} | {s['ratio_min']:.4f} | {s['ratio_max']:.4f} |"
+        )
+    L += ["", "ε_x does not depend on α: x_e − x_r = J ρ̇_p because J J⁺ = I.", "", "## Figures", ""]
     for f in rep["figures"]:
         L += [f"- [{f['file']}]({f['file']}): {f['shows']}; {f['design']}"]
     L += [""]
     for f in rep["figures"]:
         L += [f"![{f['shows']}]({f['file']})", ""]
-    L += [(f"All {len(rep['paper_checks'])} applicable checks agree: {'yes' if rep['all_agree'] else 'no'}. "
-          f"Run time {rep.get('seconds', 0):.1f} s."), ""]
+    L += [
+        (
+            f"All {len(rep['paper_checks'])} applicable checks agree: {'yes' if rep['all_agree'] else 'no'}. "
+            f"Run time {rep.get('seconds', 0):.1f} s."
+        ),
+        "",
+    ]
     return "\n".join(L)

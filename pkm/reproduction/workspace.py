@@ -152,8 +152,7 @@ def grid_error(design: Design, cell: float, ws: Workspace | None = None) -> floa
     """
     ws = ws or workspace(design, cell)
     ws2 = workspace(design, 2 * cell)
-    return (abs(ws.W_op.area - ws2.W_op.area) + abs(ws.formula_area - ws2.formula_area)
-            + cell * ws.delta_rho3)
+    return abs(ws.W_op.area - ws2.W_op.area) + abs(ws.formula_area - ws2.formula_area) + cell * ws.delta_rho3
 
 
 def area_by_jacobian(design: Design, n: int = 1000) -> float:

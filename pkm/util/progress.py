@@ -44,9 +44,15 @@ class Progress:
         self.enabled = bool(enabled) and self.tty
         self._bar = None
         if self.enabled:
-            self._bar = _Bar(total=self.total, file=self.stream, desc=desc, leave=True, dynamic_ncols=True,
-                             mininterval=0.0, bar_format="{desc}{percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} "
-                                                         "[{elapsed}<{remaining}] {postfix}")
+            self._bar = _Bar(
+                total=self.total,
+                file=self.stream,
+                desc=desc,
+                leave=True,
+                dynamic_ncols=True,
+                mininterval=0.0,
+                bar_format="{desc}{percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}] {postfix}",
+            )
 
     def step(self, label: str = "", n: int = 1) -> None:
         """Mark ``n`` steps done, showing ``label`` (what was just finished)."""
@@ -64,7 +70,7 @@ class Progress:
             self._bar.close()
             self._bar = None
 
-    def __enter__(self) -> "Progress":
+    def __enter__(self) -> Progress:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -59,8 +59,15 @@ def _read_manifest(out: Path) -> dict[str, str]:
 
 
 def _check_name(n) -> str:
-    if not isinstance(n, str) or not n or n in (".", "..", MANIFEST) or "/" in n or "\0" in n \
-            or os.sep in n or n.startswith(".partial-"):
+    if (
+        not isinstance(n, str)
+        or not n
+        or n in (".", "..", MANIFEST)
+        or "/" in n
+        or "\0" in n
+        or os.sep in n
+        or n.startswith(".partial-")
+    ):
         raise PkmError(f"invalid output file name {_short(repr(n))}")
     return n
 
@@ -197,8 +204,10 @@ def _commit(out: Path, stage: Path, names: list[str], manifest: dict[str, str]) 
                 keep[n] = h
         except OSError:
             continue
-    (stage / MANIFEST).write_text(json.dumps({"written_by": "pkm-kinematics", "files": {**keep, **new}},
-                                             indent=1, sort_keys=True), encoding="utf-8")
+    (stage / MANIFEST).write_text(
+        json.dumps({"written_by": "pkm-kinematics", "files": {**keep, **new}}, indent=1, sort_keys=True),
+        encoding="utf-8",
+    )
     backup = Path(tempfile.mkdtemp(prefix=".partial-old-", dir=out))
     moved: list[str] = []  # names whose new file is in place
     saved: list[str] = []  # names whose old file is in backup

@@ -100,8 +100,9 @@ def _robot(r) -> None:
         M = m.jointPlacements[i]
         assert np.isfinite(M.translation).all() and np.isfinite(M.rotation).all(), "non-finite joint placement"
         Y = m.inertias[i]
-        assert math.isfinite(Y.mass) and Y.mass >= 0 and np.isfinite(Y.lever).all() and np.isfinite(Y.inertia).all(), \
+        assert math.isfinite(Y.mass) and Y.mass >= 0 and np.isfinite(Y.lever).all() and np.isfinite(Y.inertia).all(), (
             "non-finite or negative inertia"
+        )
     for f in m.frames:
         assert np.isfinite(f.placement.translation).all(), "non-finite frame placement"
     if len(r.actuated) and np.isfinite(r.lower).all() and np.isfinite(r.upper).all():
@@ -191,9 +192,15 @@ def _fixtures():
     import pkm.reproduction.reproduce
 
     R = pkm.load("assisted_pkm")
-    return {"pkm": pkm, "np": np, "yaml": yaml, "R": R, "D": pkm.Design(),
-            "Q0": R.forward([0.8, 0.9, 0.1]),
-            "LINE": pkm.planning.toolpath.from_description({"polyline": [[0.0, 0.0], [0.005, 0.0]]})}
+    return {
+        "pkm": pkm,
+        "np": np,
+        "yaml": yaml,
+        "R": R,
+        "D": pkm.Design(),
+        "Q0": R.forward([0.8, 0.9, 0.1]),
+        "LINE": pkm.planning.toolpath.from_description({"polyline": [[0.0, 0.0], [0.005, 0.0]]}),
+    }
 
 
 def _setup(W: Path, files: dict) -> None:
@@ -235,7 +242,12 @@ def _cli(case, W: Path) -> tuple[bool, str]:
         # a progress bar may precede the message: it must be the one line naming the program, and the last
         lines = [ln for ln in e.replace("\r", "\n").splitlines() if ln.strip()]
         named = [ln for ln in lines if ln.startswith("pkm-kinematics")]
-        if not lines or len(named) != 1 or lines[-1] is not named[0] or not named[0].startswith("pkm-kinematics: error: "):
+        if (
+            not lines
+            or len(named) != 1
+            or lines[-1] is not named[0]
+            or not named[0].startswith("pkm-kinematics: error: ")
+        ):
             return False, f"not one error line: {e[-300:]!r}"
         msg = lines[-1]
     if len(msg) > MAX_MESSAGE:
@@ -341,8 +353,12 @@ def main() -> None:
         try:
             r = run_case(case, root, ns)
         except BaseException as exc:  # noqa: BLE001 - the runner itself must survive
-            r = {"id": case["id"], "ok": False, "why": f"runner: {type(exc).__name__}: "
-                 + traceback.format_exc()[-300:], "seconds": 0}
+            r = {
+                "id": case["id"],
+                "ok": False,
+                "why": f"runner: {type(exc).__name__}: " + traceback.format_exc()[-300:],
+                "seconds": 0,
+            }
         results.write(json.dumps(r) + "\n")
     results.close()
 

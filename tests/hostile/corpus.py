@@ -34,9 +34,27 @@ FIVEBAR = (ROOT / "urdf" / "fivebar.urdf").read_text()
 FIVEBAR_SC = (ROOT / "urdf" / "fivebar.closures.yaml").read_text()
 
 #: scalar values that are never a valid number (must be refused)
-BAD = ["None", "float('nan')", "float('inf')", "-float('inf')", "'abc'", "''", "1+2j", "complex(0.5, 0)",
-       "[0.5]", "[[0.5]]", "np.ones((2, 2))", "{}", "object()", "b'1'", "10**400", "np.float64('nan')",
-       "np.array([np.nan])", "'0.5'", "True"]
+BAD = [
+    "None",
+    "float('nan')",
+    "float('inf')",
+    "-float('inf')",
+    "'abc'",
+    "''",
+    "1+2j",
+    "complex(0.5, 0)",
+    "[0.5]",
+    "[[0.5]]",
+    "np.ones((2, 2))",
+    "{}",
+    "object()",
+    "b'1'",
+    "10**400",
+    "np.float64('nan')",
+    "np.array([np.nan])",
+    "'0.5'",
+    "True",
+]
 #: values that may be valid for some slots (success allowed, then validated)
 MAYBE = ["-0.0", "0", "np.float32(0.5)", "np.array(0.5)", "np.int64(1)", "1e-300", "-1", "1e300", "2**63"]
 
@@ -121,131 +139,381 @@ def _api_cases():
 def _chain(n: int, joint: str = "fixed") -> str:
     links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
     lim = '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if joint != "fixed" else ""
-    joints = "".join(f'<joint name="j{i}" type="{joint}"><parent link="l{i}"/><child link="l{i + 1}"/>'
-                     f'<axis xyz="0 0 1"/>{lim}</joint>' for i in range(n))
+    joints = "".join(
+        f'<joint name="j{i}" type="{joint}"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        f'<axis xyz="0 0 1"/>{lim}</joint>'
+        for i in range(n)
+    )
     return f'<robot name="chain">{links}{joints}</robot>'
 
 
 def _mjcf(pos: str = "0 0 0", mass: str = "1") -> str:
-    return (f'<mujoco model="m"><worldbody><body name="b" pos="{pos}"><joint name="q1" type="slide" axis="1 0 0" '
-            f'range="-1 1"/><geom type="sphere" size="0.1" mass="{mass}"/></body></worldbody></mujoco>')
+    return (
+        f'<mujoco model="m"><worldbody><body name="b" pos="{pos}"><joint name="q1" type="slide" axis="1 0 0" '
+        f'range="-1 1"/><geom type="sphere" size="0.1" mass="{mass}"/></body></worldbody></mujoco>'
+    )
 
 
 def _issue_cases():
     out = []
     # crashes (one process each)
-    out.append(_c("crash", "core-format", "load", "any", isolate=True, timeout=30, check="robot",
-                  files={"c.urdf": _chain(5000)}, code="pkm.load(W / 'c.urdf')"))
-    out.append(_c("crash", "core-numerics", "load", "any", isolate=True, timeout=30, check="finite",
-                  files={"r.urdf": '<robot name="r"><link name="a"/></robot>'},
-                  code="(lambda r: r.jacobian(r.forward([]), frame='a', reference='world'))(pkm.load(W / 'r.urdf'))"))
-    out.append(_c("crash", "core-format", "load", "any", isolate=True, timeout=30, check="robot",
-                  files={"c.urdf": _chain(20000)}, code="pkm.load(W / 'c.urdf')"))
+    out.append(
+        _c(
+            "crash",
+            "core-format",
+            "load",
+            "any",
+            isolate=True,
+            timeout=30,
+            check="robot",
+            files={"c.urdf": _chain(5000)},
+            code="pkm.load(W / 'c.urdf')",
+        )
+    )
+    out.append(
+        _c(
+            "crash",
+            "core-numerics",
+            "load",
+            "any",
+            isolate=True,
+            timeout=30,
+            check="finite",
+            files={"r.urdf": '<robot name="r"><link name="a"/></robot>'},
+            code="(lambda r: r.jacobian(r.forward([]), frame='a', reference='world'))(pkm.load(W / 'r.urdf'))",
+        )
+    )
+    out.append(
+        _c(
+            "crash",
+            "core-format",
+            "load",
+            "any",
+            isolate=True,
+            timeout=30,
+            check="robot",
+            files={"c.urdf": _chain(20000)},
+            code="pkm.load(W / 'c.urdf')",
+        )
+    )
     # memory
-    out.append(_c("memory", "core-format", "load", "any", isolate=True, timeout=30, check="robot",
-                  files={"c.urdf": _chain(500, "revolute")}, code="pkm.load(W / 'c.urdf')"))
+    out.append(
+        _c(
+            "memory",
+            "core-format",
+            "load",
+            "any",
+            isolate=True,
+            timeout=30,
+            check="robot",
+            files={"c.urdf": _chain(500, "revolute")},
+            code="pkm.load(W / 'c.urdf')",
+        )
+    )
     bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, "
-        f"*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n" for i in range(8))
+        f"*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n"
+        for i in range(8)
+    )
     bomb += "polyline: *i\n"
-    out.append(_c("memory", "planning", "cli", "error", isolate=True, timeout=15, files={"p.yaml": bomb},
-                  argv=["plan", "{W}/p.yaml", "--out", "{W}/o"]))
-    out.append(_c("memory", "planning", "api", "error", isolate=True, timeout=15, files={"p.yaml": bomb},
-                  code="pkm.planning.toolpath.from_description(yaml.safe_load((W / 'p.yaml').read_text()))"))
+    out.append(
+        _c(
+            "memory",
+            "planning",
+            "cli",
+            "error",
+            isolate=True,
+            timeout=15,
+            files={"p.yaml": bomb},
+            argv=["plan", "{W}/p.yaml", "--out", "{W}/o"],
+        )
+    )
+    out.append(
+        _c(
+            "memory",
+            "planning",
+            "api",
+            "error",
+            isolate=True,
+            timeout=15,
+            files={"p.yaml": bomb},
+            code="pkm.planning.toolpath.from_description(yaml.safe_load((W / 'p.yaml').read_text()))",
+        )
+    )
     for argv in (["--dt", "1e-5"], ["--feed", "1e-6"], ["--dt", "1e-9", "--strategy", "fixed"]):
-        out.append(_c("memory", "planning", "cli", "any", isolate=True, timeout=20, files={"p.nc": "G1 X10 Y0 F600\n"},
-                      argv=["plan", "{W}/p.nc", *argv, "--out", "{W}/o", "--no-animation"]))
+        out.append(
+            _c(
+                "memory",
+                "planning",
+                "cli",
+                "any",
+                isolate=True,
+                timeout=20,
+                files={"p.nc": "G1 X10 Y0 F600\n"},
+                argv=["plan", "{W}/p.nc", *argv, "--out", "{W}/o", "--no-animation"],
+            )
+        )
     for v in ("10**5", "10**9", "2**40"):
-        out.append(_c("memory", "reliability", "api", "error", isolate=True, timeout=30,
-                      code=f"pkm.paper.batch.kappa_map(resolution={v})"))
-    out.append(_c("memory", "reliability", "api", "error", isolate=True, timeout=30,
-                  code="pkm.J_op(np.zeros((100000, 1)), np.zeros((1, 100000)), 0.5)"))
+        out.append(
+            _c(
+                "memory",
+                "reliability",
+                "api",
+                "error",
+                isolate=True,
+                timeout=30,
+                code=f"pkm.paper.batch.kappa_map(resolution={v})",
+            )
+        )
+    out.append(
+        _c(
+            "memory",
+            "reliability",
+            "api",
+            "error",
+            isolate=True,
+            timeout=30,
+            code="pkm.J_op(np.zeros((100000, 1)), np.zeros((1, 100000)), 0.5)",
+        )
+    )
     # silent wrong answers
     for attr in ("pos", "mass"):
         for v in ("nan 0 0", "inf 0 0", "abc 0 0", "1 2", "1e309 0 0", "0x10 0 0", "- 0 0", "1,2,3"):
             val = v if attr == "pos" else v.replace(" 0 0", "")
-            out.append(_c("silent_wrong", "core-format", "load", "error", files={"m.xml": _mjcf(**{attr: val})},
-                          code="pkm.load(W / 'm.xml')"))
+            out.append(
+                _c(
+                    "silent_wrong",
+                    "core-format",
+                    "load",
+                    "error",
+                    files={"m.xml": _mjcf(**{attr: val})},
+                    code="pkm.load(W / 'm.xml')",
+                )
+            )
     sc = SIDECAR.replace("name_mot: [rho1, rho2, rho3]", "name_mot: [rho1, universe, rho3]")
-    out.append(_c("silent_wrong", "core-format", "load", "error", files={"a.urdf": URDF, "a.closures.yaml": sc},
-                  code="pkm.load(W / 'a.urdf')"))
+    out.append(
+        _c(
+            "silent_wrong",
+            "core-format",
+            "load",
+            "error",
+            files={"a.urdf": URDF, "a.closures.yaml": sc},
+            code="pkm.load(W / 'a.urdf')",
+        )
+    )
     for bad in ("[rho1, rho1, rho3]", "[rho1, tool, rho3]", "[rho1, rho2, universe]", "[rho1, rho2, C_BC]"):
         sc = SIDECAR.replace("name_mot: [rho1, rho2, rho3]", f"name_mot: {bad}")
-        out.append(_c("silent_wrong", "core-format", "load", "error", files={"a.urdf": URDF, "a.closures.yaml": sc},
-                      code="pkm.load(W / 'a.urdf')"))
-    mimic = _chain(2, "revolute").replace('<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
-                                          '</joint></robot>',
-                                          '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
-                                          '<mimic joint="j0" multiplier="2"/></joint></robot>')
-    out.append(_c("silent_wrong", "core-format", "load", "any", files={"m.urdf": mimic}, check="no_mimic_actuator",
-                  code="pkm.load(W / 'm.urdf')"))
+        out.append(
+            _c(
+                "silent_wrong",
+                "core-format",
+                "load",
+                "error",
+                files={"a.urdf": URDF, "a.closures.yaml": sc},
+                code="pkm.load(W / 'a.urdf')",
+            )
+        )
+    mimic = _chain(2, "revolute").replace(
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>',
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+        '<mimic joint="j0" multiplier="2"/></joint></robot>',
+    )
+    out.append(
+        _c(
+            "silent_wrong",
+            "core-format",
+            "load",
+            "any",
+            files={"m.urdf": mimic},
+            check="no_mimic_actuator",
+            code="pkm.load(W / 'm.urdf')",
+        )
+    )
     for m in ("nan", "inf", "-inf", "1e400"):
         u = URDF.replace('<mass value="', f'<mass value="{m}" old="', 1)
-        out.append(_c("silent_wrong", "core-format", "load", "error", files={"a.urdf": u, "a.closures.yaml": SIDECAR},
-                      code="pkm.load(W / 'a.urdf')"))
+        out.append(
+            _c(
+                "silent_wrong",
+                "core-format",
+                "load",
+                "error",
+                files={"a.urdf": u, "a.closures.yaml": SIDECAR},
+                code="pkm.load(W / 'a.urdf')",
+            )
+        )
     for v in ("complex(0.8, 1)", "np.array([0.8, 0.9, 0.1]) + 1j", "[0.8 + 0j, 0.9, 0.1]"):
         out.append(_c("silent_wrong", "core-numerics", "api", "error", code=f"R.forward({v})"))
-        out.append(_c("silent_wrong", "core-numerics", "api", "error", code=f"R.jacobian(np.asarray(Q) + 0j * {v!s:.1}1)"
-                      if False else f"R.jacobian(np.asarray(Q, complex) + 1e-3j)"))
-    for g in ("G1 X1e400 Y0", "G1 X0 Y-1e999", "G2 X1 Y0 I0 J0", "G2 X0 Y0 R0", "G2 X1 Y1 R1 I1 J0",
-              "G3 X1 Y1 R0.5 I0.5", "G2 X1 Y0 I1e400 J0", "G1 X" + "9" * 400):
+        out.append(
+            _c(
+                "silent_wrong",
+                "core-numerics",
+                "api",
+                "error",
+                code=f"R.jacobian(np.asarray(Q) + 0j * {v!s:.1}1)"
+                if False
+                else "R.jacobian(np.asarray(Q, complex) + 1e-3j)",
+            )
+        )
+    for g in (
+        "G1 X1e400 Y0",
+        "G1 X0 Y-1e999",
+        "G2 X1 Y0 I0 J0",
+        "G2 X0 Y0 R0",
+        "G2 X1 Y1 R1 I1 J0",
+        "G3 X1 Y1 R0.5 I0.5",
+        "G2 X1 Y0 I1e400 J0",
+        "G1 X" + "9" * 400,
+    ):
         out.append(_c("silent_wrong", "planning", "api", "error", code=f"pkm.planning.toolpath.parse_gcode({g!r})"))
     # tracebacks instead of a message (CLI)
-    for argv in (["jacobian", "--rho", "1", "1", "0", "--length", "1e200"],
-                 ["jacobian", "--rho", "1e200", "1", "0"], ["jacobian", "--rho", "1", "1", "0", "--gamma1", "1e308"],
-                 ["jacobian", "--rho", "1", "1", "0", "--theta1", "1e300"],
-                 ["urdf", "--length", "1e200", "--out", "{W}/o"], ["mjcf", "--rho1-limits", "0", "1e300", "--out", "{W}/o"],
-                 ["reproduce", "--length", "1e-300", "--out", "{W}/o"]):
+    for argv in (
+        ["jacobian", "--rho", "1", "1", "0", "--length", "1e200"],
+        ["jacobian", "--rho", "1e200", "1", "0"],
+        ["jacobian", "--rho", "1", "1", "0", "--gamma1", "1e308"],
+        ["jacobian", "--rho", "1", "1", "0", "--theta1", "1e300"],
+        ["urdf", "--length", "1e200", "--out", "{W}/o"],
+        ["mjcf", "--rho1-limits", "0", "1e300", "--out", "{W}/o"],
+        ["reproduce", "--length", "1e-300", "--out", "{W}/o"],
+    ):
         out.append(_c("traceback", "reliability", "cli", "error", argv=argv))
-    descs = {"feed_string": "feed: 1e-2\npolyline: [[0, 0], [0.01, 0]]\n",
-             "line3": "segments:\n- line: [[0, 0], [0.01, 0], [0.02, 0]]\n",
-             "polyline5": "polyline: 5\n", "arc_inf": "segments:\n- arc: {center: [0, 0], radius: 0.01, start: 0, end: .inf}\n",
-             "arc_nan": "segments:\n- arc: {center: [0, 0], radius: 0.01, start: .nan, end: 1}\n",
-             "deep": "polyline: " + "[" * 5000 + "]" * 5000 + "\n",
-             "deep_map": "polyline: [" + "{a: " * 3000 + "1" + "}" * 3000 + "]\n",
-             "radius_str": "segments:\n- circle: {center: [0, 0], radius: abc}\n",
-             "center3": "segments:\n- circle: {center: [0, 0, 0], radius: 0.01}\n",
-             "feed_neg": "feed: -1\npolyline: [[0, 0], [0.01, 0]]\n", "feed_zero": "feed: 0\npolyline: [[0, 0], [0.01, 0]]\n",
-             "pt_str": "polyline: [[a, b], [0, 0]]\n", "pt_inf": "polyline: [[.inf, 0], [0, 0]]\n",
-             "empty": "", "null": "null\n", "list_of_str": "- a\n- b\n", "binary": "\x00\x01\x02",
-             "segments_map": "segments: {line: 1}\n", "ccw_str": "segments:\n- arc: {center: [0,0], radius: 0.01, end: 1, ccw: maybe}\n"}
+    descs = {
+        "feed_string": "feed: 1e-2\npolyline: [[0, 0], [0.01, 0]]\n",
+        "line3": "segments:\n- line: [[0, 0], [0.01, 0], [0.02, 0]]\n",
+        "polyline5": "polyline: 5\n",
+        "arc_inf": "segments:\n- arc: {center: [0, 0], radius: 0.01, start: 0, end: .inf}\n",
+        "arc_nan": "segments:\n- arc: {center: [0, 0], radius: 0.01, start: .nan, end: 1}\n",
+        "deep": "polyline: " + "[" * 5000 + "]" * 5000 + "\n",
+        "deep_map": "polyline: [" + "{a: " * 3000 + "1" + "}" * 3000 + "]\n",
+        "radius_str": "segments:\n- circle: {center: [0, 0], radius: abc}\n",
+        "center3": "segments:\n- circle: {center: [0, 0, 0], radius: 0.01}\n",
+        "feed_neg": "feed: -1\npolyline: [[0, 0], [0.01, 0]]\n",
+        "feed_zero": "feed: 0\npolyline: [[0, 0], [0.01, 0]]\n",
+        "pt_str": "polyline: [[a, b], [0, 0]]\n",
+        "pt_inf": "polyline: [[.inf, 0], [0, 0]]\n",
+        "empty": "",
+        "null": "null\n",
+        "list_of_str": "- a\n- b\n",
+        "binary": "\x00\x01\x02",
+        "segments_map": "segments: {line: 1}\n",
+        "ccw_str": "segments:\n- arc: {center: [0,0], radius: 0.01, end: 1, ccw: maybe}\n",
+    }
     for name, text in descs.items():
-        out.append(_c("traceback", "planning", "cli", "any", files={f"{name}.yaml": text},
-                      argv=["plan", f"{{W}}/{name}.yaml", "--strategy", "fixed", "--no-animation", "--out", "{W}/o"],
-                      timeout=60))
+        out.append(
+            _c(
+                "traceback",
+                "planning",
+                "cli",
+                "any",
+                files={f"{name}.yaml": text},
+                argv=["plan", f"{{W}}/{name}.yaml", "--strategy", "fixed", "--no-animation", "--out", "{W}/o"],
+                timeout=60,
+            )
+        )
     out.append(_c("traceback", "reliability", "script", "error", isolate=True, timeout=30, script="ctrl_c_reproduce"))
-    out.append(_c("traceback", "reliability", "script", "error", isolate=True, timeout=30, script="full_disk_reproduce"))
+    out.append(
+        _c("traceback", "reliability", "script", "error", isolate=True, timeout=30, script="full_disk_reproduce")
+    )
     out.append(_c("traceback", "reliability", "script", "error", isolate=True, timeout=30, script="full_disk_urdf"))
     # plain exceptions from the API
-    one = ('<robot name="one"><link name="a"/><link name="b"/><joint name="p" type="prismatic"><parent link="a"/>'
-           '<child link="b"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+    one = (
+        '<robot name="one"><link name="a"/><link name="b"/><joint name="p" type="prismatic"><parent link="a"/>'
+        '<child link="b"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
     for ref in ("world", "a"):
-        out.append(_c("plain_exception", "core-numerics", "load", "any", files={"one.urdf": one}, check="matrix",
-                      code=f"(lambda r: r.jacobian(r.forward([0.1]), frame='b', reference={ref!r}, rows='x'))"
-                           "(pkm.load(W / 'one.urdf'))"))
-    for code in ("R.jacobian(Q, rows=['x'])", "R.jacobian(Q, frame=['tool'])", "R.forward([0.8, 0.9, 0.1], max_iter=2.5)",
-                 "pkm.paper.batch.kappa_map('abc')", "pkm.paper.batch.kappa_map(float('nan'))",
-                 "pkm.paper.batch.kappa_map(None)", "pkm.Design(rho_limits=5)",
-                 "pkm.planning.planner.plan(D, LINE, 'optimal', levels=-3)",
-                 "pkm.load('assisted_pkm', package_dirs=5)", "R.jacobian(Q, reference=5)",
-                 "R.frame_position(Q, frame=None)", "pkm.reproduction.cases.case(2.5)"):
-        out.append(_c("plain_exception", "reliability" if "kappa_map" in code or "Design" in code or "case(" in code
-                      else ("planning" if "plan(" in code else "core-numerics" if "R." in code else "core-format"),
-                      "api", "error", code=code))
-    out.append(_c("plain_exception", "core-format", "api", "any", check="robot",
-                  code="pkm.load('assisted_pkm', package_dirs='abc')"))
+        out.append(
+            _c(
+                "plain_exception",
+                "core-numerics",
+                "load",
+                "any",
+                files={"one.urdf": one},
+                check="matrix",
+                code=f"(lambda r: r.jacobian(r.forward([0.1]), frame='b', reference={ref!r}, rows='x'))"
+                "(pkm.load(W / 'one.urdf'))",
+            )
+        )
+    for code in (
+        "R.jacobian(Q, rows=['x'])",
+        "R.jacobian(Q, frame=['tool'])",
+        "R.forward([0.8, 0.9, 0.1], max_iter=2.5)",
+        "pkm.paper.batch.kappa_map('abc')",
+        "pkm.paper.batch.kappa_map(float('nan'))",
+        "pkm.paper.batch.kappa_map(None)",
+        "pkm.Design(rho_limits=5)",
+        "pkm.planning.planner.plan(D, LINE, 'optimal', levels=-3)",
+        "pkm.load('assisted_pkm', package_dirs=5)",
+        "R.jacobian(Q, reference=5)",
+        "R.frame_position(Q, frame=None)",
+        "pkm.reproduction.cases.case(2.5)",
+    ):
+        out.append(
+            _c(
+                "plain_exception",
+                "reliability"
+                if "kappa_map" in code or "Design" in code or "case(" in code
+                else ("planning" if "plan(" in code else "core-numerics" if "R." in code else "core-format"),
+                "api",
+                "error",
+                code=code,
+            )
+        )
+    out.append(
+        _c(
+            "plain_exception",
+            "core-format",
+            "api",
+            "any",
+            check="robot",
+            code="pkm.load('assisted_pkm', package_dirs='abc')",
+        )
+    )
     # ignored arguments
-    for argv in (["jacobian", "--case", "3", "--gamma1", "50"], ["jacobian", "--case", "1", "--length", "2"],
-                 ["jacobian", "--case", "2", "--rho3-limits", "-1", "1"], ["view", "--case", "3", "--gamma1", "50"],
-                 ["view", "--theta1", "10"], ["view", "--static", ""], ["view", "--force"],
-                 ["urdf", "--out", ""], ["mjcf", "--out", ""], ["reproduce", "--out", ""], ["reproduce", "--out", "  "],
-                 ["plan", "{W}/p.nc", "--out", ""]):
-        out.append(_c("ignored_argument", "reliability" if argv[0] != "plan" else "planning", "cli", "error",
-                      argv=argv, files={"p.nc": "G1 X10 Y0\n"}))
-    out.append(_c("ignored_argument", "planning", "cli", "error", files={"p.nc": "G1 X10 Y0\n"}, timeout=60,
-                  argv=["plan", "{W}/p.nc", "--rho3-start", "nan", "--strategy", "optimal", "--out", "{W}/o"]))
-    out.append(_c("ignored_argument", "planning", "cli", "error", files={"p.nc": "G1 X10 Y0\n"}, timeout=60,
-                  argv=["plan", "{W}/p.nc", "--rho3-start", "inf", "--strategy", "optimal", "--out", "{W}/o"]))
+    for argv in (
+        ["jacobian", "--case", "3", "--gamma1", "50"],
+        ["jacobian", "--case", "1", "--length", "2"],
+        ["jacobian", "--case", "2", "--rho3-limits", "-1", "1"],
+        ["view", "--case", "3", "--gamma1", "50"],
+        ["view", "--theta1", "10"],
+        ["view", "--static", ""],
+        ["view", "--force"],
+        ["urdf", "--out", ""],
+        ["mjcf", "--out", ""],
+        ["reproduce", "--out", ""],
+        ["reproduce", "--out", "  "],
+        ["plan", "{W}/p.nc", "--out", ""],
+    ):
+        out.append(
+            _c(
+                "ignored_argument",
+                "reliability" if argv[0] != "plan" else "planning",
+                "cli",
+                "error",
+                argv=argv,
+                files={"p.nc": "G1 X10 Y0\n"},
+            )
+        )
+    out.append(
+        _c(
+            "ignored_argument",
+            "planning",
+            "cli",
+            "error",
+            files={"p.nc": "G1 X10 Y0\n"},
+            timeout=60,
+            argv=["plan", "{W}/p.nc", "--rho3-start", "nan", "--strategy", "optimal", "--out", "{W}/o"],
+        )
+    )
+    out.append(
+        _c(
+            "ignored_argument",
+            "planning",
+            "cli",
+            "error",
+            files={"p.nc": "G1 X10 Y0\n"},
+            timeout=60,
+            argv=["plan", "{W}/p.nc", "--rho3-start", "inf", "--strategy", "optimal", "--out", "{W}/o"],
+        )
+    )
     return out
 
 
@@ -256,37 +524,103 @@ def _lost_file_cases():
         "urdf": (["urdf", "--out", "{W}/o"], ["assisted_pkm.urdf", "assisted_pkm.closures.yaml", "package.xml"]),
         "urdf_sym": (["urdf", "--design", "symmetric", "--out", "{W}/o"], ["package.xml"]),
         "mjcf": (["mjcf", "--out", "{W}/o"], ["assisted_pkm.xml"]),
-        "reproduce": (["reproduce", "--quiet", "--out", "{W}/o"], ["report.json", "report.md", "case1.png",
-                                                                    "kappa_o_map.png"]),
-        "plan": (["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", "--out", "{W}/o"],
-                 ["summary.json"]),
+        "reproduce": (
+            ["reproduce", "--quiet", "--out", "{W}/o"],
+            ["report.json", "report.md", "case1.png", "kappa_o_map.png"],
+        ),
+        "plan": (["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", "--out", "{W}/o"], ["summary.json"]),
     }
     for cmd, (argv, names) in writers.items():
         owner = "reliability"
         for n in names:
             for content in ("user's own data\n", ""):
-                out.append(_c("lost_files", owner, "cli", "error", argv=argv, timeout=60,
-                              files={"p.nc": "G1 X5 Y0 F600\n", f"o/{n}": content, "o/keep.txt": "k"}))
-            out.append(_c("lost_files", owner, "cli", "error", argv=argv, timeout=60,
-                          files={"p.nc": "G1 X5 Y0 F600\n", f"o/{n}": None, f"o/{n}/inside.txt": "x"}))
+                out.append(
+                    _c(
+                        "lost_files",
+                        owner,
+                        "cli",
+                        "error",
+                        argv=argv,
+                        timeout=60,
+                        files={"p.nc": "G1 X5 Y0 F600\n", f"o/{n}": content, "o/keep.txt": "k"},
+                    )
+                )
+            out.append(
+                _c(
+                    "lost_files",
+                    owner,
+                    "cli",
+                    "error",
+                    argv=argv,
+                    timeout=60,
+                    files={"p.nc": "G1 X5 Y0 F600\n", f"o/{n}": None, f"o/{n}/inside.txt": "x"},
+                )
+            )
         # out is a file, or below a file
-        out.append(_c("lost_files", owner, "cli", "error", argv=[a.replace("{W}/o", "{W}/f") for a in argv],
-                      files={"p.nc": "G1 X5 Y0 F600\n", "f": "a file"}, timeout=60))
-        out.append(_c("lost_files", owner, "cli", "error", argv=[a.replace("{W}/o", "{W}/f/sub") for a in argv],
-                      files={"p.nc": "G1 X5 Y0 F600\n", "f": "a file"}, timeout=60))
+        out.append(
+            _c(
+                "lost_files",
+                owner,
+                "cli",
+                "error",
+                argv=[a.replace("{W}/o", "{W}/f") for a in argv],
+                files={"p.nc": "G1 X5 Y0 F600\n", "f": "a file"},
+                timeout=60,
+            )
+        )
+        out.append(
+            _c(
+                "lost_files",
+                owner,
+                "cli",
+                "error",
+                argv=[a.replace("{W}/o", "{W}/f/sub") for a in argv],
+                files={"p.nc": "G1 X5 Y0 F600\n", "f": "a file"},
+                timeout=60,
+            )
+        )
         # a forged manifest does not grant replacement
-        out.append(_c("lost_files", owner, "cli", "error", argv=argv, timeout=60,
-                      files={"p.nc": "G1 X5 Y0 F600\n", f"o/{names[0]}": "mine",
-                             "o/.pkm-outputs.json": json.dumps({"files": {names[0]: "0" * 64}})}))
+        out.append(
+            _c(
+                "lost_files",
+                owner,
+                "cli",
+                "error",
+                argv=argv,
+                timeout=60,
+                files={
+                    "p.nc": "G1 X5 Y0 F600\n",
+                    f"o/{names[0]}": "mine",
+                    "o/.pkm-outputs.json": json.dumps({"files": {names[0]: "0" * 64}}),
+                },
+            )
+        )
     # a plan that fails leaves an earlier run's summary.json alone (planning's plan CLI, our staging)
-    out.append(_c("lost_files", "planning", "script", "error", isolate=True, timeout=120, script="failed_plan_keeps_summary"))
+    out.append(
+        _c("lost_files", "planning", "script", "error", isolate=True, timeout=120, script="failed_plan_keeps_summary")
+    )
     out.append(_c("lost_files", "reliability", "script", "error", isolate=True, timeout=120, script="rerun_and_force"))
     return out
 
 
 # -- fuzzed descriptions -------------------------------------------------------------------------------------
-JUNK = ["abc", "nan", "", "1e999", "-1", "0", "inf", "1 2", "-1e-300", "0x10", "\u00e9", "3.14159 0 0 0", "-nan",
-        "1e308 1e308 1e308", "0 0 0 0 0 0 0"]
+JUNK = [
+    "abc",
+    "nan",
+    "",
+    "1e999",
+    "-1",
+    "0",
+    "inf",
+    "1 2",
+    "-1e-300",
+    "0x10",
+    "\u00e9",
+    "3.14159 0 0 0",
+    "-nan",
+    "1e308 1e308 1e308",
+    "0 0 0 0 0 0 0",
+]
 
 
 def _mutate_xml(text: str, rng: random.Random) -> str:
@@ -297,9 +631,13 @@ def _mutate_xml(text: str, rng: random.Random) -> str:
         i = rng.randrange(len(text))
         return text[:i] + rng.choice(["\x00", "\x1b", "\ufffe", "&amp;", "&bogus;", "<", "]]>"]) + text[i:]
     if op == "entity":
-        return ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e SYSTEM "file:///etc/hostname">'
-                '<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>' + text.replace(
-                    'name="', 'name="&e;', 1) if rng.random() < 0.5 else text.replace('name="', 'name="&b;', 1))
+        return (
+            '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e SYSTEM "file:///etc/hostname">'
+            '<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>'
+            + text.replace('name="', 'name="&e;', 1)
+            if rng.random() < 0.5
+            else text.replace('name="', 'name="&b;', 1)
+        )
     if op == "deep":
         n = rng.choice([50, 500, 3000, 20000])
         i = text.index(">", text.index("<robot" if "<robot" in text else "<mujoco")) + 1
@@ -330,15 +668,46 @@ def _mutate_yaml(text: str, rng: random.Random) -> str:
     elif op == "value":
         i = rng.randrange(len(lines))
         if ":" in lines[i]:
-            lines[i] = lines[i].split(":", 1)[0] + ": " + rng.choice(
-                ["[]", "{}", "null", "-1", ".nan", ".inf", "abc", "[a, b]", "[[tool, tool]]", "[6d]", "1e400",
-                 "[rho1]", "[rho3, rho2, rho1]", "~", "'", "[0, 1]", "yes"])
+            lines[i] = (
+                lines[i].split(":", 1)[0]
+                + ": "
+                + rng.choice(
+                    [
+                        "[]",
+                        "{}",
+                        "null",
+                        "-1",
+                        ".nan",
+                        ".inf",
+                        "abc",
+                        "[a, b]",
+                        "[[tool, tool]]",
+                        "[6d]",
+                        "1e400",
+                        "[rho1]",
+                        "[rho3, rho2, rho1]",
+                        "~",
+                        "'",
+                        "[0, 1]",
+                        "yes",
+                    ]
+                )
+            )
     elif op == "junk":
         lines.insert(rng.randrange(len(lines) + 1), rng.choice([": :", "- [", "{", "\t", "key: &a *a", "%TAG ! x"]))
     elif op == "tag":
-        lines.append(rng.choice(["x: !!python/object/apply:os.system ['touch pwned']",
-                                 "x: !!python/name:os.system", "x: !!binary aGVsbG8=", "x: !!set {a, b}",
-                                 "x: !!timestamp 2001-12-14", "x: !custom 1"]))
+        lines.append(
+            rng.choice(
+                [
+                    "x: !!python/object/apply:os.system ['touch pwned']",
+                    "x: !!python/name:os.system",
+                    "x: !!binary aGVsbG8=",
+                    "x: !!set {a, b}",
+                    "x: !!timestamp 2001-12-14",
+                    "x: !custom 1",
+                ]
+            )
+        )
     elif op == "alias":
         lines.append("y: &y [1, 2]\nz: [*y, *y, *y]")
     else:
@@ -350,23 +719,75 @@ def _fuzz_cases():
     rng = random.Random(20261213)
     out = []
     for _ in range(170):
-        out.append(_c("fuzz_urdf", "core-format", "load", "any", check="robot",
-                      files={"a.urdf": _mutate_xml(URDF, rng), "a.closures.yaml": SIDECAR}, code="pkm.load(W / 'a.urdf')"))
+        out.append(
+            _c(
+                "fuzz_urdf",
+                "core-format",
+                "load",
+                "any",
+                check="robot",
+                files={"a.urdf": _mutate_xml(URDF, rng), "a.closures.yaml": SIDECAR},
+                code="pkm.load(W / 'a.urdf')",
+            )
+        )
     for _ in range(40):
-        out.append(_c("fuzz_urdf", "core-format", "load", "any", check="robot",
-                      files={"f.urdf": _mutate_xml(FIVEBAR, rng), "f.closures.yaml": FIVEBAR_SC},
-                      code="pkm.load(W / 'f.urdf')"))
+        out.append(
+            _c(
+                "fuzz_urdf",
+                "core-format",
+                "load",
+                "any",
+                check="robot",
+                files={"f.urdf": _mutate_xml(FIVEBAR, rng), "f.closures.yaml": FIVEBAR_SC},
+                code="pkm.load(W / 'f.urdf')",
+            )
+        )
     for _ in range(120):
-        out.append(_c("fuzz_sidecar", "core-format", "load", "any", check="robot",
-                      files={"a.urdf": URDF, "a.closures.yaml": _mutate_yaml(SIDECAR, rng)}, code="pkm.load(W / 'a.urdf')"))
+        out.append(
+            _c(
+                "fuzz_sidecar",
+                "core-format",
+                "load",
+                "any",
+                check="robot",
+                files={"a.urdf": URDF, "a.closures.yaml": _mutate_yaml(SIDECAR, rng)},
+                code="pkm.load(W / 'a.urdf')",
+            )
+        )
     mj = _MJCF_BASE
     for _ in range(80):
-        out.append(_c("fuzz_mjcf", "core-format", "load", "any", check="robot", files={"m.xml": _mutate_xml(mj, rng)},
-                      code="pkm.load(W / 'm.xml')"))
+        out.append(
+            _c(
+                "fuzz_mjcf",
+                "core-format",
+                "load",
+                "any",
+                check="robot",
+                files={"m.xml": _mutate_xml(mj, rng)},
+                code="pkm.load(W / 'm.xml')",
+            )
+        )
     g_base = ["G21", "G90", "G0 X0 Y0", "G1 X10 Y0 F600", "G2 X20 Y0 I5 J0", "G1 X20 Y5", "G3 X10 Y5 R5", "M30"]
     words = ["X", "Y", "I", "J", "R", "F", "G", "M", "Z", "N", "T", "S"]
-    nums = ["1e400", "-0", "nan", "inf", "0", "1e-400", "99999999999999999999", "--1", "1.2.3", "", ".", "+", "0x1F",
-            "1e5", "-1e5", "5", "1_0"]
+    nums = [
+        "1e400",
+        "-0",
+        "nan",
+        "inf",
+        "0",
+        "1e-400",
+        "99999999999999999999",
+        "--1",
+        "1.2.3",
+        "",
+        ".",
+        "+",
+        "0x1F",
+        "1e5",
+        "-1e5",
+        "5",
+        "1_0",
+    ]
     for _ in range(130):
         lines = list(g_base)
         for _k in range(rng.randint(1, 3)):
@@ -375,13 +796,43 @@ def _fuzz_cases():
             if op < 0.5:
                 lines[i] = lines[i] + f" {rng.choice(words)}{rng.choice(nums)}"
             elif op < 0.7:
-                lines.insert(i, rng.choice(["G2 X1 Y1", "G3 R0", "G1", "G4 P1", "G81 X1 Y1", "G41 D1", "(comment",
-                                            "; c", "%", "O1000", "\x00", "\u00e9", "G1 X1 Y1 " * 200, "G17 G91 G1 X-5",
-                                            "G20 G1 X1", "N10 G1 X1 Y1 F0", "G1 F-5 X1", "M98 P1"]))
+                lines.insert(
+                    i,
+                    rng.choice(
+                        [
+                            "G2 X1 Y1",
+                            "G3 R0",
+                            "G1",
+                            "G4 P1",
+                            "G81 X1 Y1",
+                            "G41 D1",
+                            "(comment",
+                            "; c",
+                            "%",
+                            "O1000",
+                            "\x00",
+                            "\u00e9",
+                            "G1 X1 Y1 " * 200,
+                            "G17 G91 G1 X-5",
+                            "G20 G1 X1",
+                            "N10 G1 X1 Y1 F0",
+                            "G1 F-5 X1",
+                            "M98 P1",
+                        ]
+                    ),
+                )
             else:
                 del lines[i]
-        out.append(_c("fuzz_gcode", "planning", "api", "any", check="path",
-                      code=f"pkm.planning.toolpath.parse_gcode({chr(10).join(lines)!r})"))
+        out.append(
+            _c(
+                "fuzz_gcode",
+                "planning",
+                "api",
+                "any",
+                check="path",
+                code=f"pkm.planning.toolpath.parse_gcode({chr(10).join(lines)!r})",
+            )
+        )
     return out
 
 
@@ -391,21 +842,56 @@ _MJCF_BASE = None  # filled in generate() (needs pkm to render the MJCF of the p
 # -- what must keep holding ---------------------------------------------------------------------------------------
 def _holds_cases():
     out = []
-    for y in ("!!python/object/apply:os.system ['touch {W}/pwned']", "!!python/object/new:os.system ['touch {W}/pwned']",
-              "!!python/name:os.system", "!!python/module:os"):
+    for y in (
+        "!!python/object/apply:os.system ['touch {W}/pwned']",
+        "!!python/object/new:os.system ['touch {W}/pwned']",
+        "!!python/name:os.system",
+        "!!python/module:os",
+    ):
         sc = SIDECAR + f"evil: {y}\n"
-        out.append(_c("holds", "core-format", "load", "error", files={"a.urdf": URDF, "a.closures.yaml": sc},
-                      code="pkm.load(W / 'a.urdf')", absent=["pwned"]))
-        out.append(_c("holds", "planning", "cli", "error", files={"p.yaml": f"polyline: {y}\n"}, absent=["pwned"],
-                      argv=["plan", "{W}/p.yaml", "--out", "{W}/o"]))
-    for ent in ('<!DOCTYPE robot [<!ENTITY x SYSTEM "file:///etc/passwd">]>',
-                '<!DOCTYPE robot [<!ENTITY a "aaaaaaaaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">'
-                '<!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;"><!ENTITY d "&c;&c;&c;&c;&c;&c;&c;&c;&c;&c;">]>',
-                '<!DOCTYPE robot SYSTEM "http://127.0.0.1:9/x.dtd">'):
+        out.append(
+            _c(
+                "holds",
+                "core-format",
+                "load",
+                "error",
+                files={"a.urdf": URDF, "a.closures.yaml": sc},
+                code="pkm.load(W / 'a.urdf')",
+                absent=["pwned"],
+            )
+        )
+        out.append(
+            _c(
+                "holds",
+                "planning",
+                "cli",
+                "error",
+                files={"p.yaml": f"polyline: {y}\n"},
+                absent=["pwned"],
+                argv=["plan", "{W}/p.yaml", "--out", "{W}/o"],
+            )
+        )
+    for ent in (
+        '<!DOCTYPE robot [<!ENTITY x SYSTEM "file:///etc/passwd">]>',
+        '<!DOCTYPE robot [<!ENTITY a "aaaaaaaaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">'
+        '<!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;"><!ENTITY d "&c;&c;&c;&c;&c;&c;&c;&c;&c;&c;">]>',
+        '<!DOCTYPE robot SYSTEM "http://127.0.0.1:9/x.dtd">',
+    ):
         u = URDF.replace("<robot ", ent + "<robot ", 1)
         u = u.replace('<link name="', '<link name="&x;&d;', 1) if "ENTITY" in ent else u
-        out.append(_c("holds", "core-format", "load", "any", check="robot_no_entities", isolate=True, timeout=30,
-                      files={"a.urdf": u, "a.closures.yaml": SIDECAR}, code="pkm.load(W / 'a.urdf')"))
+        out.append(
+            _c(
+                "holds",
+                "core-format",
+                "load",
+                "any",
+                check="robot_no_entities",
+                isolate=True,
+                timeout=30,
+                files={"a.urdf": u, "a.closures.yaml": SIDECAR},
+                code="pkm.load(W / 'a.urdf')",
+            )
+        )
     out.append(_c("holds", "reliability", "script", "error", isolate=True, timeout=120, script="view_loopback_signals"))
     out.append(_c("holds", "reliability", "script", "error", isolate=True, timeout=120, script="threads"))
     for argv in (["--version"], ["--help"], ["jacobian", "--help"], ["jacobian", "--case", "3", "--json"]):
@@ -420,37 +906,97 @@ def _cli_cases():
     for opt in ("--gamma1", "--theta1", "--length"):
         for v in nums:
             for json_ in ([], ["--json"]):
-                out.append(_c("cli_options", "reliability", "cli", "any", argv=["jacobian", "--rho", "0.8", "0.9", "0.1",
-                                                                             f"{opt}={v}", *json_]))
+                out.append(
+                    _c(
+                        "cli_options",
+                        "reliability",
+                        "cli",
+                        "any",
+                        argv=["jacobian", "--rho", "0.8", "0.9", "0.1", f"{opt}={v}", *json_],
+                    )
+                )
     for i in (1, 2, 3):
         for lo, hi in (("nan", "1"), ("1", "0"), ("0", "inf"), ("-1e300", "1e300"), ("a", "b")):
-            out.append(_c("cli_options", "reliability", "cli", "any", argv=["urdf", f"--rho{i}-limits", lo, hi,
-                                                                         "--out", "{W}/o"]))
+            out.append(
+                _c(
+                    "cli_options",
+                    "reliability",
+                    "cli",
+                    "any",
+                    argv=["urdf", f"--rho{i}-limits", lo, hi, "--out", "{W}/o"],
+                )
+            )
     for v in nums:
         out.append(_c("cli_options", "reliability", "cli", "any", argv=["jacobian", "--rho", v, "0.9", "0.1"]))
-        out.append(_c("cli_options", "reliability", "cli", "any", argv=["jacobian", "--rho", "0.8", "0.9", v, "--json"]))
-        out.append(_c("cli_options", "planning", "cli", "any", files={"p.nc": "G1 X5 Y0\n"}, timeout=60,
-                      argv=["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", f"--feed={v}", "--out", "{W}/o"]))
-        out.append(_c("cli_options", "planning", "cli", "any", files={"p.nc": "G1 X5 Y0\n"}, timeout=60,
-                      argv=["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", f"--dt={v}", "--out", "{W}/o"]))
-    for argv in (["jacobian", "--frobnicate"], ["jacobian", "--case"], ["jacobian", "--case", "1", "--rho", "1", "1", "1"],
-                 ["jacobian", "--case", "1", "--method", "magic"], ["jacobian", "--case", "1", "--json", "--method", "x"],
-                 ["reproduce", "--gamma1", "95", "--out", "{W}/o"], ["reproduce", "--gamma1", "0", "--out", "{W}/o"],
-                 ["reproduce", "--length", "-1", "--out", "{W}/o"], ["reproduce", "--rho1-limits", "1", "0", "--out", "{W}/o"],
-                 ["urdf"], ["mjcf"], ["urdf", "--out", "{W}/o", "--design", "nope"], ["plan"],
-                 ["plan", "{W}/missing.nc", "--out", "{W}/o"], ["plan", "{W}", "--out", "{W}/o"],
-                 ["plan", "{W}/p.nc", "--strategy", "teleport", "--out", "{W}/o"],
-                 ["plan", "{W}/p.nc", "--vmax", "nan", "1", "1", "--out", "{W}/o"],
-                 ["plan", "{W}/p.nc", "--kappa-max", "nan", "--out", "{W}/o"],
-                 ["plan", "{W}/p.nc", "--kappa-max", "-5", "--out", "{W}/o"],
-                 ["plan", "{W}/p.nc", "--vmax", "0", "0", "0", "--out", "{W}/o"], [], ["--json"], ["nope"],
-                 ["jacobian", "--rho", "1.5", "1.5", "0", "--json"], ["jacobian", "--rho", "1.6", "1", "0", "--json"],
-                 ["view", "--rho", "nan", "0", "0"], ["view", "--rho", "1.5", "1.5", "0"],
-                 ["view", "--static", "{W}/f", "--case", "1"], ["view", "--static", "{W}/missing/x.html"],
-                 ["view", "--static", "{W}"]):
+        out.append(
+            _c("cli_options", "reliability", "cli", "any", argv=["jacobian", "--rho", "0.8", "0.9", v, "--json"])
+        )
+        out.append(
+            _c(
+                "cli_options",
+                "planning",
+                "cli",
+                "any",
+                files={"p.nc": "G1 X5 Y0\n"},
+                timeout=60,
+                argv=["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", f"--feed={v}", "--out", "{W}/o"],
+            )
+        )
+        out.append(
+            _c(
+                "cli_options",
+                "planning",
+                "cli",
+                "any",
+                files={"p.nc": "G1 X5 Y0\n"},
+                timeout=60,
+                argv=["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", f"--dt={v}", "--out", "{W}/o"],
+            )
+        )
+    for argv in (
+        ["jacobian", "--frobnicate"],
+        ["jacobian", "--case"],
+        ["jacobian", "--case", "1", "--rho", "1", "1", "1"],
+        ["jacobian", "--case", "1", "--method", "magic"],
+        ["jacobian", "--case", "1", "--json", "--method", "x"],
+        ["reproduce", "--gamma1", "95", "--out", "{W}/o"],
+        ["reproduce", "--gamma1", "0", "--out", "{W}/o"],
+        ["reproduce", "--length", "-1", "--out", "{W}/o"],
+        ["reproduce", "--rho1-limits", "1", "0", "--out", "{W}/o"],
+        ["urdf"],
+        ["mjcf"],
+        ["urdf", "--out", "{W}/o", "--design", "nope"],
+        ["plan"],
+        ["plan", "{W}/missing.nc", "--out", "{W}/o"],
+        ["plan", "{W}", "--out", "{W}/o"],
+        ["plan", "{W}/p.nc", "--strategy", "teleport", "--out", "{W}/o"],
+        ["plan", "{W}/p.nc", "--vmax", "nan", "1", "1", "--out", "{W}/o"],
+        ["plan", "{W}/p.nc", "--kappa-max", "nan", "--out", "{W}/o"],
+        ["plan", "{W}/p.nc", "--kappa-max", "-5", "--out", "{W}/o"],
+        ["plan", "{W}/p.nc", "--vmax", "0", "0", "0", "--out", "{W}/o"],
+        [],
+        ["--json"],
+        ["nope"],
+        ["jacobian", "--rho", "1.5", "1.5", "0", "--json"],
+        ["jacobian", "--rho", "1.6", "1", "0", "--json"],
+        ["view", "--rho", "nan", "0", "0"],
+        ["view", "--rho", "1.5", "1.5", "0"],
+        ["view", "--static", "{W}/f", "--case", "1"],
+        ["view", "--static", "{W}/missing/x.html"],
+        ["view", "--static", "{W}"],
+    ):
         owner = "planning" if argv[:1] == ["plan"] else "reliability"
-        out.append(_c("cli_options", owner, "cli", "error", argv=argv, timeout=60,
-                      files={"p.nc": "G1 X5 Y0\n", "f": "user's file"}))
+        out.append(
+            _c(
+                "cli_options",
+                owner,
+                "cli",
+                "error",
+                argv=argv,
+                timeout=60,
+                files={"p.nc": "G1 X5 Y0\n", "f": "user's file"},
+            )
+        )
     return out
 
 

@@ -29,11 +29,20 @@ def _run_batch(cases: list[dict], workroot: Path, results: dict, lock: threading
             cf, rf = Path(tmp) / "cases.json", Path(tmp) / "results.jsonl"
             cf.write_text(json.dumps(todo))
             rf.write_text("")
-            env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
-                       MPLBACKEND="Agg", PYTHONFAULTHANDLER="")
-            p = subprocess.Popen([sys.executable, "-m", "tests.hostile.child", str(cf), str(rf), str(workroot)],
-                                 cwd=workroot, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                 start_new_session=True)
+            env = dict(
+                os.environ,
+                PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+                MPLBACKEND="Agg",
+                PYTHONFAULTHANDLER="",
+            )
+            p = subprocess.Popen(
+                [sys.executable, "-m", "tests.hostile.child", str(cf), str(rf), str(workroot)],
+                cwd=workroot,
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
             current, started, seen = None, time.monotonic() + 30.0, 0  # 30 s to import
             done_ids = []
             while True:
@@ -73,8 +82,12 @@ def _run_batch(cases: list[dict], workroot: Path, results: dict, lock: threading
             done = set(done_ids)
             if current is not None and current not in done:
                 with lock:
-                    results[current] = {"id": current, "ok": False, "why": why if rc != 0 else "process ended early",
-                                        "seconds": None}
+                    results[current] = {
+                        "id": current,
+                        "ok": False,
+                        "why": why if rc != 0 else "process ended early",
+                        "seconds": None,
+                    }
                 done.add(current)
             elif rc == 0:
                 pass
@@ -96,11 +109,11 @@ def run_corpus(cases: list[dict], jobs: int = 2, batch: int = 300) -> dict:
     with tempfile.TemporaryDirectory(prefix="hostile-work-") as work:
         work = Path(work)
         shared = [c for c in cases if not c["isolate"]]
-        big = [shared[i:i + batch] for i in range(0, len(shared), batch)]
+        big = [shared[i : i + batch] for i in range(0, len(shared), batch)]
         iso = sorted(([c] for c in cases if c["isolate"]), key=lambda b: -b[0]["timeout"])
         batches = []  # interleaved: the slow isolated cases run beside the batches
         for i in range(max(len(big), len(iso))):
-            batches += big[i:i + 1] + iso[i:i + 1]
+            batches += big[i : i + 1] + iso[i : i + 1]
         results: dict = {}
         lock = threading.Lock()
         queue = list(batches)
@@ -148,8 +161,9 @@ if __name__ == "__main__":
     by = summary(cases, res)
     for (cat, owner), (n, bad) in sorted(by.items()):
         print(f"{cat:18s} {owner:14s} {n:5d} cases, {bad:4d} mishandled")
-    print(f"total {len(cases)} cases, {sum(not r['ok'] for r in res.values())} mishandled, "
-          f"{time.monotonic() - t0:.1f} s")
+    print(
+        f"total {len(cases)} cases, {sum(not r['ok'] for r in res.values())} mishandled, {time.monotonic() - t0:.1f} s"
+    )
     slow = sorted((r for r in res.values() if r.get("seconds")), key=lambda r: -r["seconds"])[:8]
     print("slowest:", ", ".join(f"{r['id']} {r['seconds']:.1f}s" for r in slow))
     for c in cases:

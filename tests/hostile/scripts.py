@@ -19,8 +19,15 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _cli(*args, **kw) -> subprocess.Popen:
     env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.Popen([sys.executable, "-m", "pkm.cli", *map(str, args)], cwd=ROOT, env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "pkm.cli", *map(str, args)],
+        cwd=ROOT,
+        env=env,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        **kw,
+    )
 
 
 def _one_line(err: str) -> None:
@@ -43,11 +50,14 @@ def ctrl_c_reproduce(W: Path) -> None:
 
 
 def _limited(code: str, limit: int) -> subprocess.CompletedProcess:
-    pre = ("import resource, signal; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
-           f"resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, {limit}))\n")
+    pre = (
+        "import resource, signal; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
+        f"resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, {limit}))\n"
+    )
     env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-c", pre + code], cwd=ROOT, env=env, text=True, capture_output=True,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-c", pre + code], cwd=ROOT, env=env, text=True, capture_output=True, timeout=120
+    )
 
 
 def full_disk_reproduce(W: Path) -> None:
@@ -55,8 +65,10 @@ def full_disk_reproduce(W: Path) -> None:
     (W / "o").mkdir()
     (W / "o" / "notes.txt").write_text("mine")
     before = tree(W)
-    r = _limited(f"import sys; from pkm.cli.main import main; sys.exit(main(['reproduce', '--quiet', '--out', {str(W / 'o')!r}]))",
-                 20_000)
+    r = _limited(
+        f"import sys; from pkm.cli.main import main; sys.exit(main(['reproduce', '--quiet', '--out', {str(W / 'o')!r}]))",
+        20_000,
+    )
     assert r.returncode == 2, f"status {r.returncode}: {r.stderr[-300:]!r}"
     _one_line(r.stderr)
     assert tree(W) == before, "a write that failed left files"
@@ -64,7 +76,9 @@ def full_disk_reproduce(W: Path) -> None:
 
 def full_disk_urdf(W: Path) -> None:
     before = tree(W)
-    r = _limited(f"import sys; from pkm.cli.main import main; sys.exit(main(['urdf', '--out', {str(W / 'o')!r}]))", 2_000)
+    r = _limited(
+        f"import sys; from pkm.cli.main import main; sys.exit(main(['urdf', '--out', {str(W / 'o')!r}]))", 2_000
+    )
     assert r.returncode == 2, f"status {r.returncode}: {r.stderr[-300:]!r}"
     _one_line(r.stderr)
     assert tree(W) == before, "a write that failed left files"
