@@ -202,15 +202,20 @@ def test_limits_without_lower_upper_mean_no_limit():
     assert (r3.model.lowerPositionLimit[i], r3.model.upperPositionLimit[i]) == (0.0, 0.0)
 
 
-def test_package_dirs_forms():
-    assert core.package_dirs_list("abc") == ["abc"]  # one folder, never split into characters
-    assert core.package_dirs_list(Path("/x")) == ["/x"]
-    assert core.package_dirs_list(["/a", Path("/b")]) == ["/a", "/b"]
+def test_package_dirs_forms(tmp_path):
+    a, b = tmp_path / "abc", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    assert core.package_dirs_list(str(a)) == [str(a)]  # one folder, never split into characters
+    assert core.package_dirs_list(a) == [str(a)]
+    assert core.package_dirs_list([str(a), b]) == [str(a), str(b)]
     assert core.package_dirs_list(None) == []
     for bad in (5, 2.5, {"a": 1}, [5], ["a", None]):
         with pytest.raises(PkmError, match="package_dirs"):
             pkm.load("fivebar", package_dirs=bad)
-    assert pkm.load("fivebar", package_dirs="abc").package_dirs == ["abc"]
+    for missing in ("abc", "", [str(a), str(tmp_path / "nope")]):
+        with pytest.raises(PkmError, match="package_dirs: no folder at"):
+            pkm.load("fivebar", package_dirs=missing)
+    assert pkm.load("fivebar", package_dirs=str(a)).package_dirs == [str(a)]
 
 
 @pytest.mark.parametrize(
