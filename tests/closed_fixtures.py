@@ -206,6 +206,24 @@ def write(folder: Path, name: str, urdf: str, sidecar: dict | None = None) -> Pa
     return p
 
 
+def load(folder: Path, name: str, *args):
+    """Write the fixture ``name`` (built with ``args``) into folder and load it with
+    ``pkm.load``, its expected warnings (idle motions) silenced."""
+    import warnings
+
+    import pkm
+    from pkm.errors import PkmWarning
+
+    if name.endswith("_mjcf"):
+        p = write(folder, name, globals()[name]())
+    else:
+        urdf, side = globals()[name](*args)
+        p = write(folder, name, urdf, side)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        return pkm.load(p)
+
+
 def lifted(urdf: str, joint: str, dz: float) -> str:
     """The URDF with the origin of ``joint`` raised by dz (m)."""
     pat = re.compile(rf'(<joint name="{re.escape(joint)}".*?<origin xyz=")([^"]+)(")', re.S)

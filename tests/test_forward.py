@@ -118,7 +118,6 @@ def test_pose_angles_read_off_a_configuration(assisted):
 
 # -- generic forward kinematics (issue 11) ----------------------------------------------------------------
 
-import warnings  # noqa: E402
 
 import pinocchio as pin  # noqa: E402
 
@@ -129,14 +128,7 @@ from . import closed_fixtures as F  # noqa: E402
 
 
 def _fixture(tmp_path, name, *args):
-    if name.endswith("_mjcf"):
-        p = F.write(tmp_path, name, getattr(F, name)())
-    else:
-        urdf, side = getattr(F, name)(*args)
-        p = F.write(tmp_path, name, urdf, side)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PkmWarning)
-        return pkm.load(p)
+    return F.load(tmp_path, name, *args)
 
 
 def test_bundled_fivebar_closes_at_every_reachable_pair_and_matches_the_analytic_fk():

@@ -192,25 +192,16 @@ def test_rotating_reference_frame_against_finite_differences():
 
 import subprocess  # noqa: E402
 import sys  # noqa: E402
-import warnings  # noqa: E402
 
 import pinocchio as pin  # noqa: E402
 
-from pkm.errors import PkmWarning  # noqa: E402
 from pkm.paper.batch import generic_jacobians  # noqa: E402
 
 from . import closed_fixtures as F  # noqa: E402
 
 
 def _fixture(tmp_path, name, *args):
-    if name.endswith("_mjcf"):
-        p = F.write(tmp_path, name, getattr(F, name)())
-    else:
-        urdf, side = getattr(F, name)(*args)
-        p = F.write(tmp_path, name, urdf, side)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PkmWarning)
-        return pkm.load(p)
+    return F.load(tmp_path, name, *args)
 
 
 def _fd_check(robot, a, frame, reference, base_pose=None, h=1e-5, atol=1e-6):
