@@ -63,6 +63,19 @@ def package_dirs_list(package_dirs) -> list[str]:
     raise PkmError(f"package_dirs must be a folder path or a list of them, got {type(package_dirs).__name__}")
 
 
+def _read_file(path, kind: str) -> tuple[Path, str, str]:
+    """(path, its name for messages, its text) of an existing URDF/MJCF file.
+
+    Raises:
+        PkmError: no such file. ClosureSpecError: unreadable, or over the size limit.
+    """
+    path = Path(path)
+    source = str(path)
+    if not path.is_file():
+        raise PkmError(f"no {kind} file at {brief(source, 200)}")
+    return path, source, _read_text(path, kind)
+
+
 def _read_text(path: Path, kind: str) -> str:
     """The file's text, refused before reading when larger than the XML size limit."""
     from pkm.core import xmlcheck
@@ -210,11 +223,7 @@ def load_urdf(urdf, closures=None, package_dirs=None, *, robot_class=ClosedLoopR
     else:
         if not isinstance(urdf, (str, os.PathLike)):
             raise PkmError(f"expected a URDF path or URDF text, got {type(urdf).__name__}")
-        path = Path(urdf)
-        source = str(path)
-        if not path.is_file():
-            raise PkmError(f"no URDF file at {brief(source, 200)}")
-        xml = _read_text(path, "URDF")
+        path, source, xml = _read_file(urdf, "URDF")
         if not dirs:
             dirs = [str(path.resolve().parent)]
     spec = _spec_of(closures, path)
@@ -330,12 +339,8 @@ def load_mjcf(
     """
     if not isinstance(path, (str, os.PathLike)):
         raise PkmError(f"expected an MJCF path, got {type(path).__name__}")
-    path = Path(path)
-    source = str(path)
-    if not path.is_file():
-        raise PkmError(f"no MJCF file at {brief(source, 200)}")
+    path, source, xml = _read_file(path, "MJCF")
     dirs = package_dirs_list(package_dirs) or [str(path.resolve().parent)]
-    xml = _read_text(path, "MJCF")
     root = parse_xml(xml, source)
     check_mjcf(root, source)
     try:
