@@ -47,7 +47,7 @@ def straightforward_forward(robot, rho, seed, tol=1e-12, max_iter=50):
     for _ in range(max_iter):
         pin.computeJointJacobians(model, data, q)
         J, r = [], []
-        for cm, cd in zip(robot.constraint_models, cds):
+        for cm, cd in zip(robot.constraint_models, cds, strict=True):
             cm.calc(model, data, cd)
             J.append(pin.getConstraintJacobian(model, data, cm, cd))
             r.append(np.array(cd.constraint_position_error))

@@ -145,11 +145,14 @@ def main(argv=None):
             frame = "foot" if "digit" in name or "cassie" in name else "effector"
             qs_c = [r.forward(a) for a in cases]
             itc = itertools.cycle(qs_c)
-            t_jc = median_time(lambda: r.jacobian(next(itc), frame=frame, reference="world", rows="xyz"), number // 10)
+            t_jc = median_time(
+                lambda r=r, itc=itc, frame=frame: r.jacobian(next(itc), frame=frame, reference="world", rows="xyz"),
+                number // 10,
+            )
             rows.append((f"{tag}: robot.jacobian (world, xyz)", t_jc, float("nan"), 0, ""))
             warm_c = _warm_cases(r, cases, len(cases), rng)
             itw = itertools.cycle(warm_c)
-            t_wc = median_time(lambda: r.forward(*next(itw)), number // 10)
+            t_wc = median_time(lambda r=r, itw=itw: r.forward(*next(itw)), number // 10)
             rows.append((f"{tag}: warm robot.forward", t_wc, float("nan"), 0, ""))
     else:
         print(f"(community robots not found at {ROBOTS}: their rows are skipped)")

@@ -35,7 +35,7 @@ def straightforward_jacobian(robot, q, frame="tool", reference="table"):
     )
     pin.computeJointJacobians(model, data, q)
     Jc = []
-    for cm, cd in zip(robot.constraint_models, cds):
+    for cm, cd in zip(robot.constraint_models, cds, strict=True):
         cm.calc(model, data, cd)
         Jc.append(pin.getConstraintJacobian(model, data, cm, cd))
     Jc = np.vstack(Jc)

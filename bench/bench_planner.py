@@ -51,7 +51,10 @@ def main(argv=None) -> int:
                 p = plan(D, path, s, feed_m_s=feed)
             except pkm.UnreachableError:
                 continue
-            times[s] = (median_time(lambda s=s: plan(D, path, s, feed_m_s=feed), 1, args.repeat), p)
+            times[s] = (
+                median_time(lambda s=s, path=path, feed=feed: plan(D, path, s, feed_m_s=feed), 1, args.repeat),
+                p,
+            )
         for s, (t, p) in times.items():
             ratio = t / times[base][0]
             rows.append(

@@ -35,7 +35,8 @@ def _angles(rho, strict=True):
 
 
 def test_best_kappa_op_is_one_at_case_2(result):
-    """Case 2 of the paper: gamma1 = theta1 = 45 deg, isotropic at gamma2 = gamma3 = 32.3049 deg, rho1 = rho2 = 0.7559 m."""
+    """Case 2 of the paper: gamma1 = theta1 = 45 deg, isotropic at gamma2 = gamma3 = 32.3049 deg,
+    rho1 = rho2 = 0.7559 m."""
     b = result.best
     assert abs(b.kappa - 1.0) < 1e-7
     g2, g3 = _angles(b.actuated[:2])
@@ -64,7 +65,7 @@ def test_classification_matches_the_closed_form_at_every_sample(result):
     g2, g3 = _angles(result.samples.actuated[ok])
     c = np.abs(np.cos(g2 + g3))
     np.testing.assert_allclose(result.classes.parallel_distance[ok], np.sqrt((1 - c) / (1 + c)), rtol=1e-9, atol=1e-12)
-    kinds = np.array([cf_sing.classify(DESIGN, a, b).kind for a, b in zip(g2, g3)])
+    kinds = np.array([cf_sing.classify(DESIGN, a, b).kind for a, b in zip(g2, g3, strict=True)])
     # the paper's 'serial' (B_op losing rank) leaves J_op of rank 2: not a task singularity of the assisted PKM
     expected = np.where(kinds == "parallel", 2, 0)
     np.testing.assert_array_equal(result.classes.kind[ok], expected)

@@ -91,7 +91,7 @@ def test_continuation_partitions_the_samples_and_closes_every_solved_one(fivebar
         np.testing.assert_allclose(fivebar.actuated_values(q), S.actuated[k], atol=0)
     # every boundary sample has a solved neighbour (it was tried from one)
     st = S.status.reshape(g.shape)
-    for i, j in zip(*np.nonzero(st == BOUNDARY)):
+    for i, j in zip(*np.nonzero(st == BOUNDARY), strict=True):
         nbs = [st[a, b] for a, b in ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)) if 0 <= a < 20 and 0 <= b < 20]
         assert SOLVED in nbs
 

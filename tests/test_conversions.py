@@ -19,7 +19,10 @@ from pkm.errors import ClosureSpecError, PkmWarning
 
 RNG = np.random.default_rng(7)
 
-_INERTIA = '<inertial><origin xyz="0.05 0.01 0"/><mass value="{m}"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial>'
+_INERTIA = (
+    '<inertial><origin xyz="0.05 0.01 0"/><mass value="{m}"/>'
+    '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial>'
+)
 
 
 def _link(name, m=1.0):

@@ -47,7 +47,7 @@ def test_round_trip_same_kinematics(tmp_path):
     assert (tmp_path / "a" / "assisted_pkm.urdf").read_text() == (tmp_path / "b" / "assisted_pkm.urdf").read_text()
     for rho in ([0.8, 0.9, 0.1], [1.0, 0.6, -0.4]):
         qs = [r.forward(rho) for r in (r1, r2, r3)]
-        for r, q in zip((r2, r3), qs[1:]):
+        for r, q in zip((r2, r3), qs[1:], strict=True):
             np.testing.assert_allclose(q, qs[0], atol=1e-12)
             np.testing.assert_allclose(r.jacobian(q), r1.jacobian(qs[0]), atol=1e-12)
 

@@ -82,7 +82,7 @@ G1 X-6
 """
     a, b = parse_gcode(mm_abs), parse_gcode(in_inc)
     assert len(a.segments) == len(b.segments) == 5
-    for s, t in zip(a.segments, b.segments):
+    for s, t in zip(a.segments, b.segments, strict=True):
         assert (s.kind, s.ccw, s.rapid) == (t.kind, t.ccw, t.rapid)
         assert s.start == pytest.approx(t.start, abs=1e-12) and s.end == pytest.approx(t.end, abs=1e-12)
         if s.center:

@@ -1,7 +1,8 @@
 """The package's layers: each imports only the layers below it, and the core loads alone.
 
 Layers, bottom to top (pkm/__init__.py): errors and util; core; paper; describe;
-analysis; reproduction; planning (its output reuses the reproduction's plotting); cli. ``viz`` sits above pkm; pkm never imports it.
+analysis; reproduction; planning (its output reuses the reproduction's plotting); cli. ``viz`` sits
+above pkm; pkm never imports it.
 """
 
 import ast

@@ -139,9 +139,11 @@ def _loop_urdf(
             extra_link,
             j("a", "base", "la", "0 0 0", limit_a),
             j("b", "la", "lb", "0.2 0 0", limit_b),
-            '<joint name="fa" type="fixed"><parent link="lb"/><child link="closedloop1_A"/><origin xyz="0.5 0 0"/></joint>',
+            '<joint name="fa" type="fixed"><parent link="lb"/><child link="closedloop1_A"/>'
+            '<origin xyz="0.5 0 0"/></joint>',
             j("d", "base", "ld", "0.5 0 0", limit_b),
-            '<joint name="fb" type="fixed"><parent link="ld"/><child link="closedloop1_B"/><origin xyz="0.2 0 0"/></joint>',
+            '<joint name="fb" type="fixed"><parent link="ld"/><child link="closedloop1_B"/>'
+            '<origin xyz="0.2 0 0"/></joint>',
             extra_joint,
             "</robot>",
         ]
@@ -490,7 +492,9 @@ def test_mjcf_floating_base_ball_joint_and_degrees(tmp_path):
         **{
             '<body name="root">': '<body name="root" pos="0 0 1"><freejoint/>',
             '<joint name="rocker" type="hinge" axis="0 0 1"/>': '<joint name="rocker" type="ball"/>',
-            '<joint name="c1" type="hinge" axis="0 0 1"/>': '<joint name="c1" type="hinge" axis="0 0 1" range="-15 22.5"/>',
+            '<joint name="c1" type="hinge" axis="0 0 1"/>': (
+                '<joint name="c1" type="hinge" axis="0 0 1" range="-15 22.5"/>'
+            ),
         },
     )
     with pytest.warns(PkmWarning, match="idle motion.*rocker"):  # the ball joint spins about the rod

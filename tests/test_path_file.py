@@ -12,7 +12,7 @@ from pkm.planning.path_file import load_yaml, read_path
 # 9 levels of 9 aliases each: 9**9 (387 million) strings once expanded, from about 440 bytes
 BOMB = (
     "a: &a [lol,lol,lol,lol,lol,lol,lol,lol,lol]\n"
-    + "".join(f"{n}: &{n} [{', '.join(['*' + p] * 9)}]\n" for p, n in zip("abcdefgh", "bcdefghi"))
+    + "".join(f"{n}: &{n} [{', '.join(['*' + p] * 9)}]\n" for p, n in zip("abcdefgh", "bcdefghi", strict=True))
     + "polyline: *i\n"
 )
 

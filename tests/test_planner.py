@@ -55,7 +55,7 @@ def tool_on_table(rho):
 def dist_to_polyline(q, pts):
     pts = np.asarray(pts, float)
     best = np.full(len(q), np.inf)
-    for a, b in zip(pts[:-1], pts[1:]):
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
         u = np.clip(((q - a) @ (b - a)) / ((b - a) @ (b - a)), 0, 1)
         best = np.minimum(best, np.linalg.norm(q - (a + u[:, None] * (b - a)), axis=1))
     return best
@@ -109,7 +109,7 @@ def all_plans(long_line):
 def test_forward_kinematics_of_every_plan_reproduces_the_path(all_plans, long_line):
     robot = pkm.load("assisted_pkm")
     done = 0
-    for s, p in all_plans.items():
+    for p in all_plans.values():
         if isinstance(p, Exception):
             continue
         assert np.abs(tool_on_table(p.rho) - p.points).max() <= 1e-6

@@ -196,8 +196,8 @@ def test_one_robot_from_several_threads_matches_sequential(robot):
     seq = [work(r) for r in rhos]
     with ThreadPoolExecutor(max_workers=4) as ex:
         par = list(ex.map(work, rhos))
-    for a, b in zip(seq, par):
-        for x, y in zip(a, b):
+    for a, b in zip(seq, par, strict=True):
+        for x, y in zip(a, b, strict=True):
             np.testing.assert_array_equal(x, y)
 
 
@@ -222,5 +222,5 @@ def test_no_call_mutates_its_inputs(robot):
     pkm.analysis.redundancy.hold_table_z(J, t)
     pkm.reproduction.error_study.error_study(J)
     kappa(J)
-    for a, b in zip((rho, q, seed, Q, J, t, z, C), copies):
+    for a, b in zip((rho, q, seed, Q, J, t, z, C), copies, strict=True):
         np.testing.assert_array_equal(a, b)

@@ -75,9 +75,9 @@ def test_generated_design_files(tmp_path):
 def test_masses_and_inertias_are_physical(assisted):
     m = assisted.model
     for k in range(1, m.njoints):
-        I = m.inertias[k]
-        assert I.mass > 0
-        ev = np.linalg.eigvalsh(I.inertia)
+        inertia = m.inertias[k]
+        assert inertia.mass > 0
+        ev = np.linalg.eigvalsh(inertia.inertia)
         assert np.all(ev > 0)
         a, b, c = sorted(ev)
         assert c <= a + b + 1e-12  # triangle inequality of principal moments

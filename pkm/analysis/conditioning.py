@@ -202,7 +202,7 @@ def refine_best(
         f,
         a0,
         method="Nelder-Mead",
-        bounds=list(zip(lower, upper)),
+        bounds=list(zip(lower, upper, strict=False)),
         options={
             "xatol": xatol,
             "fatol": 1e-14,

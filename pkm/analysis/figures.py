@@ -154,7 +154,7 @@ def plot_best(a, robot, path) -> Path:
     t = data.oMf[fid].translation
     ax.plot(t[0], t[1], "k*", ms=14, label=f"{a.frame}, kappa = {a.best.kappa:.6g}")
     ax.plot([], [], "o", color="tab:blue", label="actuated joints")
-    act = ", ".join(f"{n} = {v:.4g}" for n, v in zip(robot.actuated, a.best.actuated))
+    act = ", ".join(f"{n} = {v:.4g}" for n, v in zip(robot.actuated, a.best.actuated, strict=False))
     ax.set(
         xlabel="x0 (m)", ylabel="y0 (m)", title=f"Best-conditioned configuration of {a.robot}\n{act}", aspect="equal"
     )

@@ -38,7 +38,7 @@ def _list(a, digits: int = 12):
 
 
 def _deg(values, units):
-    return [round(math.degrees(float(v)), 9) if u == "rad" else None for v, u in zip(values, units)]
+    return [round(math.degrees(float(v)), 9) if u == "rad" else None for v, u in zip(values, units, strict=False)]
 
 
 def analysis_document(a, robot) -> dict:
@@ -103,7 +103,9 @@ def summary_lines(doc: dict) -> list[str]:
     """A short human summary of a document (for the CLI)."""
     s = doc["samples"]
     units = doc["actuated_units"]
-    act = ", ".join(f"{n}={v:.6g} {u}" for n, v, u in zip(doc["actuated"], doc["kappa_min_actuated"], units))
+    act = ", ".join(
+        f"{n}={v:.6g} {u}" for n, v, u in zip(doc["actuated"], doc["kappa_min_actuated"], units, strict=False)
+    )
     area = doc["workspace_area_m2"]
     m = doc["workspace_area_methods_m2"]
     lines = [

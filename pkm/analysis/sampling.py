@@ -144,7 +144,7 @@ def actuated_grid(robot, n=50, bounds=None) -> ActuatedGrid:
                 f"joint '{name}' has infinite limits [{lo[i]}, {hi[i]}]: give its sampling bounds "
                 f"(bounds={{'{name}': (lo, hi)}}, CLI --bounds {name} LO HI)"
             )
-    axes = tuple(a + (b - a) * (np.arange(k) + 0.5) / k for a, b, k in zip(lo, hi, shape))
+    axes = tuple(a + (b - a) * (np.arange(k) + 0.5) / k for a, b, k in zip(lo, hi, shape, strict=True))
     return ActuatedGrid(names, lo, hi, axes)
 
 
@@ -187,7 +187,7 @@ def _neighbours(idx: int, shape, strides):
     """Flat indices of the 2k axis neighbours of flat index idx, with their direction (axis, sign)."""
     out = []
     rem = idx
-    for ax, (n, s) in enumerate(zip(shape, strides)):
+    for ax, (n, s) in enumerate(zip(shape, strides, strict=True)):
         i = (rem // s) % n
         if i + 1 < n:
             out.append((idx + s, ax, +1))
@@ -308,8 +308,8 @@ def continuation(
         nonlocal done
         Q[k0], status[k0] = q0, SOLVED
         done += 1
-        queue = deque()
-        for nb, ax, sg in _neighbours(k0, shape, strides):
+        queue: deque[int] = deque()
+        for nb, _, _ in _neighbours(k0, shape, strides):
             if status[nb] == UNREACHED and parent[nb] < 0:
                 parent[nb] = k0
                 queue.append(nb)

@@ -92,11 +92,11 @@ def _parallelograms(P: np.ndarray, J: np.ndarray, steps: np.ndarray):
     C, U, V = [], [], []
     cols = J * steps[None, None, :]  # (K, 2, na): image of one cell edge per axis
     for j, k in itertools.combinations(range(na), 2):
-        rest = [l for l in range(na) if l not in (j, k)]
+        rest = [m for m in range(na) if m not in (j, k)]
         for signs in itertools.product((-0.5, 0.5), repeat=len(rest)):
             c = P.copy()
-            for l, s in zip(rest, signs):
-                c = c + s * cols[:, :, l]
+            for m, s in zip(rest, signs, strict=True):
+                c = c + s * cols[:, :, m]
             C.append(c)
             U.append(cols[:, :, j])
             V.append(cols[:, :, k])

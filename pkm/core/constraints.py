@@ -60,11 +60,11 @@ class ConstraintStack:
             kinds.append(kind)
         self.kinds = tuple(kinds)
         offs = np.cumsum([0] + [cm.residualSize() for cm in self.models]).tolist()
-        self.slices = tuple(slice(a, b) for a, b in zip(offs[:-1], offs[1:]))
+        self.slices = tuple(slice(a, b) for a, b in zip(offs[:-1], offs[1:], strict=True))
         self.size = int(offs[-1])
         self.nv = model.nv
         self._six = tuple(i for i, k in enumerate(self.kinds) if k == "6d")
-        self._pairs = tuple(zip(self.models, self.slices))
+        self._pairs = tuple(zip(self.models, self.slices, strict=True))
 
     def __len__(self) -> int:
         return len(self.models)
@@ -86,7 +86,7 @@ class ConstraintStack:
             ``out``.
         """
         pin.forwardKinematics(model, data, q)
-        for (cm, sl), cd in zip(self._pairs, cdatas):
+        for (cm, sl), cd in zip(self._pairs, cdatas, strict=False):
             cm.calc(model, data, cd)
             out[sl] = cd.constraint_position_error
         return out
@@ -107,7 +107,7 @@ class ConstraintStack:
                 to it at closure (velocity-level uses).
         """
         pin.computeJointJacobians(model, data, q)
-        for (cm, sl), cd in zip(self._pairs, cdatas):
+        for (cm, sl), cd in zip(self._pairs, cdatas, strict=False):
             cm.calc(model, data, cd)
             r[sl] = cd.constraint_position_error
             J[sl] = pin.getConstraintJacobian(model, data, cm, cd)

@@ -173,7 +173,7 @@ def apply_conversions(model: pin.Model, names, kinds, source: str = "<sidecar>")
             1-dof joint, or of a URDF fixed joint.
     """
     fixed, other, missing = [], {}, []
-    for name, kind in zip(names, kinds):
+    for name, kind in zip(names, kinds, strict=False):
         if not model.existJointName(name) or name == "universe":
             fid = [f for f in model.frames if f.name == name and f.type == pin.FrameType.FIXED_JOINT]
             if fid and kind == "FIXED":

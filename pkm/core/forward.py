@@ -307,7 +307,7 @@ def solve_closure(
 
 
 def _values_text(robot, a: np.ndarray, limit: int = 300) -> str:
-    text = ", ".join(f"{n}={v:.6g}" for n, v in zip(robot.actuated, a.tolist()))
+    text = ", ".join(f"{n}={v:.6g}" for n, v in zip(robot.actuated, a.tolist(), strict=True))
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

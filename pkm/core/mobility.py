@@ -139,7 +139,7 @@ def analyze(robot, q: np.ndarray) -> Mobility:
     dependent = []
     kept: list[int] = []
     Na = N[act_rows] if N.size else np.zeros((len(act_rows), 0))
-    for k, row in enumerate(act_rows):
+    for k in range(len(act_rows)):
         trial = Na[kept + [k]] if Na.shape[1] else np.zeros((len(kept) + 1, 0))
         r = int(np.sum(np.linalg.svd(trial, compute_uv=False) > 1e-9)) if trial.size else 0
         if r == len(kept) + 1:

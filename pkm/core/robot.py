@@ -293,7 +293,7 @@ class ClosedLoopRobot:
             raise PkmError(
                 f"expected {len(self.actuated)} actuated values ({brief(', '.join(self.actuated), 200)}), got {a.size}"
             )
-        for name, v, lo, hi in zip(self.actuated, a.tolist(), self.lower.tolist(), self.upper.tolist()):
+        for name, v, lo, hi in zip(self.actuated, a.tolist(), self.lower.tolist(), self.upper.tolist(), strict=True):
             if not math.isfinite(v):
                 raise PkmError(f"joint '{name}': value {v} is not finite")
             if v < lo - 1e-12 or v > hi + 1e-12:

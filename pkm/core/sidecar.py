@@ -76,7 +76,7 @@ class ClosureSpec:
     @property
     def conversions(self) -> dict[str, str]:
         """``joint_name`` -> ``joint_type``."""
-        return dict(zip(self.joint_names, self.joint_types))
+        return dict(zip(self.joint_names, self.joint_types, strict=False))
 
 
 def sidecar_for(urdf_path) -> Path | None:
@@ -229,7 +229,7 @@ def build_constraint_models(model: pin.Model, spec: ClosureSpec) -> tuple:
             of a pair are on one body, or an actuated joint is not a 1-dof joint.
     """
     out = []
-    for i, ((fa, fb), t) in enumerate(zip(spec.pairs, spec.types)):
+    for i, ((fa, fb), t) in enumerate(zip(spec.pairs, spec.types, strict=False)):
         ids = []
         for f in (fa, fb):
             k = find_frame(model, f)

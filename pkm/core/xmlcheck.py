@@ -217,7 +217,8 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
         mimic = j.find("mimic")
         if mimic is not None:
             raise ClosureSpecError(
-                f"{source}: mimic joints are not supported: joint {brief(name, 60)} mimics {brief(mimic.get('joint'), 60)}"
+                f"{source}: mimic joints are not supported: joint {brief(name, 60)} "
+                f"mimics {brief(mimic.get('joint'), 60)}"
             )
         jt = j.get("type", "")
         if jt == "fixed":

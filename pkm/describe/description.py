@@ -67,7 +67,10 @@ class Link:
 
 @dataclass(frozen=True)
 class Joint:
-    """A joint: ``kind`` "prismatic", "revolute" or "fixed"; placement in the parent; limits (lo, hi, effort, velocity)."""
+    """A joint: ``kind`` "prismatic", "revolute" or "fixed"; placement in the parent.
+
+    Limits are (lo, hi, effort, velocity).
+    """
 
     name: str
     kind: str

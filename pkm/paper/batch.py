@@ -186,7 +186,7 @@ def evaluate_points(design: Design, c_world: np.ndarray) -> dict:
     L = design.length
     cc = np.einsum("...i,...i->...", C, C)
     rhos, ok = [], np.ones(C.shape[:-1], bool)
-    for r, (lo, hi) in zip((r1, r2), design.rho_limits[:2]):
+    for r, (lo, hi) in zip((r1, r2), design.rho_limits[:2], strict=True):
         cr = C @ r
         disc = L * L - cc + cr * cr
         ok &= disc >= 0
@@ -215,7 +215,7 @@ def evaluate_points(design: Design, c_world: np.ndarray) -> dict:
 def bounding_box(design: Design) -> tuple[float, float, float, float]:
     """World bounding box (xmin, xmax, ymin, ymax) in m containing W_o."""
     r1, r2, _ = slider_axes_world(design)
-    pts = [lim * r for r, lims in zip((r1, r2), design.rho_limits[:2]) for lim in lims]
+    pts = [lim * r for r, lims in zip((r1, r2), design.rho_limits[:2], strict=True) for lim in lims]
     pts = np.array(pts)
     L = design.length
     return (pts[:, 0].min() - L, pts[:, 0].max() + L, pts[:, 1].min() - L, pts[:, 1].max() + L)

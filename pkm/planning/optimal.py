@@ -124,9 +124,8 @@ def dp_rho3(
             )
         if progress is not None and k + 1 in marks:
             progress.step(f"optimal: station {k + 1}/{n - 1}")
-    j = int(np.lexsort((best_sum, best_max))[0])
     idx = np.empty(n, dtype=np.int64)
-    idx[-1] = j
+    idx[-1] = int(np.lexsort((best_sum, best_max))[0])
     for k in range(n - 1, 0, -1):
         idx[k - 1] = back[k, idx[k]]
     return st, grid[idx], cost[np.arange(n), idx]

@@ -166,7 +166,7 @@ def _nodes(segs, speeds):
     s_parts, p_parts, cap_parts, corner = [], [], [], []
     s0 = 0.0
     prev_tan = None
-    for j, (seg, L, v) in enumerate(zip(segs, lengths, speeds)):
+    for j, (seg, L, v) in enumerate(zip(segs, lengths, speeds, strict=True)):
         m = max(1, math.ceil(L / h))
         loc = np.linspace(0.0, L, m + 1)[:-1]
         s_parts.append(s0 + loc)
@@ -359,7 +359,7 @@ def plan(
 
     segs = _segments(path)
     speeds = _speeds(segs, feed_m_s, rapid_m_s)
-    nominal = float(sum(g.length / v for g, v in zip(segs, speeds)))
+    nominal = float(sum(g.length / v for g, v in zip(segs, speeds, strict=True)))
     need = nominal / dt + 2
     if not need <= MAX_SAMPLES:
         raise PkmError(

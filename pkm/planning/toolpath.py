@@ -143,7 +143,7 @@ class ToolPath:
         if not segs:
             raise PkmError("the tool path is empty")
         speeds = [rapid if s.rapid else (s.feed_m_s or feed) for s in segs]
-        durations = [s.length / v for s, v in zip(segs, speeds)]
+        durations = [s.length / v for s, v in zip(segs, speeds, strict=True)]
         T = float(sum(durations))
         n = T / dt + 2
         limit = MAX_SAMPLES if max_samples is None else max_samples
@@ -156,7 +156,7 @@ class ToolPath:
             t = np.append(t, T)
         out = np.empty((t.size, 2))
         t0 = 0.0
-        for s, v, d in zip(segs, speeds, durations):
+        for s, v, d in zip(segs, speeds, durations, strict=True):
             m = (t >= t0 - 1e-12) & (t <= t0 + d + 1e-12)
             out[m] = s.at(np.clip((t[m] - t0) * v, 0.0, s.length))
             t0 += d
@@ -266,7 +266,7 @@ def from_description(desc) -> ToolPath:
         pts = [_pt(p, f"polyline[{i}]") for i, p in enumerate(_seq(desc["polyline"], "polyline"))]
         if len(pts) < 2:
             raise PkmError("a polyline needs at least two points")
-        segs = [Segment("line", a, b, feed_m_s=feed) for a, b in zip(pts, pts[1:]) if a != b]
+        segs = [Segment("line", a, b, feed_m_s=feed) for a, b in zip(pts, pts[1:], strict=False) if a != b]
     else:
         for i, item in enumerate(_seq(desc["segments"], "segments")):
             what = f"segments[{i}]"

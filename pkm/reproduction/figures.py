@@ -86,7 +86,7 @@ def _slider_axes(ax, design, frame="world"):
 
     r1, r2, r3 = slider_axes_world(design)
     R = table_rotation(design)
-    for i, (r, lim) in enumerate(zip((r1, r2), design.rho_limits[:2])):
+    for i, (r, lim) in enumerate(zip((r1, r2), design.rho_limits[:2], strict=True)):
         a, b = lim[0] * r, lim[1] * r
         if frame == "table":
             a, b = a @ R, b @ R

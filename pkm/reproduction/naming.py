@@ -25,7 +25,7 @@ def _same(a: Design, b: Design) -> bool:
     """Equal designs, angles to 1e-12 rad and lengths to 1e-12 m."""
     va = (a.gamma1, a.theta1, a.length, *(v for lim in a.rho_limits for v in lim))
     vb = (b.gamma1, b.theta1, b.length, *(v for lim in b.rho_limits for v in lim))
-    return a.table == b.table and all(abs(x - y) <= 1e-12 for x, y in zip(va, vb))
+    return a.table == b.table and all(abs(x - y) <= 1e-12 for x, y in zip(va, vb, strict=True))
 
 
 def is_paper_design(design: Design) -> bool:
@@ -48,8 +48,8 @@ def design_label(design: Design, limits: bool = True) -> str:
         return "the paper's design"
     s = f"γ1 = {_num(design.gamma1_deg)}°, θ1 = {_num(design.theta1_deg)}°, L = {_num(design.length)} m"
     if limits:
-        for i, (lim, ref) in enumerate(zip(design.rho_limits, PAPER_DESIGN.rho_limits)):
-            if any(abs(a - b) > 1e-12 for a, b in zip(lim, ref)):
+        for i, (lim, ref) in enumerate(zip(design.rho_limits, PAPER_DESIGN.rho_limits, strict=True)):
+            if any(abs(a - b) > 1e-12 for a, b in zip(lim, ref, strict=True)):
                 s += f", ρ{i + 1} ∈ [{_num(lim[0])}, {_num(lim[1])}] m"
     if not design.table:
         s += ", no table"

@@ -344,7 +344,7 @@ def _checks(rep: dict, design: Design) -> tuple[list[dict], list[dict], list[dic
             p["rho"],
             round(r, 5),
             ok4 or abs(r - p["rho"]) <= 1.5e-4,
-            "" if ok4 else "last printed digit differs: sin(32.3049°)/sin(45°) = %.5f" % r,
+            "" if ok4 else f"last printed digit differs: sin(32.3049°)/sin(45°) = {r:.5f}",
         )
     c1 = rep["cases"]["1"]
     add(
@@ -472,10 +472,10 @@ def _markdown(rep: dict) -> str:
             f"# Design study: {d['name']}",
             "",
             (
-                "The analyses of Moreno & Pámanes (2011), recomputed by pkm-kinematics for a design that is **not** the "
-                "paper's. The workspaces (Fig. 4) and the condition maps are this design's. The three cases, the "
-                "isotropic designs (Fig. 6) and the velocity-error study (Fig. 11) are the paper's own and do not depend "
-                "on the design studied: only they, and the general relations below, are compared with the paper."
+                "The analyses of Moreno & Pámanes (2011), recomputed by pkm-kinematics for a design that is **not** "
+                "the paper's. The workspaces (Fig. 4) and the condition maps are this design's. The three cases, the "
+                "isotropic designs (Fig. 6) and the velocity-error study (Fig. 11) are the paper's own and do not "
+                "depend on the design studied: only they, and the general relations below, are compared with the paper."
             ),
             "",
         ]
@@ -548,9 +548,11 @@ def _markdown(rep: dict) -> str:
         "",
         "## Workspace" + ("" if paper else f" of {d['name']}"),
         "",
-        f"- area(W_o) = {w['area_Wo']:.4f} m² (grid), {w['area_Wo_by_jacobian_integral']:.4f} m² (integral of |det J_o| over the sliders)",
+        f"- area(W_o) = {w['area_Wo']:.4f} m² (grid), {w['area_Wo_by_jacobian_integral']:.4f} m² "
+        "(integral of |det J_o| over the sliders)",
         f"- area(W_op) = {w['area_Wop']:.4f} m², l_t = {w['l_t']:.4f} m, Δρ3 = {w['delta_rho3']:.4f} m",
-        f"- area(W_o) + l_t Δρ3 = {w['formula_area']:.4f} m² (difference {w['formula_error']:.2e} m², grid error ≤ {w['grid_error_bound']:.2e} m²)",
+        f"- area(W_o) + l_t Δρ3 = {w['formula_area']:.4f} m² (difference {w['formula_error']:.2e} m², "
+        f"grid error ≤ {w['grid_error_bound']:.2e} m²)",
         "",
         "## Velocity-error study (Fig. 11)",
         "",
@@ -560,7 +562,8 @@ def _markdown(rep: dict) -> str:
     for k in ("1", "2", "3"):
         s = rep["error_study"][k]
         L.append(
-            f"| {k} | {s['abs_error_min']:.4f} | {s['abs_error_max']:.4f} | {s['ratio_min']:.4f} | {s['ratio_max']:.4f} |"
+            f"| {k} | {s['abs_error_min']:.4f} | {s['abs_error_max']:.4f} | "
+            f"{s['ratio_min']:.4f} | {s['ratio_max']:.4f} |"
         )
     L += ["", "ε_x does not depend on α: x_e − x_r = J ρ̇_p because J J⁺ = I.", "", "## Figures", ""]
     for f in rep["figures"]:

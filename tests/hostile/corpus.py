@@ -530,7 +530,7 @@ def _lost_file_cases():
         ),
         "plan": (["plan", "{W}/p.nc", "--strategy", "fixed", "--no-animation", "--out", "{W}/o"], ["summary.json"]),
     }
-    for cmd, (argv, names) in writers.items():
+    for argv, names in writers.values():
         owner = "reliability"
         for n in names:
             for content in ("user's own data\n", ""):

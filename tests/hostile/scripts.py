@@ -66,7 +66,8 @@ def full_disk_reproduce(W: Path) -> None:
     (W / "o" / "notes.txt").write_text("mine")
     before = tree(W)
     r = _limited(
-        f"import sys; from pkm.cli.main import main; sys.exit(main(['reproduce', '--quiet', '--out', {str(W / 'o')!r}]))",
+        "import sys; from pkm.cli.main import main; "
+        f"sys.exit(main(['reproduce', '--quiet', '--out', {str(W / 'o')!r}]))",
         20_000,
     )
     assert r.returncode == 2, f"status {r.returncode}: {r.stderr[-300:]!r}"
@@ -195,7 +196,7 @@ def threads(W: Path) -> None:
 
     def work(i):
         bad = 0
-        for r, J in zip(rhos, ref):
+        for r, J in zip(rhos, ref, strict=True):
             try:
                 got = robot.jacobian(robot.forward(r))
             except pkm.PkmError:
