@@ -164,19 +164,17 @@ def loci(J: np.ndarray, classes: SampleClasses, shape: tuple[int, ...], points: 
     if J.shape[-1] != J.shape[-2]:
         return out
     ok = classes.kind >= 0
-    det = np.full(J.shape[0], np.nan)
-    det[ok] = np.linalg.det(np.where(np.isfinite(J[ok]), J[ok], 0.0))
-    det = det.reshape(shape)
+    det_flat = np.full(J.shape[0], np.nan)
+    det_flat[ok] = np.linalg.det(np.where(np.isfinite(J[ok]), J[ok], 0.0))
+    det = det_flat.reshape(shape)
     okg = ok.reshape(shape)
     ser = classes.serial_distance.reshape(shape)
     par = classes.parallel_distance.reshape(shape)
     P = points.reshape(*shape, points.shape[1])
-    found = {"serial": [], "parallel": []}
+    found: dict[str, list[np.ndarray]] = {"serial": [], "parallel": []}
     for ax in range(len(shape)):
-        a = [slice(None)] * len(shape)
-        b = [slice(None)] * len(shape)
-        a[ax], b[ax] = slice(0, -1), slice(1, None)
-        a, b = tuple(a), tuple(b)
+        a = tuple(slice(0, -1) if i == ax else slice(None) for i in range(len(shape)))
+        b = tuple(slice(1, None) if i == ax else slice(None) for i in range(len(shape)))
         cross = okg[a] & okg[b] & (np.sign(det[a]) * np.sign(det[b]) < 0)
         if not cross.any():
             continue

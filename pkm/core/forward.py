@@ -74,7 +74,7 @@ def passive_limits(robot) -> tuple:
         return cached
     m = robot.model
     held = set(robot.actuated_idx_q.tolist()) | set(robot.base_idx_q.tolist())
-    out = []
+    found = []
     for j in range(1, m.njoints):
         jm = m.joints[j]
         if jm.nq != 1 or jm.idx_q in held:
@@ -82,8 +82,8 @@ def passive_limits(robot) -> tuple:
         lo, hi = float(m.lowerPositionLimit[jm.idx_q]), float(m.upperPositionLimit[jm.idx_q])
         if lo == hi or not (math.isfinite(lo) and math.isfinite(hi)):
             continue
-        out.append((jm.idx_q, lo, hi, jm.shortname() in _REVOLUTE, m.names[j]))
-    robot.__dict__["_passive_limits"] = out = tuple(out)
+        found.append((jm.idx_q, lo, hi, jm.shortname() in _REVOLUTE, m.names[j]))
+    robot.__dict__["_passive_limits"] = out = tuple(found)
     return out
 
 
@@ -149,9 +149,10 @@ def base_configuration(robot, base_pose) -> np.ndarray | None:
     return v
 
 
-def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray, float]:
+def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray | list[float], float]:
     """The damped least-squares step on the passive coordinates, and the scale of
-    lambda: |J_p|_F^2 (the sum of the squared singular values)."""
+    lambda: |J_p|_F^2 (the sum of the squared singular values). The step is a list of two
+    floats when the 2 x 2 closed form applies."""
     passive = robot.passive_idx_v
     if lam == 0.0 and robot._square2:
         blk = robot._block2(J.tolist())
@@ -187,8 +188,8 @@ def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.nd
     stack.residual_jacobian(model, data, cds, q, r, J)
     f2 = float(r @ r)
     lam, nu = 0.0, 2.0
-    dv = None if euclid else np.zeros(model.nv)
-    history = []
+    dv = np.zeros(0 if euclid else model.nv)  # used only when not euclid
+    history: list[float] = []
     for it in range(max_iter):
         if f2 <= tol2:
             break
@@ -199,7 +200,7 @@ def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.nd
         step, smax2 = _step(robot, J, r, lam)
         if smax2 == 0.0:
             break
-        if type(step) is list:  # the 2 x 2 closed form, on Python floats
+        if isinstance(step, list):  # the 2 x 2 closed form, on Python floats
             big = max(abs(step[0]), abs(step[1]))
             if big > _MAX_STEP:
                 step = [step[0] * (_MAX_STEP / big), step[1] * (_MAX_STEP / big)]

@@ -29,6 +29,7 @@ rows of ``frame`` its velocity is not determined by the actuators:
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -323,7 +324,7 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
     R = np.empty((N, stack.size))
     JC = np.empty((N, stack.size, nv))
     JF = np.empty((N, 6, nv))
-    JR = np.empty((N, 6, nv)) if rid is not None else None
+    JR = np.empty((N, 6, nv if rid is not None else 0))  # read only with a reference frame
     if general:
         PD, RR = np.empty((N, 3)), np.empty((N, 3, 3))
     cjj, ufp = pin.computeJointJacobians, pin.updateFramePlacement
@@ -365,7 +366,8 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
     if rid is None:
         Jrel = JF[:, sel]
     elif plan.translational:
-        Jrel = np.einsum("ij,njk->nik", plan.Rt_sel, JF[:, :3] - JR[:, :3])
+        Rt_sel = cast(np.ndarray, plan.Rt_sel)  # set for a translational reference
+        Jrel = np.einsum("ij,njk->nik", Rt_sel, JF[:, :3] - JR[:, :3])
     else:
         lin = JF[:, :3] - JR[:, :3] + _skew_stack(PD) @ JR[:, 3:]
         Rt = np.swapaxes(RR, 1, 2)

@@ -279,7 +279,7 @@ def _mjcf_joint_attributes(root, attrs) -> dict:
         classes[name] = (parent, {c.tag: dict(c.attrib) for c in d if c.tag != "default"})
         stack.extend((c, name) for c in d.findall("default"))
 
-    stack = [(d, None) for d in root.findall("default")]
+    stack: list[tuple] = [(d, None) for d in root.findall("default")]  # (element, class name or None)
     while stack:
         walk(*stack.pop())
 
@@ -345,7 +345,7 @@ def load_mjcf(
         raise ClosureSpecError(f"{source}: Pinocchio cannot parse this MJCF: {brief(first, 200)}") from None
     cms = list(points) + list(frames)
     side = _spec_of(closures, None) if closures is not None else None
-    act = tuple(a.get("joint") for a in root.iter() if a.tag in _ACTUATOR_TAGS and a.get("joint"))
+    act = tuple(a.get("joint", "") for a in root.iter() if a.tag in _ACTUATOR_TAGS and a.get("joint"))
     if act and (actuated is not None or (side is not None and side.actuated)):
         raise PkmError(f"{source}: the file names its actuators in <actuator>; do not pass actuated= or name_mot")
     if not act and actuated is not None:

@@ -148,7 +148,9 @@ def analyze(robot, q: np.ndarray) -> Mobility:
             dependent.append(robot.actuated[k])
     pas = robot.passive_idx_v
     Np, prank = _null_space(J[:, pas]) if pas.size else (np.zeros((0, 0)), 0)
-    idle, idle_names, unc, unc_names = 0, (), 0, ()
+    idle, unc = 0, 0
+    idle_names: tuple[str, ...] = ()
+    unc_names: tuple[str, ...] = ()
     if Np.shape[1]:
         data = model.createData()
         pin.computeJointJacobians(model, data, q)

@@ -94,7 +94,7 @@ class ClosedLoopRobot:
     """
 
     #: Set by subclasses of layers above the core (see ``pkm.paper.robot``).
-    design = None
+    design: object | None = None
 
     def __init__(
         self,

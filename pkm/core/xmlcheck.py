@@ -14,7 +14,9 @@ from __future__ import annotations
 import math
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import cast
 
 from pkm.errors import ClosureSpecError
 from pkm.util.text import brief
@@ -120,13 +122,14 @@ def parse_xml(text: str, source: str) -> ET.Element:
         raise ClosureSpecError(f"{source}: XML larger than {MAX_XML_BYTES} bytes")
     if "<!DOCTYPE" in text or "<!ENTITY" in text:
         raise ClosureSpecError(f"{source}: DOCTYPE and entity declarations are not supported")
-    parser = ET.XMLPullParser(events=("start", "end"))
+    parser: ET.XMLPullParser[ET.Element] = ET.XMLPullParser(events=("start", "end"))
     depth = 0
-    root = None
+    root: ET.Element | None = None
     try:
         for i in range(0, len(text), 1 << 16):
             parser.feed(text[i : i + (1 << 16)])
-            for ev, el in parser.read_events():
+            # "start" and "end" events carry the element (other event kinds are not requested)
+            for ev, el in cast("Iterator[tuple[str, ET.Element]]", parser.read_events()):
                 if ev == "start":
                     depth += 1
                     root = el if root is None else root
@@ -198,7 +201,7 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
                 v = el.get(attr)
                 if v is not None:
                     _numbers(v, f"{source}: <{el.tag} {attr}> of {owner}", counts)
-    link_names = [el.get("name") for el in root.findall("link")]
+    link_names = [el.get("name", "") for el in root.findall("link")]  # "" is refused as unnamed
     if not link_names:
         raise ClosureSpecError(f"{source}: a URDF needs at least one <link>")
     _unique(link_names, "link", source)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import cast
 
 from pkm.core import loader as core_loader
 from pkm.core.robot import ClosedLoopRobot
@@ -49,9 +50,10 @@ def load_design(design: Design) -> PaperRobot:
         raise PkmError(f"expected a Design, got {type(design).__name__}")
     xml = urdf_text(design)
     spec = parse_sidecar(sidecar_text(design), source=f"<generated {design.as_dict()}>")
-    return core_loader.build_from_urdf(
+    robot = core_loader.build_from_urdf(
         xml, f"<generated {xml.splitlines()[5].strip()}>", spec, None, robot_class=PaperRobot
     )
+    return cast(PaperRobot, robot)  # built by robot_class=PaperRobot
 
 
 def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, free=(), **design) -> ClosedLoopRobot:

@@ -84,10 +84,13 @@ class Joint:
 
 @dataclass(frozen=True)
 class Description:
-    """Links and joints in writing order, plus the closure and the actuated joints."""
+    """Links and joints in writing order, plus the closure and the actuated joints.
+
+    ``design`` is the paper's :class:`Design` the description was made from, None for any other machine.
+    """
 
     name: str
-    design: Design
+    design: Design | None
     elements: tuple = field(default_factory=tuple)
     closure: tuple = ("tool", "C_BC")
     closure_type: str = "3d"

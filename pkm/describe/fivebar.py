@@ -104,7 +104,7 @@ def describe_fivebar(fb: FiveBar = FiveBar()) -> Description:
     lim = (-math.pi, math.pi, 10.0, 5.0)
     base_size = (fb.d + 0.2, 0.1, 0.04)
     mb = 7850.0 * base_size[0] * base_size[1] * base_size[2]
-    el = [
+    el: list[Link | Joint] = [
         Link(
             "base_link",
             (Shape("box", (0, 0, -0.04), (0, 0, 0), base_size, "rail"),),

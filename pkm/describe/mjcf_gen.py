@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import cast
 
 from pkm.describe.description import MATERIALS, Description, default_name, describe
 from pkm.describe.urdf_gen import design_comment, fmt_float
@@ -64,7 +65,8 @@ def _body(desc: Description, link_name: str, depth: int, joint=None) -> list[str
             f'quat="{_v(*rpy_to_quat(*s.rpy))}" material="{s.material}" contype="0" conaffinity="0"/>'
         )
     if lk.name in desc.closure:
-        out.append(f'{ind}  <site name="{lk.name}_site" pos="0 0 0" size="{fmt_float(0.01 * desc.design.length)}"/>')
+        r_site = 0.01 * cast(Design, desc.design).length  # mjcf_text describes a design
+        out.append(f'{ind}  <site name="{lk.name}_site" pos="0 0 0" size="{fmt_float(r_site)}"/>')
     for j in desc.joints:
         if j.parent == lk.name:
             out += _body(desc, j.child, depth + 1, j)
@@ -102,7 +104,7 @@ def mjcf_text(design: Design, name: str | None = None) -> str:
     ]
     for j in desc.joints:
         if j.name in desc.actuated:
-            lo, hi = j.limits[:2]
+            lo, hi = cast(tuple, j.limits)[:2]  # describe() gives every joint its limits
             w.append(
                 f'    <position name="act_{j.name}" joint="{j.name}" kp="{fmt_float(kp)}" kv="{fmt_float(kv)}" '
                 f'ctrlrange="{fmt_float(lo)} {fmt_float(hi)}"/>'

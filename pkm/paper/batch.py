@@ -7,6 +7,8 @@ singular points give kappa = inf, points outside the workspace are masked
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from pkm.errors import DesignError, PkmError
@@ -215,8 +217,7 @@ def evaluate_points(design: Design, c_world: np.ndarray) -> dict:
 def bounding_box(design: Design) -> tuple[float, float, float, float]:
     """World bounding box (xmin, xmax, ymin, ymax) in m containing W_o."""
     r1, r2, _ = slider_axes_world(design)
-    pts = [lim * r for r, lims in zip((r1, r2), design.rho_limits[:2], strict=True) for lim in lims]
-    pts = np.array(pts)
+    pts = np.array([lim * r for r, lims in zip((r1, r2), design.rho_limits[:2], strict=True) for lim in lims])
     L = design.length
     return (pts[:, 0].min() - L, pts[:, 0].max() + L, pts[:, 1].min() - L, pts[:, 1].max() + L)
 
@@ -263,7 +264,7 @@ def kappa_map(
     """
     n = _resolution(resolution)
     if design is None:
-        kw = {}
+        kw: dict[str, Any] = {}
         if limits is not None:
             try:
                 if isinstance(limits, (str, bytes, dict)):

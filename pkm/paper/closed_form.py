@@ -109,12 +109,12 @@ def _angles(strict: bool, *gs):
         raise PkmError(f"angle arrays of shapes {', '.join(str(a.shape) for a in arrs)} do not broadcast") from None
     if int(np.prod(shape, dtype=float)) > MAX_POINTS:
         raise PkmError(f"{int(np.prod(shape, dtype=float))} points in one call exceed MAX_POINTS = {MAX_POINTS}")
-    arrs = np.broadcast_arrays(*arrs)
+    out = np.broadcast_arrays(*arrs)
     if strict:
-        bad = [i + 1 for i, a in enumerate(arrs) if not np.isfinite(a).all()]
+        bad = [i + 1 for i, a in enumerate(out) if not np.isfinite(a).all()]
         if bad:
             raise PkmError(f"angles must be finite (rad): argument(s) {bad} hold nan or inf")
-    return arrs
+    return out
 
 
 def J_op(gamma1, gamma2, gamma3, strict: bool = True) -> np.ndarray:

@@ -43,7 +43,7 @@ def _real(name: str, v) -> float:
     try:
         f = float(v)
     except OverflowError:
-        raise DesignError(f"{name} is too large, got an integer of {len(str(abs(int(v))))} digits") from None
+        raise DesignError(f"{name} is too large, got an integer of {len(str(abs(math.trunc(v))))} digits") from None
     if not math.isfinite(f):
         raise DesignError(f"{name} must be finite, got {f}")
     return f

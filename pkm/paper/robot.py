@@ -40,6 +40,8 @@ class PaperRobot(ClosedLoopRobot):
         design: The :class:`Design` (gamma1, theta1, L, slider limits).
     """
 
+    design: Design | None
+
     def __init__(self, model, constraint_models, spec, urdf_xml, package_dirs=None, source="<xml>"):
         design = design_of(spec)
         super().__init__(model, constraint_models, spec, urdf_xml, package_dirs, source)

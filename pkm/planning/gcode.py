@@ -181,7 +181,7 @@ def parse_gcode(text: str, start=(0.0, 0.0)) -> ToolPath:
                 elif g is not None and 81 <= g <= 89:
                     raise PkmError(f"line {no}: unsupported word '{wtext}' (drilling cycles are not supported)")
                 else:
-                    why = _WHY_G.get(g)
+                    why = _WHY_G.get(g) if g is not None else None
                     raise PkmError(f"line {no}: unsupported word '{wtext}'" + (f" ({why})" if why else ""))
             elif letter == "M":
                 m = int(v) if v == int(v) else None

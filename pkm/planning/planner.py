@@ -244,7 +244,7 @@ def _integrate(design, strategy, s, p, rho3_0, gain_s):
 
 # -- argument checks ----------------------------------------------------------------------------
 def _positive(v, name: str, unit: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v > 0):
+    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and float(v) > 0):
         raise PkmError(f"{name} must be a positive finite number in {unit}, got {short(v)}")
     return float(v)
 
@@ -479,7 +479,7 @@ def plan_all(design: Design, path: ToolPath, **kwargs) -> dict:
     Strategy-specific arguments (``rho3_start``, ``gain``, ``levels``) are
     passed only to the strategies they apply to.
     """
-    out = {}
+    out: dict[str, Plan | UnreachableError] = {}
     only = {"rho3_start": ("fixed", "least_norm", "gradient"), "gain": ("gradient",), "levels": ("optimal",)}
     for s in STRATEGIES:
         kw = {k: v for k, v in kwargs.items() if k not in only or s in only[k]}

@@ -62,8 +62,14 @@ class Segment:
     rapid: bool = False
     line_no: int = 0
 
+    def _centre(self) -> tuple:
+        """The arc's centre (m); PkmError for an arc built without one."""
+        if self.center is None:
+            raise PkmError(f"an {self.kind} segment needs a center (m), got None")
+        return self.center
+
     def _angles(self):
-        cx, cy = self.center
+        cx, cy = self._centre()
         a0 = math.atan2(self.start[1] - cy, self.start[0] - cx)
         a1 = math.atan2(self.end[1] - cy, self.end[0] - cx)
         r0 = math.hypot(self.start[0] - cx, self.start[1] - cy)
@@ -92,7 +98,8 @@ class Segment:
         a0, sweep, r0, r1 = self._angles()
         a = a0 + u * sweep
         r = r0 + u * (r1 - r0)
-        out = np.stack([self.center[0] + r * np.cos(a), self.center[1] + r * np.sin(a)], -1)
+        cx, cy = self._centre()
+        out = np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], -1)
         out[u == 1.0] = self.end
         return out
 

@@ -61,12 +61,12 @@ class Case:
     @property
     def kappa_op(self) -> float:
         """Condition number of J_op."""
-        return kappa(self.J_op)
+        return float(kappa(self.J_op))
 
     @property
     def kappa_o(self) -> float:
         """Condition number of J_o (the Orthoglide alone)."""
-        return kappa(J_o(self.design.gamma1, self.gamma2, self.gamma3))
+        return float(kappa(J_o(self.design.gamma1, self.gamma2, self.gamma3)))
 
 
 @cache
@@ -105,7 +105,7 @@ def case(number) -> Case:
 
     n = 0
     if isinstance(number, numbers.Real) and not isinstance(number, bool) and number in (1, 2, 3):
-        n = int(number)
+        n = int(float(number))  # exactly 1, 2 or 3
     if n not in (1, 2, 3):
         shown = repr(number) if len(repr(number)) <= 40 else repr(number)[:37] + "..."
         raise PkmError(f"case must be 1, 2 or 3, got {shown}")

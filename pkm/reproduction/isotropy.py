@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pkm.errors import DesignError, UnreachableError
+from pkm.errors import DesignError, PkmError, UnreachableError
 from pkm.paper.batch import evaluate_points
 from pkm.paper.closed_form import J_op
 from pkm.paper.design import Design
@@ -185,8 +185,10 @@ def min_kappa_configuration(design: Design, resolution: int = 201, rounds: int =
         hx, hy = 4 * hx / (resolution - 1), 4 * hy / (resolution - 1)
         if max(hx, hy) < 1e-13:
             break
-    k, c, rho, g2, g3 = best
-    return IsotropicPose(design, (float(rho[0]), float(rho[1])), c, g2, g3, k)
+    if best is None:  # no round searched
+        raise PkmError(f"rounds must be at least 1, got {rounds}")
+    kap, c, rho, g2, g3 = best
+    return IsotropicPose(design, (float(rho[0]), float(rho[1])), c, g2, g3, kap)
 
 
 def find_isotropic_design(theta1: float = math.pi / 4, length: float = 1.0) -> tuple[Design, float]:

@@ -16,6 +16,7 @@ from pkm.paper.closed_form import J_op as J_op_closed
 from pkm.paper.closed_form import kappa
 from pkm.paper.design import Design
 from pkm.paper.frames import world_to_table
+from pkm.paper.robot import pose_angles
 
 __all__ = ["METHODS", "jacobian_report"]
 
@@ -52,7 +53,7 @@ def jacobian_report(design: Design, rho, method: str = "generic") -> dict:
         C = robot.frame_position(q, "tool", "world")[:2]
         out["q"] = q.tolist()
         out["c_table"] = robot.frame_position(q, "tool", "table")[:2].tolist()
-        g2, g3 = robot.pose_angles(q)
+        g2, g3 = pose_angles(robot, q)  # the robot carries the design (a PaperRobot)
     else:
         C = forward_c(design, a[0], a[1])
         g2, g3 = (float(v) for v in gammas(design, a[0], a[1], C))

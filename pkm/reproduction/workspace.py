@@ -121,9 +121,9 @@ def workspace(design: Design, cell: float = 0.005) -> Workspace:
     m = Wo_T.mask.astype(np.int32)
     csum = np.vstack([np.zeros((1, m.shape[1]), np.int32), np.cumsum(m, axis=0)])
     n = m.shape[0]
-    i = np.arange(n)
-    a = np.clip(i + k_lo, 0, n)
-    b = np.clip(i + k_hi + 1, 0, n)
+    rows = np.arange(n)
+    a = np.clip(rows + k_lo, 0, n)
+    b = np.clip(rows + k_hi + 1, 0, n)
     Wop = Region(tx, ty, (csum[b] - csum[a]) > 0, "table")
 
     width = float(Wo_T.mask.any(axis=0).sum()) * cell
