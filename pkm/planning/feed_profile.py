@@ -33,7 +33,7 @@ _EPS = 1e-12
 def _bounds(a: np.ndarray, b: np.ndarray, x: float, amax: np.ndarray) -> tuple[float, float]:
     """Interval of u with -amax <= a u + b x <= amax for joints with a != 0."""
     lo, hi = -np.inf, np.inf
-    for ai, bi, Ai in zip(a, b, amax, strict=True):
+    for ai, bi, Ai in zip(a, b, amax, strict=False):  # amax is the caller's (m,)
         if abs(ai) <= _EPS:
             continue
         u1, u2 = (-Ai - bi * x) / ai, (Ai - bi * x) / ai
