@@ -139,7 +139,7 @@ def analyze(robot, q: np.ndarray) -> Mobility:
     dependent = []
     kept: list[int] = []
     Na = N[act_rows] if N.size else np.zeros((len(act_rows), 0))
-    for k, row in enumerate(act_rows):
+    for k in range(len(act_rows)):
         trial = Na[kept + [k]] if Na.shape[1] else np.zeros((len(kept) + 1, 0))
         r = int(np.sum(np.linalg.svd(trial, compute_uv=False) > 1e-9)) if trial.size else 0
         if r == len(kept) + 1:
@@ -148,7 +148,9 @@ def analyze(robot, q: np.ndarray) -> Mobility:
             dependent.append(robot.actuated[k])
     pas = robot.passive_idx_v
     Np, prank = _null_space(J[:, pas]) if pas.size else (np.zeros((0, 0)), 0)
-    idle, idle_names, unc, unc_names = 0, (), 0, ()
+    idle, unc = 0, 0
+    idle_names: tuple[str, ...] = ()
+    unc_names: tuple[str, ...] = ()
     if Np.shape[1]:
         data = model.createData()
         pin.computeJointJacobians(model, data, q)

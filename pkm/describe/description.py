@@ -67,7 +67,10 @@ class Link:
 
 @dataclass(frozen=True)
 class Joint:
-    """A joint: ``kind`` "prismatic", "revolute" or "fixed"; placement in the parent; limits (lo, hi, effort, velocity)."""
+    """A joint: ``kind`` "prismatic", "revolute" or "fixed"; placement in the parent.
+
+    Limits are (lo, hi, effort, velocity).
+    """
 
     name: str
     kind: str
@@ -81,10 +84,13 @@ class Joint:
 
 @dataclass(frozen=True)
 class Description:
-    """Links and joints in writing order, plus the closure and the actuated joints."""
+    """Links and joints in writing order, plus the closure and the actuated joints.
+
+    ``design`` is the paper's :class:`Design` the description was made from, None for any other machine.
+    """
 
     name: str
-    design: Design
+    design: Design | None
     elements: tuple = field(default_factory=tuple)
     closure: tuple = ("tool", "C_BC")
     closure_type: str = "3d"

@@ -166,7 +166,7 @@ def _nodes(segs, speeds):
     s_parts, p_parts, cap_parts, corner = [], [], [], []
     s0 = 0.0
     prev_tan = None
-    for j, (seg, L, v) in enumerate(zip(segs, lengths, speeds)):
+    for j, (seg, L, v) in enumerate(zip(segs, lengths, speeds, strict=True)):
         m = max(1, math.ceil(L / h))
         loc = np.linspace(0.0, L, m + 1)[:-1]
         s_parts.append(s0 + loc)
@@ -244,7 +244,7 @@ def _integrate(design, strategy, s, p, rho3_0, gain_s):
 
 # -- argument checks ----------------------------------------------------------------------------
 def _positive(v, name: str, unit: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v > 0):
+    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and float(v) > 0):
         raise PkmError(f"{name} must be a positive finite number in {unit}, got {short(v)}")
     return float(v)
 
@@ -359,7 +359,7 @@ def plan(
 
     segs = _segments(path)
     speeds = _speeds(segs, feed_m_s, rapid_m_s)
-    nominal = float(sum(g.length / v for g, v in zip(segs, speeds)))
+    nominal = float(sum(g.length / v for g, v in zip(segs, speeds, strict=True)))
     need = nominal / dt + 2
     if not need <= MAX_SAMPLES:
         raise PkmError(
@@ -479,7 +479,7 @@ def plan_all(design: Design, path: ToolPath, **kwargs) -> dict:
     Strategy-specific arguments (``rho3_start``, ``gain``, ``levels``) are
     passed only to the strategies they apply to.
     """
-    out = {}
+    out: dict[str, Plan | UnreachableError] = {}
     only = {"rho3_start": ("fixed", "least_norm", "gradient"), "gain": ("gradient",), "levels": ("optimal",)}
     for s in STRATEGIES:
         kw = {k: v for k, v in kwargs.items() if k not in only or s in only[k]}

@@ -62,8 +62,14 @@ class Segment:
     rapid: bool = False
     line_no: int = 0
 
+    def _centre(self) -> tuple:
+        """The arc's centre (m); PkmError for an arc built without one."""
+        if self.center is None:
+            raise PkmError(f"an {self.kind} segment needs a center (m), got None")
+        return self.center
+
     def _angles(self):
-        cx, cy = self.center
+        cx, cy = self._centre()
         a0 = math.atan2(self.start[1] - cy, self.start[0] - cx)
         a1 = math.atan2(self.end[1] - cy, self.end[0] - cx)
         r0 = math.hypot(self.start[0] - cx, self.start[1] - cy)
@@ -92,7 +98,8 @@ class Segment:
         a0, sweep, r0, r1 = self._angles()
         a = a0 + u * sweep
         r = r0 + u * (r1 - r0)
-        out = np.stack([self.center[0] + r * np.cos(a), self.center[1] + r * np.sin(a)], -1)
+        cx, cy = self._centre()
+        out = np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], -1)
         out[u == 1.0] = self.end
         return out
 
@@ -143,7 +150,7 @@ class ToolPath:
         if not segs:
             raise PkmError("the tool path is empty")
         speeds = [rapid if s.rapid else (s.feed_m_s or feed) for s in segs]
-        durations = [s.length / v for s, v in zip(segs, speeds)]
+        durations = [s.length / v for s, v in zip(segs, speeds, strict=True)]
         T = float(sum(durations))
         n = T / dt + 2
         limit = MAX_SAMPLES if max_samples is None else max_samples
@@ -156,7 +163,7 @@ class ToolPath:
             t = np.append(t, T)
         out = np.empty((t.size, 2))
         t0 = 0.0
-        for s, v, d in zip(segs, speeds, durations):
+        for s, v, d in zip(segs, speeds, durations, strict=True):
             m = (t >= t0 - 1e-12) & (t <= t0 + d + 1e-12)
             out[m] = s.at(np.clip((t[m] - t0) * v, 0.0, s.length))
             t0 += d
@@ -266,7 +273,7 @@ def from_description(desc) -> ToolPath:
         pts = [_pt(p, f"polyline[{i}]") for i, p in enumerate(_seq(desc["polyline"], "polyline"))]
         if len(pts) < 2:
             raise PkmError("a polyline needs at least two points")
-        segs = [Segment("line", a, b, feed_m_s=feed) for a, b in zip(pts, pts[1:]) if a != b]
+        segs = [Segment("line", a, b, feed_m_s=feed) for a, b in zip(pts, pts[1:], strict=False) if a != b]
     else:
         for i, item in enumerate(_seq(desc["segments"], "segments")):
             what = f"segments[{i}]"
