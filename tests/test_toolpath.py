@@ -74,9 +74,18 @@ def test_descriptions():
 
 def test_sample_bad_arguments():
     p = from_description([[0, 0], [1, 0]])
-    for feed, dt in ((0, 0.1), (-1, 0.1), (1, 0), (float("nan"), 0.1)):
+    for feed, dt in ((0, 0.1), (-1, 0.1), (1, 0), (float("nan"), 0.1), (10**400, 0.1), (1, 10**400), (True, 0.1)):
         with pytest.raises(PkmError):
             p.sample(feed, dt)
+    with pytest.raises(PkmError, match="rapid"):
+        p.sample(1.0, 0.1, rapid=-1.0)
+
+
+def test_segment_feed_is_the_deprecated_name_of_feed_m_s():
+    (seg,) = from_description({"feed": 0.03, "polyline": [[0, 0], [1, 0]]}).segments
+    assert seg.feed_m_s == 0.03
+    with pytest.warns(DeprecationWarning, match="feed_m_s"):
+        assert seg.feed == 0.03
 
 
 @pytest.mark.parametrize(

@@ -21,6 +21,14 @@ class Parser(argparse.ArgumentParser):
     def error(self, message):
         raise UsageError(message)
 
+    def _get_values(self, action, arg_strings):
+        # argparse (3.11, 3.12) drops a "--" given as an option's value (``--feed=--``) and
+        # hands over an empty list where one value belongs: refuse it as a missing value
+        values = super()._get_values(action, arg_strings)
+        if action.option_strings and action.nargs is None and isinstance(values, list):
+            self.error(f"argument {'/'.join(action.option_strings)}: expected one argument")
+        return values
+
 
 def version() -> str:
     """The installed version of pkm-kinematics (defined once, in pyproject.toml)."""

@@ -42,6 +42,8 @@ def _cmd_plan(args) -> int:
     from pkm.planning.plan_output import clean_numbers, write_plans
     from pkm.planning.planner import STRATEGIES, plan
 
+    if not args.out.strip():
+        raise PkmError(f"--out must name a folder, got {args.out!r}")
     names = STRATEGIES if args.strategy == "all" else (args.strategy,)
     if args.rho3_start is not None and "optimal" in names:
         raise PkmError(

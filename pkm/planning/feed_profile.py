@@ -41,6 +41,21 @@ def _bounds(a: np.ndarray, b: np.ndarray, x: float, amax: np.ndarray) -> tuple[f
     return lo, hi
 
 
+def _cell_bounds(
+    a_node: np.ndarray, d_cell: np.ndarray, b: np.ndarray, x: float, amax: np.ndarray
+) -> tuple[float, float]:
+    """Interval of u on a cell, meeting the limits with the node's slope and with the cell's own.
+
+    They differ at a corner: the node's slope is the mean of the slopes on either side,
+    which nearly vanishes where the path turns back (the actuators reverse), and would
+    allow any deceleration into the corner; the cell's slope is the one the actuators
+    really follow on the way in (backward pass) or out (forward pass).
+    """
+    lo1, hi1 = _bounds(a_node, b, x, amax)
+    lo2, hi2 = _bounds(d_cell, b, x, amax)
+    return max(lo1, lo2), min(hi1, hi2)
+
+
 def _mvc(a: np.ndarray, b: np.ndarray, amax: np.ndarray) -> np.ndarray:
     """Largest x (n,) at each node for which some u meets every acceleration limit."""
     n, m = a.shape
@@ -107,12 +122,12 @@ def feed_profile(
     # backward: the largest x_k from which x_{k+1} can still be reached decelerating
     x = cap.copy()
     for k in range(n - 2, -1, -1):
-        lo, _ = _bounds(a[k + 1], b[k + 1], x[k + 1], amax)
+        lo, _ = _cell_bounds(a[k + 1], d[k], b[k + 1], x[k + 1], amax)
         if np.isfinite(lo):
             x[k] = min(x[k], max(x[k + 1] - 2 * h[k] * lo, 0.0))
     # forward: accelerate as hard as allowed, never above the backward profile
     for k in range(n - 1):
-        _, hi = _bounds(a[k], b[k], x[k], amax)
+        _, hi = _cell_bounds(a[k], d[k], b[k], x[k], amax)
         if np.isfinite(hi):
             x[k + 1] = min(x[k + 1], max(x[k] + 2 * h[k] * hi, 0.0))
     return x

@@ -156,7 +156,6 @@ def write_plans(
         UnreachableError: a written CSV exceeds its plan's limits (nothing is written).
         PkmError: ``out`` cannot be written, or holds a file of the same name (without ``force``).
     """
-    out = Path(out)
     notes: list[str] = []
 
     def _note(msg: str) -> None:
@@ -194,6 +193,7 @@ def write_plans(
         )
         names = sorted(q.name for q in stage.iterdir())
         order.extend([n for n in names if n != "summary.json"] + ["summary.json"])
+    out = Path(out)  # checked by staged_output ("" is an error, not the current folder)
     for msg in notes:
         if note is None:
             warnings.warn(msg, PkmWarning, stacklevel=2)

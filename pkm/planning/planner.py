@@ -243,10 +243,35 @@ def _integrate(design, strategy, s, p, rho3_0, gain_s):
 
 
 # -- argument checks ----------------------------------------------------------------------------
+class _NotGiven:
+    """Default of an argument whose every given value, None included, is checked."""
+
+    def __repr__(self) -> str:
+        return "<not given>"
+
+
+_NOT_GIVEN = _NotGiven()
+
+
+def _finite(v, name: str, what: str) -> float:
+    """``v`` as a finite float (PkmError ``"{name} must be {what}"`` for anything else, huge ints too)."""
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        raise PkmError(f"{name} must be {what}, got {short(v)}")
+    try:
+        x = float(v)
+    except (OverflowError, ValueError, TypeError):
+        raise PkmError(f"{name} must be {what}, got {short(v)}") from None
+    if not math.isfinite(x):
+        raise PkmError(f"{name} must be {what}, got {short(v)}")
+    return x
+
+
 def _positive(v, name: str, unit: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v > 0):
-        raise PkmError(f"{name} must be a positive finite number in {unit}, got {short(v)}")
-    return float(v)
+    what = f"a positive finite number in {unit}"
+    x = _finite(v, name, what)
+    if not x > 0:
+        raise PkmError(f"{name} must be {what}, got {short(v)}")
+    return x
 
 
 def _limits3(v, name: str, unit: str, default) -> np.ndarray:
@@ -255,8 +280,11 @@ def _limits3(v, name: str, unit: str, default) -> np.ndarray:
     if isinstance(v, numbers.Real) and not isinstance(v, bool):
         v = [v] * 3
     try:
-        a = np.array(v, float)
-    except (TypeError, ValueError):
+        a = np.asarray(v)
+        if a.dtype.kind not in "iuf":  # no strings, booleans or objects (huge ints)
+            raise TypeError
+        a = a.astype(float)
+    except (TypeError, ValueError, OverflowError):
         raise PkmError(f"{name} must be one or three positive numbers in {unit}, got {short(v)}") from None
     if a.shape != (3,) or not np.all(np.isfinite(a)) or not np.all(a > 0):
         raise PkmError(f"{name} must be one or three positive finite numbers in {unit}, got {short(v)}")
@@ -285,7 +313,7 @@ def plan(
     levels: int | None = None,
     rapid_m_s: float | None = None,
     progress: bool = False,
-    feed: float | None = None,
+    feed=_NOT_GIVEN,
 ) -> Plan:
     """Plan actuator trajectories that follow ``path`` (table frame) within the actuator limits.
 
@@ -303,13 +331,15 @@ def plan(
             ``fixed`` (default 0), ``least_norm`` and ``gradient`` (default the
             best-conditioned at the first point); an error with ``optimal``.
         kappa_max: Largest kappa_op allowed (distance from singularities).
-        gain: Null-space gain of ``gradient`` (default 0.05), (m/s) per unit
-            gradient at ``feed_m_s``; an error with other strategies.
-        levels: Number of rho3 levels of ``optimal`` (default 801, 3 to 20001);
-            an error with other strategies.
-        rapid_m_s: Speed of G0 moves, m/s (default 5 x ``feed_m_s``).
-        progress: Draw a progress bar on stderr for long ``optimal`` plans.
-        feed: Deprecated alias of ``feed_m_s``.
+        gain: Null-space gain of ``gradient``, (m/s) per unit gradient at
+            ``feed_m_s`` (None: 0.05); an error with other strategies.
+        levels: Number of rho3 levels of ``optimal``, an integer from 3 to
+            20001 (None: 801); an error with other strategies.
+        rapid_m_s: Speed of G0 moves, m/s (None: 5 x ``feed_m_s``).
+        progress: Draw a progress bar on stderr for long ``optimal`` plans
+            (only when stderr is a terminal: :class:`pkm.util.progress.Progress`).
+        feed: Deprecated name of ``feed_m_s`` (0.1.0); when given, it is used
+            (and checked) instead of ``feed_m_s``.
 
     Returns:
         The plan. Its ``summary``: samples, dt_s, duration_s,
@@ -324,9 +354,9 @@ def plan(
         UnreachableError: the strategy cannot follow the path (first failing
             sample named); PkmError for bad arguments or a plan over the size limits.
     """
-    if feed is not None:
+    if feed is not _NOT_GIVEN:
         warnings.warn("plan(feed=...) is deprecated: use feed_m_s (m/s)", DeprecationWarning, stacklevel=2)
-        feed_m_s = feed
+        feed_m_s = _positive(feed, "feed", "m/s")
     if not isinstance(strategy, str) or strategy not in STRATEGIES:
         raise PkmError(f"strategy must be one of {', '.join(STRATEGIES)}, got {short(strategy)}")
     if not isinstance(design, Design):
@@ -342,18 +372,16 @@ def plan(
     if rho3_start is not None:
         if strategy == "optimal":
             raise PkmError("rho3_start does not apply to the optimal strategy (it chooses the table's start)")
-        if isinstance(rho3_start, bool) or not isinstance(rho3_start, numbers.Real) or not math.isfinite(rho3_start):
-            raise PkmError(f"rho3_start must be a finite number in m, got {short(rho3_start)}")
+        rho3_start = _finite(rho3_start, "rho3_start", "a finite number in m")
         lo3, hi3 = design.rho_limits[2]
         if not lo3 <= rho3_start <= hi3:
             raise PkmError(f"rho3_start = {rho3_start:.6g} m is outside the table's limits [{lo3:g}, {hi3:g}] m")
-        rho3_start = float(rho3_start)
     if gain is not None and strategy != "gradient":
         raise PkmError(f"gain applies only to the gradient strategy, not {strategy}")
     if levels is not None and strategy != "optimal":
         raise PkmError(f"levels applies only to the optimal strategy, not {strategy}")
-    gain = 0.05 if gain is None else gain
-    if isinstance(gain, bool) or not isinstance(gain, numbers.Real) or not (math.isfinite(gain) and gain >= 0):
+    gain = _finite(0.05 if gain is None else gain, "gain", "a finite number >= 0")
+    if not gain >= 0:
         raise PkmError(f"gain must be a finite number >= 0, got {short(gain)}")
     levels = _opt.check_levels(801 if levels is None else levels)
 
@@ -386,13 +414,12 @@ def plan(
             ),
         )
     else:
-        bar = None
-        if progress and s.size * levels > 2e5:
-            from pkm.util.progress import Progress
+        from pkm.util.progress import Progress
 
-            bar = Progress(10)
         ev_fn = functools.partial(_eval, design)
-        st, r3_st, k_st = _opt.dp_rho3(ev_fn, s, p, cap, design.rho_limits[2], vmax, kappa_max, levels, bar)
+        # a bar for long DPs, drawn only on a terminal (pkm.util.progress), closed on errors too
+        with Progress(10, enabled=bool(progress) and s.size * levels > 2e5) as bar:
+            st, r3_st, k_st = _opt.dp_rho3(ev_fn, s, p, cap, design.rho_limits[2], vmax, kappa_max, levels, bar)
         rho3, sigma = _opt.smooth_rho3(ev_fn, s, p, st, r3_st, float(k_st.max()), kappa_max)
         extra = {
             "levels": levels,

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import numbers
 import reprlib
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,6 +62,12 @@ class Segment:
     feed_m_s: float | None = None
     rapid: bool = False
     line_no: int = 0
+
+    @property
+    def feed(self) -> float | None:
+        """Deprecated name of :attr:`feed_m_s` (0.1.0), m/s."""
+        warnings.warn("Segment.feed is deprecated: use Segment.feed_m_s (m/s)", DeprecationWarning, stacklevel=2)
+        return self.feed_m_s
 
     def _angles(self):
         cx, cy = self.center
@@ -134,11 +141,9 @@ class ToolPath:
         """
         from pkm.planning.limits import MAX_SAMPLES
 
-        if not (isinstance(feed, numbers.Real) and feed > 0 and math.isfinite(feed)):
-            raise PkmError(f"feed must be a positive speed in m/s, got {short(feed)}")
-        if not (isinstance(dt, numbers.Real) and dt > 0 and math.isfinite(dt)):
-            raise PkmError(f"dt must be a positive time in s, got {short(dt)}")
-        rapid = rapid or 5 * feed
+        feed = _num(feed, "feed (m/s)", positive=True, strings=False)
+        dt = _num(dt, "dt (s)", positive=True, strings=False)
+        rapid = 5 * feed if rapid is None else _num(rapid, "rapid (m/s)", positive=True, strings=False)
         segs = [s for s in self.segments if s.length > 0]
         if not segs:
             raise PkmError("the tool path is empty")
@@ -171,9 +176,9 @@ def parse_gcode(text: str, start=(0.0, 0.0)) -> ToolPath:
 
 
 # -- path descriptions ------------------------------------------------------------------------
-def _num(v, what: str, positive: bool = False) -> float:
-    """A finite real number (numeric strings such as ``"1e-2"`` are read as numbers)."""
-    if isinstance(v, bool) or not isinstance(v, (numbers.Real, str)):
+def _num(v, what: str, positive: bool = False, strings: bool = True) -> float:
+    """A finite real number (numeric strings such as ``"1e-2"`` are read as numbers when ``strings``)."""
+    if isinstance(v, bool) or not isinstance(v, (numbers.Real, str) if strings else numbers.Real):
         raise PkmError(f"{what} must be a number, got {short(v)}")
     try:
         x = float(v)

@@ -167,8 +167,9 @@ def validate(check, result, ns) -> None:
             if s.kind == "arc":
                 r = math.dist(s.start, s.center)
                 assert r > 0 and abs(math.dist(s.end, s.center) - r) <= 1e-6 * max(1.0, r), "bad arc radius"
-            if s.feed is not None:
-                assert isinstance(s.feed, float) and s.feed > 0 and math.isfinite(s.feed), f"feed {s.feed!r}"
+            f = s.feed_m_s
+            if f is not None:
+                assert isinstance(f, float) and f > 0 and math.isfinite(f), f"feed_m_s {f!r}"
     elif check == "plan":
         for a in (result.t, result.rho, result.rho_dot, result.kappa_op):
             _finite(a)

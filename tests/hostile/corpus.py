@@ -114,9 +114,10 @@ def _api_cases():
         ("pkm.load({v})", "core-format", "robot"),
         ("pkm.planning.toolpath.parse_gcode({v})", "planning", "path"),
         ("pkm.planning.toolpath.from_description({v})", "planning", "path"),
-        ("pkm.planning.planner.plan(D, LINE, 'fixed', feed={v})", "planning", "plan"),
+        ("pkm.planning.planner.plan(D, LINE, 'fixed', feed_m_s={v})", "planning", "plan"),
+        ("pkm.planning.planner.plan(D, LINE, 'fixed', feed={v})", "planning", "plan"),  # 0.1.0's name, deprecated
         ("pkm.planning.planner.plan(D, LINE, 'fixed', dt={v})", "planning", "plan"),
-        ("pkm.planning.planner.plan(D, LINE, 'optimal', levels={v})", "planning", "plan"),
+        ("pkm.planning.planner.plan(D, LINE, 'optimal', levels={v})", "planning", "plan", {"None"}),  # None: 801
         ("pkm.planning.planner.plan(D, LINE, {v})", "planning", "plan"),
     ]
     skip = {"pkm.reproduction.reproduce.reproduce(W / 'o', design=None, progress=False)"}  # valid and slow
