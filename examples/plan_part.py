@@ -37,7 +37,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     path = read_path(Path(args.path))
     print(f"{args.path}: {len(path.segments)} segments, {path.length:.3f} m")
-    results = plan_all(pkm.Design(), path, feed=0.05, dt=args.dt)
+    results = plan_all(pkm.Design(), path, feed_m_s=0.05, dt=args.dt)
     for name, p in results.items():
         if isinstance(p, Exception):
             print(f"{name:10s} cannot follow the path: {p}")

@@ -182,7 +182,7 @@ def test_path_description_plans():
     # slot: 2 x 1.6 m + 2 half circles r = 0.05 m; link line to (0.1, 0); circle r = 0.1 m
     expected = 2 * 1.6 + 2 * math.pi * 0.05 + math.hypot(0.05, 0.8) + 2 * math.pi * 0.1
     assert path.length == pytest.approx(expected, abs=1e-9)
-    feeds = [s.feed for s in path.segments]
+    feeds = [s.feed_m_s for s in path.segments]
     assert feeds == [0.08] * 5 + [0.04]
     p = plan(pkm.Design(), path, "optimal", dt=0.2)
     assert p.summary["kappa_op_max"] < 2.0

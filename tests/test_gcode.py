@@ -41,6 +41,15 @@ def test_fanuc_contour():
     assert p.segments[4].center == pytest.approx((0.2, -0.2), abs=1e-12) and p.segments[4].ccw
 
 
+def test_the_z_warning_names_the_callers_line():
+    from pkm.planning import toolpath
+
+    for parse in (gcode.parse_gcode, toolpath.parse_gcode):  # the reader and its re-export
+        with pytest.warns(PkmWarning, match="ignored 1 Z word") as rec:
+            parse("G1 X1 Y0 Z-1 F100\n")
+        assert [r.filename for r in rec] == [__file__], parse.__module__
+
+
 def test_inch_pocket_with_incremental_moves():
     p, w = _parse((CAM / "inch_pocket.nc").read_text())
     assert len(w) == 1 and "ignored 5 Z word(s)" in str(w[0].message)

@@ -1,5 +1,6 @@
 """Cooperative machining planner: exact paths, actuator limits on the written samples, strategies, refusals."""
 
+import io
 import json
 import math
 import subprocess
@@ -184,6 +185,26 @@ def test_feed_slowed_at_corners_and_ends():
     assert p.summary["duration_s"] > p.summary["nominal_duration_s"]
 
 
+@pytest.mark.parametrize(
+    "pts",
+    [
+        [[0.0, 0.3], [0.2, 0.3], [0.0, 0.3]],  # straight back: every actuator reverses
+        [[0.0, 0.3], [0.0, 0.5], [0.01, 0.3]],  # nearly back
+    ],
+)
+@pytest.mark.parametrize("feed, dt", [(0.25, 0.05), (0.1, 0.01)])
+def test_a_path_that_turns_back_stops_within_the_limits(pts, feed, dt):
+    # the mean of the slopes on either side of the turn nearly vanishes there: the deceleration
+    # into it must still be bounded (examples/part.nc: a G0 down the table, then a cut back up)
+    p = plan(D, from_description({"polyline": pts}), "fixed", feed_m_s=feed, dt=dt)
+    assert_within_limits(p.t, p.rho)
+    assert np.abs(tool_on_table(p.rho) - p.points).max() <= 1e-6
+    speed = np.linalg.norm(np.diff(p.points, axis=0), axis=1) / dt
+    k = int(np.argmin(np.linalg.norm(p.points - pts[1], axis=1)))
+    assert np.linalg.norm(p.points[k] - pts[1]) < 1e-3 and speed[k - 1 : k + 1].max() < 0.2 * feed  # slowed
+    assert speed.max() >= 0.99 * feed  # the full feed elsewhere
+
+
 def test_tight_velocity_limits_slow_the_feed():
     path = from_description({"polyline": [[0.0, 0.3], [0.2, 0.3]]})
     p = plan(D, path, "fixed", feed_m_s=0.5, dt=0.01, vmax=[0.05, 0.05, 0.05])
@@ -244,6 +265,15 @@ def test_unreachable_path_names_the_first_sample():
         (dict(feed_m_s=-1), "feed_m_s must be a positive"),
         (dict(feed_m_s="fast"), "feed_m_s must be a positive"),
         (dict(kappa_max=float("nan")), "kappa_max must be"),
+        (dict(feed_m_s=10**400), "feed_m_s must be a positive"),
+        (dict(feed_m_s=None), "feed_m_s must be a positive"),
+        (dict(dt=10**400), "dt must be a positive"),
+        (dict(kappa_max=10**400), "kappa_max must be"),
+        (dict(rho3_start=10**400, strategy="fixed"), "rho3_start must be a finite number"),
+        (dict(gain=10**400, strategy="gradient"), "gain must be"),
+        (dict(vmax=10**400), "vmax must be"),
+        (dict(vmax=["1", "1", "1"]), "vmax must be"),
+        (dict(amax=[True, True, True]), "amax must be"),
         (dict(dt=1e-7), "more than the limit 1000000"),
         (dict(feed_m_s=1e-9), "more than the limit 1000000"),
     ],
@@ -272,6 +302,11 @@ def test_other_bad_inputs():
     with pytest.warns(DeprecationWarning, match="feed_m_s"):
         p = plan(D, path, "fixed", feed=0.05)
     assert p.summary["feed_m_s"] == 0.05
+    for bad in (None, 10**400, "fast"):  # the deprecated name is checked as feed_m_s is
+        with pytest.warns(DeprecationWarning), pytest.raises(PkmError, match="feed must be a positive"):
+            plan(D, path, "fixed", feed=bad)
+    # None is the documented default of levels (801), gain (0.05) and rapid_m_s (5 x feed)
+    assert plan(D, path, "optimal", levels=None).summary["levels"] == 801
 
 
 # -- command line ----------------------------------------------------------------------------------
@@ -348,13 +383,27 @@ def test_plan_cli_json_and_force(tmp_path, capsys):
     (out / "summary.json").write_text("mine")
     args = ["plan", src, "--strategy", "fixed", "--no-animation", "--json", "--out", out]
     code, stdout, err = _run(args, capsys)
-    assert code == 2 and "summary.json" in err and "--force" in err
+    error = json.loads(stdout)  # --json: the error is one JSON object on stdout
+    assert code == 2 and err == "" and error["type"] == "PkmError", (stdout, err)
+    assert "summary.json" in error["error"] and "--force" in error["error"]
     assert (out / "summary.json").read_text() == "mine" and sorted(p.name for p in out.iterdir()) == ["summary.json"]
     code, stdout, err = _run(args + ["--force"], capsys)
     assert code == 0, err
     doc = json.loads(stdout)
     assert doc["plans"]["fixed"]["samples"] > 10 and "plan_fixed.csv" in doc["files"]
     assert doc["plans"]["fixed"]["feed_m_s"] == pytest.approx(1200 / 60000)  # --feed default, mm/min
+    assert (out / "summary.json").read_text() != "mine"
+    # the files are now the command's own (manifest .pkm-outputs.json): a re-run replaces them without --force
+    (out / "plan_fixed.csv").unlink()
+    code, stdout, err = _run([a if a != "fixed" else "least_norm" for a in args], capsys)
+    assert code == 0, stdout + err
+    assert {"summary.json", "plan_least_norm.csv"} <= {p.name for p in out.iterdir()}
+    assert json.loads((out / "summary.json").read_text())["plans"].keys() == {"least_norm"}
+    # ... but not a file the user changed since
+    (out / "summary.md").write_text("my notes")
+    code, stdout, err = _run(args, capsys)
+    assert code == 2 and "summary.md" in json.loads(stdout)["error"]
+    assert (out / "summary.md").read_text() == "my notes"
 
 
 @pytest.mark.parametrize(
@@ -371,6 +420,8 @@ def test_plan_cli_json_and_force(tmp_path, capsys):
         (["--amax", "0"], "amax must be"),
         (["--dt", "1e-5"], "more than the limit 1000000"),
         (["--feed", "1e-6"], "more than the limit 1000000"),
+        (["--feed=--"], "argument --feed: expected one argument"),
+        (["--dt=--"], "argument --dt: expected one argument"),
     ],
 )
 def test_plan_cli_errors(tmp_path, capsys, args, needle):
@@ -380,6 +431,22 @@ def test_plan_cli_errors(tmp_path, capsys, args, needle):
     code, stdout, err = _run(["plan", src, *args, "--out", out], capsys)
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
     assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize("out", ["", "  "])
+def test_plan_cli_refuses_an_empty_out(tmp_path, capsys, monkeypatch, out):
+    src = tmp_path / "line.json"
+    src.write_text('{"polyline": [[0.0, 0.3], [0.01, 0.3]]}')
+    monkeypatch.chdir(tmp_path)  # "" must not mean the current folder
+    code, stdout, err = _run(["plan", src, "--strategy", "fixed", "--no-animation", "--out", out], capsys)
+    assert code == 2 and "--out must name a folder" in err and len(err.strip().splitlines()) == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["line.json"]
+    p = plan(D, from_description([[0.0, 0.3], [0.01, 0.3]]), "fixed")
+    from pkm.planning.plan_output import write_plans
+
+    with pytest.raises(PkmError, match="non-empty path"):
+        write_plans({"fixed": p}, {}, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["line.json"]
 
 
 def test_plan_cli_subprocess_bad_gcode(tmp_path):
@@ -411,10 +478,22 @@ def test_plan_cli_with_animation(tmp_path):
     assert math.isfinite(json.loads((out / "summary.json").read_text())["plans"]["fixed"]["duration_s"])
 
 
-def test_progress_bar_on_long_plans(capsys):
+class _Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_bar_on_long_plans(capsys, monkeypatch):
     path = parse_gcode(GCODE)
     plan(D, path, "optimal", feed_m_s=0.05, dt=0.05, progress=True)
-    err = capsys.readouterr().err
-    assert "10/10" in err and "optimal: station" in err
+    assert capsys.readouterr().err == ""  # stderr is not a terminal here: no bar
+    tty = _Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    plan(D, path, "optimal", feed_m_s=0.05, dt=0.05, progress=True)
+    text = tty.getvalue()
+    assert "10/10" in text and "100%" in text and "optimal: station" in text and text.endswith("\n")
+    tty.seek(0)
+    tty.truncate()
+    plan(D, path, "optimal", feed_m_s=0.05, dt=0.05)  # progress=False: nothing
     plan(D, from_description([[0.0, 0.3], [0.01, 0.3]]), "optimal", progress=True)  # short: no bar
-    assert capsys.readouterr().err == ""
+    assert tty.getvalue() == ""

@@ -1,7 +1,8 @@
 """Every code block of the README runs as written from the checkout.
 
 Python blocks run in a child interpreter with the checkout as working directory (their paths,
-e.g. ``examples/part.nc``, are relative to it). The command block runs each command, with
+e.g. ``examples/part.nc``, are relative to it), every warning shown (``-W default``): the only one
+allowed is the documented PkmWarning of the CAM part (its Z words are ignored). The command block runs each command, with
 ``.venv/bin/`` meaning this interpreter's bin folder, in a temporary folder holding a link to
 ``examples/`` (so outputs such as ``plans/`` land there, not in the checkout). Not run: the install
 line (``python3 -m venv`` / ``pip install``: it is this very environment), the test command (it is
@@ -77,21 +78,26 @@ def _env() -> dict:
     return env
 
 
-def _cam_parser_pending(stderr: str) -> bool:
-    """The G-code reader of this branch refuses CAM words (%, O1000, T1 M6, Z...); the planning work
-    makes it accept them (issue 14)."""
-    return bool(re.search(r"unsupported word '(O|T|S|M|Z|G9[4-9]|G4|G5|G8)", stderr))
+#: warnings a README block may show: (category, part of the message)
+DOCUMENTED_WARNINGS = [("PkmWarning", "Z word(s)")]  # parse_gcode of the CAM part: its Z moves are ignored
 
 
 @pytest.mark.parametrize("code", blocks("python"), ids=lambda c: c.strip().splitlines()[0][:40])
 def test_python_block_runs(code):
-    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600, env=_env())
+    r = subprocess.run(
+        [sys.executable, "-W", "default", "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600, env=_env()
+    )
     # the block prints J_op of case 2 and its kappa_op, which the paper gives as 1 (at rho = 0.75579 m, 5 digits)
     kappas = re.findall(r"\]\]\s+([0-9.eE+-]+)\s*$", r.stdout, flags=re.M)
     assert kappas and abs(float(kappas[0]) - 1.0) < 1e-6, r.stdout + r.stderr[-3000:]
-    if r.returncode and _cam_parser_pending(r.stderr):
-        pytest.xfail("examples/part.nc is CAM G-code; this branch's parser refuses it: " + r.stderr.strip()[-200:])
     assert r.returncode == 0, r.stderr[-3000:]
+    shown = re.findall(r"^\S.*?:\d+: (\w*Warning): (.*)$", r.stderr, flags=re.M)
+    assert all(any(c == cat and m in msg for c, m in DOCUMENTED_WARNINGS) for cat, msg in shown), r.stderr[-3000:]
+    # the plan's line: duration (s), peak rate (m/s) and acceleration (m/s^2) within the default limits
+    m = re.search(r"^([0-9.]+) s, peak rate ([0-9.]+) m/s, peak acceleration ([0-9.]+) m/s\^2$", r.stdout, flags=re.M)
+    if "plan(" in code:
+        assert m, r.stdout
+        assert float(m[1]) > 0 and float(m[2]) <= 2.0 and float(m[3]) <= 1.0, r.stdout
 
 
 @pytest.fixture(scope="module")
@@ -106,8 +112,6 @@ def test_command_runs(cmd, workdir):
     argv = shlex.split(cmd)
     argv[0] = str(BIN / Path(argv[0]).name)
     r = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=600, env=_env())
-    if r.returncode and _cam_parser_pending(r.stderr):
-        pytest.xfail("examples/part.nc is CAM G-code; this branch's parser refuses it: " + r.stderr.strip())
     assert r.returncode == 0, f"{cmd}\n{r.stderr[-3000:]}"
     assert "Traceback" not in r.stderr, r.stderr[-3000:]
     if "--out" in argv:

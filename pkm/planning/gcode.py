@@ -131,8 +131,14 @@ def parse_gcode(text: str, start=(0.0, 0.0)) -> ToolPath:
             overflows, or a program over the size limits, naming the line.
 
     Warns:
-        PkmWarning: once, when Z words were ignored (how many, first line).
+        PkmWarning: once, when Z words were ignored (how many, first line),
+            attributed to the caller's line.
     """
+    return _parse_gcode(text, start, stacklevel=3)
+
+
+def _parse_gcode(text: str, start, stacklevel: int) -> ToolPath:
+    """:func:`parse_gcode`, warning at ``stacklevel`` (1: here; 3: the caller of a one-call wrapper)."""
     if not isinstance(text, str):
         raise PkmError(f"G-code must be text, got {type(text).__name__}")
     if len(text) > MAX_CHARS:
@@ -244,7 +250,7 @@ def parse_gcode(text: str, start=(0.0, 0.0)) -> ToolPath:
             f"ignored {z_words} Z word(s) (first on line {z_first}): the machine is planar, "
             "the path is the XY projection",
             PkmWarning,
-            stacklevel=2,
+            stacklevel=stacklevel,
         )
     if not segs:
         raise PkmError("the G-code program has no moves in XY")

@@ -170,9 +170,9 @@ class ToolPath:
 
 def parse_gcode(text: str, start=(0.0, 0.0)) -> ToolPath:
     """Parse planar CAM G-code: see :func:`pkm.planning.gcode.parse_gcode`."""
-    from pkm.planning.gcode import parse_gcode as _parse
+    from pkm.planning.gcode import _parse_gcode
 
-    return _parse(text, start)
+    return _parse_gcode(text, start, stacklevel=3)
 
 
 # -- path descriptions ------------------------------------------------------------------------
