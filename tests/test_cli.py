@@ -56,6 +56,8 @@ def test_methods_agree_on_rho(capsys):
         (["jacobian"], "required"),
         (["jacobian", "--case", "4"], "invalid choice"),
         (["jacobian", "--rho", "a", "1", "0"], "invalid float"),
+        # argparse drops a "--" given as the value and hands over []: a missing value, said so
+        (["jacobian", "--rho", "1", "1", "0", "--gamma1=--"], "argument --gamma1: expected one argument"),
         (["nope"], "invalid choice"),
     ],
 )
