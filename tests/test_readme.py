@@ -2,10 +2,10 @@
 
 Python blocks run in a child interpreter with the checkout as working directory (their paths,
 e.g. ``examples/part.nc``, are relative to it), every warning shown (``-W default``): the only one
-allowed is the documented PkmWarning of the CAM part (its Z words are ignored). The command block runs each command, with
-``.venv/bin/`` meaning this interpreter's bin folder, in a temporary folder holding a link to
-``examples/`` (so outputs such as ``plans/`` land there, not in the checkout). Not run: the install
-line (``python3 -m venv`` / ``pip install``: it is this very environment), the test command (it is
+allowed is the documented PkmWarning of the CAM part (its Z words are ignored). The command block
+runs each command, with ``.venv/bin/`` meaning this interpreter's bin folder, in a temporary folder
+holding a link to ``examples/`` (so outputs such as ``plans/`` land there, not in the checkout). Not
+run: the install line (``python3 -m venv`` / ``pip install``: it is this very environment), the test command (it is
 this test run) and the live ``view`` server (it runs until interrupted; its static export is run).
 """
 
