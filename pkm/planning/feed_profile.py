@@ -30,30 +30,22 @@ __all__ = ["feed_profile", "node_times", "s_at"]
 _EPS = 1e-12
 
 
-def _bounds(a: np.ndarray, b: np.ndarray, x: float, amax: np.ndarray) -> tuple[float, float]:
-    """Interval of u with -amax <= a u + b x <= amax for joints with a != 0."""
-    lo, hi = -np.inf, np.inf
-    for ai, bi, Ai in zip(a, b, amax):
-        if abs(ai) <= _EPS:
-            continue
-        u1, u2 = (-Ai - bi * x) / ai, (Ai - bi * x) / ai
-        lo, hi = max(lo, min(u1, u2)), min(hi, max(u1, u2))
-    return lo, hi
+def _linear_bounds(a: np.ndarray, b: np.ndarray, amax: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Coefficients of the bounds of u, linear in x, for each row of slopes ``a`` and curvatures ``b``.
 
+    ``-amax_j <= a_j u + b_j x <= amax_j`` for every column j with ``a_j != 0`` is
+    ``max_j(l0_j + c_j x) <= u <= min_j(h0_j + c_j x)`` with ``l0 = -amax/|a|``,
+    ``h0 = amax/|a|`` and ``c = -b/a`` (columns with ``a_j = 0`` bound nothing).
 
-def _cell_bounds(
-    a_node: np.ndarray, d_cell: np.ndarray, b: np.ndarray, x: float, amax: np.ndarray
-) -> tuple[float, float]:
-    """Interval of u on a cell, meeting the limits with the node's slope and with the cell's own.
-
-    They differ at a corner: the node's slope is the mean of the slopes on either side,
-    which nearly vanishes where the path turns back (the actuators reverse), and would
-    allow any deceleration into the corner; the cell's slope is the one the actuators
-    really follow on the way in (backward pass) or out (forward pass).
+    Returns:
+        (l0, h0, c), each of the shape of ``a``.
     """
-    lo1, hi1 = _bounds(a_node, b, x, amax)
-    lo2, hi2 = _bounds(d_cell, b, x, amax)
-    return max(lo1, lo2), min(hi1, hi2)
+    act = np.abs(a) > _EPS
+    safe = np.where(act, a, 1.0)
+    l0 = np.where(act, -amax / np.abs(safe), -np.inf)
+    h0 = np.where(act, amax / np.abs(safe), np.inf)
+    c = np.where(act, -b / safe, 0.0)
+    return l0, h0, c
 
 
 def _mvc(a: np.ndarray, b: np.ndarray, amax: np.ndarray) -> np.ndarray:
@@ -119,18 +111,30 @@ def feed_profile(
     b[corner] = 0.0  # the jump at a corner is bounded by the corner speed instead
     cap = np.minimum(cap, _mvc(a, b, amax))
     cap[0] = cap[-1] = 0.0
+    # The steps between nodes k and k+1 keep u constant on the cell, whose own slope d[k] the
+    # actuators follow. Both it and the node's slope bound u: they differ at a corner, where the
+    # node's slope (the mean of either side's) nearly vanishes if the path turns back (the
+    # actuators reverse) and alone would allow any deceleration into the corner.
+    am2 = np.concatenate([amax, amax])
     # backward: the largest x_k from which x_{k+1} can still be reached decelerating
-    x = cap.copy()
+    l0, _, c = _linear_bounds(np.concatenate([a[1:], d], 1), np.concatenate([b[1:], b[1:]], 1), am2)
+    x = cap.tolist()
+    hl = h.tolist()
+    L0, C = l0.tolist(), c.tolist()
     for k in range(n - 2, -1, -1):
-        lo, _ = _cell_bounds(a[k + 1], d[k], b[k + 1], x[k + 1], amax)
-        if np.isfinite(lo):
-            x[k] = min(x[k], max(x[k + 1] - 2 * h[k] * lo, 0.0))
+        xn = x[k + 1]
+        lo = max(p + q * xn for p, q in zip(L0[k], C[k]))
+        if lo > -np.inf:
+            x[k] = min(x[k], max(xn - 2 * hl[k] * lo, 0.0))
     # forward: accelerate as hard as allowed, never above the backward profile
+    _, h0, c = _linear_bounds(np.concatenate([a[:-1], d], 1), np.concatenate([b[:-1], b[:-1]], 1), am2)
+    H0, C = h0.tolist(), c.tolist()
     for k in range(n - 1):
-        _, hi = _cell_bounds(a[k], d[k], b[k], x[k], amax)
-        if np.isfinite(hi):
-            x[k + 1] = min(x[k + 1], max(x[k] + 2 * h[k] * hi, 0.0))
-    return x
+        xk = x[k]
+        hi = min(p + q * xk for p, q in zip(H0[k], C[k]))
+        if hi < np.inf:
+            x[k + 1] = min(x[k + 1], max(xk + 2 * hl[k] * hi, 0.0))
+    return np.array(x)
 
 
 def node_times(s: np.ndarray, x: np.ndarray) -> np.ndarray:
