@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import numbers
 import reprlib
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +68,12 @@ class Segment:
         if self.center is None:
             raise PkmError(f"an {self.kind} segment needs a center (m), got None")
         return self.center
+
+    @property
+    def feed(self) -> float | None:
+        """Deprecated name of :attr:`feed_m_s` (0.1.0), m/s."""
+        warnings.warn("Segment.feed is deprecated: use Segment.feed_m_s (m/s)", DeprecationWarning, stacklevel=2)
+        return self.feed_m_s
 
     def _angles(self):
         cx, cy = self._centre()
@@ -141,11 +148,9 @@ class ToolPath:
         """
         from pkm.planning.limits import MAX_SAMPLES
 
-        if not (isinstance(feed, numbers.Real) and feed > 0 and math.isfinite(feed)):
-            raise PkmError(f"feed must be a positive speed in m/s, got {short(feed)}")
-        if not (isinstance(dt, numbers.Real) and dt > 0 and math.isfinite(dt)):
-            raise PkmError(f"dt must be a positive time in s, got {short(dt)}")
-        rapid = rapid or 5 * feed
+        feed = _num(feed, "feed (m/s)", positive=True, strings=False)
+        dt = _num(dt, "dt (s)", positive=True, strings=False)
+        rapid = 5 * feed if rapid is None else _num(rapid, "rapid (m/s)", positive=True, strings=False)
         segs = [s for s in self.segments if s.length > 0]
         if not segs:
             raise PkmError("the tool path is empty")
@@ -172,15 +177,15 @@ class ToolPath:
 
 def parse_gcode(text: str, start=(0.0, 0.0)) -> ToolPath:
     """Parse planar CAM G-code: see :func:`pkm.planning.gcode.parse_gcode`."""
-    from pkm.planning.gcode import parse_gcode as _parse
+    from pkm.planning.gcode import _parse_gcode
 
-    return _parse(text, start)
+    return _parse_gcode(text, start, stacklevel=3)
 
 
 # -- path descriptions ------------------------------------------------------------------------
-def _num(v, what: str, positive: bool = False) -> float:
-    """A finite real number (numeric strings such as ``"1e-2"`` are read as numbers)."""
-    if isinstance(v, bool) or not isinstance(v, (numbers.Real, str)):
+def _num(v, what: str, positive: bool = False, strings: bool = True) -> float:
+    """A finite real number (numeric strings such as ``"1e-2"`` are read as numbers when ``strings``)."""
+    if isinstance(v, bool) or not isinstance(v, (numbers.Real, str) if strings else numbers.Real):
         raise PkmError(f"{what} must be a number, got {short(v)}")
     try:
         x = float(v)
