@@ -624,3 +624,17 @@ def test_urdf_structure_is_checked_before_pinocchio(text, match):
 def test_a_robot_without_joints_loads():
     r = core.load('<robot name="r"><link name="a"/></robot>')
     assert r.model.nq == 0 and r.actuated == ()
+
+
+@pytest.mark.parametrize(
+    "old, new, match",
+    [
+        ('body2="rtip"', 'body2="nope"', "attribute 'body2' names no body of this file: 'nope'"),
+        ('<connect body1="coupler" body2="rtip"', '<connect site1="s1" site2="s2"', "'site1' names no site"),
+    ],
+)
+def test_mjcf_closure_naming_nothing_is_refused_before_pinocchio(tmp_path, old, new, match):
+    """Pinocchio's MJCF parser reads past its tables for a <connect> naming a missing body or
+    site (a crash seen in the hostile corpus); the loader refuses it first."""
+    with pytest.raises(ClosureSpecError, match=match):
+        core.load(_mjcf(tmp_path, **{old: new}))

@@ -279,7 +279,9 @@ def check_mjcf(root: ET.Element, source: str) -> None:
         ClosureSpecError: root is not ``<mujoco>``; a numeric attribute (``pos``,
             ``quat``, ``mass``, ``range``, ...) is not finite numbers of the right
             count (names element and attribute); more than :data:`MAX_MOVABLE`
-            joints; a ``<equality><joint>`` coupling (not supported).
+            joints; a ``<equality><joint>`` coupling (not supported); a
+            ``<connect>``/``<weld>`` naming a body or site that the file does not
+            define (Pinocchio's parser reads past its tables there).
     """
     if root.tag != "mujoco":
         raise ClosureSpecError(f"{source}: an MJCF's root element must be <mujoco>, got {brief(root.tag, 40)}")
@@ -302,3 +304,18 @@ def check_mjcf(root: ET.Element, source: str) -> None:
                 f"{source}: mimic joints are not supported: joint {brief(c.get('joint1'), 60)} "
                 f"mimics {brief(c.get('joint2'), 60)} (<equality><joint>)"
             )
+    bodies = {b.get("name") for b in root.iter("body")} | {"world"}
+    sites = {b.get("name") for b in root.iter("site")}
+    for eq in root.iter("equality"):
+        for c in list(eq.findall("connect")) + list(eq.findall("weld")):
+            for attr, names, what in (
+                ("body1", bodies, "body"),
+                ("body2", bodies, "body"),
+                ("site1", sites, "site"),
+                ("site2", sites, "site"),
+            ):
+                v = c.get(attr)
+                if v is not None and v not in names:
+                    raise ClosureSpecError(
+                        f"{source}: <equality><{c.tag}> attribute '{attr}' names no {what} of this file: {brief(v, 60)}"
+                    )
