@@ -26,7 +26,7 @@ def sample_working_configurations(design, n, rng, margin=0.05):
 
     Drawn uniformly within the joint limits and kept when the circles meet,
     sin(gamma2 + gamma3) > margin, cos(gamma1 - gamma_i) > margin (the working
-    mode of PAPER.md section 2).
+    mode of docs/model.md section 2).
     """
     (a1, b1), (a2, b2), (a3, b3) = design.rho_limits
     out = []

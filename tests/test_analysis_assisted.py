@@ -1,5 +1,5 @@
 """pkm.analysis on the assisted PKM (tool in the table frame) and on singular configurations,
-against the paper's closed form (PAPER.md sections 3-6) and the reproduction's singularity loci."""
+against the paper's closed form (docs/model.md sections 3-6) and the reproduction's singularity loci."""
 
 from __future__ import annotations
 
@@ -75,7 +75,7 @@ def _q_from_rho(robot, rho):
 
 
 def test_exact_serial_singularity_of_the_orthoglide_is_serial_and_not_for_the_assisted_pkm(assisted):
-    """Leg AC perpendicular to its slider, cos(gamma1 - gamma3) = 0 (PAPER.md section 4): J_o loses rank,
+    """Leg AC perpendicular to its slider, cos(gamma1 - gamma3) = 0 (docs/model.md section 4): J_o loses rank,
     J_op keeps it (the table column supplies the lost direction)."""
     ortho = pkm.load("orthoglide_2dof", rho_limits=((-1.5, 1.5), (-1.5, 1.5), (-1.0, 1.0)))
     g3 = DESIGN.gamma1 - math.pi / 2  # cos(g1 - g3) = 0

@@ -100,7 +100,7 @@ def test_best_configuration_is_isotropic(result):
     np.testing.assert_allclose(result.best_point, C, atol=1e-9)
     g2, g3 = gammas(DESIGN, best.actuated[0], best.actuated[1], C)
     assert abs(float(kappa(J_o(DESIGN.gamma1, g2, g3))) - 1.0) < 1e-7
-    # PAPER.md section 5: the Orthoglide's isotropic configurations lie on a segment at 45 deg (y0 = -x0 here)
+    # docs/model.md section 5: the Orthoglide's isotropic configurations lie on a segment at 45 deg (y0 = -x0 here)
     assert abs(result.best_point[0] + result.best_point[1]) < 1e-6
 
 

@@ -1,4 +1,4 @@
-"""The paper's three cases (PAPER.md section 6): printed matrices, kappa, joint values, by both methods."""
+"""The paper's three cases (docs/model.md section 6): printed matrices, kappa, joint values, by both methods."""
 
 import math
 

@@ -11,7 +11,7 @@ rng = np.random.default_rng(0)
 
 
 def _from_vectors(g1, g2, g3):
-    """A_op and B_op built from dot products of r1..r5 (PAPER.md section 3), solved numerically."""
+    """A_op and B_op built from dot products of r1..r5 (docs/model.md section 3), solved numerically."""
     s1, c1 = math.sin(g1), math.cos(g1)
     r1, r2, r3 = np.array([-s1, -c1]), np.array([s1, -c1]), np.array([0.0, 1.0])
     r4 = np.array([math.sin(g3), math.cos(g3)])
@@ -68,7 +68,7 @@ def test_kappa_rank_loss_is_inf():
 
 
 def test_printed_matrices_of_the_paper():
-    """Eqs. (19)-(21) and kappa 1.4142, 1, 1 (PAPER.md section 6), signs included."""
+    """Eqs. (19)-(21) and kappa 1.4142, 1, 1 (docs/model.md section 6), signs included."""
     d = math.radians
     J1 = cf.J_op(d(45), d(45), d(45))
     np.testing.assert_array_equal(np.round(J1, 4), [[-0.7071, 0.7071, 0], [-0.7071, -0.7071, -1]])

@@ -102,7 +102,7 @@ def section(n: int) -> str:
 
 
 def test_model_sections_that_docstrings_cite_exist():
-    """Docstrings cite 'docs/model.md section N' for N = 1..8 (PAPER.md's numbering)."""
+    """Docstrings cite 'docs/model.md section N' for N = 1..8 (the paper's own numbering)."""
     titles = {
         1: "The machine",
         2: "Frames and sign conventions",
@@ -186,6 +186,7 @@ def test_sidecar_examples_parse():
     examples = text[text.index("## The `design` extension") :]
     blocks = re.findall(r"```yaml\n(.*?)```", examples, flags=re.S)
     assert len(blocks) == 4
+    specs = []
     for b in blocks:
         m = re.fullmatch(r'--8<-- "(.+)"\s*', b)
         if m:
@@ -193,8 +194,20 @@ def test_sidecar_examples_parse():
         doc = yaml.safe_load(b)
         spec = pkm.parse_sidecar(doc, source="docs/sidecar.md")
         assert len(spec.pairs) == len(spec.types) >= 1 and spec.actuated
+        specs.append(spec)
+    # the `design` block is the bundled asset's sidecar; the core keeps the design unparsed in `extras`,
+    # the paper layer reads it (pkm.paper.robot.design_of), and pkm.load of the asset carries it
+    from pkm.paper.robot import PaperRobot, design_of
+
     design = yaml.safe_load(blocks[0])
-    assert pkm.parse_sidecar(design).design == pkm.Design()  # the bundled asset's design
+    assert design == yaml.safe_load((ROOT / "urdf" / "assisted_pkm.closures.yaml").read_text(encoding="utf-8"))
+    spec = pkm.parse_sidecar(design, source="docs/sidecar.md")
+    assert not hasattr(spec, "design") and dict(spec.extras) == {"design": design["design"]}
+    assert design_of(spec) == pkm.Design(gamma1=np.pi / 4, theta1=np.pi / 4, length=1.0)
+    robot = pkm.load("assisted_pkm")
+    assert isinstance(robot, PaperRobot) and robot.design == design_of(spec)
+    # the other examples (the biglide, the community's robots) carry no design: the paper layer finds none
+    assert all(design_of(s) is None and not s.extras for s in specs[1:])
 
 
 def test_readme_points_to_the_docs():

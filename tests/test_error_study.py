@@ -1,4 +1,4 @@
-"""Velocity-error study (PAPER.md section 8)."""
+"""Velocity-error study (docs/model.md section 8)."""
 
 import numpy as np
 import pytest

@@ -330,8 +330,10 @@ class ClosedLoopRobot:
     def default_seed(self, actuated) -> np.ndarray:
         """The seed configuration used when ``forward`` gets none.
 
-        For the paper's machine: its analytic working-mode configuration
-        (PAPER.md section 2); otherwise the neutral configuration.
+        The answer of the first seed function registered with
+        :func:`pkm.core.hooks.register_seed` (the paper's machine registers its analytic
+        working mode, docs/model.md section 2); otherwise the neutral configuration
+        with the actuated values set.
         """
         from pkm.core.forward import default_seed
 

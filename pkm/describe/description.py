@@ -12,7 +12,7 @@ The tree (closure C in the sidecar):
     base_link --rho3 (prismatic, axis r3)--> table --fixed--> workpiece          (or a fixed table)
 
 At joint_A = 0 link AC points along -r1 (towards O), so the working mode of
-PAPER.md section 2 is |joint_A| < 90 deg; likewise for joint_B. With
+docs/model.md section 2 is |joint_A| < 90 deg; likewise for joint_B. With
 ``closure="6d"`` the revolute C is an explicit joint ``joint_C`` on link AC
 (child ``C_link``) and the closure welds ``C_link`` to ``C_BC``.
 """

@@ -2,7 +2,7 @@
 
 Forward kinematics intersects the circles of radius L about A = rho1 r1 and
 B = rho2 r2; inverse kinematics puts each slider beyond the foot of the
-perpendicular from C to its axis (the working mode of PAPER.md section 2):
+perpendicular from C to its axis (the working mode of docs/model.md section 2):
 ``rho_i = C.r_i + sqrt(L^2 - |C|^2 + (C.r_i)^2)``. These are independent of
 Pinocchio and serve to cross-check the generic closed-loop machinery.
 
@@ -29,7 +29,7 @@ __all__ = [
 
 def working_mode_rho(L: float, cc, cr):
     """The working-mode slider position along one axis, the one formula of the inverse
-    kinematics (PAPER.md section 2): ``rho = C.r + sqrt(L^2 - |C|^2 + (C.r)^2)``.
+    kinematics (docs/model.md section 2): ``rho = C.r + sqrt(L^2 - |C|^2 + (C.r)^2)``.
 
     Args:
         L: Link length, m.
@@ -145,7 +145,7 @@ def gammas(design: Design, rho1, rho2, c_world):
 def joint_values_from_gammas(design: Design, gamma2, gamma3):
     """Slider positions (rho1, rho2) in m for pose angles gamma2, gamma3 (rad).
 
-    Solves rho1 r1 - rho2 r2 = L (r5 - r4) (PAPER.md section 6), in T.
+    Solves rho1 r1 - rho2 r2 = L (r5 - r4) (docs/model.md section 6), in T.
     """
     g1 = design.gamma1
     g2, g3 = np.broadcast_arrays(np.asarray(gamma2, float), np.asarray(gamma3, float))

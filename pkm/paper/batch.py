@@ -195,7 +195,7 @@ def evaluate_points(design: Design, c_world: np.ndarray) -> dict:
         rhos.append(rho)
     rho = np.stack(rhos, -1)
     g2, g3 = gammas(design, rho[..., 0], rho[..., 1], C)
-    ok &= np.sin(g2 + g3) > 0  # assembly mode of PAPER.md section 2
+    ok &= np.sin(g2 + g3) > 0  # assembly mode of docs/model.md section 2
     J = J_op(design.gamma1, g2, g3, strict=False)
     Jm = np.where(ok[..., None, None], J, 0.0)
     k_op = np.where(ok, kappa_2rows(Jm), np.nan)

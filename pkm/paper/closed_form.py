@@ -1,6 +1,6 @@
 """The paper's closed-form velocity model, eqs. (2)-(14) of Moreno & Pamanes (2011).
 
-Everything is expressed in the table frame T of PAPER.md section 2 (y along the
+Everything is expressed in the table frame T of docs/model.md section 2 (y along the
 table's motion axis). Angles in rad; the functions broadcast over numpy arrays
 of angles, so a whole grid is one call.
 

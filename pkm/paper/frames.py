@@ -1,4 +1,4 @@
-"""Frames of the paper's machine (PAPER.md section 2) as functions of a design.
+"""Frames of the paper's machine (docs/model.md section 2) as functions of a design.
 
 World frame x0-y0: origin O at the intersection of the slider axes. Table
 frame T: y along the table axis r3 = (cos theta1, sin theta1), x = y rotated by

@@ -2,7 +2,7 @@
 
 Registered with :func:`pkm.core.hooks.register_seed` when :mod:`pkm.paper` loads, so
 ``robot.forward(rho)`` on the paper's machine starts from the analytic working-mode
-configuration (circle intersection with sin(gamma2 + gamma3) > 0, PAPER.md section 2)
+configuration (circle intersection with sin(gamma2 + gamma3) > 0, docs/model.md section 2)
 instead of the neutral configuration.
 """
 

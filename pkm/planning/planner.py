@@ -316,7 +316,7 @@ def plan(
         nominal_duration_s (at the programmed feeds), feed_m_s, vmax_m_s,
         amax_m_s2, kappa_op_max/mean, table_travel_m, peak_speed_m_s and
         peak_acceleration_m_s2 (finite differences of the samples),
-        worst_error_amplification (PAPER.md section 8 ratio), and for
+        worst_error_amplification (docs/model.md section 8 ratio), and for
         ``optimal`` levels, stations, kappa_op_max/mean_before_smoothing (the
         DP's) and smoothing_m.
 

@@ -1,4 +1,4 @@
-"""Tool paths on the workpiece (table frame T of PAPER.md section 2) and path descriptions.
+"""Tool paths on the workpiece (table frame T of docs/model.md section 2) and path descriptions.
 
 A :class:`ToolPath` is a list of line and arc segments in table coordinates
 (m), each with its own feed (m/s) or the planner's. Build one from a polyline

@@ -1,4 +1,4 @@
-"""The paper's three cases (PAPER.md section 6), each derived, none typed in.
+"""The paper's three cases (docs/model.md section 6), each derived, none typed in.
 
 1. The Orthoglide's isotropic configuration (gamma1 = 45 deg, C at O,
    gamma2 = gamma3 = 45 deg): the Orthoglide alone is isotropic there, the

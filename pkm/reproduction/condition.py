@@ -3,7 +3,7 @@
 For gamma1 = 45 deg the Orthoglide alone is isotropic (kappa_o = 1) wherever
 the links are perpendicular (gamma2 + gamma3 = 90 deg): C then lies on a
 straight segment through O at -45 deg in x0-y0, i.e. across the table axis
-(PAPER.md section 5). :func:`isotropic_continuum` finds it on the map.
+(docs/model.md section 5). :func:`isotropic_continuum` finds it on the map.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Velocity-error study of the paper (PAPER.md section 8, Figs. 10 and 11).
+"""Velocity-error study of the paper (docs/model.md section 8, Figs. 10 and 11).
 
 For alpha in [0, 2 pi]: a reference task velocity x_r = v_r (cos a, sin a)
 (v_r = 100 m/s), the least-norm joint rates rho_r = J^+ x_r, disturbed joint
@@ -38,7 +38,7 @@ class ErrorStudy:
 
 
 def error_study(J, n_alpha: int = 361, v_r: float = V_R, rho_p=RHO_P) -> ErrorStudy:
-    """Run the algorithm of PAPER.md section 8 for a Jacobian J (2 x n).
+    """Run the algorithm of docs/model.md section 8 for a Jacobian J (2 x n).
 
     Args:
         J: J_op (2x3) or J_o (2x2).

@@ -1,4 +1,4 @@
-"""Isotropy of the assisted PKM (PAPER.md section 5, eqs. 14-18).
+"""Isotropy of the assisted PKM (docs/model.md section 5, eqs. 14-18).
 
 ``K = J_op J_op^T`` (eq. 14) is isotropic when ``K = tau I`` (eq. 15), i.e.
 ``k12 = 0`` and ``k11 = k22``. With gamma2 = gamma3 = gamma, k12 = 0 for every

@@ -49,7 +49,7 @@ FIGURES = (
     "case3.png",
 )
 
-# numbers printed in the paper (PAPER.md section 6 and 5)
+# numbers printed in the paper (docs/model.md sections 6 and 5)
 _PRINTED = {
     "1": {"J_op": [[-0.7071, 0.7071, 0], [-0.7071, -0.7071, -1]], "kappa_op": 1.4142, "gamma": 45.0, "rho": 1.0},
     "2": {"J_op": [[-0.9127, 0.9127, 0], [-0.5771, -0.5771, -1]], "kappa_op": 1.0, "gamma": 32.3049, "rho": 0.7559},

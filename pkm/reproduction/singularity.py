@@ -1,4 +1,4 @@
-"""Singularities of the paper's machine (PAPER.md section 4).
+"""Singularities of the paper's machine (docs/model.md section 4).
 
 - Parallel (type 2, A_op singular): links AC and BC parallel,
   sin(gamma2 + gamma3) = 0; C can move with the actuators locked.
@@ -68,7 +68,7 @@ def loci(design: Design, resolution: int = 400) -> dict:
     """Singularity distance fields over the plane of C (world frame), for contouring.
 
     For every C within reach of both slider axes (|distance to each axis| <= L),
-    the working-mode slider positions (PAPER.md section 2, joint limits ignored)
+    the working-mode slider positions (docs/model.md section 2, joint limits ignored)
     give gamma2, gamma3 and the three distance measures; the loci are their
     zero level sets. The serial loci are the lines at distance L from the slider
     axes (the edge of reach), the parallel locus the curves where |AB| = 2L

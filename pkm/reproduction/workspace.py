@@ -1,7 +1,7 @@
-"""Workspaces W_o and W_op of the paper's machine (PAPER.md section 7), sampled on grids.
+"""Workspaces W_o and W_op of the paper's machine (docs/model.md section 7), sampled on grids.
 
 W_o: the points C the Orthoglide reaches within its slider limits, in the
-working mode of PAPER.md section 2. W_op: the points of the workpiece (table
+working mode of docs/model.md section 2. W_op: the points of the workpiece (table
 frame T) the assisted PKM reaches, W_o swept along the table axis over
 [rho3_min, rho3_max]. The paper states area(W_op) = area(W_o) + l_t * delta_rho3,
 l_t the length of the largest transversal line (perpendicular to the table axis)
