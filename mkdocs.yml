@@ -5,8 +5,15 @@ site_dir: site
 # No site_url and no repository links: the site is built and read locally (open site/index.html).
 use_directory_urls: false
 strict: true
+# broken links, and links to a heading that does not exist, fail the strict build
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 exclude_docs: |
   _hooks/
+  _snippets/
 
 theme:
   name: material
@@ -30,6 +37,8 @@ nav:
   - Home: index.md
   - The model: model.md
   - Closure sidecar format: sidecar.md
+  - Community-format robots: community.md
+  - Generic analysis: analysis.md
   - Command line: cli.md
   - Examples: examples.md
   - Changelog: changelog.md

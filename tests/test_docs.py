@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import pkgutil
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -117,6 +119,59 @@ def test_model_sections_that_docstrings_cite_exist():
         assert re.search(rf"^## {n}\. {re.escape(title)}", MODEL, flags=re.M), (n, title)
 
 
+def _project_texts():
+    """(path, text) of every file of the project that may cite the model: code, tests, notebooks, docs."""
+    pats = (
+        "pkm/**/*.py",
+        "viz/**/*.py",
+        "tests/**/*.py",
+        "tools/**/*.py",
+        "bench/**/*.py",
+        "examples/*",
+        "notebooks/*.ipynb",
+        "docs/*.md",
+        "*.md",
+        "tests/*.md",
+        "bench/*.md",
+    )
+    seen = set()
+    for pat in pats:
+        for path in sorted(ROOT.glob(pat)):
+            if path.is_file() and path not in seen and "__pycache__" not in path.parts:
+                seen.add(path)
+                yield path.relative_to(ROOT), path.read_text(encoding="utf-8", errors="replace")
+
+
+def test_no_reference_to_a_file_outside_the_project():
+    """The paper's model is docs/model.md; the reconstruction it was written from is not in the project."""
+    outside = "PAPER" + ".md"
+    hits = [
+        f"{rel}:{i}" for rel, text in _project_texts() for i, ln in enumerate(text.splitlines(), 1) if outside in ln
+    ]
+    assert not hits, hits
+
+
+def test_cited_model_sections_and_equations_exist():
+    """Every 'docs/model.md section N' (or 'sections N-M', 'N and M') names a section of the page, and every
+    equation number cited anywhere ('eq. (13)', 'eqs. 14-18', the ends of a range) is on the page."""
+    sections = {int(n) for n in re.findall(r"^## (\d+)\. ", MODEL, flags=re.M)}
+    on_page = {int(n) for n in re.findall(r"\((\d+)\)", MODEL)} | {
+        int(n) for a, b in re.findall(r"eqs?\. (\d+)(?:, (\d+))*", MODEL) for n in (a, b) if n
+    }
+    cited_sections, cited_eqs = {}, {}
+    for rel, text in _project_texts():
+        for m in re.finditer(r"docs/model\.md,? sections? (\d+)((?:\s*(?:-|–|,|and)\s*\d+)*)", text):
+            for n in re.findall(r"\d+", m.group(1) + m.group(2)):
+                cited_sections.setdefault(int(n), str(rel))
+        for m in re.finditer(r"\b[Ee]qs?\.\s*\(?(\d+)\)?((?:\s*(?:-|–|,|and)\s*\(?\d+\)?)*)", text):
+            for n in re.findall(r"\d+", m.group(1) + m.group(2)):
+                cited_eqs.setdefault(int(n), str(rel))
+    assert len(cited_sections) >= 7 and len(cited_eqs) >= 10, (cited_sections, cited_eqs)  # the scan finds them
+    assert not {n: r for n, r in cited_sections.items() if n not in sections}, sections
+    assert not {n: r for n, r in cited_eqs.items() if n not in on_page}, sorted(on_page)
+    assert {6, 10}.isdisjoint(cited_eqs)  # the page says nothing refers to them
+
+
 def _num(s: str) -> float:
     return float(s.replace("−", "-"))
 
@@ -213,8 +268,119 @@ def test_sidecar_examples_parse():
 def test_readme_points_to_the_docs():
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "docs/model.md" in readme and "mkdocs build --strict" in readme
-    for rel in re.findall(r"\]\(((?:docs|examples)/[^)#]+)", readme):
+    links = re.findall(r"\]\(((?:docs|examples)/[^)#]+)", readme)
+    for rel in links:
         assert (ROOT / rel).is_file(), rel
+    # every page of the site written by hand is linked from the README (the generated ones are on the site)
+    pages = {f"docs/{p.name}" for p in DOCS.glob("*.md")} - {"docs/index.md", "docs/cli.md", "docs/changelog.md"}
+    assert pages <= set(links), pages - set(links)
+
+
+def test_readme_layout_lists_every_module():
+    """The README's layout names every module of every layer of pkm/ (so a new module cannot go unmentioned)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    layout = readme[readme.index("## Layout") :]
+    layout = layout[: layout.index("\n## ", 4)]
+    named = set(re.findall(r"`([a-z_]+)`", layout))
+    modules = {p.stem for p in (ROOT / "pkm").rglob("*.py") if not p.stem.startswith("_")}
+    layers = {p.name for p in (ROOT / "pkm").iterdir() if (p / "__init__.py").is_file()}
+    assert modules | layers <= named, sorted((modules | layers) - named)
+
+
+# --- docs/analysis.md, docs/community.md ------------------------------------------------------------------
+
+
+ANALYSIS = (DOCS / "analysis.md").read_text(encoding="utf-8")
+
+
+def _numbers(text: str) -> list[float]:
+    return [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?", text)]
+
+
+def test_analysis_page_example_and_keys_are_what_analyze_gives():
+    """The page's sample output is what `analyze orthoglide_2dof --frame tool --grid 60` prints (numbers to
+    their printed digits), and every key of analysis.json, nested ones included, is explained on the page."""
+    from pkm.analysis import analyze
+    from pkm.analysis.report import SCHEMA, analysis_document, summary_lines
+
+    assert "pkm-kinematics analyze orthoglide_2dof --frame tool --grid 60 --out results" in ANALYSIS
+    robot = pkm.load("orthoglide_2dof")
+    doc = analysis_document(analyze(robot, "tool", grid=60), robot)
+    page = (DOCS / "_snippets" / "analyze_orthoglide.txt").read_text(encoding="utf-8").splitlines()
+    assert page[-1] == "wrote analysis.json and 3 figures to results"
+    lines = summary_lines(doc)
+    assert len(page) == len(lines) + 1
+    for want, got in zip(page, lines, strict=False):
+        assert re.sub(r"[-\d.e+]+", "#", want) == re.sub(r"[-\d.e+]+", "#", got), (want, got)
+        assert _numbers(want) == pytest.approx(_numbers(got), rel=1e-4, abs=1e-6), (want, got)
+    assert f'`"{SCHEMA}"`' in ANALYSIS
+
+    def keys(d, prefix=""):
+        for k, v in d.items():
+            yield k
+            if isinstance(v, dict):
+                yield from keys(v)
+
+    missing = [k for k in keys(doc) if f"`{k}`" not in ANALYSIS]
+    assert not missing, missing
+    # and nothing is documented that the document does not have
+    table = ANALYSIS[ANALYSIS.index("## `analysis.json`") : ANALYSIS.index("## In Python")]
+    top = re.findall(r"^\| `([a-z_0-9]+)`", table, flags=re.M)
+    assert set(top) <= set(doc), set(top) - set(doc)
+
+
+def test_analysis_page_python_block_runs():
+    (code,) = re.findall(r"```python\n(.*?)```", ANALYSIS, flags=re.S)
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    kappa = float(r.stdout.split()[0])
+    assert abs(kappa - 1.0) < 1e-6  # the Orthoglide is isotropic where its links are perpendicular
+
+
+COMMUNITY = (DOCS / "community.md").read_text(encoding="utf-8")
+SHARED_ROBOTS = ROOT.parent / "shared" / "robots"
+
+
+def test_community_page_table_is_the_tests_ground_truth():
+    from tests.test_community_robots import TRUTH
+
+    rows = re.findall(r"^\| `([a-zA-Z0-9_]+)` \| (.*)$", COMMUNITY, flags=re.M)
+    assert [name for name, _ in rows] == list(TRUTH)
+    for name, rest in rows:
+        nq, nv, n_rows, rank, mobility, motors, idle, _ = TRUTH[name]
+        cells = [c.strip() for c in rest.strip(" |").split("|")]
+        first = [int(re.match(r"\d+", c).group(0)) for c in cells]
+        assert nq == nv and first == [nq, n_rows, rank, mobility, motors, idle], (name, first)
+
+
+@pytest.mark.skipif(not SHARED_ROBOTS.is_dir(), reason=f"community robots not found at {SHARED_ROBOTS}")
+def test_community_page_examples_run_on_the_community_robots(tmp_path):
+    (code,) = re.findall(r"```python\n(.*?)```", COMMUNITY, flags=re.S)
+    r = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=SHARED_ROBOTS,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.stdout.splitlines()[0] == "('mot1', 'mot2') 3 1", r.stdout
+    assert "idle motion" in r.stderr and "closedloop1_A" in r.stderr  # the warning names the joints
+    (cmd,) = re.findall(r"```bash\n(pkm-kinematics analyze 5bar.*?)```", COMMUNITY, flags=re.S)
+    argv = shlex.split(cmd.replace("\\\n", " "))
+    exe = shutil.which("pkm-kinematics", path=str(Path(sys.executable).parent))
+    argv = [exe, *argv[1:]]
+    argv[argv.index("5bar_linkage/robot.urdf")] = str(SHARED_ROBOTS / "5bar_linkage" / "robot.urdf")
+    argv[argv.index("--out") + 1] = str(tmp_path / "out")
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert (tmp_path / "out" / "analysis.json").is_file()
+    # without the bounds: the message the page quotes
+    argv = [a for a in argv if a not in ("--bounds", "mot1", "mot2", "-0.5", "0.5")]
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert r.returncode == 2
+    quoted = re.search(r"stops with `(.*?)`", COMMUNITY.replace("\n", " ")).group(1)
+    assert quoted in r.stderr, r.stderr
 
 
 # --- the site -----------------------------------------------------------------------------------------

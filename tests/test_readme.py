@@ -5,7 +5,8 @@ e.g. ``examples/part.nc``, are relative to it). The command block runs each comm
 ``.venv/bin/`` meaning this interpreter's bin folder, in a temporary folder holding a link to
 ``examples/`` (so outputs such as ``plans/`` land there, not in the checkout). Not run: the install
 line (``python3 -m venv`` / ``pip install``: it is this very environment), the test command (it is
-this test run) and the live ``view`` server (it runs until interrupted; its static export is run).
+this test run), the live ``view`` server (it runs until interrupted; its static export is run) and the docs
+build (``mkdocs build --strict``: tests/test_docs.py runs it when the [docs] extra is installed, .ci/run always).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ def _skip_reason(cmd: str) -> str | None:
     if re.fullmatch(r"\.venv/bin/pkm-kinematics view(?! .*--static).*", cmd):
         return "live MeshCat server: runs until interrupted (the --static export is run)"
     if cmd.startswith(".venv/bin/mkdocs"):
-        return "docs build: run by .ci/run (needs the [docs] extra)"
+        return "docs build: tests/test_docs.py::test_mkdocs_build_strict runs it (with the [docs] extra)"
     return None
 
 
@@ -63,7 +64,7 @@ def test_readme_has_the_blocks_this_test_runs():
             "install line: this environment is the installed one",
             "the test command: it is this run",
             "live MeshCat server: runs until interrupted (the --static export is run)",
-            "docs build: run by .ci/run (needs the [docs] extra)",
+            "docs build: tests/test_docs.py::test_mkdocs_build_strict runs it (with the [docs] extra)",
         }
     ), skipped
     assert len(CMDS) >= 9, CMDS
