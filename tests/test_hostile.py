@@ -8,6 +8,8 @@ the code that must handle the cases, so a failure names who has to fix it; the r
 checked on cases that are mishandled on purpose.
 """
 
+import re
+
 import pytest
 
 from tests.hostile.corpus import counts, generate
@@ -45,6 +47,21 @@ def test_corpus_size_and_categories(corpus):
     for cat in ("fuzz_urdf", "fuzz_sidecar", "fuzz_mjcf", "fuzz_gcode", "api_types", "cli_options"):
         assert c[cat] >= 50, (cat, c[cat])
     assert generate() == corpus  # deterministic
+
+
+def test_readme_table_is_the_corpus(corpus):
+    """tests/README.md counts the corpus by category and owner: the table there is the generated one
+    (regenerate with ``python -m tests.hostile.table --write``), every category is described, and the
+    owners are the ones handled below."""
+    from tests.hostile import table
+
+    assert table.readme_table() == table.table(corpus)
+    assert set(counts(corpus)) <= set(table.CATEGORIES) and table.OWNERS == OWNERS
+    rows = re.findall(r"^\| `(\w+)` \| [^|]+ \| (\d+) \| ([\d |]+) \|$", table.readme_table(), flags=re.M)
+    assert {cat: int(n) for cat, n, _ in rows} == counts(corpus)
+    for cat, n, split in rows:
+        assert sum(int(x) for x in split.split("|")) == int(n), cat
+    assert sum(int(n) for _, n, _ in rows) == len(corpus) >= 800
 
 
 @pytest.mark.parametrize("owner", OWNERS)
