@@ -118,7 +118,18 @@ def test_command_runs(cmd, workdir):
         page = workdir / argv[argv.index("--static") + 1]
         assert page.stat().st_size > 100_000, page  # a self-contained MeshCat page (~0.9 MB)
     if argv[1] == "reproduce" and "--out" not in argv:
-        assert (workdir / "paper-results" / "report.md").is_file()
+        report = workdir / "paper-results" / "report.md"
+        assert report.is_file()
+        # the main job run again into the same folder (a user's second run): it replaces its own files,
+        # keeps the user's, and refuses to replace one of its own that the user changed
+        (workdir / "paper-results" / "notes.txt").write_text("mine")
+        again = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=600, env=_env())
+        assert again.returncode == 0, again.stderr[-3000:]
+        assert (workdir / "paper-results" / "notes.txt").read_text() == "mine"
+        report.write_text(report.read_text() + "my edit\n")
+        refused = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=600, env=_env())
+        assert refused.returncode == 2 and "report.md" in refused.stderr and "--force" in refused.stderr
+        assert report.read_text().endswith("my edit\n")
     if argv[1:3] == ["jacobian", "--case"] and argv[3] == "3":
         # case 3 of the paper (its eq. 21): J_op = [[-0.8660, 0.8660, 0], [-0.5, -0.5, -1]], kappa_op = 1
         assert "0.8660" in r.stdout and "-0.5000" in r.stdout, r.stdout
