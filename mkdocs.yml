@@ -59,9 +59,9 @@ plugins:
             docstring_options:
               # Type hints are mypy's business, not the docstrings' (41 parameters lack them today).
               warn_missing_types: false
-              # TODO(lead): set `warnings: true` once the six docstrings listed in the docs helper's report
-              # are fixed (grouped parameters "rho1, rho2:" and Raises entries without "Error: description").
-              warnings: false
+              # Docstring problems (a parameter not in the signature, grouped parameters "rho1, rho2:", a
+              # Raises entry without "Error: description") fail the strict build.
+              warnings: true
             show_source: false
             show_root_heading: true
             show_root_full_path: true

@@ -122,7 +122,9 @@ def classify(
     Args:
         robot: A loaded robot.
         q: A closed configuration (Pinocchio order).
-        frame, reference, rows: The task Jacobian, as ``robot.jacobian`` takes them.
+        frame: Task frame of the Jacobian, as ``robot.jacobian`` takes it.
+        reference: Frame the task is measured in (or ``"world"``).
+        rows: Task rows: ``"xy"``, ``"xyz"`` or ``"full"``.
         tol: Distances at or below this are singular.
         passive_rank: Generic rank of J_c,p; default nv minus the robot's
             mobility (the rank of the constraint Jacobian, which J_c,p has when

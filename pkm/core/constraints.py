@@ -77,7 +77,8 @@ class ConstraintStack:
         """Stacked residual at q (every row of every closure), written into ``out``.
 
         Args:
-            model, data: The robot's model and a work ``Data``.
+            model: The robot's Pinocchio model.
+            data: A work ``Data`` of that model.
             cdatas: The constraint datas (one per model).
             q: Configuration (nq,), Pinocchio order.
             out: Array (size,) to fill.

@@ -305,8 +305,9 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
         Array (N, len(rows), n_actuated).
 
     Raises:
-        As :func:`closed_loop_jacobian`, for the first offending configuration,
-        whose index the message names.
+        PkmError: as :func:`closed_loop_jacobian` (SingularityError, UnreachableError
+            included), for the first offending configuration, whose index the message
+            names.
     """
     Q = robot._floats(Q, "configurations")
     if Q.ndim != 2 or Q.shape[1] != robot.model.nq:

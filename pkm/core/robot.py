@@ -357,7 +357,9 @@ class ClosedLoopRobot:
             The full configuration q (nq,), closures satisfied to ``tol``.
 
         Raises:
-            JointLimitError, UnreachableError, PkmError.
+            JointLimitError: an actuated value outside its limits.
+            UnreachableError: the loop does not close from the seed.
+            PkmError: malformed values, seed, base pose, tol or max_iter.
         """
         from pkm.core.forward import solve_closure
 

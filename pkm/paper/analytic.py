@@ -50,7 +50,8 @@ def forward_c(design: Design, rho1, rho2, *, mode: int = +1, strict: bool = True
 
     Args:
         design: The design.
-        rho1, rho2: Slider positions (m), scalars or arrays of one shape.
+        rho1: Slider position of A (m), a scalar or an array.
+        rho2: Slider position of B (m), of the same shape as ``rho1``.
         mode: Assembly mode: ``+1`` picks det A_op = sin(gamma2 + gamma3) > 0
             (the paper's), ``-1`` the other intersection.
         strict: Raise :class:`UnreachableError` when the circles do not meet

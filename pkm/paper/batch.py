@@ -251,7 +251,8 @@ def kappa_map(
     Args:
         resolution: Points per axis, an integer in [2, :data:`MAX_RESOLUTION`]
             (checked before any allocation).
-        gamma1_deg, theta1_deg: Design angles, deg.
+        gamma1_deg: Half the angle between the slider axes, deg.
+        theta1_deg: Direction of the table axis from x0, deg.
         length: Link length L, m.
         limits: rho limits ((lo, hi),) * 3 in m; default the paper's.
         design: A :class:`Design` instead of the four parameters above.

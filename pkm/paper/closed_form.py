@@ -124,7 +124,9 @@ def J_op(gamma1, gamma2, gamma3, strict: bool = True) -> np.ndarray:
     the table in m/s. Shape ``(..., 2, 3)``.
 
     Args:
-        gamma1, gamma2, gamma3: The paper's angles, rad (arrays broadcast).
+        gamma1: Half the angle between the slider axes, rad (arrays broadcast).
+        gamma2: Direction of link BC from the table axis, rad.
+        gamma3: Direction of link AC from the table axis, rad.
         strict: Raise :class:`PkmError` on non-finite angles and
             :class:`SingularityError` where |sin(gamma2 + gamma3)| <=
             :data:`PARALLEL_TOL` (J_op does not exist there). With

@@ -66,7 +66,8 @@ def dp_rho3(
 
     Args:
         evaluate: ``evaluate(p (..., 2), rho3 (...))`` -> dict of ``inside``, ``rho`` (..., 2), ``kappa_op``.
-        s, p: Node arc lengths (n,), m, and points (n, 2), m.
+        s: Node arc lengths (n,), m.
+        p: Node points (n, 2), m.
         cap: Largest path speed at each node (n,), m/s.
         lims3: (lo, hi) of rho3, m.
         vmax: Velocity limits (3,), m/s.

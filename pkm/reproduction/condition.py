@@ -57,7 +57,8 @@ def golden_min_columns(f, a: np.ndarray, b: np.ndarray, iters: int = 80) -> np.n
     Args:
         f: Vectorised objective: an array of abscissae (n,) to values (n,)
             (``inf`` allowed, e.g. outside the domain).
-        a, b: Lower and upper ends of the brackets, shape (n,).
+        a: Lower ends of the brackets, shape (n,).
+        b: Upper ends of the brackets, shape (n,).
         iters: Number of shrinking steps.
 
     Returns:

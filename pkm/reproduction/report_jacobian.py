@@ -37,7 +37,8 @@ def jacobian_report(design: Design, rho, method: str = "generic") -> dict:
         (m), ``q`` (full configuration, generic only) and ``method``.
 
     Raises:
-        PkmError (JointLimitError, UnreachableError, SingularityError).
+        PkmError: bad input; its subclasses JointLimitError (a value outside the
+            limits), UnreachableError (the loop does not close) and SingularityError.
     """
     if not isinstance(method, str) or method not in METHODS:
         raise PkmError(f"method must be one of {', '.join(METHODS)}, got {str(method)[:40]!r}")
