@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
 import os
 import pkgutil
 import re
@@ -297,25 +298,40 @@ def _numbers(text: str) -> list[float]:
     return [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?", text)]
 
 
-def test_analysis_page_example_and_keys_are_what_analyze_gives():
-    """The page's sample output is what `analyze orthoglide_2dof --frame tool --grid 60` prints (numbers to
-    their printed digits), and every key of analysis.json, nested ones included, is explained on the page."""
-    from pkm.analysis import analyze
-    from pkm.analysis.report import SCHEMA, analysis_document, summary_lines
+def _cli(args: str, cwd: Path) -> subprocess.CompletedProcess:
+    exe = shutil.which("pkm-kinematics", path=str(Path(sys.executable).parent)) or "pkm-kinematics"
+    return subprocess.run(
+        [exe, *shlex.split(args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
 
-    assert "pkm-kinematics analyze orthoglide_2dof --frame tool --grid 60 --out results" in ANALYSIS
-    robot = pkm.load("orthoglide_2dof")
-    doc = analysis_document(analyze(robot, "tool", grid=60), robot)
+
+def test_analysis_page_example_and_keys_are_what_analyze_gives(tmp_path):
+    """The page's first command, run as written, prints the page's sample output (numbers to their printed
+    digits) and writes the files the page lists; every key of its analysis.json, nested ones included, is
+    explained on the page, and the page explains no key the document lacks."""
+    from pkm.analysis.report import SCHEMA
+
+    cmd = "pkm-kinematics analyze orthoglide_2dof --frame tool --grid 60 --out results"
+    assert cmd in ANALYSIS
+    r = _cli(cmd.split(" ", 1)[1], tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
     page = (DOCS / "_snippets" / "analyze_orthoglide.txt").read_text(encoding="utf-8").splitlines()
-    assert page[-1] == "wrote analysis.json and 3 figures to results"
-    lines = summary_lines(doc)
-    assert len(page) == len(lines) + 1
-    for want, got in zip(page, lines, strict=False):
-        assert re.sub(r"[-\d.e+]+", "#", want) == re.sub(r"[-\d.e+]+", "#", got), (want, got)
-        assert _numbers(want) == pytest.approx(_numbers(got), rel=1e-4, abs=1e-6), (want, got)
-    assert f'`"{SCHEMA}"`' in ANALYSIS
+    got = r.stdout.splitlines()
+    assert len(page) == len(got) == 5 and page[-1] == got[-1] == "wrote analysis.json and 3 figures to results"
+    for want, line in zip(page, got, strict=True):
+        assert re.sub(r"[-\d.e+]+", "#", want) == re.sub(r"[-\d.e+]+", "#", line), (want, line)
+        assert _numbers(want) == pytest.approx(_numbers(line), rel=1e-4, abs=1e-6), (want, line)
+    files = re.findall(r"^\| `([a-z_]+\.(?:json|png))` \|", ANALYSIS, flags=re.M)
+    assert sorted(files) == sorted(p.name for p in (tmp_path / "results").iterdir() if not p.name.startswith("."))
+    doc = json.loads((tmp_path / "results" / "analysis.json").read_text(encoding="utf-8"))
+    assert doc["schema"] == SCHEMA and f'`"{SCHEMA}"`' in ANALYSIS
 
-    def keys(d, prefix=""):
+    def keys(d):
         for k, v in d.items():
             yield k
             if isinstance(v, dict):
@@ -323,10 +339,23 @@ def test_analysis_page_example_and_keys_are_what_analyze_gives():
 
     missing = [k for k in keys(doc) if f"`{k}`" not in ANALYSIS]
     assert not missing, missing
-    # and nothing is documented that the document does not have
     table = ANALYSIS[ANALYSIS.index("## `analysis.json`") : ANALYSIS.index("## In Python")]
     top = re.findall(r"^\| `([a-z_0-9]+)`", table, flags=re.M)
     assert set(top) <= set(doc), set(top) - set(doc)
+
+
+def test_analysis_page_finds_case_2_on_the_assisted_pkm(tmp_path):
+    """The page's claim: analyze on the assisted PKM (tool on the table) finds kappa_op = 1 at
+    rho1 = rho2 = 0.75579 m, case 2 of the paper (docs/model.md section 6: sin(32.3049 deg)/sin(45 deg))."""
+    cmd = "pkm-kinematics analyze assisted_pkm --frame tool --reference table --grid 15 --out assisted-results"
+    assert cmd in ANALYSIS
+    r = _cli(cmd.split(" ", 1)[1] + " --json --quiet", tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    doc = json.loads(r.stdout)
+    rho_case2 = np.sin(np.radians(32.3049)) / np.sin(np.radians(45))
+    assert doc["kappa_min"] == pytest.approx(1.0, abs=1e-6)
+    assert doc["kappa_min_actuated"][:2] == pytest.approx([rho_case2, rho_case2], abs=1e-4)
+    assert "0.75579" in ANALYSIS
 
 
 def test_analysis_page_python_block_runs():

@@ -56,6 +56,10 @@ CMDS = [c for c in commands() if _skip_reason(c) is None]
 
 def test_readme_has_the_blocks_this_test_runs():
     assert len(blocks("python")) >= 1
+    # every fenced block is one this test runs: no other language, no unlabelled block
+    fences = re.findall(r"^```(\S*)$", README, flags=re.M)
+    assert fences[::2] and set(fences[::2]) <= {"bash", "python"} and set(fences[1::2]) == {""}, fences
+    assert len(fences) == 2 * (len(blocks("bash")) + len(blocks("python")))
     cmds = commands()
     skipped = {c: _skip_reason(c) for c in cmds if _skip_reason(c)}
     # exactly the documented skips: install, test, live view, docs build
