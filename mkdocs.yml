@@ -5,8 +5,15 @@ site_dir: site
 # No site_url and no repository links: the site is built and read locally (open site/index.html).
 use_directory_urls: false
 strict: true
+# broken links, and links to a heading that does not exist, fail the strict build
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 exclude_docs: |
   _hooks/
+  _snippets/
 
 theme:
   name: material
@@ -30,6 +37,8 @@ nav:
   - Home: index.md
   - The model: model.md
   - Closure sidecar format: sidecar.md
+  - Community-format robots: community.md
+  - Generic analysis: analysis.md
   - Command line: cli.md
   - Examples: examples.md
   - Changelog: changelog.md
@@ -50,9 +59,9 @@ plugins:
             docstring_options:
               # Type hints are mypy's business, not the docstrings' (41 parameters lack them today).
               warn_missing_types: false
-              # TODO(lead): set `warnings: true` once the six docstrings listed in the docs helper's report
-              # are fixed (grouped parameters "rho1, rho2:" and Raises entries without "Error: description").
-              warnings: false
+              # Docstring problems (a parameter not in the signature, grouped parameters "rho1, rho2:", a
+              # Raises entry without "Error: description") fail the strict build.
+              warnings: true
             show_source: false
             show_root_heading: true
             show_root_full_path: true

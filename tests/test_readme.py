@@ -5,8 +5,10 @@ e.g. ``examples/part.nc``, are relative to it), every warning shown (``-W defaul
 allowed is the documented PkmWarning of the CAM part (its Z words are ignored). The command block
 runs each command, with ``.venv/bin/`` meaning this interpreter's bin folder, in a temporary folder
 holding a link to ``examples/`` (so outputs such as ``plans/`` land there, not in the checkout). Not
-run: the install line (``python3 -m venv`` / ``pip install``: it is this very environment), the test command (it is
-this test run) and the live ``view`` server (it runs until interrupted; its static export is run).
+run: the install line (``python3 -m venv`` / ``pip install``: it is this very environment), the test
+command (it is this test run), the live ``view`` server (it runs until interrupted; its static export
+is run) and the docs build (``mkdocs build --strict``: tests/test_docs.py runs it when the [docs]
+extra is installed, .ci/run always).
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ def _skip_reason(cmd: str) -> str | None:
     if re.fullmatch(r"\.venv/bin/pkm-kinematics view(?! .*--static).*", cmd):
         return "live MeshCat server: runs until interrupted (the --static export is run)"
     if cmd.startswith(".venv/bin/mkdocs"):
-        return "docs build: run by .ci/run (needs the [docs] extra)"
+        return "docs build: tests/test_docs.py::test_mkdocs_build_strict runs it (with the [docs] extra)"
     return None
 
 
@@ -56,6 +58,10 @@ CMDS = [c for c in commands() if _skip_reason(c) is None]
 
 def test_readme_has_the_blocks_this_test_runs():
     assert len(blocks("python")) >= 1
+    # every fenced block is one this test runs: no other language, no unlabelled block
+    fences = re.findall(r"^```(\S*)$", README, flags=re.M)
+    assert fences[::2] and set(fences[::2]) <= {"bash", "python"} and set(fences[1::2]) == {""}, fences
+    assert len(fences) == 2 * (len(blocks("bash")) + len(blocks("python")))
     cmds = commands()
     skipped = {c: _skip_reason(c) for c in cmds if _skip_reason(c)}
     # exactly the documented skips: install, test, live view, docs build
@@ -64,7 +70,7 @@ def test_readme_has_the_blocks_this_test_runs():
             "install line: this environment is the installed one",
             "the test command: it is this run",
             "live MeshCat server: runs until interrupted (the --static export is run)",
-            "docs build: run by .ci/run (needs the [docs] extra)",
+            "docs build: tests/test_docs.py::test_mkdocs_build_strict runs it (with the [docs] extra)",
         }
     ), skipped
     assert len(CMDS) >= 9, CMDS
@@ -121,7 +127,18 @@ def test_command_runs(cmd, workdir):
         page = workdir / argv[argv.index("--static") + 1]
         assert page.stat().st_size > 100_000, page  # a self-contained MeshCat page (~0.9 MB)
     if argv[1] == "reproduce" and "--out" not in argv:
-        assert (workdir / "paper-results" / "report.md").is_file()
+        report = workdir / "paper-results" / "report.md"
+        assert report.is_file()
+        # the main job run again into the same folder (a user's second run): it replaces its own files,
+        # keeps the user's, and refuses to replace one of its own that the user changed
+        (workdir / "paper-results" / "notes.txt").write_text("mine")
+        again = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=600, env=_env())
+        assert again.returncode == 0, again.stderr[-3000:]
+        assert (workdir / "paper-results" / "notes.txt").read_text() == "mine"
+        report.write_text(report.read_text() + "my edit\n")
+        refused = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=600, env=_env())
+        assert refused.returncode == 2 and "report.md" in refused.stderr and "--force" in refused.stderr
+        assert report.read_text().endswith("my edit\n")
     if argv[1:3] == ["jacobian", "--case"] and argv[3] == "3":
         # case 3 of the paper (its eq. 21): J_op = [[-0.8660, 0.8660, 0], [-0.5, -0.5, -1]], kappa_op = 1
         assert "0.8660" in r.stdout and "-0.5000" in r.stdout, r.stdout

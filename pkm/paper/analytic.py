@@ -2,7 +2,7 @@
 
 Forward kinematics intersects the circles of radius L about A = rho1 r1 and
 B = rho2 r2; inverse kinematics puts each slider beyond the foot of the
-perpendicular from C to its axis (the working mode of PAPER.md section 2):
+perpendicular from C to its axis (the working mode of docs/model.md section 2):
 ``rho_i = C.r_i + sqrt(L^2 - |C|^2 + (C.r_i)^2)``. These are independent of
 Pinocchio and serve to cross-check the generic closed-loop machinery.
 
@@ -29,7 +29,7 @@ __all__ = [
 
 def working_mode_rho(L: float, cc, cr):
     """The working-mode slider position along one axis, the one formula of the inverse
-    kinematics (PAPER.md section 2): ``rho = C.r + sqrt(L^2 - |C|^2 + (C.r)^2)``.
+    kinematics (docs/model.md section 2): ``rho = C.r + sqrt(L^2 - |C|^2 + (C.r)^2)``.
 
     Args:
         L: Link length, m.
@@ -50,7 +50,8 @@ def forward_c(design: Design, rho1, rho2, *, mode: int = +1, strict: bool = True
 
     Args:
         design: The design.
-        rho1, rho2: Slider positions (m), scalars or arrays of one shape.
+        rho1: Slider position of A (m), a scalar or an array.
+        rho2: Slider position of B (m), of the same shape as ``rho1``.
         mode: Assembly mode: ``+1`` picks det A_op = sin(gamma2 + gamma3) > 0
             (the paper's), ``-1`` the other intersection.
         strict: Raise :class:`UnreachableError` when the circles do not meet
@@ -145,7 +146,7 @@ def gammas(design: Design, rho1, rho2, c_world):
 def joint_values_from_gammas(design: Design, gamma2, gamma3):
     """Slider positions (rho1, rho2) in m for pose angles gamma2, gamma3 (rad).
 
-    Solves rho1 r1 - rho2 r2 = L (r5 - r4) (PAPER.md section 6), in T.
+    Solves rho1 r1 - rho2 r2 = L (r5 - r4) (docs/model.md section 6), in T.
     """
     g1 = design.gamma1
     g2, g3 = np.broadcast_arrays(np.asarray(gamma2, float), np.asarray(gamma3, float))

@@ -197,7 +197,7 @@ def evaluate_points(design: Design, c_world: np.ndarray) -> dict:
         rhos.append(rho)
     rho = np.stack(rhos, -1)
     g2, g3 = gammas(design, rho[..., 0], rho[..., 1], C)
-    ok &= np.sin(g2 + g3) > 0  # assembly mode of PAPER.md section 2
+    ok &= np.sin(g2 + g3) > 0  # assembly mode of docs/model.md section 2
     J = J_op(design.gamma1, g2, g3, strict=False)
     Jm = np.where(ok[..., None, None], J, 0.0)
     k_op = np.where(ok, kappa_2rows(Jm), np.nan)
@@ -252,7 +252,8 @@ def kappa_map(
     Args:
         resolution: Points per axis, an integer in [2, :data:`MAX_RESOLUTION`]
             (checked before any allocation).
-        gamma1_deg, theta1_deg: Design angles, deg.
+        gamma1_deg: Half the angle between the slider axes, deg.
+        theta1_deg: Direction of the table axis from x0, deg.
         length: Link length L, m.
         limits: rho limits ((lo, hi),) * 3 in m; default the paper's.
         design: A :class:`Design` instead of the four parameters above.

@@ -3,7 +3,7 @@
 For gamma1 = 45 deg the Orthoglide alone is isotropic (kappa_o = 1) wherever
 the links are perpendicular (gamma2 + gamma3 = 90 deg): C then lies on a
 straight segment through O at -45 deg in x0-y0, i.e. across the table axis
-(PAPER.md section 5). :func:`isotropic_continuum` finds it on the map.
+(docs/model.md section 5). :func:`isotropic_continuum` finds it on the map.
 """
 
 from __future__ import annotations
@@ -57,7 +57,8 @@ def golden_min_columns(f, a: np.ndarray, b: np.ndarray, iters: int = 80) -> np.n
     Args:
         f: Vectorised objective: an array of abscissae (n,) to values (n,)
             (``inf`` allowed, e.g. outside the domain).
-        a, b: Lower and upper ends of the brackets, shape (n,).
+        a: Lower ends of the brackets, shape (n,).
+        b: Upper ends of the brackets, shape (n,).
         iters: Number of shrinking steps.
 
     Returns:
