@@ -97,8 +97,9 @@ class ConstraintStack:
         """Stacked residual and constraint Jacobian at q, written into ``r`` and ``J``.
 
         Runs ``computeJointJacobians`` (which also places the joints) and each
-        constraint's ``calc`` before ``getConstraintJacobian`` (a Jacobian taken
-        without ``calc`` is silently stale). The caller guarantees ``model.nv > 0``
+        constraint's ``calc`` before its ``jacobian`` (a Jacobian taken without
+        ``calc`` or ``computeJointJacobians`` is silently stale; ``cm.jacobian`` is
+        ``pin.getConstraintJacobian`` without the dispatch). The caller guarantees ``model.nv > 0``
         (Pinocchio crashes on ``computeJointJacobians`` of a model without joints).
 
         Args:
@@ -110,7 +111,7 @@ class ConstraintStack:
         for (cm, sl), cd in zip(self._pairs, cdatas):
             cm.calc(model, data, cd)
             r[sl] = cd.constraint_position_error
-            J[sl] = pin.getConstraintJacobian(model, data, cm, cd)
+            J[sl] = cm.jacobian(model, data, cd)  # = pin.getConstraintJacobian, bit for bit, cheaper
         if exact:
             for i in self._six:
                 M = cdatas[i].c1Mc2

@@ -109,6 +109,8 @@ def _fit_limits(limits, q: np.ndarray):
 
 
 def _options(tol, max_iter) -> float:
+    if type(tol) is float and type(max_iter) is int and 0.0 < tol < 1e300 and 1 <= max_iter <= MAX_ITER:
+        return min(tol, ACCEPT_TOL)  # the common case, checked below otherwise
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or not 1 <= max_iter <= MAX_ITER:
         raise PkmError(f"max_iter must be an integer in [1, {MAX_ITER}], got {brief(max_iter)}")
     if (
@@ -173,6 +175,111 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray, 
         return np.zeros(passive.size), 0.0
     inv = np.where(s > RANK_RTOL * s[0], 1.0 / np.where(s > 0, s, 1.0), 0.0)
     return -(Vt.T @ (inv * (U.T @ r))), float(s @ s)
+
+
+def _sumsq(e: list) -> float:
+    """|e|^2 of a list of floats, bit for bit as numpy's ``r @ r`` (a sequential sum,
+    which numpy's dot is below 16 entries; numpy itself beyond)."""
+    if len(e) >= 16:
+        return float(np.dot(e, e))
+    s = 0.0
+    for x in e:
+        s += x * x
+    return s
+
+
+def _attempt2(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.ndarray, float]:
+    """:func:`_attempt` for robots with ``_fast2`` (two passive coordinates, two rows
+    not structurally zero, '3d' closures only, q = v coordinates): the same iteration,
+    steps and decisions (same numbers, bit for bit), with the 2 x 2 Gauss-Newton step on
+    Python floats, and the constraint Jacobian of a trial point taken only when the
+    point is accepted and not yet converged (its residual decides first)."""
+    model, data = robot.model, b.data
+    cjj = pin.computeJointJacobians
+    p0, p1 = robot._passive_list
+    zero = robot._zero_list
+    i0, i1 = robot._row_list
+    cms, cds, errors = robot.constraints.models, b.constraint_datas, b.errors
+    if len(cms) == 1 and errors is not None:
+        calc, jac, err = cms[0].calc, cms[0].jacobian, errors[0]
+
+        def residual(x) -> list:  # computeJointJacobians also places the joints
+            cjj(model, data, x)
+            calc(model, data, cd)
+            return err.tolist()
+
+        cd = cds[0]
+
+        def jacobian() -> np.ndarray:  # where residual() last ran
+            return jac(model, data, cd)
+
+    else:
+        pairs = tuple(zip(cms, cds))
+
+        def residual(x) -> list:
+            cjj(model, data, x)
+            e = []
+            for cm, cd in pairs:
+                cm.calc(model, data, cd)
+                e += cd.constraint_position_error.tolist()
+            return e
+
+        def jacobian() -> np.ndarray:
+            return np.concatenate([cm.jacobian(model, data, cd) for cm, cd in pairs])
+
+    e = residual(q)
+    J = jacobian()
+    f2 = _sumsq(e)
+    x0, x1 = float(q[p0]), float(q[p1])
+    lam, nu = 0.0, 2.0
+    history = []
+    for it in range(max_iter):
+        if f2 <= tol2:
+            break
+        if it % _STALL_WINDOW == 0:
+            if len(history) and f2 > (1.0 - _STALL_DECREASE) * history[-1]:
+                break  # stalled: |r|^2 decreased by less than 0.1 % over the window
+            history.append(f2)
+        step = None
+        if lam == 0.0:  # the closed form of _step, with the same checks
+            Jl = J.tolist()
+            for i in zero:
+                if any(Jl[i]):
+                    break
+            else:
+                r0, r1 = Jl[i0], Jl[i1]
+                a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
+                det = a * d - bb * c
+                smax2 = a * a + bb * bb + c * c + d * d
+                if abs(det) > 1e-10 * smax2:
+                    e0, e1 = e[i0], e[i1]
+                    s0, s1 = (bb * e1 - d * e0) / det, (c * e0 - a * e1) / det
+                    step = True
+        if step is None:
+            step, smax2 = _step(robot, J, np.array(e), lam)
+            if smax2 == 0.0:
+                break
+            s0, s1 = float(step[0]), float(step[1])
+        big = max(abs(s0), abs(s1))
+        if big > _MAX_STEP:
+            s0, s1 = s0 * (_MAX_STEP / big), s1 * (_MAX_STEP / big)
+        qn = q.copy()
+        qn[p0] = y0 = x0 + s0
+        qn[p1] = y1 = x1 + s1
+        en = residual(qn)
+        fn = _sumsq(en)
+        if fn < f2:
+            q, f2, e, x0, x1 = qn, fn, en, y0, y1
+            if fn > tol2:
+                J = jacobian()
+            lam = lam / 3.0 if lam > 1e-14 * smax2 else 0.0
+            nu = 2.0
+        else:
+            lam = max(lam * nu, 1e-6 * smax2)
+            nu *= 2.0
+            if lam > 1e12 * smax2:
+                break  # stalled: a local minimum of |r|^2
+    return q, f2
 
 
 def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.ndarray, float]:
@@ -283,7 +390,7 @@ def solve_closure(
             if violation is not None:  # draw the limited passive joints inside their limits
                 for i, lo, hi, _, _ in limits:
                     q[i] = rng.uniform(lo, hi)
-        qs, f2 = _attempt(robot, q, tol2, max_iter, b)
+        qs, f2 = (_attempt2 if robot._fast2 else _attempt)(robot, q, tol2, max_iter, b)
         best = min(best, f2)
         ends.append(f2)
         if violation is None and len(ends) >= 3 and max(ends[-3:]) - min(ends[-3:]) <= 1e-4 * max(ends[-3:]):

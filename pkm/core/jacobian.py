@@ -119,7 +119,7 @@ class _Plan:
     whether the reference frame only translates (its support chain is prismatic
     or empty), in which case its rotation is constant and its angular Jacobian zero."""
 
-    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one")
+    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one", "fast", "S_flat", "offsets")
 
     def __init__(self, robot, frame, reference, rows):
         if not isinstance(rows, str) or rows not in ROWS:
@@ -150,6 +150,12 @@ class _Plan:
         na = len(robot.actuated)
         self.S = np.zeros((model.nv, na))  # dq/dq_a, identity on the actuated rows
         self.S[robot.actuated_idx_v, np.arange(na)] = 1.0
+        #: the shortcut _fast2 applies (one '3d' closure, 2 x 2 passive block, a reference that only translates)
+        self.fast = (
+            robot._fast2 and len(robot.constraints) == 1 and not self.one and (self.rid is None or self.translational)
+        )
+        self.S_flat = memoryview(self.S).cast("B").cast("d")  # writes into S without numpy's indexing
+        self.offsets = tuple(p * na for p in robot._passive_list)
 
 
 def _plan(robot, b, frame, reference, rows) -> _Plan:
@@ -204,6 +210,52 @@ def _general(robot, b, plan: _Plan, Jc: np.ndarray, k: int | None = None) -> np.
         if moved.size and float(np.abs(moved).max()) > FRAME_TOL * max(1.0, float(np.abs(Jrel).max())):
             _singular(ratio, k)
     return Jrel[:, robot.actuated_idx_v] + Jrel[:, pas] @ Sp
+
+
+def _sumsq(e: list) -> float:
+    """|e|^2 as numpy's ``r @ r`` computes it (a sequential sum below 16 entries)."""
+    if len(e) >= 16:
+        return float(np.dot(e, e))
+    s = 0.0
+    for x in e:
+        s += x * x
+    return s
+
+
+def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
+    """:func:`_core` for a ``_fast2`` robot with one closure whose residual ``b.errors``
+    views: the same numbers, bit for bit, without the stacked buffers (the residual
+    read once, from the view; the constraint Jacobian straight from the model)."""
+    model, data = robot.model, b.data
+    cm, cd = robot.constraints.models[0], b.constraint_datas[0]
+    pin.computeJointJacobians(model, data, q)
+    cm.calc(model, data, cd)
+    e = b.errors[0].tolist()
+    if not _sumsq(e) <= CLOSURE_TOL * CLOSURE_TOL:
+        _check_closed(np.array(e))
+    J = cm.jacobian(model, data, cd)
+    Jl = J.tolist()
+    for i in robot._zero_list:  # robot._block2 and _passive_map_2x2, inline
+        if any(Jl[i]):
+            return _general(robot, b, plan, J)
+    i0, i1 = robot._row_list
+    p0, p1 = robot._passive_list
+    r0, r1 = Jl[i0], Jl[i1]
+    a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
+    det = a * d - bb * c
+    f2 = a * a + bb * bb + c * c + d * d
+    smax2 = 0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0)))
+    if (abs(det) / smax2 if smax2 > 0 else 0.0) <= RANK_RTOL:  # sigma_min / sigma_max
+        return _general(robot, b, plan, J)
+    k = -1.0 / det
+    S, o0, o1 = plan.S_flat, plan.offsets[0], plan.offsets[1]
+    for n, j in enumerate(robot._actuated_list):  # the passive rows of plan.S
+        S[o0 + n] = k * (d * r0[j] - bb * r1[j])
+        S[o1 + n] = k * (a * r1[j] - c * r0[j])
+    Jf = pin.getFrameJacobian(model, data, plan.fid, _LWA)
+    if plan.rid is None:
+        return Jf[: plan.n] @ plan.S
+    return (plan.Rt_sel @ Jf[:3] - plan.Jr_rel) @ plan.S
 
 
 def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndarray:
@@ -273,7 +325,10 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
     """
     b = robot.buffers()
     plan = _plan(robot, b, frame, reference, rows)
-    return _core(robot, b, plan, robot.check_q(q, copy=False))
+    q = robot.check_q(q, copy=False)
+    if plan.fast and b.errors is not None:
+        return _fast2(robot, b, plan, q)
+    return _core(robot, b, plan, q)
 
 
 def _skew_stack(d: np.ndarray) -> np.ndarray:

@@ -41,6 +41,9 @@ class Buffers:
         plans: Jacobian plans by (frame, reference, rows).
         r, J: Stacked residual (rows,) and constraint Jacobian (rows, nv).
         r2, J2: A second pair (the trial point of the forward solver).
+        errors: Each constraint data's ``constraint_position_error`` as a view that
+            ``calc`` updates in place (read without an attribute lookup per call), or
+            None when Pinocchio hands out copies.
     """
 
     data: pin.Data
@@ -50,6 +53,7 @@ class Buffers:
     J: np.ndarray | None = None
     r2: np.ndarray | None = None
     J2: np.ndarray | None = None
+    errors: tuple | None = None
 
 
 def _selector(rows: np.ndarray):
@@ -106,6 +110,7 @@ class ClosedLoopRobot:
         source: str = "<xml>",
     ):
         self.model = model
+        self._shape_q = (model.nq,)
         self.constraint_models = tuple(constraint_models)
         self.spec = spec
         self.name = model.name
@@ -148,6 +153,10 @@ class ClosedLoopRobot:
         self._row_list, self._zero_list = rows.tolist(), zero.tolist()
         #: two passive joints and two rows not structurally zero: closed-form 2 x 2 shortcuts
         self._square2 = self.passive_idx_v.size == 2 and rows.size == 2
+        #: and only '3d' closures, q and v coordinates alike: the Python-float fast paths
+        #: of forward (pkm.core.forward._attempt2) and jacobian (pkm.core.jacobian._fast2)
+        self._fast2 = self._square2 and not self.constraints._six and self.euclidean
+        self._lower_list, self._upper_list = self.lower.tolist(), self.upper.tolist()
         for a in (
             self.actuated_idx_q,
             self.actuated_idx_v,
@@ -189,6 +198,12 @@ class ClosedLoopRobot:
             b = Buffers(self.model.createData(), tuple(cm.createData() for cm in self.constraint_models))
             b.r, b.J = self.constraints.new_arrays()
             b.r2, b.J2 = self.constraints.new_arrays()
+            errors = tuple(cd.constraint_position_error for cd in b.constraint_datas)
+            again = tuple(cd.constraint_position_error for cd in b.constraint_datas)
+            if all(  # views of the same memory each time, not copies
+                not e.flags.owndata and e.ctypes.data == f.ctypes.data for e, f in zip(errors, again)
+            ):
+                b.errors = errors
             self._local.buffers = b
         return b
 
@@ -288,6 +303,15 @@ class ClosedLoopRobot:
             PkmError: wrong length, complex or non-finite values.
             JointLimitError: a value outside its joint limits (names the joint).
         """
+        if type(values) is np.ndarray and values.dtype == np.float64 and values.shape == (len(self.actuated),):
+            # fast path: every value finite and within its limits (else the checks below say which is not)
+            al = values.tolist()
+            if math.isfinite(sum(al)):
+                for v, lo, hi in zip(al, self._lower_list, self._upper_list):
+                    if not lo - 1e-12 <= v <= hi + 1e-12:
+                        break
+                else:
+                    return values.copy()
         a = self._floats(values, "actuated values").reshape(-1)
         if a.size != len(self.actuated):
             raise PkmError(
@@ -303,8 +327,8 @@ class ClosedLoopRobot:
     def check_q(self, q, copy: bool = True) -> np.ndarray:
         """Validated full configuration (Pinocchio order, nq entries): a copy, or with
         ``copy=False`` the argument itself when it already is a float64 array."""
-        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.model.nq,):
-            if not math.isfinite(float(q.sum())) and not np.isfinite(q).all():
+        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape_q:
+            if not math.isfinite(sum(q.tolist())) and not np.isfinite(q).all():  # sum: cheaper than q.sum()
                 raise PkmError(f"configuration has non-finite entries: {brief(q)}")
             return q.copy() if copy else q
         q = self._floats(q, "configuration")
@@ -357,9 +381,7 @@ class ClosedLoopRobot:
         Raises:
             JointLimitError, UnreachableError, PkmError.
         """
-        from pkm.core.forward import solve_closure
-
-        return solve_closure(self, actuated_values, seed=seed, base_pose=base_pose, tol=tol, max_iter=max_iter)
+        return _solve_closure(self, actuated_values, seed, base_pose=base_pose, tol=tol, max_iter=max_iter)
 
     def jacobian(self, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
         """Closed-loop Jacobian: velocity of ``frame`` relative to ``reference`` per actuated rate.
@@ -399,3 +421,11 @@ def _closed_loop_jacobian(robot, q, frame, reference, rows):
     global _closed_loop_jacobian
     _closed_loop_jacobian = closed_loop_jacobian  # import once, not per call
     return closed_loop_jacobian(robot, q, frame, reference, rows)
+
+
+def _solve_closure(robot, actuated_values, seed=None, **options):
+    from pkm.core.forward import solve_closure
+
+    global _solve_closure
+    _solve_closure = solve_closure  # import once, not per call
+    return solve_closure(robot, actuated_values, seed, **options)
