@@ -90,8 +90,9 @@ def passive_limits(robot) -> tuple:
 def _fit_limits(limits, q: np.ndarray):
     """Bring q into the passive limits in place (revolutes by 2 pi k); the first
     violation (name, value, lo, hi) that cannot be fixed, else None."""
+    ql = q.tolist()  # Python floats: the same values, cheaper comparisons
     for i, lo, hi, revolute, name in limits:
-        v = q[i]
+        v = ql[i]
         if lo - 1e-9 <= v <= hi + 1e-9:
             continue
         if revolute:
@@ -177,59 +178,27 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray, 
     return -(Vt.T @ (inv * (U.T @ r))), float(s @ s)
 
 
-def _sumsq(e: list) -> float:
-    """|e|^2 of a list of floats, bit for bit as numpy's ``r @ r`` (a sequential sum,
-    which numpy's dot is below 16 entries; numpy itself beyond)."""
-    if len(e) >= 16:
-        return float(np.dot(e, e))
-    s = 0.0
-    for x in e:
-        s += x * x
-    return s
-
-
 def _attempt2(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.ndarray, float]:
-    """:func:`_attempt` for robots with ``_fast2`` (two passive coordinates, two rows
-    not structurally zero, '3d' closures only, q = v coordinates): the same iteration,
-    steps and decisions (same numbers, bit for bit), with the 2 x 2 Gauss-Newton step on
-    Python floats, and the constraint Jacobian of a trial point taken only when the
-    point is accepted and not yet converged (its residual decides first)."""
+    """:func:`_attempt` for robots with ``_fast2`` (one '3d' closure, two passive
+    coordinates, two rows not structurally zero, q = v coordinates): the same
+    iteration, steps and decisions, the same numbers bit for bit, with the 2 x 2
+    Gauss-Newton step on Python floats, the residual read from its view
+    (``b.errors``) and the constraint Jacobian of a trial point taken only when the
+    point is accepted and not yet converged."""
     model, data = robot.model, b.data
     cjj = pin.computeJointJacobians
+    cm, cd = robot.constraints.models[0], b.constraint_datas[0]
+    calc, jac, err = cm.calc, cm.jacobian, b.errors[0]
     p0, p1 = robot._passive_list
     zero = robot._zero_list
     i0, i1 = robot._row_list
-    cms, cds, errors = robot.constraints.models, b.constraint_datas, b.errors
-    if len(cms) == 1 and errors is not None:
-        calc, jac, err = cms[0].calc, cms[0].jacobian, errors[0]
-
-        def residual(x) -> list:  # computeJointJacobians also places the joints
-            cjj(model, data, x)
-            calc(model, data, cd)
-            return err.tolist()
-
-        cd = cds[0]
-
-        def jacobian() -> np.ndarray:  # where residual() last ran
-            return jac(model, data, cd)
-
-    else:
-        pairs = tuple(zip(cms, cds))
-
-        def residual(x) -> list:
-            cjj(model, data, x)
-            e = []
-            for cm, cd in pairs:
-                cm.calc(model, data, cd)
-                e += cd.constraint_position_error.tolist()
-            return e
-
-        def jacobian() -> np.ndarray:
-            return np.concatenate([cm.jacobian(model, data, cd) for cm, cd in pairs])
-
-    e = residual(q)
-    J = jacobian()
-    f2 = _sumsq(e)
+    cjj(model, data, q)  # computeJointJacobians also places the joints
+    calc(model, data, cd)
+    e = err.tolist()
+    J = jac(model, data, cd)
+    f2 = 0.0
+    for v in e:  # |r|^2 as numpy's r @ r (a sequential sum: fewer than 16 rows)
+        f2 += v * v
     x0, x1 = float(q[p0]), float(q[p1])
     lam, nu = 0.0, 2.0
     history = []
@@ -240,7 +209,7 @@ def _attempt2(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.n
             if len(history) and f2 > (1.0 - _STALL_DECREASE) * history[-1]:
                 break  # stalled: |r|^2 decreased by less than 0.1 % over the window
             history.append(f2)
-        step = None
+        closed_form = False
         if lam == 0.0:  # the closed form of _step, with the same checks
             Jl = J.tolist()
             for i in zero:
@@ -254,8 +223,8 @@ def _attempt2(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.n
                 if abs(det) > 1e-10 * smax2:
                     e0, e1 = e[i0], e[i1]
                     s0, s1 = (bb * e1 - d * e0) / det, (c * e0 - a * e1) / det
-                    step = True
-        if step is None:
+                    closed_form = True
+        if not closed_form:
             step, smax2 = _step(robot, J, np.array(e), lam)
             if smax2 == 0.0:
                 break
@@ -266,12 +235,16 @@ def _attempt2(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.n
         qn = q.copy()
         qn[p0] = y0 = x0 + s0
         qn[p1] = y1 = x1 + s1
-        en = residual(qn)
-        fn = _sumsq(en)
+        cjj(model, data, qn)
+        calc(model, data, cd)
+        en = err.tolist()
+        fn = 0.0
+        for v in en:
+            fn += v * v
         if fn < f2:
             q, f2, e, x0, x1 = qn, fn, en, y0, y1
             if fn > tol2:
-                J = jacobian()
+                J = jac(model, data, cd)
             lam = lam / 3.0 if lam > 1e-14 * smax2 else 0.0
             nu = 2.0
         else:
@@ -366,9 +339,14 @@ def solve_closure(
         PkmError: wrong length, non-finite or complex values, malformed seed,
             base_pose or options.
     """
+    return _solve(robot, actuated_values, seed, base_pose, tol, max_iter, _analyze)
+
+
+def _solve(robot, actuated_values, seed, base_pose, tol, max_iter, analyze: bool = True) -> np.ndarray:
+    """:func:`solve_closure` with positional arguments (what ``robot.forward`` calls)."""
     tol2 = _options(tol, max_iter) ** 2
     a = robot.check_actuated(actuated_values)
-    base = base_configuration(robot, base_pose)
+    base = None if base_pose is None and not robot.floating else base_configuration(robot, base_pose)
     q = default_seed(robot, a) if seed is None else robot.check_q(seed)
     q[robot.actuated_idx_q] = a
     if base is not None:
@@ -390,7 +368,7 @@ def solve_closure(
             if violation is not None:  # draw the limited passive joints inside their limits
                 for i, lo, hi, _, _ in limits:
                     q[i] = rng.uniform(lo, hi)
-        qs, f2 = (_attempt2 if robot._fast2 else _attempt)(robot, q, tol2, max_iter, b)
+        qs, f2 = (_attempt2 if robot._fast2 and b.errors is not None else _attempt)(robot, q, tol2, max_iter, b)
         best = min(best, f2)
         ends.append(f2)
         if violation is None and len(ends) >= 3 and max(ends[-3:]) - min(ends[-3:]) <= 1e-4 * max(ends[-3:]):
@@ -399,7 +377,7 @@ def solve_closure(
             qs = qs.copy() if qs is seed_q else qs
             bad = _fit_limits(limits, qs) if limits else None
             if bad is None:
-                if _analyze and not robot.mobility_info.closed:
+                if analyze and not robot.mobility_info.closed:
                     _first_closure(robot, qs)
                 return qs
             violation = bad

@@ -119,7 +119,7 @@ class _Plan:
     whether the reference frame only translates (its support chain is prismatic
     or empty), in which case its rotation is constant and its angular Jacobian zero."""
 
-    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one", "fast", "S_flat", "offsets")
+    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one", "fast")
 
     def __init__(self, robot, frame, reference, rows):
         if not isinstance(rows, str) or rows not in ROWS:
@@ -150,12 +150,20 @@ class _Plan:
         na = len(robot.actuated)
         self.S = np.zeros((model.nv, na))  # dq/dq_a, identity on the actuated rows
         self.S[robot.actuated_idx_v, np.arange(na)] = 1.0
-        #: the shortcut _fast2 applies (one '3d' closure, 2 x 2 passive block, a reference that only translates)
-        self.fast = (
-            robot._fast2 and len(robot.constraints) == 1 and not self.one and (self.rid is None or self.translational)
-        )
-        self.S_flat = memoryview(self.S).cast("B").cast("d")  # writes into S without numpy's indexing
-        self.offsets = tuple(p * na for p in robot._passive_list)
+        self.fast = None  # set by _plan: the arguments of _fast2, where it applies
+
+
+def _fast_args(robot, b, plan: _Plan) -> tuple | None:
+    """What :func:`_fast2` reads, unpacked once per call (one '3d' closure, a 2 x 2
+    passive block, its residual as a view, a reference that only translates), or None."""
+    if not (robot._fast2 and b.errors is not None and not plan.one and (plan.rid is None or plan.translational)):
+        return None
+    cm, cd = robot.constraints.models[0], b.constraint_datas[0]
+    na = len(robot.actuated)
+    p0, p1 = robot._passive_list
+    S_flat = memoryview(plan.S).cast("B").cast("d")  # writes into S without numpy's indexing
+    head = (robot.model, b.data, cm.calc, cm.jacobian, cd, b.errors[0], tuple(robot._zero_list))
+    return head + (*robot._row_list, p0, p1, tuple(robot._actuated_list), S_flat, p0 * na, p1 * na, plan.fid)
 
 
 def _plan(robot, b, frame, reference, rows) -> _Plan:
@@ -165,6 +173,7 @@ def _plan(robot, b, frame, reference, rows) -> _Plan:
         plan = None
     if plan is None:
         plan = _Plan(robot, frame, reference, rows)
+        plan.fast = _fast_args(robot, b, plan)
         b.plans[(frame, reference, rows)] = plan
     return plan
 
@@ -223,23 +232,24 @@ def _sumsq(e: list) -> float:
 
 
 def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
-    """:func:`_core` for a ``_fast2`` robot with one closure whose residual ``b.errors``
-    views: the same numbers, bit for bit, without the stacked buffers (the residual
-    read once, from the view; the constraint Jacobian straight from the model)."""
-    model, data = robot.model, b.data
-    cm, cd = robot.constraints.models[0], b.constraint_datas[0]
+    """:func:`_core` where ``plan.fast`` applies: the same numbers, bit for bit, without
+    the stacked buffers (the residual read once, from its view; the constraint
+    Jacobian straight from the model; the passive map written into ``plan.S`` in
+    place; ``np.dot``, which is ``@`` for these 2-D arrays, without its dispatch)."""
+    model, data, calc, jac, cd, err, zero, i0, i1, p0, p1, act, S, o0, o1, fid = plan.fast
     pin.computeJointJacobians(model, data, q)
-    cm.calc(model, data, cd)
-    e = b.errors[0].tolist()
-    if not _sumsq(e) <= CLOSURE_TOL * CLOSURE_TOL:
+    calc(model, data, cd)
+    e = err.tolist()
+    e2 = 0.0
+    for v in e:  # |r|^2 as numpy's r @ r (a sequential sum: fewer than 16 rows)
+        e2 += v * v
+    if not e2 <= CLOSURE_TOL * CLOSURE_TOL:
         _check_closed(np.array(e))
-    J = cm.jacobian(model, data, cd)
+    J = jac(model, data, cd)
     Jl = J.tolist()
-    for i in robot._zero_list:  # robot._block2 and _passive_map_2x2, inline
+    for i in zero:  # robot._block2 and _passive_map_2x2, inline
         if any(Jl[i]):
             return _general(robot, b, plan, J)
-    i0, i1 = robot._row_list
-    p0, p1 = robot._passive_list
     r0, r1 = Jl[i0], Jl[i1]
     a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
     det = a * d - bb * c
@@ -248,14 +258,13 @@ def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
     if (abs(det) / smax2 if smax2 > 0 else 0.0) <= RANK_RTOL:  # sigma_min / sigma_max
         return _general(robot, b, plan, J)
     k = -1.0 / det
-    S, o0, o1 = plan.S_flat, plan.offsets[0], plan.offsets[1]
-    for n, j in enumerate(robot._actuated_list):  # the passive rows of plan.S
+    for n, j in enumerate(act):  # the passive rows of plan.S
         S[o0 + n] = k * (d * r0[j] - bb * r1[j])
         S[o1 + n] = k * (a * r1[j] - c * r0[j])
-    Jf = pin.getFrameJacobian(model, data, plan.fid, _LWA)
+    Jf = pin.getFrameJacobian(model, data, fid, _LWA)
     if plan.rid is None:
-        return Jf[: plan.n] @ plan.S
-    return (plan.Rt_sel @ Jf[:3] - plan.Jr_rel) @ plan.S
+        return np.dot(Jf[: plan.n], plan.S)
+    return np.dot(np.dot(plan.Rt_sel, Jf[:3]) - plan.Jr_rel, plan.S)
 
 
 def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndarray:
@@ -326,7 +335,7 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
     b = robot.buffers()
     plan = _plan(robot, b, frame, reference, rows)
     q = robot.check_q(q, copy=False)
-    if plan.fast and b.errors is not None:
+    if plan.fast is not None:
         return _fast2(robot, b, plan, q)
     return _core(robot, b, plan, q)
 

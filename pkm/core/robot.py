@@ -153,9 +153,9 @@ class ClosedLoopRobot:
         self._row_list, self._zero_list = rows.tolist(), zero.tolist()
         #: two passive joints and two rows not structurally zero: closed-form 2 x 2 shortcuts
         self._square2 = self.passive_idx_v.size == 2 and rows.size == 2
-        #: and only '3d' closures, q and v coordinates alike: the Python-float fast paths
+        #: and one '3d' closure, q and v coordinates alike: the Python-float fast paths
         #: of forward (pkm.core.forward._attempt2) and jacobian (pkm.core.jacobian._fast2)
-        self._fast2 = self._square2 and not self.constraints._six and self.euclidean
+        self._fast2 = self._square2 and self.constraints.kinds == ("3d",) and self.euclidean
         self._lower_list, self._upper_list = self.lower.tolist(), self.upper.tolist()
         for a in (
             self.actuated_idx_q,
@@ -381,7 +381,7 @@ class ClosedLoopRobot:
         Raises:
             JointLimitError, UnreachableError, PkmError.
         """
-        return _solve_closure(self, actuated_values, seed, base_pose=base_pose, tol=tol, max_iter=max_iter)
+        return _solve_closure(self, actuated_values, seed, base_pose, tol, max_iter)
 
     def jacobian(self, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
         """Closed-loop Jacobian: velocity of ``frame`` relative to ``reference`` per actuated rate.
@@ -423,9 +423,9 @@ def _closed_loop_jacobian(robot, q, frame, reference, rows):
     return closed_loop_jacobian(robot, q, frame, reference, rows)
 
 
-def _solve_closure(robot, actuated_values, seed=None, **options):
-    from pkm.core.forward import solve_closure
+def _solve_closure(robot, actuated_values, seed, base_pose, tol, max_iter):
+    from pkm.core.forward import _solve
 
     global _solve_closure
-    _solve_closure = solve_closure  # import once, not per call
-    return solve_closure(robot, actuated_values, seed, **options)
+    _solve_closure = _solve  # import once, not per call
+    return _solve(robot, actuated_values, seed, base_pose, tol, max_iter)
