@@ -266,8 +266,23 @@ def continuation(
         N = Vt[rank:]
         return d - N.T @ (N @ d) if N.shape[0] else d
 
+    if euclid:  # the hot checks on Python floats (the same IEEE operations as numpy's, element by element)
+        pas_angle = tuple(zip(passive.tolist(), angle_p.tolist()))
+        all_angle = angle.tolist()
+    two_pi = 2 * np.pi
+
     def far(qa, qb):
         """Passive change from qb to qa beyond ``max_jump`` (rad or m), idle directions left out."""
+        if euclid:
+            la, lb = qa.tolist(), qb.tolist()
+            for i, ang in pas_angle:
+                d = la[i] - lb[i]
+                if ang:
+                    d = (d + np.pi) % two_pi - np.pi
+                if not abs(d) <= max_jump:
+                    break
+            else:
+                return False  # float(np.abs(delta(qa, qb)).max()) <= max_jump
         d = delta(qa, qb)
         if float(np.abs(d).max()) <= max_jump:
             return False
@@ -276,8 +291,11 @@ def continuation(
     def predict(qp, qg):
         """Secant predictor qp + (qp - qg) (angles wrapped)."""
         if euclid:
-            d = qp - qg
-            return qp + np.where(angle, (d + np.pi) % (2 * np.pi) - np.pi, d)
+            out = []
+            for x, y, ang in zip(qp.tolist(), qg.tolist(), all_angle):
+                d = x - y
+                out.append(x + ((d + np.pi) % two_pi - np.pi if ang else d))
+            return np.array(out)
         return pin.integrate(model, qp, pin.difference(model, qg, qp))
 
     def solve(a, s):
@@ -304,30 +322,34 @@ def continuation(
     total = N
     restarts = 0
 
+    # the fill runs on Python lists (status, parents, solved configurations, sample rows), copied
+    # into the arrays when it stops
+    st, par, qs, rows = status.tolist(), parent.tolist(), [None] * N, list(A)
+
     def fill(k0, q0):
         nonlocal done
-        Q[k0], status[k0] = q0, SOLVED
+        Q[k0], st[k0], qs[k0] = q0, SOLVED, q0
         done += 1
         queue = deque()
         for nb, ax, sg in _neighbours(k0, shape, strides):
-            if status[nb] == UNREACHED and parent[nb] < 0:
-                parent[nb] = k0
+            if st[nb] == UNREACHED and par[nb] < 0:
+                par[nb] = k0
                 queue.append(nb)
         while queue:
             k = queue.popleft()
-            p = int(parent[k])
-            qp = Q[p]
-            g = int(parent[p])
-            s = predict(qp, Q[g]) if g >= 0 and k - p == p - g else qp  # collinear steps: secant
-            q = solve(A[k], s)
+            p = par[k]
+            qp = qs[p]
+            g = par[p]
+            s = predict(qp, qs[g]) if g >= 0 and k - p == p - g else qp  # collinear steps: secant
+            q = solve(rows[k], s)
             nbs = _neighbours(k, shape, strides)
             if q is not None and passive.size:
                 # same branch as every solved neighbour (not only the one it was seeded from): a large
                 # passive change is accepted only when solving back from q returns to that neighbour
                 for nb, _, _ in nbs:
-                    if status[nb] == SOLVED and far(q, Q[nb]):
-                        back = solve(A[nb], q)
-                        gap = None if back is None else float(np.abs(idle_free(delta(back, Q[nb]), Q[nb])).max())
+                    if st[nb] == SOLVED and far(q, qs[nb]):
+                        back = solve(rows[nb], q)
+                        gap = None if back is None else float(np.abs(idle_free(delta(back, qs[nb]), qs[nb])).max())
                         if gap is None or gap > 0.1 * max_jump:
                             q = None
                             break
@@ -335,17 +357,19 @@ def continuation(
             if progress is not None and done % 256 == 0:
                 progress(done, total)
             if q is None:
-                status[k] = BOUNDARY
+                st[k] = BOUNDARY
                 continue
-            Q[k], status[k] = q, SOLVED
+            Q[k], st[k], qs[k] = q, SOLVED, q
             d = k - p
             for nb, _, _ in nbs:
-                if status[nb] == UNREACHED and parent[nb] < 0:
-                    parent[nb] = k
+                if st[nb] == UNREACHED and par[nb] < 0:
+                    par[nb] = k
                     if nb - k == d:
                         queue.appendleft(nb)  # keep running straight: the secant predictor applies
                     else:
                         queue.append(nb)
+        status[:] = st
+        parent[:] = par
 
     fill(start, q)
     while restarts < max_restarts:
@@ -356,7 +380,7 @@ def continuation(
         restarts += 1
         q = solve(A[k], seed_q)
         if q is None:
-            parent[k] = k  # tried; stays unreached
+            parent[k] = par[k] = k  # tried; stays unreached
             continue
         fill(k, q)
     if progress is not None:

@@ -37,6 +37,9 @@ def _passive_svals(robot, Q: np.ndarray, idx: np.ndarray) -> np.ndarray:
     pas = np.asarray(robot.passive_idx_v, dtype=int)
     if pas.size == 0 or idx.size == 0:
         return np.zeros((idx.size, 0))
+    batch = getattr(robot, "constraint_jacobians", None)
+    if batch is not None:  # the core's batch of constraint_jacobian (the same numbers)
+        return np.linalg.svd(batch(Q[idx])[:, :, pas], compute_uv=False)
     J0 = robot.constraint_jacobian(Q[idx[0]])
     stack = np.empty((idx.size, J0.shape[0], pas.size))
     cj = robot.constraint_jacobian

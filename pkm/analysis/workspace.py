@@ -35,8 +35,13 @@ def task_points(
     """Positions (m) of ``frame`` in ``reference`` at ``Q[mask]`` (nan elsewhere), the rows' coordinates."""
     sel = list(_ROW_COORDS[rows])
     P = np.full((Q.shape[0], len(sel)), np.nan)
+    idx = np.flatnonzero(mask)
+    batch = getattr(robot, "frame_positions", None)
+    if batch is not None and idx.size:  # the core's batch of frame_position (the same numbers)
+        P[idx] = batch(Q[idx], frame, reference)[:, sel]
+        return P
     fp = robot.frame_position
-    for k in np.flatnonzero(mask):
+    for k in idx:
         P[k] = fp(Q[k], frame, reference)[sel]
     return P
 

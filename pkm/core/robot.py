@@ -231,6 +231,65 @@ class ClosedLoopRobot:
             self.constraints.residual_jacobian(self.model, b.data, b.constraint_datas, q, r, J, exact=True)
         return J
 
+    def _configurations(self, Q) -> np.ndarray:
+        Q = self._floats(Q, "configurations")
+        if Q.ndim != 2 or Q.shape[1] != self.model.nq:
+            raise PkmError(f"configurations must have shape (N, nq = {self.model.nq}), got {Q.shape}")
+        if not np.isfinite(Q).all():
+            raise PkmError(f"configuration {int(np.argwhere(~np.isfinite(Q))[0, 0])} has non-finite entries")
+        return Q
+
+    def constraint_jacobians(self, Q) -> np.ndarray:
+        """:meth:`constraint_jacobian` at many configurations (the same numbers).
+
+        Args:
+            Q: Configurations, shape (N, nq).
+
+        Returns:
+            New array (N, residual_size, nv).
+
+        Raises:
+            PkmError: wrong shape or non-finite entries (names the first configuration).
+        """
+        Q = self._configurations(Q)
+        out = np.zeros((Q.shape[0], self.residual_size, self.model.nv))
+        if self.model.nv and self.residual_size:
+            b = self.buffers()
+            r = np.zeros(self.residual_size)
+            rj, model, data, cds = self.constraints.residual_jacobian, self.model, b.data, b.constraint_datas
+            for k in range(Q.shape[0]):
+                rj(model, data, cds, Q[k], r, out[k], exact=True)
+        return out
+
+    def frame_positions(self, Q, frame: str = "tool", reference: str = "world") -> np.ndarray:
+        """:meth:`frame_position` at many configurations (the same numbers).
+
+        Args:
+            Q: Configurations, shape (N, nq).
+
+        Returns:
+            New array (N, 3), m.
+
+        Raises:
+            PkmError: unknown frame, wrong shape or non-finite entries.
+        """
+        Q = self._configurations(Q)
+        fid = self.frame_id(frame)
+        rid = None if reference == "world" else self.frame_id(reference)
+        b = self.buffers()
+        model, data = self.model, b.data
+        fk, ufp = pin.forwardKinematics, pin.updateFramePlacement
+        out = np.empty((Q.shape[0], 3))
+        for k in range(Q.shape[0]):
+            fk(model, data, Q[k])
+            p = ufp(model, data, fid).translation
+            if rid is None:
+                out[k] = p
+            else:
+                M = ufp(model, data, rid)
+                out[k] = M.rotation.T @ (p - M.translation)
+        return out
+
     def _sample_configurations(self, n: int = 3) -> list[np.ndarray]:
         """n configurations drawn (fixed random seed) within the joint limits, or within
         +-_SAMPLE_SPAN where a joint has none; other joints moved by a random velocity."""
