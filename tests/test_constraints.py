@@ -109,3 +109,32 @@ def test_residual_inputs_validated(assisted):
         assisted.constraint_residual(np.zeros(5) + 1j)
     with pytest.raises(pkm.PkmError, match="nq = 5"):
         assisted.constraint_jacobian([0.0] * 3)
+
+
+def test_batch_constraint_jacobians_equal_central_differences_and_validate(tmp_path):
+    robot = _load(tmp_path, "rssr")
+    Q = np.array([_random_q(robot, 2.0) for _ in range(4)])
+    J = robot.constraint_jacobians(Q)
+    assert J.shape == (4, robot.residual_size, robot.model.nv)
+    for k in range(4):  # the derivative, independently (central differences of the residual)
+        np.testing.assert_allclose(J[k], _central(robot, Q[k]), atol=1e-6)
+    with pytest.raises(pkm.PkmError, match="shape"):
+        robot.constraint_jacobians(Q[0])
+    bad = Q.copy()
+    bad[2, 0] = np.nan
+    with pytest.raises(pkm.PkmError, match="configuration 2"):
+        robot.constraint_jacobians(bad)
+
+
+def test_batch_frame_positions_are_the_placements_in_the_reference(assisted):
+    Q = np.array([assisted.forward([0.8, 0.9, r3]) for r3 in (-0.5, 0.0, 0.4)])
+    P = assisted.frame_positions(Q, "tool", "table")
+    m, d = assisted.model, assisted.model.createData()
+    for k in range(3):  # independently: Pinocchio's placements, the tool's in the table's frame
+        pin.framesForwardKinematics(m, d, Q[k])
+        np.testing.assert_allclose(
+            P[k], (d.oMf[m.getFrameId("table")].inverse() * d.oMf[m.getFrameId("tool")]).translation, atol=1e-12
+        )
+    np.testing.assert_allclose(assisted.frame_positions(Q)[:, 2], 0.0, atol=1e-12)  # world: the planar tool
+    with pytest.raises(pkm.PkmError, match="unknown frame"):
+        assisted.frame_positions(Q, "nope")
