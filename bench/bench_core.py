@@ -33,7 +33,7 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_batch import straightforward_forward  # noqa: E402
 from bench_jacobian import straightforward_jacobian  # noqa: E402
-from common import machine, median_time  # noqa: E402
+from common import cpu_time, machine, median_time  # noqa: E402
 
 import pkm  # noqa: E402
 from pkm.describe.fivebar import FiveBar  # noqa: E402
@@ -107,9 +107,13 @@ def main(argv=None):
     it = itertools.cycle(qs)
     t_j = median_time(lambda: robot.jacobian(next(it)), number)
     t_j0 = median_time(lambda: straightforward_jacobian(robot, next(it)), number)
+    c_j = cpu_time(lambda: robot.jacobian(next(it)), number)
+    c_j0 = cpu_time(lambda: straightforward_jacobian(robot, next(it)), number)
     rows += [
         ("assisted_pkm: robot.jacobian(q)", t_j, t_j0 / t_j, 0, "<= 10 us"),
         ("  baseline: straightforward_jacobian", t_j0, 1.0, 0, ""),
+        ("  the same, CPU time: robot.jacobian(q)", c_j, c_j0 / c_j, 0, "<= 10 us"),
+        ("  the same, CPU time: straightforward_jacobian", c_j0, 1.0, 0, ""),
     ]
 
     warm = _warm_cases(robot, rhos, 64, rng)
@@ -118,9 +122,13 @@ def main(argv=None):
     it2 = itertools.cycle(warm)
     t_f = median_time(lambda: robot.forward(*next(it2)), number)
     t_f0 = median_time(lambda: straightforward_forward(robot, *next(it2)), number // 3)
+    c_f = cpu_time(lambda: robot.forward(*next(it2)), number)
+    c_f0 = cpu_time(lambda: straightforward_forward(robot, *next(it2)), number // 3)
     rows += [
         ("assisted_pkm: warm robot.forward (seed 0.01 away)", t_f, t_f0 / t_f, 0, "<= 20 us"),
         ("  baseline: straightforward Newton", t_f0, 1.0, 0, ""),
+        ("  the same, CPU time: warm robot.forward", c_f, c_f0 / c_f, 0, "<= 20 us"),
+        ("  the same, CPU time: straightforward Newton", c_f0, 1.0, 0, ""),
     ]
 
     def neutral(a, r=robot):
@@ -131,8 +139,16 @@ def main(argv=None):
     t_c, fails = _cold(robot, rhos, neutral)
     rows.append(("assisted_pkm: forward from the neutral configuration (64)", t_c, float("nan"), fails, "0 failures"))
     fb = pkm.load("fivebar")
-    t_c, fails = _cold(fb, _fivebar_pairs(50, rng))
+    pairs = _fivebar_pairs(50, rng)
+    t_c, fails = _cold(fb, pairs)
     rows.append(("fivebar: forward from the neutral configuration (50)", t_c, float("nan"), fails, "0 failures"))
+    tip = "tool"
+    qf = [fb.forward(a) for a in pairs]
+    itf = itertools.cycle(qf)
+    rows.append(("fivebar: robot.jacobian (world, xy)", median_time(lambda: fb.jacobian(next(itf), tip, "world"), number), float("nan"), 0, ""))
+    wf = _warm_cases(fb, pairs, len(pairs), rng)
+    itw = itertools.cycle(wf)
+    rows.append(("fivebar: warm robot.forward", median_time(lambda: fb.forward(*next(itw)), number), float("nan"), 0, ""))
 
     if ROBOTS.is_dir():
         for name in ("5bar_linkage", "robot_delta", "cassie_like", "digit_like_2legs_6D"):

@@ -119,16 +119,19 @@ def _time_command(cmd: list[str]) -> tuple[float, float]:
         return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
-def _search_times() -> tuple[float, float, bool]:
+def _search_times() -> tuple[float, float, bool, float]:
     from pkm import Design
     from pkm.reproduction.condition import condition_map, isotropic_continuum
 
     km = condition_map(Design(), 401)
-    same = bool(np.array_equal(isotropic_continuum(km).points, old_isotropic_continuum(km).points))
+    new, old = isotropic_continuum(km).points, old_isotropic_continuum(km).points
+    same = bool(np.array_equal(new, old))
+    diff = float(np.abs(new - old).max()) if new.shape == old.shape else float("inf")
     return (
         median_time(lambda: isotropic_continuum(km), 3, 5),
         median_time(lambda: old_isotropic_continuum(km), 1, 3),
         same,
+        diff,
     )
 
 
@@ -149,8 +152,8 @@ def main(argv=None):
         base.append(_time_command(baseline_cmd))
     med = lambda runs, k: statistics.median(r[k] for r in runs)  # noqa: E731
     mc, mb, cc, cb = med(cur, 0), med(base, 0), med(cur, 1), med(base, 1)
-    s_new, s_old, same = _search_times()
-    print(f"machine: {machine()}, load average {os.getloadavg()[0]:.1f}")
+    s_new, s_old, same, diff = _search_times()
+    print(f"machine: {machine()}")
     print(f"pkm-kinematics reproduce (process start to exit), median of {args.runs} alternating runs:")
     print(
         f"  current   wall {mc:.2f} s (min {min(r[0] for r in cur):.2f}), CPU {cc:.2f} s   target <= {TARGET_S:.1f} s"
@@ -159,7 +162,7 @@ def main(argv=None):
     print(f"  ratio previous / current: wall {mb / mc:.2f}x, CPU {cb / cc:.2f}x")
     print(
         f"isotropic_continuum on the 401 x 401 map: {s_new * 1e3:.1f} ms vectorised, {s_old * 1e3:.0f} ms scalar "
-        f"({s_old / s_new:.0f}x), identical points: {same}"
+        f"({s_old / s_new:.0f}x), identical points: {same} (largest difference {diff:.2g} m)"
     )
     if args.json:
         Path(args.json).write_text(
@@ -178,6 +181,7 @@ def main(argv=None):
                     "search_vectorised_s": s_new,
                     "search_scalar_s": s_old,
                     "search_identical_points": same,
+                    "search_largest_point_difference_m": diff,
                 }
             )
         )

@@ -7,19 +7,29 @@ import statistics
 import time
 import tracemalloc
 
-__all__ = ["machine", "median_time", "peak_memory_mb"]
+__all__ = ["cpu_time", "machine", "median_time", "peak_memory_mb"]
 
 
-def median_time(fn, number: int, repeat: int = 7) -> float:
-    """Median over ``repeat`` runs of the time per call of ``fn`` (s), each run ``number`` calls."""
+def median_time(fn, number: int, repeat: int = 7, timer=time.perf_counter) -> float:
+    """Median over ``repeat`` runs of the time per call of ``fn`` (s), each run ``number`` calls.
+
+    ``timer``: ``time.perf_counter`` (wall time, the default) or ``time.process_time``
+    (CPU time of this process: what the code costs, without the time the scheduler gives
+    to other processes on a shared machine).
+    """
     fn()  # warm-up
     runs = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = timer()
         for _ in range(number):
             fn()
-        runs.append((time.perf_counter() - t0) / number)
+        runs.append((timer() - t0) / number)
     return statistics.median(runs)
+
+
+def cpu_time(fn, number: int, repeat: int = 7) -> float:
+    """:func:`median_time` in CPU time of this process (s per call)."""
+    return median_time(fn, number, repeat, time.process_time)
 
 
 def peak_memory_mb(fn) -> float:
@@ -36,4 +46,5 @@ def machine() -> str:
     """One line describing the machine."""
     import os
 
-    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    load = f", load average {os.getloadavg()[0]:.1f}" if hasattr(os, "getloadavg") else ""
+    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}{load}"
