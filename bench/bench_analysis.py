@@ -98,6 +98,8 @@ def main() -> None:
         except (pkm.PkmError, ValueError) as exc:
             rows["cassie_leg_error"] = str(exc)[:200]
             print(f"cassie_like leg: not analysed with this core: {str(exc)[:200]}")
+    else:
+        print(f"(community robots not found at {ROBOTS}: the biped leg row is skipped)")
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
 
