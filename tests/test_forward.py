@@ -282,3 +282,22 @@ def test_complex_inputs_are_refused_not_truncated(assisted, bad):
     q = assisted.forward([0.8, 0.9, 0.0])
     with pytest.raises(PkmError, match="complex"):
         assisted.forward([0.8, 0.9, 0.0], seed=q + 0j)
+
+
+def test_fast_two_passive_iteration_is_the_reference_iteration_bit_for_bit(assisted):
+    """The Python-float solve of two-passive robots (_attempt2) takes the same steps as the
+    general Levenberg-Marquardt loop (_attempt), from near and far seeds, closing or not."""
+    from pkm.core.forward import _attempt, _attempt2
+
+    assert assisted._fast2 and assisted.buffers().errors is not None
+    rng = np.random.default_rng(3)
+    b = assisted.buffers()
+    for _ in range(40):
+        a = [rng.uniform(0.3, 1.4), rng.uniform(0.3, 1.4), rng.uniform(-1, 1)]
+        q = pin.neutral(assisted.model)
+        q[assisted.actuated_idx_q] = a
+        q[assisted.passive_idx_v] = rng.uniform(-3, 3, 2)
+        for max_iter in (1, 3, 100):
+            q1, f1 = _attempt(assisted, q.copy(), 1e-24, max_iter, b)
+            q2, f2 = _attempt2(assisted, q.copy(), 1e-24, max_iter, b)
+            assert f1 == f2 and np.array_equal(q1, q2)

@@ -353,3 +353,17 @@ def test_long_user_input_is_not_echoed_in_full(assisted):
     with pytest.raises(PkmError) as e:
         assisted.jacobian(q, frame="x" * 100000)
     assert len(str(e.value)) < 2000
+
+
+def test_fast_two_passive_jacobian_is_the_general_one_bit_for_bit(assisted):
+    """The shortcut of two-passive robots (_fast2) gives the general path's numbers exactly."""
+    from pkm.core import jacobian as jm
+
+    rng = np.random.default_rng(5)
+    b = assisted.buffers()
+    for reference, rows in (("table", "xy"), ("world", "xyz"), ("world", "full")):
+        plan = jm._plan(assisted, b, "tool", reference, rows)
+        assert plan.fast is not None
+        for _ in range(20):
+            q = assisted.forward([rng.uniform(0.5, 1.2), rng.uniform(0.5, 1.2), rng.uniform(-1, 1)])
+            assert np.array_equal(jm._fast2(assisted, b, plan, q), jm._core(assisted, b, plan, q))
