@@ -2,8 +2,9 @@
 
 The baseline is the previous implementation, kept here: the scalar golden-section
 search of ``isotropic_continuum`` (13,612 one-point calls of the closed form) and
-figures saved with ``bbox_inches="tight"`` (a second layout pass per figure). It
-runs as the same command with those two pieces patched back in. Runs alternate
+figures saved with ``bbox_inches="tight"`` (a second layout pass per figure), drawn one
+after the other in the process (no worker processes). It runs as the same command with
+those three pieces patched back in. Runs alternate
 (current, baseline, current, ...) so both see the same machine load; medians and
 their ratio are printed. Also times the search alone on the 401 x 401 map.
 
@@ -100,10 +101,11 @@ def old_save(fig, path):
 def _run_baseline(out: str) -> int:
     """``pkm-kinematics reproduce --quiet --out OUT`` with the previous implementation patched in."""
     from pkm.cli.main import main
-    from pkm.reproduction import figures, reproduce
+    from pkm.reproduction import drawer, figures, reproduce
 
     reproduce.isotropic_continuum = old_isotropic_continuum
     figures._save = old_save
+    drawer.WORKERS = 0  # the figures drawn one after the other, in the process
     return main(["reproduce", "--quiet", "--out", out])
 
 

@@ -104,7 +104,7 @@ def test_report_names_the_paper_design_and_links_its_figures(out):
 def custom(tmp_path_factory):
     """A design that is not the paper's, drawn with every figure's artists recorded."""
     from pkm import Design
-    from pkm.reproduction import figures, reproduce
+    from pkm.reproduction import drawer, figures, reproduce
 
     d = tmp_path_factory.mktemp("custom")
     design = Design.from_degrees(50, 30, 1.0, ((0, 1.2), (0.1, 1.5), (-0.5, 1)))  # a long name
@@ -123,6 +123,7 @@ def custom(tmp_path_factory):
 
     mp = pytest.MonkeyPatch()
     mp.setattr(figures, "_save", record)
+    mp.setattr(drawer, "WORKERS", 0)  # drawn here, where record() sees them
     try:
         rep = reproduce.reproduce(d, design=design, progress=False, cell=0.02, map_resolution=101)
     finally:
@@ -153,6 +154,19 @@ def test_report_for_another_design_names_it_and_says_what_does_not_apply(custom)
     )
     for f in FIGURES:
         assert f"]({f})" in md and (d / f).is_file()
+
+
+def test_figures_drawn_by_worker_processes_are_the_files_drawn_here(custom, tmp_path):
+    from pkm import Design
+    from pkm.reproduction import drawer, reproduce
+
+    d, rep, _ = custom  # drawn in this process (drawer.WORKERS = 0)
+    assert drawer.WORKERS > 0
+    design = Design.from_degrees(50, 30, 1.0, ((0, 1.2), (0.1, 1.5), (-0.5, 1)))
+    rep2 = reproduce.reproduce(tmp_path, design=design, progress=False, cell=0.02, map_resolution=101)
+    for f in FIGURES:
+        assert (tmp_path / f).read_bytes() == (d / f).read_bytes(), f
+    assert {k: v for k, v in rep2.items() if k != "seconds"} == {k: v for k, v in rep.items() if k != "seconds"}
 
 
 def test_figure_titles_fit_and_name_the_design(custom):

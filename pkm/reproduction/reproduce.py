@@ -25,6 +25,7 @@ from pkm.errors import PkmError
 from pkm.paper.design import Design
 from pkm.reproduction.cases import cases
 from pkm.reproduction.condition import condition_map, isotropic_continuum
+from pkm.reproduction.drawer import FigureDrawer
 from pkm.reproduction.error_study import RHO_P, error_study
 from pkm.reproduction.isotropy import GAMMA2_MAX, gamma1_isotropic, isotropy_residual
 from pkm.reproduction.naming import PAPER_DESIGN, design_label, design_parameters, is_paper_design
@@ -118,7 +119,8 @@ def reproduce(
         Progress(len(FIGURES) + 4, enabled=bool(progress)) as bar,
         staged_output(out, [*FIGURES, "report.md", "report.json"], force=force) as stage,
     ):
-        report = _compute_and_draw(stage, design, bar, cell, map_resolution, F)
+        with FigureDrawer(F) as drawer:  # figures drawn in worker processes beside the computations
+            report = _compute_and_draw(stage, design, bar, cell, map_resolution, drawer)
         report["seconds"] = round(time.perf_counter() - t_start, 2)
         (stage / "report.md").write_text(_markdown(report))
         (stage / "report.json").write_text(json.dumps(_finite(report), indent=2, allow_nan=False))
@@ -165,6 +167,25 @@ def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, r
             "singularity": {"kind": sing.kind, "distances": sing.distances},
         }
     bar.step("cases 1-3 (closed form and generic)")
+
+    # the condition maps and the case figures take the longest to draw: hand them out first
+    km = condition_map(design, res)
+    seg = isotropic_continuum(km) if abs(design.gamma1 - math.pi / 4) < 1e-12 else None
+    lo = loci(design, res)
+    bar.step("condition maps, singularity loci")
+    from pkm.paper.analytic import forward_c
+
+    pts = {}
+    for c in cs:
+        if c.design.gamma1 == design.gamma1 and c.design.theta1 == design.theta1:
+            pts[f"case {c.number}"] = forward_c(design, c.rho[0], c.rho[1])
+    F.plot_kappa_map(km, "kappa_o", lo, pts, seg, stage / "kappa_o_map.png")
+    bar.step("kappa_o_map.png")
+    F.plot_kappa_map(km, "kappa_op", lo, pts, seg, stage / "kappa_op_map.png")
+    bar.step("kappa_op_map.png")
+    for c in cs:
+        F.plot_case(c, stage / f"case{c.number}.png")
+        bar.step(f"case{c.number}.png")
 
     # -- isotropy -------------------------------------------------------------------
     g = np.linspace(1e-3, GAMMA2_MAX, 200)
@@ -234,17 +255,7 @@ def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, r
     F.plot_abs_error(studies, stage / "fig11_abs_error.png")
     bar.step("fig11_abs_error.png")
 
-    # -- condition maps, singularity loci ------------------------------------------------
-    km = condition_map(design, res)
-    seg = isotropic_continuum(km) if abs(design.gamma1 - math.pi / 4) < 1e-12 else None
-    lo = loci(design, res)
-    bar.step("condition maps, singularity loci")
-    from pkm.paper.analytic import forward_c
-
-    pts = {}
-    for c in cs:
-        if c.design.gamma1 == design.gamma1 and c.design.theta1 == design.theta1:
-            pts[f"case {c.number}"] = forward_c(design, c.rho[0], c.rho[1])
+    # -- condition maps, singularity loci (computed and drawn first: the largest figures) ----
     rep["condition_maps"] = {
         "resolution": res,
         "kappa_o_min": float(np.nanmin(km.kappa_o)),
@@ -259,14 +270,6 @@ def _compute_and_draw(stage: Path, design: Design, bar: Progress, cell: float, r
             "points": int(len(seg.points)),
         },
     }
-    F.plot_kappa_map(km, "kappa_o", lo, pts, seg, stage / "kappa_o_map.png")
-    bar.step("kappa_o_map.png")
-    F.plot_kappa_map(km, "kappa_op", lo, pts, seg, stage / "kappa_op_map.png")
-    bar.step("kappa_op_map.png")
-    for c in cs:
-        F.plot_case(c, stage / f"case{c.number}.png")
-        bar.step(f"case{c.number}.png")
-
     rep["paper_checks"], rep["design_findings"], rep["paper_checks_not_applicable"] = _checks(rep, design)
     rep["all_agree"] = all(chk["agree"] for chk in rep["paper_checks"])
     return rep
