@@ -156,10 +156,10 @@ class _Plan:
 def _fast_args(robot, b, plan: _Plan) -> tuple | None:
     """What :func:`_fast2` reads, unpacked once per call (one '3d' closure, a 2 x 2
     passive block, its residual as a view, a reference that only translates), or None."""
-    if not (robot._fast2 and b.errors is not None and not plan.one and (plan.rid is None or plan.translational)):
+    na = len(robot.actuated)
+    if not (robot._fast2 and na and b.errors is not None and not plan.one and (plan.rid is None or plan.translational)):
         return None
     cm, cd = robot.constraints.models[0], b.constraint_datas[0]
-    na = len(robot.actuated)
     p0, p1 = robot._passive_list
     S_flat = memoryview(plan.S).cast("B").cast("d")  # writes into S without numpy's indexing
     head = (robot.model, b.data, cm.calc, cm.jacobian, cd, b.errors[0], tuple(robot._zero_list))
