@@ -145,10 +145,20 @@ def main(argv=None):
     tip = "tool"
     qf = [fb.forward(a) for a in pairs]
     itf = itertools.cycle(qf)
-    rows.append(("fivebar: robot.jacobian (world, xy)", median_time(lambda: fb.jacobian(next(itf), tip, "world"), number), float("nan"), 0, ""))
+    rows.append(
+        (
+            "fivebar: robot.jacobian (world, xy)",
+            median_time(lambda: fb.jacobian(next(itf), tip, "world"), number),
+            float("nan"),
+            0,
+            "",
+        )
+    )
     wf = _warm_cases(fb, pairs, len(pairs), rng)
     itw = itertools.cycle(wf)
-    rows.append(("fivebar: warm robot.forward", median_time(lambda: fb.forward(*next(itw)), number), float("nan"), 0, ""))
+    rows.append(
+        ("fivebar: warm robot.forward", median_time(lambda: fb.forward(*next(itw)), number), float("nan"), 0, "")
+    )
 
     if ROBOTS.is_dir():
         for name in ("5bar_linkage", "robot_delta", "cassie_like", "digit_like_2legs_6D"):
