@@ -201,7 +201,7 @@ def _attempt2(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.n
         f2 += v * v
     x0, x1 = float(q[p0]), float(q[p1])
     lam, nu = 0.0, 2.0
-    history = []
+    history: list[float] = []
     for it in range(max_iter):
         if f2 <= tol2:
             break

@@ -161,7 +161,7 @@ def _fast_args(robot, b, plan: _Plan) -> tuple | None:
         return None
     cm, cd = robot.constraints.models[0], b.constraint_datas[0]
     p0, p1 = robot._passive_list
-    S_flat = memoryview(plan.S).cast("B").cast("d")  # writes into S without numpy's indexing
+    S_flat = memoryview(plan.S).cast("B").cast("d")  # type: ignore[arg-type]  # writes into S without numpy's indexing
     head = (robot.model, b.data, cm.calc, cm.jacobian, cd, b.errors[0], tuple(robot._zero_list))
     return head + (*robot._row_list, p0, p1, tuple(robot._actuated_list), S_flat, p0 * na, p1 * na, plan.fid)
 
@@ -236,7 +236,7 @@ def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
     the stacked buffers (the residual read once, from its view; the constraint
     Jacobian straight from the model; the passive map written into ``plan.S`` in
     place; ``np.dot``, which is ``@`` for these 2-D arrays, without its dispatch)."""
-    model, data, calc, jac, cd, err, zero, i0, i1, p0, p1, act, S, o0, o1, fid = plan.fast
+    model, data, calc, jac, cd, err, zero, i0, i1, p0, p1, act, S, o0, o1, fid = plan.fast  # type: ignore[misc]
     pin.computeJointJacobians(model, data, q)
     calc(model, data, cd)
     e = err.tolist()
@@ -264,7 +264,7 @@ def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
     Jf = pin.getFrameJacobian(model, data, fid, _LWA)
     if plan.rid is None:
         return np.dot(Jf[: plan.n], plan.S)
-    return np.dot(np.dot(plan.Rt_sel, Jf[:3]) - plan.Jr_rel, plan.S)
+    return np.dot(np.dot(plan.Rt_sel, Jf[:3]) - plan.Jr_rel, plan.S)  # type: ignore[arg-type]
 
 
 def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndarray:

@@ -41,7 +41,7 @@ class FigureDrawer:
         self._figures = figures
         workers = WORKERS if workers is None else workers
         self._workers = workers if "fork" in multiprocessing.get_all_start_methods() else 0
-        self._pool = None
+        self._pool: ProcessPoolExecutor | None = None
         self._futures: list = []
 
     def __enter__(self) -> FigureDrawer:
