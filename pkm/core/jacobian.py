@@ -120,7 +120,7 @@ class _Plan:
     whether the reference frame only translates (its support chain is prismatic
     or empty), in which case its rotation is constant and its angular Jacobian zero."""
 
-    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one")
+    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one", "fast")
 
     def __init__(self, robot, frame, reference, rows):
         if not isinstance(rows, str) or rows not in ROWS:
@@ -151,6 +151,20 @@ class _Plan:
         na = len(robot.actuated)
         self.S = np.zeros((model.nv, na))  # dq/dq_a, identity on the actuated rows
         self.S[robot.actuated_idx_v, np.arange(na)] = 1.0
+        self.fast = None  # set by _plan: the arguments of _fast2, where it applies
+
+
+def _fast_args(robot, b, plan: _Plan) -> tuple | None:
+    """What :func:`_fast2` reads, unpacked once per call (one '3d' closure, a 2 x 2
+    passive block, its residual as a view, a reference that only translates), or None."""
+    na = len(robot.actuated)
+    if not (robot._fast2 and na and b.errors is not None and not plan.one and (plan.rid is None or plan.translational)):
+        return None
+    cm, cd = robot.constraints.models[0], b.constraint_datas[0]
+    p0, p1 = robot._passive_list
+    S_flat = memoryview(plan.S).cast("B").cast("d")  # type: ignore[arg-type]  # writes into S without numpy's indexing
+    head = (robot.model, b.data, cm.calc, cm.jacobian, cd, b.errors[0], tuple(robot._zero_list))
+    return head + (*robot._row_list, p0, p1, tuple(robot._actuated_list), S_flat, p0 * na, p1 * na, plan.fid)
 
 
 def _plan(robot, b, frame, reference, rows) -> _Plan:
@@ -160,6 +174,7 @@ def _plan(robot, b, frame, reference, rows) -> _Plan:
         plan = None
     if plan is None:
         plan = _Plan(robot, frame, reference, rows)
+        plan.fast = _fast_args(robot, b, plan)
         b.plans[(frame, reference, rows)] = plan
     return plan
 
@@ -205,6 +220,52 @@ def _general(robot, b, plan: _Plan, Jc: np.ndarray, k: int | None = None) -> np.
         if moved.size and float(np.abs(moved).max()) > FRAME_TOL * max(1.0, float(np.abs(Jrel).max())):
             _singular(ratio, k)
     return Jrel[:, robot.actuated_idx_v] + Jrel[:, pas] @ Sp
+
+
+def _sumsq(e: list) -> float:
+    """|e|^2 as numpy's ``r @ r`` computes it (a sequential sum below 16 entries)."""
+    if len(e) >= 16:
+        return float(np.dot(e, e))
+    s = 0.0
+    for x in e:
+        s += x * x
+    return s
+
+
+def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
+    """:func:`_core` where ``plan.fast`` applies: the same numbers, bit for bit, without
+    the stacked buffers (the residual read once, from its view; the constraint
+    Jacobian straight from the model; the passive map written into ``plan.S`` in
+    place; ``np.dot``, which is ``@`` for these 2-D arrays, without its dispatch)."""
+    model, data, calc, jac, cd, err, zero, i0, i1, p0, p1, act, S, o0, o1, fid = plan.fast  # type: ignore[misc]
+    pin.computeJointJacobians(model, data, q)
+    calc(model, data, cd)
+    e = err.tolist()
+    e2 = 0.0
+    for v in e:  # |r|^2 as numpy's r @ r (a sequential sum: fewer than 16 rows)
+        e2 += v * v
+    if not e2 <= CLOSURE_TOL * CLOSURE_TOL:
+        _check_closed(np.array(e))
+    J = jac(model, data, cd)
+    Jl = J.tolist()
+    for i in zero:  # robot._block2 and _passive_map_2x2, inline
+        if any(Jl[i]):
+            return _general(robot, b, plan, J)
+    r0, r1 = Jl[i0], Jl[i1]
+    a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
+    det = a * d - bb * c
+    f2 = a * a + bb * bb + c * c + d * d
+    smax2 = 0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0)))
+    if (abs(det) / smax2 if smax2 > 0 else 0.0) <= RANK_RTOL:  # sigma_min / sigma_max
+        return _general(robot, b, plan, J)
+    k = -1.0 / det
+    for n, j in enumerate(act):  # the passive rows of plan.S
+        S[o0 + n] = k * (d * r0[j] - bb * r1[j])
+        S[o1 + n] = k * (a * r1[j] - c * r0[j])
+    Jf = pin.getFrameJacobian(model, data, fid, _LWA)
+    if plan.rid is None:
+        return np.dot(Jf[: plan.n], plan.S)
+    return np.dot(np.dot(plan.Rt_sel, Jf[:3]) - plan.Jr_rel, plan.S)  # type: ignore[arg-type]
 
 
 def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndarray:
@@ -274,7 +335,10 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
     """
     b = robot.buffers()
     plan = _plan(robot, b, frame, reference, rows)
-    return _core(robot, b, plan, robot.check_q(q, copy=False))
+    q = robot.check_q(q, copy=False)
+    if plan.fast is not None:
+        return _fast2(robot, b, plan, q)
+    return _core(robot, b, plan, q)
 
 
 def _skew_stack(d: np.ndarray) -> np.ndarray:
