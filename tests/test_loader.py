@@ -631,6 +631,7 @@ def test_a_robot_without_joints_loads():
     [
         ('body2="rtip"', 'body2="nope"', "attribute 'body2' names no body of this file: 'nope'"),
         ('<connect body1="coupler" body2="rtip"', '<connect site1="s1" site2="s2"', "'site1' names no site"),
+        ('springref="0"/>', 'springref="0"><site name="x"/></joint>', "<joint 'flex'> holds <site>"),
     ],
 )
 def test_mjcf_closure_naming_nothing_is_refused_before_pinocchio(tmp_path, old, new, match):

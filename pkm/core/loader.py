@@ -349,6 +349,12 @@ def load_mjcf(
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise ClosureSpecError(f"{source}: Pinocchio cannot parse this MJCF: {brief(first, 200)}") from None
     cms = list(points) + list(frames)
+    for cm in cms:  # what Pinocchio made of the file's <equality>: finite placements on its joints
+        ok = all(0 <= j < model.njoints for j in (cm.joint1_id, cm.joint2_id)) and all(
+            np.all(np.isfinite(M.homogeneous)) for M in (cm.joint1_placement, cm.joint2_placement)
+        )
+        if not ok:
+            raise ClosureSpecError(f"{source}: Pinocchio read a closure of this MJCF with invalid joints or placements")
     side = _spec_of(closures, None) if closures is not None else None
     act = tuple(a.get("joint", "") for a in root.iter() if a.tag in _ACTUATOR_TAGS and a.get("joint"))
     if act and (actuated is not None or (side is not None and side.actuated)):

@@ -272,6 +272,10 @@ def check_urdf(root: ET.Element, source: str) -> UrdfFacts:
     return UrdfFacts(frozenset(fixed), frozenset(unlimited), frozenset(known))
 
 
+#: MJCF elements of a body that hold no elements of their own
+_MJCF_LEAVES = frozenset({"joint", "freejoint", "geom", "site", "inertial", "camera", "light"})
+
+
 def check_mjcf(root: ET.Element, source: str) -> None:
     """Check a parsed MJCF before Pinocchio reads it.
 
@@ -281,7 +285,8 @@ def check_mjcf(root: ET.Element, source: str) -> None:
             count (names element and attribute); more than :data:`MAX_MOVABLE`
             joints; a ``<equality><joint>`` coupling (not supported); a
             ``<connect>``/``<weld>`` naming a body or site that the file does not
-            define (Pinocchio's parser reads past its tables there).
+            define, or a joint/geom/site/inertial holding elements (Pinocchio's
+            parser reads past its tables there).
     """
     if root.tag != "mujoco":
         raise ClosureSpecError(f"{source}: an MJCF's root element must be <mujoco>, got {brief(root.tag, 40)}")
@@ -304,6 +309,13 @@ def check_mjcf(root: ET.Element, source: str) -> None:
                 f"{source}: mimic joints are not supported: joint {brief(c.get('joint1'), 60)} "
                 f"mimics {brief(c.get('joint2'), 60)} (<equality><joint>)"
             )
+    for wb in root.iter("worldbody"):
+        for el in wb.iter():
+            if el.tag in _MJCF_LEAVES and len(el):
+                raise ClosureSpecError(
+                    f"{source}: <{el.tag} {brief(el.get('name') or '', 60)}> holds <{el[0].tag}>; "
+                    f"<{el.tag}> elements of a body hold no elements"
+                )
     bodies = {b.get("name") for b in root.iter("body")} | {"world"}
     sites = {b.get("name") for b in root.iter("site")}
     for eq in root.iter("equality"):
