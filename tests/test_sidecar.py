@@ -152,3 +152,13 @@ def test_frame_lookup_prefers_the_body():
     m.addFrame(pin.Frame("x", j, 0, pin.SE3.Identity(), pin.FrameType.JOINT))
     body = m.addFrame(pin.Frame("x", j, 0, pin.SE3.Identity(), pin.FrameType.BODY))
     assert find_frame(m, "x") == body and find_frame(m, "nope") is None
+
+
+def test_closure_spec_refuses_lists_of_different_lengths():
+    from pkm.core.sidecar import ClosureSpec
+
+    with pytest.raises(ClosureSpecError, match="2 closure pair.*1 type"):
+        ClosureSpec((("a", "b"), ("c", "d")), ("3d",), ("q1",))
+    with pytest.raises(ClosureSpecError, match="1 joint_name.*0 joint_type"):
+        ClosureSpec((("a", "b"),), ("3d",), ("q1",), joint_names=("j",))
+    assert ClosureSpec((("a", "b"),), ("3d",), ("q1",), ("j",), ("FIXED",)).conversions == {"j": "FIXED"}

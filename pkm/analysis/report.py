@@ -34,7 +34,7 @@ def _num(v):
 
 
 def _list(a, digits: int = 12):
-    return [round(float(x), digits) for x in np.ravel(a)]
+    return [round(float(x), digits) + 0.0 for x in np.ravel(a)]  # + 0.0: no -0 in the report
 
 
 def _deg(values, units):

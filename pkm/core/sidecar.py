@@ -63,6 +63,10 @@ class ClosureSpec:
         joint_types: Their conversions (``SPHERICAL``, ``FIXED``, ``UJOINT_ab``; upper case).
         extras: Other top-level keys, unparsed (read-only mapping).
         source: Where the sidecar came from (for messages).
+
+    Raises:
+        ClosureSpecError: ``pairs`` and ``types``, or ``joint_names`` and
+            ``joint_types``, of different lengths.
     """
 
     pairs: tuple[tuple[str, str], ...]
@@ -73,10 +77,18 @@ class ClosureSpec:
     extras: Mapping = field(default_factory=lambda: MappingProxyType({}))
     source: str = "<dict>"
 
+    def __post_init__(self) -> None:
+        if len(self.pairs) != len(self.types):
+            raise ClosureSpecError(f"{self.source}: {len(self.pairs)} closure pair(s) but {len(self.types)} type(s)")
+        if len(self.joint_names) != len(self.joint_types):
+            raise ClosureSpecError(
+                f"{self.source}: {len(self.joint_names)} joint_name(s) but {len(self.joint_types)} joint_type(s)"
+            )
+
     @property
     def conversions(self) -> dict[str, str]:
         """``joint_name`` -> ``joint_type``."""
-        return dict(zip(self.joint_names, self.joint_types, strict=False))
+        return dict(zip(self.joint_names, self.joint_types, strict=True))
 
 
 def sidecar_for(urdf_path) -> Path | None:

@@ -479,7 +479,7 @@ def _finish(design, strategy, t, p, rho, kap, vmax, amax, extra) -> Plan:
     C = _world(design, p, rho[:, 2])
     J = _J(design, rho, C)
     sv = np.linalg.svd(J, compute_uv=False)
-    # section 8: ratio of relative errors, worst direction: |J rho_p| / (|rho_p| sigma_min)
+    # docs/model.md section 8: ratio of relative errors, worst direction: |J rho_p| / (|rho_p| sigma_min)
     amp = np.linalg.norm(J @ _RHO_P, axis=-1) / (np.linalg.norm(_RHO_P) * sv[:, -1])
     summary = {
         "strategy": strategy,
