@@ -142,3 +142,12 @@ def test_analyze_accepts_a_path_and_reports_rows_xyz(ortho):
     # a planar machine: z never moves, and J (3 x 2) keeps rank 2 (kappa of its two singular values)
     assert np.allclose(a.points[a.samples.solved, 2], a.points[a.samples.start, 2])
     assert np.all(np.isfinite(a.kappa[a.samples.solved]))
+
+
+@pytest.mark.parametrize("n", [600, (500, 501), 10**400, 250_001])
+def test_grids_over_the_sample_limit_are_refused_before_allocating(ortho, n):
+    from pkm.analysis.sampling import MAX_SAMPLES
+
+    with pytest.raises(PkmError, match=f"limit {MAX_SAMPLES}|in \\[2, {MAX_SAMPLES}\\]"):
+        actuated_grid(ortho, n)
+    assert actuated_grid(ortho, 500).axes[0].size == 500  # 500 x 500 = MAX_SAMPLES: allowed

@@ -30,8 +30,23 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.errors import JointLimitError, PkmError, SingularityError, UnreachableError
+from pkm.util.text import brief
 
-__all__ = ["BOUNDARY", "SOLVED", "UNREACHED", "ActuatedGrid", "Samples", "actuated_grid", "continuation"]
+__all__ = [
+    "BOUNDARY",
+    "MAX_SAMPLES",
+    "SOLVED",
+    "UNREACHED",
+    "ActuatedGrid",
+    "Samples",
+    "actuated_grid",
+    "continuation",
+]
+
+#: Largest number of grid samples (the product of the samples per joint): each costs a
+#: forward solve (~0.1 ms on the paper's machine, ~1 ms on a biped leg) and its rows of
+#: the result arrays, so larger grids are refused before anything is allocated.
+MAX_SAMPLES = 250_000
 
 #: Sample status codes.
 UNREACHED, SOLVED, BOUNDARY = 0, 1, 2
@@ -92,9 +107,12 @@ def _resolution(n, k: int) -> tuple[int, ...]:
     if (
         isinstance(n, (bool, str))
         or len(ns) != k
-        or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 2 for v in ns)
+        or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 2 <= v <= MAX_SAMPLES for v in ns)
     ):
-        raise PkmError(f"grid must be an integer >= 2 or {k} such integers (one per actuated joint), got {str(n)[:80]}")
+        raise PkmError(
+            f"grid must be an integer in [2, {MAX_SAMPLES}] or {k} such integers (one per actuated joint), "
+            f"got {brief(n)}"
+        )
     return tuple(int(v) for v in ns)
 
 
@@ -109,14 +127,21 @@ def actuated_grid(robot, n=50, bounds=None) -> ActuatedGrid:
             lie inside the joint's limits.
 
     Raises:
-        PkmError: bad resolution, unknown joint in ``bounds``, non-finite or
-            empty bounds, or an infinite limit without bounds (names the joint).
+        PkmError: bad resolution, more than :data:`MAX_SAMPLES` samples, unknown
+            joint in ``bounds``, non-finite or empty bounds, or an infinite limit
+            without bounds (names the joint).
         JointLimitError: bounds outside the joint's limits.
     """
     names = tuple(robot.actuated)
     if not names:
         raise PkmError(f"{robot.name}: no actuated joints to sample")
     shape = _resolution(n, len(names))
+    total = math.prod(shape)
+    if total > MAX_SAMPLES:
+        raise PkmError(
+            f"the grid {' x '.join(map(str, shape))} has {total} samples, more than the limit {MAX_SAMPLES}; "
+            "use fewer samples per joint"
+        )
     bounds = {} if bounds is None else bounds
     if not isinstance(bounds, dict):
         raise PkmError(f"bounds must be a mapping joint name -> (lo, hi), got {str(bounds)[:80]}")
