@@ -916,6 +916,50 @@ def _cli_cases():
                         argv=["jacobian", "--rho", "0.8", "0.9", "0.1", f"{opt}={v}", *json_],
                     )
                 )
+    # analyze: sizes, bounds, frames and outputs (the generic analysis of issue 12)
+    base = ["analyze", "orthoglide_2dof", "--frame", "tool", "--quiet"]
+    for extra in (
+        ["--grid", "100000"],
+        ["--grid", "501"],
+        ["--grid", "1"],
+        ["--grid", "-3"],
+        ["--grid", "1e3"],
+        ["--grid", str(10**400)],
+        ["--grid=--"],
+        ["--bounds", "rho1", "nan", "1"],
+        ["--bounds", "rho1", "0", "inf"],
+        ["--bounds", "rho1", "1", "0.5"],
+        ["--bounds", "rho9", "0", "1"],
+        ["--bounds", "rho1", "0", "9"],
+        ["--bounds", "rho1", "1e400", "2"],
+        ["--reference", "x" * 5000],
+        ["--reference", "tool"],
+        ["--rows", "xz"],
+        ["--frame", ""],
+        ["--out", ""],
+        ["--json", "--grid", "0"],
+    ):
+        out.append(
+            _c(
+                "cli_options",
+                "reliability",
+                "cli",
+                "error",
+                timeout=60,
+                argv=[*base, *extra, "--out", "{W}/o"] if "--out" not in extra else [*base, *extra],
+            )
+        )
+    for robot in ("nosuchrobot", "{W}/none.urdf", "{W}/p.nc", ""):
+        out.append(
+            _c(
+                "cli_options",
+                "reliability",
+                "cli",
+                "error",
+                files={"p.nc": "G1 X5 Y0\n"},
+                argv=["analyze", robot, "--frame", "tool", "--quiet", "--out", "{W}/o"],
+            )
+        )
     for i in (1, 2, 3):
         for lo, hi in (("nan", "1"), ("1", "0"), ("0", "inf"), ("-1e300", "1e300"), ("a", "b")):
             out.append(
