@@ -358,3 +358,34 @@ def test_fast_two_passive_jacobian_is_the_general_one_bit_for_bit(assisted):
         for _ in range(20):
             q = assisted.forward([rng.uniform(0.5, 1.2), rng.uniform(0.5, 1.2), rng.uniform(-1, 1)])
             assert np.array_equal(jm._fast2(assisted, b, plan, q), jm._core(assisted, b, plan, q))
+
+
+def test_parallel_singularity_raises_only_for_frames_it_moves():
+    """Bundled five-bar with the distal links stretched in line (|E1 E2| = 2 l2): the tool's velocity
+    is not determined by the actuators, but an elbow's is (E_i = O_i + l1 (cos q_i, sin q_i), so
+    dE_i/dq_i = l1 (-sin q_i, cos q_i)), and a proximal link's rotation is q_i's: those frames
+    keep their Jacobians. The distal link's orientation (the singular direction) is undetermined."""
+    from pkm.describe.fivebar import FiveBar
+
+    fb, robot = FiveBar(), pkm.load("fivebar")
+    q1 = math.pi
+    e1 = np.array([-fb.d / 2 - fb.l1, 0.0])
+    c = fb.d / 2 - e1[0]
+    q2 = math.acos(((2 * fb.l2) ** 2 - c**2 - fb.l1**2) / (2 * c * fb.l1))
+    e2 = np.array([fb.d / 2 + fb.l1 * math.cos(q2), fb.l1 * math.sin(q2)])
+    P = (e1 + e2) / 2
+    a1 = math.atan2(P[1] - e1[1], P[0] - e1[0])
+    a2 = math.atan2(P[1] - e2[1], P[0] - e2[0])
+    q = np.array([q1, a1 - q1, q2, a2 - q2])  # tree order: q1, p1, q2, p2
+    assert np.linalg.norm(robot.constraint_residual(q)) < 1e-12
+    for frame in ("tool", "tip_2"):
+        with pytest.raises(SingularityError, match="parallel"):
+            robot.jacobian(q, frame=frame, reference="world", rows="xy")
+    with pytest.raises(SingularityError, match="parallel"):
+        robot.jacobian(q, frame="dist_1", reference="world", rows="full")  # its rotation q1 + p1
+    J1 = robot.jacobian(q, frame="dist_1", reference="world", rows="xy")  # origin at the elbow E1
+    np.testing.assert_allclose(J1, [[-fb.l1 * math.sin(q1), 0.0], [fb.l1 * math.cos(q1), 0.0]], atol=1e-12)
+    J2 = robot.jacobian(q, frame="dist_2", reference="world", rows="xy")
+    np.testing.assert_allclose(J2, [[0.0, -fb.l1 * math.sin(q2)], [0.0, fb.l1 * math.cos(q2)]], atol=1e-12)
+    Jp = robot.jacobian(q, frame="prox_1", reference="world", rows="full")  # angular z = q1 rate
+    np.testing.assert_allclose(Jp, [[0, 0], [0, 0], [0, 0], [0, 0], [0, 0], [1, 0]], atol=1e-12)
