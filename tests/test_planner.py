@@ -497,3 +497,28 @@ def test_progress_bar_on_long_plans(capsys, monkeypatch):
     plan(D, path, "optimal", feed_m_s=0.05, dt=0.05)  # progress=False: nothing
     plan(D, from_description([[0.0, 0.3], [0.01, 0.3]]), "optimal", progress=True)  # short: no bar
     assert tty.getvalue() == ""
+
+
+def test_plan_cli_amax_is_applied_to_every_written_plan(tmp_path, capsys):
+    """--amax lowers the acceleration limit of every written plan (checked here by finite differences of
+    the CSV samples), which the default 1 m/s^2 plan of the same path exceeds, so the plan takes longer."""
+    src = tmp_path / "corner.json"
+    src.write_text('{"polyline": [[0.0, 0.3], [0.2, 0.3], [0.2, 0.5]]}')
+    amax = np.full(3, 0.05)
+    rows = {}
+    for name, extra in (("default", []), ("slow", ["--amax", "0.05"])):
+        out = tmp_path / name
+        args = ["plan", src, "--strategy", "all", "--dt", "0.01", "--feed", "6000", "--no-animation", "--out", out]
+        code, _, err = _run(args + extra, capsys)
+        assert code == 0, err
+        failures = json.loads((out / "summary.json").read_text())["failures"]
+        rows[name] = {s: np.loadtxt(out / f"plan_{s}.csv", delimiter=",", skiprows=1) for s in STRATEGIES if s not in failures}
+        # a strategy that cannot stay within the limits is not written, and says which limit
+        assert all("exceeds its limit" in why and not (out / f"plan_{s}.csv").exists() for s, why in failures.items())
+    assert set(rows["default"]) == set(STRATEGIES) and {"fixed", "least_norm", "optimal"} <= set(rows["slow"])
+    for s in rows["slow"]:
+        d, slow = rows["default"][s], rows["slow"][s]
+        assert_within_limits(slow[:, 0], slow[:, 1:4], amax=amax)
+        _, a = rates_and_accelerations(d[:, 1:4], d[1, 0] - d[0, 0])
+        assert np.abs(a).max() > 2 * amax[0]  # the limit binds: ignoring --amax would fail above
+        assert slow[-1, 0] > d[-1, 0]
