@@ -127,3 +127,20 @@ def test_six_d_closure_at_an_explicit_revolute_gives_the_same_J_op(tmp_path):
         q6 = r6.forward(rho)
         assert np.linalg.norm(r6.constraint_residual(q6)) <= 1e-10
         np.testing.assert_allclose(r6.jacobian(q6), r3.jacobian(r3.forward(rho)), atol=1e-10)
+
+
+@pytest.mark.parametrize(
+    "cmd, names",
+    [("urdf", {"assisted_pkm.urdf", "assisted_pkm.closures.yaml", "package.xml"}), ("mjcf", {"assisted_pkm.xml"})],
+)
+def test_json_lists_the_files_written(tmp_path, cmd, names):
+    import json
+    from pathlib import Path
+
+    r = cli(cmd, "--out", str(tmp_path / "o"), "--json")
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    doc = json.loads(r.stdout)  # the whole of stdout is one JSON object
+    assert {Path(f).name for f in doc["files"]} == names
+    assert all(Path(f).is_file() for f in doc["files"])
+    bad = cli(cmd, "--out", str(tmp_path / "o"), "--length", "-1", "--json")
+    assert bad.returncode == 2 and set(json.loads(bad.stdout)) >= {"error", "type"}
