@@ -152,8 +152,6 @@ def test_every_option_has_help_and_every_command_an_example():
     p = build_parser()
     sub = next(a for a in p._actions if a.dest == "command")
     for name, sp in sub.choices.items():
-        if name == "plan":  # the planning helper's module
-            continue
         assert "Example: pkm-kinematics " + name in (sp.description or ""), name
         for a in sp._actions:
             if a.dest != "help":
