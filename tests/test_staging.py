@@ -113,10 +113,11 @@ def test_folder_in_the_way_is_refused_early_even_with_force(tmp_path):
     before = _tree(tmp_path)
     ran = []
     for force in (False, True):
-        with pytest.raises(PkmError, match=r"package\.xml.*is a folder"):
+        with pytest.raises(PkmError, match=r"package\.xml.*is a folder") as e:
             with staged_output(tmp_path, ["a.urdf", "package.xml"], force=force) as stage:
                 ran.append(1)
                 (stage / "a.urdf").write_text("u")
+        assert "use --force" not in str(e.value) and "move it away" in str(e.value)  # --force would not help
     assert ran == [] and _tree(tmp_path) == before
 
 

@@ -72,6 +72,17 @@ def _check_name(n) -> str:
     return n
 
 
+#: ends a refusal that --force does not lift (folders and special files are never replaced)
+_UNFORCEABLE = "; refusing to replace it (move it away: --force replaces only files)"
+
+
+def _refusal(why: str) -> PkmError:
+    """The error for a blocked output file, with the remedy that applies."""
+    if why.endswith(_UNFORCEABLE):
+        return PkmError(why)
+    return PkmError(f"{why}; refusing to replace it (use --force, force=True)")
+
+
 def _blocker(out: Path, n: str, manifest: dict[str, str], force: bool) -> str | None:
     """Why ``out / n`` may not be replaced (None: it may)."""
     dest = out / n
@@ -80,9 +91,9 @@ def _blocker(out: Path, n: str, manifest: dict[str, str], force: bool) -> str | 
     if not dest.exists():
         return None
     if dest.is_dir():
-        return f"'{_short(dest)}' is a folder"
+        return f"'{_short(dest)}' is a folder{_UNFORCEABLE}"
     if not dest.is_file():
-        return f"'{_short(dest)}' is not a regular file"
+        return f"'{_short(dest)}' is not a regular file{_UNFORCEABLE}"
     if force:
         return None
     try:
@@ -150,7 +161,7 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
     for n in names_first:
         why = _blocker(out, n, manifest, force)
         if why:
-            raise PkmError(f"{why}; refusing to replace it (use --force, force=True)")
+            raise _refusal(why)
     try:
         created = _mkdirs(out)
     except OSError as exc:
@@ -176,7 +187,7 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
         for n in names:
             why = _blocker(out, n, manifest, force)
             if why:
-                raise PkmError(f"{why}; refusing to replace it (use --force, force=True)")
+                raise _refusal(why)
         try:
             _commit(out, stage, names, manifest)
         except OSError as exc:
