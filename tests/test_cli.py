@@ -156,3 +156,18 @@ def test_every_option_has_help_and_every_command_an_example():
         for a in sp._actions:
             if a.dest != "help":
                 assert a.help, (name, a.dest)
+
+
+def test_package_warnings_print_as_one_line_without_python_source(tmp_path):
+    """A PkmWarning (here the idle motion of a coaxial five-bar) is one line on stderr, not Python's
+    'file:line: PkmWarning' with the source line under it."""
+    from . import closed_fixtures as F
+
+    path = F.write(tmp_path, "coax", *F.coaxial_fivebar())
+    argv = ["analyze", str(path), "--frame", "end_1", "--bounds", "nope", "0", "1", "--out", str(tmp_path / "o")]
+    r = subprocess.run([sys.executable, "-m", "pkm.cli", *argv], capture_output=True, text=True, timeout=120)
+    lines = r.stderr.splitlines()
+    assert r.returncode == 2 and len(lines) == 2, r.stderr
+    assert lines[0].startswith("pkm-kinematics: warning: ") and "idle motion" in lines[0] and "e1, e2" in lines[0]
+    assert lines[1].startswith("pkm-kinematics: error: ") and "nope" in lines[1]
+    assert "PkmWarning" not in r.stderr and ".py:" not in r.stderr

@@ -512,7 +512,9 @@ def test_plan_cli_amax_is_applied_to_every_written_plan(tmp_path, capsys):
         code, _, err = _run(args + extra, capsys)
         assert code == 0, err
         failures = json.loads((out / "summary.json").read_text())["failures"]
-        rows[name] = {s: np.loadtxt(out / f"plan_{s}.csv", delimiter=",", skiprows=1) for s in STRATEGIES if s not in failures}
+        rows[name] = {
+            s: np.loadtxt(out / f"plan_{s}.csv", delimiter=",", skiprows=1) for s in STRATEGIES if s not in failures
+        }
         # a strategy that cannot stay within the limits is not written, and says which limit
         assert all("exceeds its limit" in why and not (out / f"plan_{s}.csv").exists() for s, why in failures.items())
     assert set(rows["default"]) == set(STRATEGIES) and {"fixed", "least_norm", "optimal"} <= set(rows["slow"])

@@ -10,6 +10,9 @@ command prints one line and no traceback:
   leave nothing half-written: they write all or nothing);
 - a system error (disk, permissions): one line, status 1;
 - anything else: ``pkm-kinematics: internal error: ...`` with a hint to report it, status 1.
+
+Warnings of the package (:class:`~pkm.errors.PkmWarning`, e.g. idle motions) are printed as one line
+``pkm-kinematics: warning: ...`` on stderr, without Python's file and source line.
 """
 
 from __future__ import annotations
@@ -18,10 +21,11 @@ import argparse
 import json
 import os
 import sys
+import warnings
 
 from pkm.cli import analyze, export, jacobian, plan, reproduce
 from pkm.cli.common import Parser, UsageError, short, version
-from pkm.errors import PkmError
+from pkm.errors import PkmError, PkmWarning
 
 __all__ = ["build_parser", "main"]
 
@@ -73,8 +77,26 @@ def _report(as_json: bool, message: str, kind: str, prefix: str = "error") -> No
         print(f"pkm-kinematics: {prefix}: {message}", file=sys.stderr, flush=True)
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None, _default=warnings.showwarning):
+    """``warnings.showwarning`` of the CLI: a PkmWarning as one line, others as Python shows them."""
+    if not issubclass(category, PkmWarning):
+        _default(message, category, filename, lineno, file, line)
+        return
+    text = short(" ".join(str(message).split()), 2000)
+    try:
+        print(f"pkm-kinematics: warning: {text}", file=sys.stderr if file is None else file, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv=None) -> int:
     """Entry point of ``pkm-kinematics``; returns the exit status (0, 1, 2 or 130)."""
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _main(argv)
+
+
+def _main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     as_json = "--json" in argv
     try:
