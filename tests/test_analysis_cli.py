@@ -86,3 +86,20 @@ def test_existing_files_need_force(tmp_path, capsys):
 def test_help_has_an_example(capsys):
     main(["analyze", "--help"])
     assert "Example: pkm-kinematics analyze" in capsys.readouterr().out
+
+
+def test_progress_bar_on_a_terminal(tmp_path, capsys, monkeypatch):
+    """analyze draws its tqdm bar on a terminal (off a terminal and with --quiet: tests/test_progress.py)."""
+    import io
+    import sys
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    assert main(["analyze", "orthoglide_2dof", "--frame", "tool", "--grid", "8", "--out", str(tmp_path / "o")]) == 0
+    text = tty.getvalue()
+    assert "100%" in text and "13/13" in text and "\r" in text, text
+    capsys.readouterr()
