@@ -91,3 +91,20 @@ def test_changelog_keeps_a_changelog():
     text = (ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
     assert "## [Unreleased]" in text
     assert re.search(rf"^## \[{re.escape(PROJECT['version'])}\] - \d{{4}}-\d{{2}}-\d{{2}}$", text, flags=re.M)
+
+
+def test_ci_runs_the_docs_build_lint_format_and_types():
+    """Issue 14: `mkdocs build --strict`, `ruff check`, `ruff format --check` and `mypy` run in CI (.ci/run),
+    after the install, as commands (not comments), with `set -e` so that a failure fails the run."""
+    script = (ROOT / ".ci" / "run").read_text()
+    lines = [line.strip() for line in script.splitlines() if line.strip() and not line.strip().startswith("#")]
+    assert "set -euo pipefail" in lines
+
+    def runs(*words):
+        return any(all(w in line.split() for w in words) for line in lines)
+
+    assert runs(".venv/bin/mkdocs", "build", "--strict")
+    assert runs(".venv/bin/ruff", "check")
+    assert runs(".venv/bin/ruff", "format", "--check")
+    assert runs(".venv/bin/mypy")
+    assert runs(".venv/bin/python", "-m", "pytest")
