@@ -389,3 +389,18 @@ def test_parallel_singularity_raises_only_for_frames_it_moves():
     np.testing.assert_allclose(J2, [[0.0, -fb.l1 * math.sin(q2)], [0.0, fb.l1 * math.cos(q2)]], atol=1e-12)
     Jp = robot.jacobian(q, frame="prox_1", reference="world", rows="full")  # angular z = q1 rate
     np.testing.assert_allclose(Jp, [[0, 0], [0, 0], [0, 0], [0, 0], [0, 0], [1, 0]], atol=1e-12)
+
+
+def test_idle_spin_is_resolved_by_the_minimum_norm_rates(tmp_path):
+    """Coaxial five-bar: the '6d' closure asks q1 + p1 + e1 = q2 + p2 + e2 (absolute angles about z), and
+    p1, p2 are fixed by the five-bar, so only e1' - e2' = c is determined (the idle motion: e1, e2 together).
+    The minimum-norm rates are e1' = c / 2 = -e2': end_1 turns at the mean of the two distal links' rates.
+    Any other resolution (e.g. e2' = 0) turns it at dist_2's rate instead."""
+    robot = _fixture(tmp_path, "coaxial_fivebar")
+    for a in ([0.2, 0.4], [1.9, 1.2]):
+        q = robot.forward(a)
+        J_end = robot.jacobian(q, frame="end_1", reference="world", rows="full")
+        J_d1, J_d2 = (robot.jacobian(q, frame=f, reference="world", rows="full") for f in ("dist_1", "dist_2"))
+        assert np.abs(J_d1[5] - J_d2[5]).max() > 0.1  # the mean differs from either link's rate
+        np.testing.assert_allclose(J_end[5], (J_d1[5] + J_d2[5]) / 2, atol=1e-9)
+        np.testing.assert_allclose(J_end[3:5], 0.0, atol=1e-12)  # planar: no rotation about x or y
