@@ -170,3 +170,13 @@ def test_size_limits(monkeypatch):
 def test_not_text():
     with pytest.raises(PkmError, match="must be text"):
         parse_gcode(b"G1 X1")
+
+
+@pytest.mark.parametrize("offset", ["G54", "G55", "G56", "G57", "G58", "G59"])
+def test_every_work_offset_is_accepted_once(offset):
+    """CAM posts pick one of G54-G59; the path is the same whichever (the machine's offset, not the part's)."""
+    p, w = _parse(
+        f"%\nO1000 (PART)\nG21 G90 G17 {offset}\nT1 M6\nS1000 M3 M8\nG1 X0 Y300 F600\nG1 X10\nM5 M9\nM30\n%\n"
+    )
+    assert w == []
+    np.testing.assert_allclose(_ends(p)[-1][:2], [0.010, 0.300], atol=1e-12)

@@ -181,3 +181,25 @@ def test_figure_titles_fit_and_name_the_design(custom):
         assert b.x0 >= -0.01 and b.y0 >= -0.01 and b.x1 <= w + 0.01 and b.y1 <= h + 0.01, (name, b, w, h)
         title = " ".join(s["titles"])
         assert ("γ1 = 50°, θ1 = 30°" in title) == (name in mine), (name, title)
+
+
+def test_report_json_numbers_are_written_cleanly(out):
+    """Issue 14: no 59.99999999999996 for case 3's 60 deg: every float at 12 significant digits at most."""
+    r = json.loads((out / "report.json").read_text())
+    floats = []
+
+    def walk(x):
+        if isinstance(x, dict):
+            for v in x.values():
+                walk(v)
+        elif isinstance(x, list):
+            for v in x:
+                walk(v)
+        elif isinstance(x, float):
+            floats.append(x)
+
+    walk(r)
+    assert len(floats) > 100
+    assert all(float(f"{x:.12g}") == x for x in floats), [x for x in floats if float(f"{x:.12g}") != x][:5]
+    assert r["cases"]["3"]["gamma_deg"] == [60, 30, 30]  # eq. (21): gamma1 = 60, gamma2 = gamma3 = 30 deg
+    assert r["cases"]["3"]["kappa_op"] == 1

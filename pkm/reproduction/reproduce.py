@@ -63,7 +63,8 @@ def _agree(printed, computed, decimals: int) -> bool:
 
 
 def _finite(x):
-    """JSON-safe: nan/inf become None (documented in the report)."""
+    """JSON-safe: nan/inf become None (documented in the report); floats written at 12 significant
+    digits, so that 60 deg reads 60, not 59.99999999999996 (the computations' rounding)."""
     if isinstance(x, dict):
         return {k: _finite(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
@@ -71,7 +72,7 @@ def _finite(x):
     if isinstance(x, np.ndarray):
         return _finite(x.tolist())
     if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
+        return float(f"{float(x):.12g}") + 0.0 if math.isfinite(x) else None  # + 0.0: no -0
     if isinstance(x, np.integer):
         return int(x)
     if isinstance(x, np.bool_):
