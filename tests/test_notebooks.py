@@ -158,3 +158,16 @@ def test_description_writers_used_by_notebook3_match_the_bundled_fivebar():
     body = lambda t: [ln for ln in t.splitlines() if not ln.lstrip().startswith(("<!--", "Loop closure"))]  # noqa: E731
     assert body(urdf) == body(own)
     assert yaml.safe_load(description_sidecar_text(describe_fivebar())) == yaml.safe_load(fivebar_sidecar_text())
+
+
+def test_notebook3_builds_its_robot_with_the_description_api():
+    """Issue 14: notebook 3 describes its robot with pkm.describe (Description, Joint, Link) and writes the
+    files with its writers, instead of URDF text in f-strings."""
+    import json
+
+    nb = json.loads((ROOT / "notebooks" / "03_your_own_closed_loop_robot.ipynb").read_text())
+    code = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
+    assert re.search(r"^from pkm\.describe\.description import .*\bDescription\b", code, flags=re.M)
+    assert "description_urdf_text(" in code and "description_sidecar_text(" in code
+    assert "Joint(" in code and "Link(" in code
+    assert not re.search(r"<\s*(robot|link|joint|origin|axis)\b", code), "URDF written by hand"
