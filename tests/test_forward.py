@@ -1,6 +1,7 @@
 """Closed-loop forward kinematics: closure, agreement with the analytic solution, modes, errors."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -293,3 +294,46 @@ def test_fast_two_passive_iteration_is_the_reference_iteration_bit_for_bit(assis
             q1, f1 = _attempt(assisted, q.copy(), 1e-24, max_iter, b)
             q2, f2 = _attempt2(assisted, q.copy(), 1e-24, max_iter, b)
             assert f1 == f2 and np.array_equal(q1, q2)
+
+
+def test_fast_path_of_forward_is_the_general_path_bit_for_bit(assisted):
+    """robot.forward's fast path for plain inputs (float64 arrays, lists of floats) returns
+    what the general path (taken for a numpy tol) returns: near and far seeds, the default
+    seed, a seed one turn away (the passive joints brought back by 2 pi), few iterations."""
+    from pkm.core.forward import _fast_inputs
+
+    assert _fast_inputs(assisted) is not None
+    rng = np.random.default_rng(11)
+    general_tol = np.float64(1e-12)  # not a float: the fast path does not apply
+    turn = np.zeros(assisted.model.nq)
+    turn[assisted.passive_idx_v] = 2 * math.pi
+    for _ in range(30):
+        a = np.array([rng.uniform(0.5, 1.2), rng.uniform(0.5, 1.2), rng.uniform(-1, 1)])
+        q0 = assisted.forward(a)
+        for seed in (None, q0 + 0.01 * rng.standard_normal(q0.size), q0 + turn):
+            ref = assisted.forward(a, seed=seed, tol=general_tol)
+            for values in (a, a.tolist()):
+                assert np.array_equal(assisted.forward(values, seed=seed), ref)
+        for max_iter in (1, 2):
+            seed = q0.copy()
+            seed[assisted.passive_idx_v] += 0.3
+            try:
+                ref = assisted.forward(a, seed=seed, max_iter=max_iter, tol=general_tol)
+            except UnreachableError as e:
+                with pytest.raises(UnreachableError, match=re.escape(str(e))):
+                    assisted.forward(a, seed=seed, max_iter=max_iter)
+            else:
+                assert np.array_equal(assisted.forward(a, seed=seed, max_iter=max_iter), ref)
+
+
+def test_fast_path_of_forward_refuses_what_the_general_path_refuses(assisted):
+    q = assisted.forward([0.8, 0.9, 0.0])
+    bad_seed = q.copy()
+    bad_seed[assisted.actuated_idx_q[0]] = np.nan  # replaced by the actuated value, still refused
+    with pytest.raises(PkmError, match="non-finite"):
+        assisted.forward(np.array([0.8, 0.9, 0.0]), seed=bad_seed)
+    for bad in ([0.8, np.inf, 0.0], np.array([0.8, np.nan, 0.0]), [0.8, True, 0.0]):
+        with pytest.raises(PkmError):
+            assisted.forward(bad, seed=q)
+    with pytest.raises(JointLimitError):
+        assisted.forward(np.array([0.8, 0.9, 5.0]), seed=q)

@@ -346,8 +346,9 @@ def test_long_user_input_is_not_echoed_in_full(assisted):
     assert len(str(e.value)) < 2000
 
 
-def test_fast_two_passive_jacobian_is_the_general_one_bit_for_bit(assisted):
-    """The shortcut of two-passive robots (_fast2) gives the general path's numbers exactly."""
+def test_fast_two_passive_jacobian_is_the_general_one(assisted):
+    """The shortcut of two-passive robots (_fast2, also taken by robot.jacobian itself)
+    gives the general path's numbers, up to the rounding of sums taken in another order."""
     from pkm.core import jacobian as jm
 
     rng = np.random.default_rng(5)
@@ -357,4 +358,6 @@ def test_fast_two_passive_jacobian_is_the_general_one_bit_for_bit(assisted):
         assert plan.fast is not None
         for _ in range(20):
             q = assisted.forward([rng.uniform(0.5, 1.2), rng.uniform(0.5, 1.2), rng.uniform(-1, 1)])
-            assert np.array_equal(jm._fast2(assisted, b, plan, q), jm._core(assisted, b, plan, q))
+            ref = jm._core(assisted, b, plan, q)
+            np.testing.assert_allclose(jm._fast2(assisted, b, plan, q), ref, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(assisted.jacobian(q, "tool", reference, rows), ref, rtol=0, atol=1e-15)

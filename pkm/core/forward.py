@@ -30,6 +30,7 @@ or URDF's [0, 0]) are left as solved.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -50,6 +51,9 @@ RESTARTS = 6
 _MAX_STEP = 0.5  # rad or m per step and passive coordinate
 _STALL_WINDOW = 10  # iterations
 _STALL_DECREASE = 1e-3  # least relative decrease of |r|^2 over a window
+#: Trial points from a point with |r|^2 <= _PLACE_ONLY * tol are placed without joint
+#: Jacobians (quadratic convergence expected to reach tol there: see _iterate2). Time only.
+_PLACE_ONLY = 1e-2
 _RESTART_SPREAD = (0.3, 1.0, 2.0, 3.0, 3.0, 3.0)  # rad or m, std of the restart perturbations
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _TWO_PI = 2.0 * math.pi
@@ -179,44 +183,116 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray |
     return -(Vt.T @ (inv * (U.T @ r))), float(s @ s)
 
 
+def _fast_state(robot, b) -> tuple:
+    """What :func:`_iterate2` reads, unpacked once per thread (kept in ``b.fast2``)."""
+    cm, cd = robot.constraints.models[0], b.constraint_datas[0]
+    p0, p1 = robot._passive_list
+    (z,) = robot._zero_list
+    i0, i1 = robot._row_list
+    head = (robot.model, b.data, pin.computeJointJacobians, pin.forwardKinematics, cm.calc, cm.jacobian, cd)
+    b.fast2 = state = (*head, b.errors[0], p0, p1, z, i0, i1, [0.0] * robot.model.nv)
+    return state
+
+
 def _attempt2(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.ndarray, float]:
     """:func:`_attempt` for robots with ``_fast2`` (one '3d' closure, two passive
     coordinates, two rows not structurally zero, q = v coordinates): the same
-    iteration, steps and decisions, the same numbers bit for bit, with the 2 x 2
-    Gauss-Newton step on Python floats, the residual read from its view
-    (``b.errors``) and the constraint Jacobian of a trial point taken only when the
-    point is accepted and not yet converged."""
-    model, data = robot.model, b.data
-    cjj = pin.computeJointJacobians
-    cm, cd = robot.constraints.models[0], b.constraint_datas[0]
-    calc, jac, err = cm.calc, cm.jacobian, b.errors[0]
+    iteration, steps and decisions, the same numbers bit for bit (see :func:`_iterate2`).
+    q is not modified."""
+    q = q.copy()
     p0, p1 = robot._passive_list
-    zero = robot._zero_list
-    i0, i1 = robot._row_list
+    ql = q.tolist()
+    qs, f2, _, _ = _iterate2(robot, q, memoryview(q), ql[p0], ql[p1], tol2, max_iter, b)  # type: ignore[arg-type]
+    return qs, f2
+
+
+def _iterate2(
+    robot, q: np.ndarray, qm: Any, x0: float, x1: float, tol2: float, max_iter: int, b
+) -> tuple[np.ndarray, float, float, float]:
+    """The iteration of :func:`_attempt` on q in place, for robots with ``_fast2``: the
+    2 x 2 Gauss-Newton step on Python floats, the residual read from its view
+    (``b.errors``), trial points written into q itself through ``qm`` (a memoryview of
+    q; its accepted passive values put back at the end), and the constraint Jacobian
+    of a trial point taken only when the point is accepted and not yet converged.
+
+    The first iterations run in a lane of plain Gauss-Newton steps (lambda = 0, the
+    closed form, every step accepted: the common case near a solution), taking the
+    same decisions as the general loop after it, which goes on from where the lane
+    stops (at the first rejected step, a block without the closed form, or the end of
+    the first stall window). Trial points with |r|^2 <= ``_PLACE_ONLY * sqrt(tol2)``
+    at the current point (expected to converge under quadratic convergence) are placed
+    by ``forwardKinematics`` alone, without the joint Jacobians (the same placements,
+    bit for bit); these are computed there after all if such a point is accepted
+    without having converged.
+
+    Args:
+        x0, x1: q[p0], q[p1] (p0, p1: the two passive coordinates), as floats.
+
+    Returns:
+        (q, |r|^2 at q, q[p0], q[p1]).
+    """
+    model, data, cjj, fk, calc, jac, cd, err, p0, p1, z, i0, i1, zrow = b.fast2 or _fast_state(robot, b)
+    max_step = _MAX_STEP
     cjj(model, data, q)  # computeJointJacobians also places the joints
     calc(model, data, cd)
     e = err.tolist()
     J = jac(model, data, cd)
-    f2 = 0.0
-    for v in e:  # |r|^2 as numpy's r @ r (a sequential sum: fewer than 16 rows)
-        f2 += v * v
-    x0, x1 = float(q[p0]), float(q[p1])
+    e0, e1, e2 = e
+    f2 = e0 * e0 + e1 * e1 + e2 * e2  # |r|^2 as numpy's r @ r (a sequential sum: 3 rows)
     lam, nu = 0.0, 2.0
-    history: list[float] = []
-    for it in range(max_iter):
+    window = f2  # |r|^2 at the start of the current stall window (the general loop sets it at it = 0)
+    moved = False  # q holds a rejected trial point
+    place_below = _PLACE_ONLY * math.sqrt(tol2)
+    it, lane_end = 0, min(max_iter, _STALL_WINDOW)
+    while it < lane_end and f2 > tol2:  # the Gauss-Newton lane
+        Jl = J.tolist()
+        if Jl[z] != zrow:  # not exactly zero (NaN included): the general loop decides
+            break
+        r0, r1 = Jl[i0], Jl[i1]
+        a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
+        det = a * d - bb * c
+        smax2 = a * a + bb * bb + c * c + d * d
+        if not abs(det) > 1e-10 * smax2:
+            break
+        e0, e1 = e[i0], e[i1]
+        s0, s1 = (bb * e1 - d * e0) / det, (c * e0 - a * e1) / det
+        big = abs(s0)  # max(abs(s0), abs(s1)), NaN included
+        if abs(s1) > big:
+            big = abs(s1)
+        if big > max_step:
+            s0, s1 = s0 * (max_step / big), s1 * (max_step / big)
+        qm[p0] = y0 = x0 + s0
+        qm[p1] = y1 = x1 + s1
+        placed_only = f2 <= place_below
+        (fk if placed_only else cjj)(model, data, q)
+        calc(model, data, cd)
+        en = err.tolist()
+        e0, e1, e2 = en
+        fn = e0 * e0 + e1 * e1 + e2 * e2
+        it += 1
+        if fn < f2:  # accepted: lambda stays 0, nu 2
+            if fn > tol2:
+                if placed_only:  # expected to converge, and did not: the joint Jacobians after all
+                    cjj(model, data, q)
+                    calc(model, data, cd)
+                J = jac(model, data, cd)
+            f2, e, x0, x1 = fn, en, y0, y1
+        else:  # rejected: as the general loop does, then on with it
+            moved = True
+            lam = 1e-6 * smax2
+            nu = 4.0
+            break
+    for k in range(it, max_iter):  # the general loop of _attempt, from iteration it
         if f2 <= tol2:
             break
-        if it % _STALL_WINDOW == 0:
-            if len(history) and f2 > (1.0 - _STALL_DECREASE) * history[-1]:
+        if k % _STALL_WINDOW == 0:
+            if f2 > (1.0 - _STALL_DECREASE) * window:
                 break  # stalled: |r|^2 decreased by less than 0.1 % over the window
-            history.append(f2)
+            window = f2
         closed_form = False
         if lam == 0.0:  # the closed form of _step, with the same checks
             Jl = J.tolist()
-            for i in zero:
-                if any(Jl[i]):
-                    break
-            else:
+            if Jl[z] == zrow:
                 r0, r1 = Jl[i0], Jl[i1]
                 a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
                 det = a * d - bb * c
@@ -230,30 +306,34 @@ def _attempt2(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.n
             if smax2 == 0.0:
                 break
             s0, s1 = float(step[0]), float(step[1])
-        big = max(abs(s0), abs(s1))
-        if big > _MAX_STEP:
-            s0, s1 = s0 * (_MAX_STEP / big), s1 * (_MAX_STEP / big)
-        qn = q.copy()
-        qn[p0] = y0 = x0 + s0
-        qn[p1] = y1 = x1 + s1
-        cjj(model, data, qn)
+        big = abs(s0)
+        if abs(s1) > big:
+            big = abs(s1)
+        if big > max_step:
+            s0, s1 = s0 * (max_step / big), s1 * (max_step / big)
+        qm[p0] = y0 = x0 + s0
+        qm[p1] = y1 = x1 + s1
+        cjj(model, data, q)
         calc(model, data, cd)
         en = err.tolist()
-        fn = 0.0
-        for v in en:
-            fn += v * v
+        e0, e1, e2 = en
+        fn = e0 * e0 + e1 * e1 + e2 * e2
         if fn < f2:
-            q, f2, e, x0, x1 = qn, fn, en, y0, y1
+            f2, e, x0, x1, moved = fn, en, y0, y1, False
             if fn > tol2:
                 J = jac(model, data, cd)
             lam = lam / 3.0 if lam > 1e-14 * smax2 else 0.0
             nu = 2.0
         else:
+            moved = True
             lam = max(lam * nu, 1e-6 * smax2)
             nu *= 2.0
             if lam > 1e12 * smax2:
                 break  # stalled: a local minimum of |r|^2
-    return q, f2
+    if moved:
+        qm[p0] = x0
+        qm[p1] = x1
+    return q, f2, x0, x1
 
 
 def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.ndarray, float]:
@@ -344,7 +424,61 @@ def solve_closure(
 
 
 def _solve(robot, actuated_values, seed, base_pose, tol, max_iter, analyze: bool = True) -> np.ndarray:
-    """:func:`solve_closure` with positional arguments (what ``robot.forward`` calls)."""
+    """:func:`solve_closure` with positional arguments (what ``robot.forward`` calls).
+
+    The common case of robots with ``_fast2`` comes first: actuated values as a
+    float64 array or a list of floats, the seed a float64 array (nq,) or None, all
+    finite, the actuated values within their limits, no base pose, a float tol and an
+    int max_iter in range. Its first attempt runs :func:`_iterate2` straight away and
+    returns when it closes within the passive limits (none to move by 2 pi) and the
+    robot's mobility is known (or not asked for: ``analyze`` False); otherwise the
+    general path below checks every input again (and says what is wrong) and goes on
+    from that attempt (limits to fit, restarts, the mobility at a first closure).
+    """
+    first = None
+    fast = robot.__dict__.get("_fast_inputs", False) if base_pose is None else None
+    if fast is False:
+        fast = _fast_inputs(robot)
+    if (
+        fast is not None
+        and type(tol) is float
+        and type(max_iter) is int
+        and 0.0 < tol < 1e300
+        and 0 < max_iter <= MAX_ITER
+    ):
+        shape_a, put, inside, shape, l0, h0, l1, h1, p0, p1 = fast
+        if type(actuated_values) is np.ndarray:
+            al = (
+                actuated_values.tolist() if actuated_values.dtype is _F64 and actuated_values.shape == shape_a else None
+            )
+        elif type(actuated_values) is list and len(actuated_values) == shape_a[0]:
+            al = actuated_values if all(type(v) is float for v in actuated_values) else None
+        else:
+            al = None
+        if al is not None and math.isfinite(sum(al)) and inside(al):
+            q = None
+            if seed is None:
+                q = default_seed(robot, np.array(al))  # a new array, the actuated values set
+                ql = q.tolist()
+                qm: Any = memoryview(q)  # type: ignore[arg-type]
+            elif type(seed) is np.ndarray and seed.dtype is _F64 and seed.shape == shape:
+                ql = seed.tolist()
+                if math.isfinite(sum(ql)):
+                    q = seed.copy()
+                    qm = memoryview(q)
+                    put(qm, al)
+            b = getattr(robot._local, "buffers", None) or robot.buffers()
+            if q is not None and b.errors is not None:
+                t = tol if tol < ACCEPT_TOL else ACCEPT_TOL
+                q, f2, x0, x1 = _iterate2(robot, q, qm, ql[p0], ql[p1], t * t, max_iter, b)
+                if (
+                    f2 <= ACCEPT_TOL * ACCEPT_TOL
+                    and l0 <= x0 <= h0
+                    and l1 <= x1 <= h1
+                    and (not analyze or robot.mobility_info.closed)
+                ):
+                    return q
+                first = q, f2
     tol2 = _options(tol, max_iter) ** 2
     a = robot.check_actuated(actuated_values)
     base = None if base_pose is None and not robot.floating else base_configuration(robot, base_pose)
@@ -369,7 +503,11 @@ def _solve(robot, actuated_values, seed, base_pose, tol, max_iter, analyze: bool
             if violation is not None:  # draw the limited passive joints inside their limits
                 for i, lo, hi, _, _ in limits:
                     q[i] = rng.uniform(lo, hi)
-        qs, f2 = (_attempt2 if robot._fast2 and b.errors is not None else _attempt)(robot, q, tol2, max_iter, b)
+        if first is not None:  # the first attempt, already run by _solve2 from the same q
+            qs, f2 = first
+            first = None
+        else:
+            qs, f2 = (_attempt2 if robot._fast2 and b.errors is not None else _attempt)(robot, q, tol2, max_iter, b)
         best = min(best, f2)
         ends.append(f2)
         if violation is None and len(ends) >= 3 and max(ends[-3:]) - min(ends[-3:]) <= 1e-4 * max(ends[-3:]):
@@ -390,6 +528,73 @@ def _solve(robot, actuated_values, seed, base_pose, tol, max_iter, analyze: bool
     raise UnreachableError(
         f"the loop cannot close for {_values_text(robot, a)}: closure residual stays at {math.sqrt(best):.3g} (m, rad)"
     )
+
+
+_F64 = np.dtype(np.float64)
+
+
+def _box(lower: list, upper: list):
+    """A function telling whether a list of floats lies within [lower, upper] entry
+    by entry (False for NaN), unrolled for two and three entries."""
+    if len(lower) == 2:
+        (l0, l1), (h0, h1) = lower, upper
+        return lambda v: l0 <= v[0] <= h0 and l1 <= v[1] <= h1
+    if len(lower) == 3:
+        (l0, l1, l2), (h0, h1, h2) = lower, upper
+        return lambda v: l0 <= v[0] <= h0 and l1 <= v[1] <= h1 and l2 <= v[2] <= h2
+    bounds = tuple(zip(lower, upper, strict=True))
+    return lambda v: all(lo <= x <= hi for (lo, hi), x in zip(bounds, v, strict=True))
+
+
+def _put(indices: tuple):
+    """A function writing a list of floats into a memoryview at ``indices``, unrolled
+    for two and three entries."""
+    if len(indices) == 2:
+        i0, i1 = indices
+
+        def put2(m: memoryview, v: list) -> None:
+            m[i0], m[i1] = v
+
+        return put2
+    if len(indices) == 3:
+        i0, i1, i2 = indices
+
+        def put3(m: memoryview, v: list) -> None:
+            m[i0], m[i1], m[i2] = v
+
+        return put3
+
+    def put(m: memoryview, v: list) -> None:
+        for i, x in zip(indices, v, strict=True):
+            m[i] = x
+
+    return put
+
+
+def _fast_inputs(robot) -> tuple | None:
+    """Per robot, what the fast path of :func:`_solve` checks inputs against and writes
+    them with: (shape of the actuated values, a function writing them into q at their
+    indices, whether values lie within the actuated limits (with the 1e-12 margin of
+    ``check_actuated``), the shape of q, the limits of q[p0] and q[p1] (with the 1e-9
+    margin of :func:`_fit_limits`), p0, p1); None where it does not apply."""
+    cached = robot.__dict__.get("_fast_inputs", False)
+    if cached is not False:
+        return cached
+    out = None
+    p = robot._passive_list
+    limits = passive_limits(robot)
+    # every q coordinate of these robots is actuated or passive (q = v, no base)
+    if robot._fast2 and robot.residual_size == 3 and all(lim[0] in p for lim in limits):
+        lo, hi = [-math.inf, -math.inf], [math.inf, math.inf]
+        for i, a, c, _, _ in limits:
+            lo[p.index(i)], hi[p.index(i)] = a - 1e-9, c + 1e-9
+        act_lo = [v - 1e-12 for v in robot._lower_list]
+        act_hi = [v + 1e-12 for v in robot._upper_list]
+        act = tuple(robot.actuated_idx_q.tolist())
+        box = _box(act_lo, act_hi)
+        out = ((len(act),), _put(act), box, robot._shape_q, lo[0], hi[0], lo[1], hi[1], *p)
+    robot.__dict__["_fast_inputs"] = out
+    return out
 
 
 def _values_text(robot, a: np.ndarray, limit: int = 300) -> str:

@@ -48,6 +48,8 @@ CLOSURE_TOL = 1e-8
 #: (relative to max(1, largest frame Jacobian entry); m/s or rad/s per unit rate).
 FRAME_TOL = 1e-7
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_F64 = np.dtype(np.float64)
+_gfj, _dot = pin.getFrameJacobian, np.dot  # bound once
 #: Joints that only translate (a reference frame behind only these has a constant rotation).
 _TRANSLATIONAL = {
     "JointModelPX",
@@ -120,7 +122,7 @@ class _Plan:
     whether the reference frame only translates (its support chain is prismatic
     or empty), in which case its rotation is constant and its angular Jacobian zero."""
 
-    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one", "fast")
+    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one", "fast", "KT", "S_aug")
 
     def __init__(self, robot, frame, reference, rows):
         if not isinstance(rows, str) or rows not in ROWS:
@@ -152,19 +154,44 @@ class _Plan:
         self.S = np.zeros((model.nv, na))  # dq/dq_a, identity on the actuated rows
         self.S[robot.actuated_idx_v, np.arange(na)] = 1.0
         self.fast = None  # set by _plan: the arguments of _fast2, where it applies
+        # for _fast2 with a translational reference: J = [K, -I] [S; Jr_rel S] with
+        # K = Rt_sel J_f[:3] written into KT (its transpose, (nv + n) x n, the last n rows
+        # -I) and S_aug = [S; Jr_rel S] (Jr_rel S is constant: set by _fast_args)
+        self.KT = self.S_aug = None
 
 
 def _fast_args(robot, b, plan: _Plan) -> tuple | None:
     """What :func:`_fast2` reads, unpacked once per call (one '3d' closure, a 2 x 2
-    passive block, its residual as a view, a reference that only translates), or None."""
+    passive block, its residual as a view, a reference that only translates and whose
+    Jacobian has no passive columns), or None."""
     na = len(robot.actuated)
     if not (robot._fast2 and na and b.errors is not None and not plan.one and (plan.rid is None or plan.translational)):
         return None
     cm, cd = robot.constraints.models[0], b.constraint_datas[0]
+    nv, n = robot.model.nv, plan.n
     p0, p1 = robot._passive_list
-    S_flat = memoryview(plan.S).cast("B").cast("d")  # type: ignore[arg-type]  # writes into S without numpy's indexing
-    head = (robot.model, b.data, cm.calc, cm.jacobian, cd, b.errors[0], tuple(robot._zero_list))
-    return head + (*robot._row_list, p0, p1, tuple(robot._actuated_list), S_flat, p0 * na, p1 * na, plan.fid)
+    (z,) = robot._zero_list
+    if plan.rid is None:
+        product = None  # J = Jf[:n] S
+    else:
+        Jr = cast(np.ndarray, plan.Jr_rel)
+        if Jr[:, robot.passive_idx_v].any():  # Jr_rel S would change with S
+            return None
+        # J = [K, -I] [S; Jr_rel S] with K = Rt_sel Jf[:3] written into the top of KT, its
+        # transpose ((nv + n) x n, the last n rows -I); Jr_rel S is constant
+        KT = np.zeros((nv + n, n))
+        KT[nv:] = -np.eye(n)
+        S_aug = np.vstack([plan.S, Jr @ plan.S])
+        plan.S = S_aug[:nv]  # a view: the passive rows written by _fast2 are those of S_aug
+        RtT6 = np.zeros((6, n))  # Jf^T RtT6 = (Rt_sel Jf[:3])^T
+        RtT6[:3] = cast(np.ndarray, plan.Rt_sel).T
+        plan.KT, plan.S_aug = KT, S_aug
+        product = (RtT6, KT[:nv], KT.T, S_aug)
+    S = memoryview(plan.S).cast("B").cast("d")  # type: ignore[arg-type]  # writes into S without numpy's indexing
+    act = tuple(robot._actuated_list)
+    unrolled = (*act, *(p0 * na + m for m in range(na)), *(p1 * na + m for m in range(na))) if na == 3 else None
+    head = (robot.model, b.data, pin.computeJointJacobians, cm.calc, cm.jacobian, cd, b.errors[0], z)
+    return (*head, *robot._row_list, p0, p1, act, S, p0 * na, p1 * na, unrolled, plan.fid, plan.S, n, product)
 
 
 def _plan(robot, b, frame, reference, rows) -> _Plan:
@@ -233,39 +260,50 @@ def _sumsq(e: list) -> float:
 
 
 def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
-    """:func:`_core` where ``plan.fast`` applies: the same numbers, bit for bit, without
-    the stacked buffers (the residual read once, from its view; the constraint
-    Jacobian straight from the model; the passive map written into ``plan.S`` in
-    place; ``np.dot``, which is ``@`` for these 2-D arrays, without its dispatch)."""
-    model, data, calc, jac, cd, err, zero, i0, i1, p0, p1, act, S, o0, o1, fid = plan.fast  # type: ignore[misc]
-    pin.computeJointJacobians(model, data, q)
+    """:func:`_core` where ``plan.fast`` applies, without the stacked buffers (the
+    residual read once, from its view; the constraint Jacobian straight from the
+    model; the passive map written into ``plan.S`` in place; the products by the
+    ``ndarray.dot`` method, without the dispatch of ``np.dot``; with a translational
+    reference, ``(Rt_sel J_f - J_r) S`` as one product ``[K, -I] [S; J_r S]``, K written
+    in place: the same numbers up to rounding, the sums being taken in another order).
+    The zero row of the constraint Jacobian is checked at each call, never assumed."""
+    model, data, cjj, calc, jac, cd, err, z, i0, i1, p0, p1, act, S, o0, o1, unrolled, fid, Sa, n, product = plan.fast  # type: ignore[misc]
+    cjj(model, data, q)
     calc(model, data, cd)
-    e = err.tolist()
-    e2 = 0.0
-    for v in e:  # |r|^2 as numpy's r @ r (a sequential sum: fewer than 16 rows)
-        e2 += v * v
-    if not e2 <= CLOSURE_TOL * CLOSURE_TOL:
-        _check_closed(np.array(e))
+    e0, e1, e2 = err.tolist()
+    if not e0 * e0 + e1 * e1 + e2 * e2 <= CLOSURE_TOL * CLOSURE_TOL:  # |r|^2 as numpy's r @ r
+        _check_closed(np.array([e0, e1, e2]))
     J = jac(model, data, cd)
     Jl = J.tolist()
-    for i in zero:  # robot._block2 and _passive_map_2x2, inline
-        if any(Jl[i]):
-            return _general(robot, b, plan, J)
+    if any(Jl[z]):  # robot._block2 and _passive_map_2x2, inline
+        return _general(robot, b, plan, J)
     r0, r1 = Jl[i0], Jl[i1]
     a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
     det = a * d - bb * c
     f2 = a * a + bb * bb + c * c + d * d
-    smax2 = 0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0)))
-    if (abs(det) / smax2 if smax2 > 0 else 0.0) <= RANK_RTOL:  # sigma_min / sigma_max
-        return _general(robot, b, plan, J)
+    if not abs(det) > RANK_RTOL * f2:  # else sigma_min / sigma_max > RANK_RTOL (sigma_max^2 <= f2)
+        smax2 = 0.5 * (f2 + math.sqrt(max(f2 * f2 - 4.0 * det * det, 0.0)))
+        if (abs(det) / smax2 if smax2 > 0 else 0.0) <= RANK_RTOL:
+            return _general(robot, b, plan, J)
     k = -1.0 / det
-    for n, j in enumerate(act):  # the passive rows of plan.S
-        S[o0 + n] = k * (d * r0[j] - bb * r1[j])
-        S[o1 + n] = k * (a * r1[j] - c * r0[j])
-    Jf = pin.getFrameJacobian(model, data, fid, _LWA)
-    if plan.rid is None:
-        return np.dot(Jf[: plan.n], plan.S)
-    return np.dot(np.dot(plan.Rt_sel, Jf[:3]) - plan.Jr_rel, plan.S)  # type: ignore[arg-type]
+    if unrolled is not None:  # three actuators: the passive rows of plan.S, unrolled
+        j0, j1, j2, u0, u1, u2, w0, w1, w2 = unrolled
+        S[u0] = k * (d * r0[j0] - bb * r1[j0])
+        S[u1] = k * (d * r0[j1] - bb * r1[j1])
+        S[u2] = k * (d * r0[j2] - bb * r1[j2])
+        S[w0] = k * (a * r1[j0] - c * r0[j0])
+        S[w1] = k * (a * r1[j1] - c * r0[j1])
+        S[w2] = k * (a * r1[j2] - c * r0[j2])
+    else:
+        for m, j in enumerate(act):
+            S[o0 + m] = k * (d * r0[j] - bb * r1[j])
+            S[o1 + m] = k * (a * r1[j] - c * r0[j])
+    Jf = _gfj(model, data, fid, _LWA)
+    if product is None:
+        return (Jf[:n] if n < 6 else Jf).dot(Sa)
+    RtT6, KT_top, KA, S_aug = product
+    _dot(Jf.T, RtT6, KT_top)  # K^T = (Rt_sel Jf[:3])^T, in place
+    return KA.dot(S_aug)  # [K, -I] [S; Jr_rel S] = (Rt_sel Jf[:3] - Jr_rel) S
 
 
 def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndarray:
@@ -334,11 +372,19 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
             locked (beyond the idle ones) move the requested rows of the frame.
     """
     b = robot.buffers()
-    plan = _plan(robot, b, frame, reference, rows)
-    q = robot.check_q(q, copy=False)
+    try:
+        plan = b.plans.get((frame, reference, rows))
+    except TypeError:  # unhashable (a list as frame): _Plan says what is wrong
+        plan = None
+    if plan is None:
+        plan = _plan(robot, b, frame, reference, rows)
     if plan.fast is not None:
+        if not (
+            type(q) is np.ndarray and q.dtype is _F64 and q.shape == robot._shape_q and math.isfinite(sum(q.tolist()))
+        ):
+            q = robot.check_q(q, copy=False)  # says what is wrong, if anything
         return _fast2(robot, b, plan, q)
-    return _core(robot, b, plan, q)
+    return _core(robot, b, plan, robot.check_q(q, copy=False))
 
 
 def _skew_stack(d: np.ndarray) -> np.ndarray:

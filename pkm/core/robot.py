@@ -16,6 +16,8 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.core.constraints import RANK_RTOL, ConstraintStack
+from pkm.core.jacobian import _fast2 as _fast_jacobian
+from pkm.core.jacobian import closed_loop_jacobian as _closed_loop_jacobian
 from pkm.core.sidecar import ClosureSpec
 from pkm.errors import JointLimitError, PkmError
 from pkm.util.text import brief
@@ -29,6 +31,7 @@ __all__ = ["RANK_RTOL", "Buffers", "ClosedLoopRobot"]
 _ZERO_ROW_TOL = 1e-12
 #: Largest |q| of a sampled coordinate without finite limits (rad or m).
 _SAMPLE_SPAN = 1.0
+_F64 = np.dtype(np.float64)
 
 
 @dataclass
@@ -44,6 +47,8 @@ class Buffers:
         errors: Each constraint data's ``constraint_position_error`` as a view that
             ``calc`` updates in place (read without an attribute lookup per call), or
             None when Pinocchio hands out copies.
+        fast2: What the forward solver of two-passive robots reads, unpacked once
+            (``pkm.core.forward._fast_state``).
     """
 
     data: pin.Data
@@ -54,6 +59,7 @@ class Buffers:
     r2: np.ndarray | None = None
     J2: np.ndarray | None = None
     errors: tuple | None = None
+    fast2: tuple | None = None
 
 
 def _selector(rows: np.ndarray):
@@ -452,6 +458,20 @@ class ClosedLoopRobot:
         For the paper's machine with the defaults this is J_op (eq. 13), in the
         table frame, m/s per m/s. See :func:`pkm.core.jacobian.closed_loop_jacobian`.
         """
+        b = getattr(self._local, "buffers", None) or self.buffers()
+        try:
+            plan = b.plans.get((frame, reference, rows))
+        except TypeError:  # unhashable (a list as frame): closed_loop_jacobian says what is wrong
+            plan = None
+        if (  # the fast path of closed_loop_jacobian, one call less
+            plan is not None
+            and plan.fast is not None
+            and type(q) is np.ndarray
+            and q.dtype is _F64
+            and q.shape == self._shape_q
+            and math.isfinite(sum(q.tolist()))
+        ):
+            return _fast_jacobian(self, b, plan, q)
         return _closed_loop_jacobian(self, q, frame, reference, rows)
 
     def actuated_values(self, q) -> np.ndarray:
@@ -476,14 +496,6 @@ class ClosedLoopRobot:
             f"ClosedLoopRobot({self.name!r}, nq={self.model.nq}, actuated={list(self.actuated)}, "
             f"closures={len(self.constraint_models)}, mobility={self.mobility})"
         )
-
-
-def _closed_loop_jacobian(robot, q, frame, reference, rows):
-    from pkm.core.jacobian import closed_loop_jacobian
-
-    global _closed_loop_jacobian
-    _closed_loop_jacobian = closed_loop_jacobian  # import once, not per call
-    return closed_loop_jacobian(robot, q, frame, reference, rows)
 
 
 def _solve_closure(robot, actuated_values, seed, base_pose, tol, max_iter):
