@@ -44,6 +44,7 @@ __all__ = ["ACCEPT_TOL", "MAX_ITER", "RESTARTS", "default_seed", "solve_closure"
 
 #: Largest closure residual (m) ever returned by :func:`solve_closure`.
 ACCEPT_TOL = 1e-10
+_ACCEPT2 = ACCEPT_TOL * ACCEPT_TOL
 #: Largest ``max_iter`` accepted.
 MAX_ITER = 10000
 #: Restarts from perturbed seeds after a stalled attempt.
@@ -243,8 +244,10 @@ def _iterate2(
     window = f2  # |r|^2 at the start of the current stall window (the general loop sets it at it = 0)
     moved = False  # q holds a rejected trial point
     place_below = _PLACE_ONLY * math.sqrt(tol2)
-    it, lane_end = 0, min(max_iter, _STALL_WINDOW)
-    while it < lane_end and f2 > tol2:  # the Gauss-Newton lane
+    lane_end = max_iter if max_iter < _STALL_WINDOW else _STALL_WINDOW
+    for it in range(lane_end):  # the Gauss-Newton lane
+        if f2 <= tol2:
+            break
         Jl = J.tolist()
         if Jl[z] != zrow:  # not exactly zero (NaN included): the general loop decides
             break
@@ -256,11 +259,12 @@ def _iterate2(
             break
         e0, e1 = e[i0], e[i1]
         s0, s1 = (bb * e1 - d * e0) / det, (c * e0 - a * e1) / det
-        big = abs(s0)  # max(abs(s0), abs(s1)), NaN included
-        if abs(s1) > big:
-            big = abs(s1)
-        if big > max_step:
-            s0, s1 = s0 * (max_step / big), s1 * (max_step / big)
+        if not (-max_step <= s0 <= max_step and -max_step <= s1 <= max_step):  # NaN included
+            big = abs(s0)  # max(abs(s0), abs(s1)), NaN included
+            if abs(s1) > big:
+                big = abs(s1)
+            if big > max_step:
+                s0, s1 = s0 * (max_step / big), s1 * (max_step / big)
         qm[p0] = y0 = x0 + s0
         qm[p1] = y1 = x1 + s1
         placed_only = f2 <= place_below
@@ -269,7 +273,6 @@ def _iterate2(
         en = err.tolist()
         e0, e1, e2 = en
         fn = e0 * e0 + e1 * e1 + e2 * e2
-        it += 1
         if fn < f2:  # accepted: lambda stays 0, nu 2
             if fn > tol2:
                 if placed_only:  # expected to converge, and did not: the joint Jacobians after all
@@ -277,11 +280,16 @@ def _iterate2(
                     calc(model, data, cd)
                 J = jac(model, data, cd)
             f2, e, x0, x1 = fn, en, y0, y1
-        else:  # rejected: as the general loop does, then on with it
+        else:  # rejected: as the general loop does, then on with it from the next iteration
             moved = True
             lam = 1e-6 * smax2
             nu = 4.0
+            it += 1
             break
+    else:
+        it = lane_end
+    if f2 <= tol2:
+        return q, f2, x0, x1  # q holds the accepted point: the lane accepts every step it takes
     for k in range(it, max_iter):  # the general loop of _attempt, from iteration it
         if f2 <= tol2:
             break
@@ -420,23 +428,47 @@ def solve_closure(
         PkmError: wrong length, non-finite or complex values, malformed seed,
             base_pose or options.
     """
-    return _solve(robot, actuated_values, seed, base_pose, tol, max_iter, _analyze)
+    return _solve(robot, actuated_values, seed, base_pose=base_pose, tol=tol, max_iter=max_iter, _analyze=_analyze)
 
 
-def _solve(robot, actuated_values, seed, base_pose, tol, max_iter, analyze: bool = True) -> np.ndarray:
-    """:func:`solve_closure` with positional arguments (what ``robot.forward`` calls).
+def _solve(
+    robot, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100, _analyze: bool = True
+) -> np.ndarray:
+    """Closed-loop forward kinematics (globally convergent damped least squares): the
+    method ``ClosedLoopRobot.forward`` (this function, bound as the method) and
+    :func:`solve_closure`.
 
     The common case of robots with ``_fast2`` comes first: actuated values as a
     float64 array or a list of floats, the seed a float64 array (nq,) or None, all
     finite, the actuated values within their limits, no base pose, a float tol and an
     int max_iter in range. Its first attempt runs :func:`_iterate2` straight away and
     returns when it closes within the passive limits (none to move by 2 pi) and the
-    robot's mobility is known (or not asked for: ``analyze`` False); otherwise the
-    general path below checks every input again (and says what is wrong) and goes on
-    from that attempt (limits to fit, restarts, the mobility at a first closure).
+    robot's mobility is known (or not asked for: ``_analyze`` False); otherwise the
+    general path checks every input again (and says what is wrong) and goes on from
+    that attempt (limits to fit, restarts, the mobility at a first closure).
+
+    Args:
+        robot: The robot (``self`` of the method).
+        actuated_values: Actuated joint values, m or rad, in ``robot.actuated`` order.
+        seed: Full configuration (Pinocchio order) selecting the assembly mode;
+            default ``robot.default_seed``.
+        base_pose: Pose of a floating base (``pin.SE3`` or [x, y, z, qx, qy, qz, qw], m);
+            identity by default. Only for robots with a free-flyer root.
+        tol: Residual norm to reach, m (<= 1e-10 is guaranteed).
+        max_iter: Iterations per attempt (int >= 1); see :func:`solve_closure`.
+        _analyze: Measure the mobility at the first closure of a robot that did not
+            close at load (internal: False while loading).
+
+    Returns:
+        The full configuration q (nq,), closures satisfied to ``tol``.
+
+    Raises:
+        JointLimitError: an actuated value outside its limits.
+        UnreachableError: the loop does not close from the seed.
+        PkmError: malformed values, seed, base pose, tol or max_iter.
     """
     first = None
-    fast = robot.__dict__.get("_fast_inputs", False) if base_pose is None else None
+    fast = robot._forward_inputs if base_pose is None else None
     if fast is False:
         fast = _fast_inputs(robot)
     if (
@@ -446,7 +478,7 @@ def _solve(robot, actuated_values, seed, base_pose, tol, max_iter, analyze: bool
         and 0.0 < tol < 1e300
         and 0 < max_iter <= MAX_ITER
     ):
-        shape_a, put, inside, shape, l0, h0, l1, h1, p0, p1 = fast
+        shape_a, put, inside, finite, shape, l0, h0, l1, h1, p0, p1 = fast
         if type(actuated_values) is np.ndarray:
             al = (
                 actuated_values.tolist() if actuated_values.dtype is _F64 and actuated_values.shape == shape_a else None
@@ -455,7 +487,7 @@ def _solve(robot, actuated_values, seed, base_pose, tol, max_iter, analyze: bool
             al = actuated_values if all(type(v) is float for v in actuated_values) else None
         else:
             al = None
-        if al is not None and math.isfinite(sum(al)) and inside(al):
+        if al is not None and (finite or math.isfinite(sum(al))) and inside(al):
             q = None
             if seed is None:
                 q = default_seed(robot, np.array(al))  # a new array, the actuated values set
@@ -472,10 +504,10 @@ def _solve(robot, actuated_values, seed, base_pose, tol, max_iter, analyze: bool
                 t = tol if tol < ACCEPT_TOL else ACCEPT_TOL
                 q, f2, x0, x1 = _iterate2(robot, q, qm, ql[p0], ql[p1], t * t, max_iter, b)
                 if (
-                    f2 <= ACCEPT_TOL * ACCEPT_TOL
+                    f2 <= _ACCEPT2
                     and l0 <= x0 <= h0
                     and l1 <= x1 <= h1
-                    and (not analyze or robot.mobility_info.closed)
+                    and (not _analyze or robot.mobility_info.closed)
                 ):
                     return q
                 first = q, f2
@@ -516,7 +548,7 @@ def _solve(robot, actuated_values, seed, base_pose, tol, max_iter, analyze: bool
             qs = qs.copy() if qs is seed_q else qs
             bad = _fit_limits(limits, qs) if limits else None
             if bad is None:
-                if analyze and not robot.mobility_info.closed:
+                if _analyze and not robot.mobility_info.closed:
                     _first_closure(robot, qs)
                 return qs
             violation = bad
@@ -575,9 +607,10 @@ def _fast_inputs(robot) -> tuple | None:
     """Per robot, what the fast path of :func:`_solve` checks inputs against and writes
     them with: (shape of the actuated values, a function writing them into q at their
     indices, whether values lie within the actuated limits (with the 1e-12 margin of
-    ``check_actuated``), the shape of q, the limits of q[p0] and q[p1] (with the 1e-9
-    margin of :func:`_fit_limits`), p0, p1); None where it does not apply."""
-    cached = robot.__dict__.get("_fast_inputs", False)
+    ``check_actuated``), whether those limits are all finite, the shape of q, the
+    limits of q[p0] and q[p1] (with the 1e-9 margin of :func:`_fit_limits`), p0, p1);
+    None where it does not apply."""
+    cached = robot._forward_inputs
     if cached is not False:
         return cached
     out = None
@@ -592,8 +625,9 @@ def _fast_inputs(robot) -> tuple | None:
         act_hi = [v + 1e-12 for v in robot._upper_list]
         act = tuple(robot.actuated_idx_q.tolist())
         box = _box(act_lo, act_hi)
-        out = ((len(act),), _put(act), box, robot._shape_q, lo[0], hi[0], lo[1], hi[1], *p)
-    robot.__dict__["_fast_inputs"] = out
+        finite = all(math.isfinite(v) for v in act_lo + act_hi)  # then within them means finite
+        out = ((len(act),), _put(act), box, finite, robot._shape_q, lo[0], hi[0], lo[1], hi[1], *p)
+    robot._forward_inputs = out
     return out
 
 

@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.core.constraints import RANK_RTOL, ConstraintStack
+from pkm.core.forward import _solve
 from pkm.core.jacobian import _fast2 as _fast_jacobian
 from pkm.core.jacobian import closed_loop_jacobian as _closed_loop_jacobian
 from pkm.core.sidecar import ClosureSpec
@@ -105,6 +106,9 @@ class ClosedLoopRobot:
 
     #: Set by subclasses of layers above the core (see ``pkm.paper.robot``).
     design: object | None = None
+    #: What the fast path of forward kinematics checks inputs against, set on first
+    #: use (``pkm.core.forward._fast_inputs``; None where it does not apply).
+    _forward_inputs: tuple | None | bool = False
 
     def __init__(
         self,
@@ -428,29 +432,11 @@ class ClosedLoopRobot:
 
         return default_seed(self, self.check_actuated(actuated))
 
-    def forward(
-        self, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100
-    ) -> np.ndarray:
-        """Closed-loop forward kinematics (globally convergent damped least squares).
-
-        Args:
-            actuated_values: Actuated joint values, m or rad, in ``actuated`` order.
-            seed: Full configuration (Pinocchio order) selecting the assembly
-                mode; default :meth:`default_seed`.
-            base_pose: Pose of a floating base (``pin.SE3`` or [x, y, z, qx, qy, qz, qw],
-                m); identity by default. Only for robots with a free-flyer root.
-            tol: Residual norm to reach, m (<= 1e-10 is guaranteed).
-            max_iter: Iterations per attempt (int >= 1); see :func:`pkm.core.forward.solve_closure`.
-
-        Returns:
-            The full configuration q (nq,), closures satisfied to ``tol``.
-
-        Raises:
-            JointLimitError: an actuated value outside its limits.
-            UnreachableError: the loop does not close from the seed.
-            PkmError: malformed values, seed, base pose, tol or max_iter.
-        """
-        return _solve_closure(self, actuated_values, seed, base_pose, tol, max_iter)
+    #: Closed-loop forward kinematics (globally convergent damped least squares):
+    #: ``robot.forward(actuated_values, seed=None, *, base_pose=None, tol=1e-12,
+    #: max_iter=100)``, the function ``pkm.core.forward._solve`` bound as the method
+    #: (one call less per solve); its docstring gives the arguments.
+    forward = _solve
 
     def jacobian(self, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
         """Closed-loop Jacobian: velocity of ``frame`` relative to ``reference`` per actuated rate.
@@ -496,11 +482,3 @@ class ClosedLoopRobot:
             f"ClosedLoopRobot({self.name!r}, nq={self.model.nq}, actuated={list(self.actuated)}, "
             f"closures={len(self.constraint_models)}, mobility={self.mobility})"
         )
-
-
-def _solve_closure(robot, actuated_values, seed, base_pose, tol, max_iter):
-    from pkm.core.forward import _solve
-
-    global _solve_closure
-    _solve_closure = _solve  # import once, not per call
-    return _solve(robot, actuated_values, seed, base_pose, tol, max_iter)
