@@ -49,7 +49,7 @@ CLOSURE_TOL = 1e-8
 FRAME_TOL = 1e-7
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _F64 = np.dtype(np.float64)
-_gfj, _dot = pin.getFrameJacobian, np.dot  # bound once
+_gfj = pin.getFrameJacobian  # bound once
 #: Joints that only translate (a reference frame behind only these has a constant rotation).
 _TRANSLATIONAL = {
     "JointModelPX",
@@ -302,7 +302,7 @@ def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
     if product is None:
         return (Jf[:n] if n < 6 else Jf).dot(Sa)
     RtT6, KT_top, KA, S_aug = product
-    _dot(Jf.T, RtT6, KT_top)  # K^T = (Rt_sel Jf[:3])^T, in place
+    Jf.T.dot(RtT6, KT_top)  # K^T = (Rt_sel Jf[:3])^T, in place (ndarray.dot: no dispatch)
     return KA.dot(S_aug)  # [K, -I] [S; Jr_rel S] = (Rt_sel Jf[:3] - Jr_rel) S
 
 
