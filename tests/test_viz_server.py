@@ -1,6 +1,5 @@
 """Loopback MeshCat server life cycle, and `pkm-kinematics view` stopped by Ctrl-C / SIGTERM."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -8,34 +7,12 @@ import time
 
 import pytest
 
+from tests.procs import alive as _alive
+from tests.procs import children as _children
+from tests.procs import listening
+
 viz = pytest.importorskip("viz")
 pytest.importorskip("meshcat")
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:  # a zombie is not alive
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split()[2] != "Z"
-    except FileNotFoundError:
-        return False
-
-
-def _children(pid: int) -> list[int]:
-    out = []
-    for d in os.listdir("/proc"):
-        if d.isdigit():
-            try:
-                with open(f"/proc/{d}/stat") as f:
-                    fields = f.read().rsplit(")", 1)[1].split()
-            except (FileNotFoundError, ProcessLookupError):
-                continue
-            if int(fields[1]) == pid:
-                out.append(int(d))
-    return out
 
 
 def test_start_close_idempotent():
@@ -90,29 +67,7 @@ def _gone(pids, timeout=10.0) -> bool:
 
 def _listening_ports(pid: int) -> set[int]:
     """TCP ports in LISTEN state owned by pid (from /proc)."""
-    inodes = set()
-    try:
-        for fd in os.listdir(f"/proc/{pid}/fd"):
-            try:
-                link = os.readlink(f"/proc/{pid}/fd/{fd}")
-            except OSError:
-                continue
-            if link.startswith("socket:["):
-                inodes.add(link[8:-1])
-    except OSError:
-        return set()
-    ports = set()
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        try:
-            with open(table) as fh:
-                lines = fh.read().splitlines()[1:]
-        except OSError:
-            continue
-        for ln in lines:
-            f = ln.split()
-            if f[3] == "0A" and f[9] in inodes:
-                ports.add(int(f[1].rsplit(":", 1)[1], 16))
-    return ports
+    return {port for _, port in listening(pid)}
 
 
 @pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT, signal.SIGKILL])

@@ -21,6 +21,8 @@ import time
 import traceback
 from pathlib import Path
 
+from tests.procs import children
+
 MEM_LIMIT = 4 << 30  # bytes of address space for this process
 MAX_MESSAGE = 2000  # longest error message accepted (no unbounded repr of user input)
 
@@ -47,22 +49,6 @@ def tree(d: Path) -> dict:
             else:
                 with open(p, "rb") as f:
                     out[rel] = hashlib.sha256(f.read()).hexdigest()
-    return out
-
-
-def children(pid: int) -> list[int]:
-    """Live (non-zombie) child processes of pid."""
-    out = []
-    for d in os.listdir("/proc"):
-        if not d.isdigit():
-            continue
-        try:
-            with open(f"/proc/{d}/stat") as f:
-                fields = f.read().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid and fields[0] != "Z":
-            out.append(int(d))
     return out
 
 

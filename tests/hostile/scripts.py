@@ -12,7 +12,9 @@ import sys
 import time
 from pathlib import Path
 
-from tests.hostile.child import children, tree
+from tests.hostile.child import tree
+from tests.procs import alive as _alive
+from tests.procs import children, listening
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -119,33 +121,6 @@ def rerun_and_force(W: Path) -> None:
     assert m["package.xml"] == hashlib.sha256((W / "o" / "package.xml").read_bytes()).hexdigest()
 
 
-def _listen_addresses(pid: int) -> list[str]:
-    inodes = set()
-    for fd in os.listdir(f"/proc/{pid}/fd"):
-        try:
-            link = os.readlink(f"/proc/{pid}/fd/{fd}")
-        except OSError:
-            continue
-        if link.startswith("socket:["):
-            inodes.add(link[8:-1])
-    out = []
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        with open(table) as f:
-            for ln in f.read().splitlines()[1:]:
-                x = ln.split()
-                if x[3] == "0A" and x[9] in inodes:
-                    out.append(x[1].rsplit(":", 1)[0])
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 def view_loopback_signals(W: Path) -> None:
     """The viewer listens on loopback only; SIGHUP and SIGKILL leave no server (tests/test_viz_server.py
     has every signal)."""
@@ -157,7 +132,7 @@ def view_loopback_signals(W: Path) -> None:
             assert line.startswith("serving http://127.0.0.1:"), line + p.stderr.read()[-300:]
             kids = children(p.pid)
             assert kids, "no server process"
-            addrs = [a for k in kids for a in _listen_addresses(k)]
+            addrs = [a for k in kids for a, _ in listening(k)]
             assert addrs and set(addrs) <= loopback, f"listening on {addrs}"
             p.send_signal(sig)
             p.wait(timeout=30)
