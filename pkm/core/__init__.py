@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["conversions", "forward", "hooks", "jacobian", "loader", "robot", "sidecar", "xmlcheck"]
+__all__ = ["conversions", "forward", "hooks", "jacobian", "loader", "robot", "sidecar", "task", "xmlcheck"]
 
 
 def __getattr__(name: str):
