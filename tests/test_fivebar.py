@@ -40,7 +40,7 @@ def _reachable(fb, n):
 
 
 def test_structure(fivebar):
-    assert fivebar.actuated == ("q1", "q2") and fivebar.mobility == 2 and fivebar.design is None
+    assert fivebar.actuated == ("q1", "q2") and fivebar.mobility == 2 and getattr(fivebar, "design", None) is None
 
 
 @pytest.mark.parametrize("mode", [+1, -1])

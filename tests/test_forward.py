@@ -56,7 +56,7 @@ def test_generic_newton_without_analytic_seed():
 
     spec = {"closed_loop": [["tool", "C_BC"]], "type": ["3d"], "name_mot": ["rho1", "rho2", "rho3"]}
     r = pkm.load(asset_path("assisted_pkm"), closures=spec)
-    assert r.design is None
+    assert getattr(r, "design", None) is None  # a plain ClosedLoopRobot: no paper design
     for rho in ([1.0, 1.0, 0.0], [0.7, 0.8, 0.5], [1.2, 0.6, -0.3]):
         q = r.forward(rho)
         assert np.linalg.norm(r.constraint_residual(q)) <= 1e-10

@@ -321,7 +321,7 @@ def test_robot_without_joints_is_refused_before_pinocchio(tmp_path):
 
 @pytest.mark.parametrize(
     "kw",
-    [{"rows": ["x"]}, {"rows": "x"}, {"frame": ["tool"]}, {"frame": 3}, {"reference": ["table"]}, {"reference": None}],
+    [{"rows": ["w"]}, {"rows": "x,x"}, {"frame": ["tool"]}, {"frame": 3}, {"reference": ["table"]}, {"reference": 5}],
 )
 def test_bad_frames_and_rows_are_pkm_errors(assisted, kw):
     q = assisted.forward([0.8, 0.7, 0.0])

@@ -157,12 +157,18 @@ def test_the_core_loads_and_runs_alone():
     assert "pkm.core.loader" in out["modules"]
 
 
-def test_paper_registers_its_seed_through_the_hook():
+def test_paper_gives_its_seed_to_its_robots_and_registers_nothing():
+    """Importing a module never changes what forward returns: the paper's working-mode
+    seed is its robots' own (set at load), not a global hook."""
+    import pkm
     import pkm.paper  # noqa: F401
+    import pkm.paper.robot  # noqa: F401
     from pkm.core import hooks
     from pkm.paper.seed import working_mode_seed
 
-    assert working_mode_seed in hooks.seed_functions()
+    assert working_mode_seed not in hooks.seed_functions()
+    assert pkm.load("assisted_pkm").seed_function is working_mode_seed
+    assert pkm.load("fivebar").seed_function is None
 
 
 def test_seed_hook_registry():

@@ -4,6 +4,8 @@ closed_loop:
 - [tool, C_BC]
 type: [3d]
 name_mot: [rho1, rho2, rho3]
+effector: tool
+reference: table
 design:
   gamma1_deg: 45.0
   theta1_deg: 45.0

@@ -1,11 +1,17 @@
-"""Extension points of the core for the layers above it.
+"""Extension points of the core for the layers above it: seeds of forward kinematics.
 
-The core knows no particular machine. A layer above (``pkm.paper`` for the
-paper's machine) registers a *seed* function: ``fn(robot, actuated) -> q or None``
-giving the configuration that :func:`pkm.core.forward.solve_closure` starts from
-when the caller gives no seed (typically an analytic working mode). Functions
-are tried in registration order; the first that returns a configuration wins;
-with none, the seed is the neutral configuration with the actuated values set.
+The core knows no particular machine. The seed of a forward solve without a seed is,
+in order:
+
+1. the robot's own ``seed_function`` (``fn(robot, actuated) -> q or None``), given to
+   that robot by the layer that loads it (``pkm.describe.bundled`` gives the paper's
+   machines their analytic working mode, :mod:`pkm.paper.seed`);
+2. the first answer of the seed functions registered here with :func:`register_seed`
+   (by a user, explicitly: no module of the package registers one, so importing a
+   module never changes what ``forward`` returns);
+3. home's configuration continued to the actuated values (home's assembly mode,
+   :func:`pkm.core.home.branch_seed`), or the neutral configuration for a robot
+   without a home.
 """
 
 from __future__ import annotations
@@ -25,7 +31,9 @@ _seeds: tuple = ()
 
 
 def register_seed(fn: SeedFn) -> SeedFn:
-    """Register a seed function (once; registering it again does nothing).
+    """Register a seed function for every robot (once; registering it again does nothing).
+
+    Prefer a robot's own ``seed_function`` (set by the code that loads it).
 
     Returns:
         ``fn``, so that it can be used as a decorator.
@@ -52,24 +60,28 @@ def seed_functions() -> tuple:
 
 
 def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
-    """The seed of forward kinematics when none is given: the first registered seed
-    function's answer, else the neutral configuration with ``actuated`` set.
+    """The seed of forward kinematics when none is given (see the module docstring).
 
     Args:
         robot: A :class:`pkm.core.robot.ClosedLoopRobot`.
         actuated: Validated actuated values (m or rad), in ``robot.actuated`` order.
 
     Returns:
-        A new configuration (nq,).
+        A new configuration (nq,), the actuated values set.
+
+    Raises:
+        UnreachableError: home's assembly mode does not reach ``actuated``, or from a
+            seed function.
     """
-    for fn in _seeds:
+    own = getattr(robot, "seed_function", None)
+    for fn in ((own,) if own is not None else ()) + _seeds:
         q = fn(robot, actuated)
         if q is not None:
             q = np.array(q, dtype=float)
             q[robot.actuated_idx_q] = actuated
             return q
-    import pinocchio as pin  # here: registering a hook must not load Pinocchio
+    from pkm.core.home import branch_seed  # here: registering a hook must not load Pinocchio
 
-    q = pin.neutral(robot.model)
+    q = branch_seed(robot, actuated)
     q[robot.actuated_idx_q] = actuated
     return q

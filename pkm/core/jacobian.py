@@ -14,8 +14,8 @@ relative to ``reference`` expressed in ``reference`` is
     w_rel = R_ref^T (J_w,frame - J_w,ref) qdot
 
 from LOCAL_WORLD_ALIGNED frame Jacobians, so the result is ``J_rel S``. For the
-paper's machine (frame ``tool``, reference ``table``, rows ``xy``) this is the
-paper's J_op (eq. 13), derived without the closed form.
+paper's machine (frame ``tool``, reference ``table``, rows ``xy``: its default task)
+this is the paper's J_op (eq. 13), derived without the closed form.
 
 Passive motions left with the actuators locked (the cut null space of J_c,p) are
 left out (the minimum-norm solution). As long as there are no more of them than the
@@ -348,17 +348,18 @@ def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndar
     return Rt[:n] @ (lin @ S)
 
 
-def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
+def closed_loop_jacobian(robot, q, frame=None, reference=None, rows=None) -> np.ndarray:
     """Velocity of ``frame`` relative to ``reference``, in ``reference``, per actuated rate.
 
     Args:
         robot: A :class:`pkm.core.robot.ClosedLoopRobot`.
         q: A closed configuration (Pinocchio order), e.g. from ``robot.forward``.
-        frame: Frame whose velocity is taken (default ``tool``, point C).
-        reference: Frame it is measured against and expressed in (default
-            ``table``, the paper's T), or ``"world"``.
+        frame: Frame whose velocity is taken (default ``robot.task.frame``).
+        reference: Frame it is measured against and expressed in, or ``"world"``
+            (default ``robot.task.reference``).
         rows: ``"xy"``, ``"xyz"`` (linear, m/s) or ``"full"`` (linear then
-            angular, m/s and rad/s).
+            angular, m/s and rad/s); any other row set of :mod:`pkm.core.task`
+            through ``robot.jacobian`` (default ``robot.task.axes``).
 
     Returns:
         Array (len(rows), n_actuated). For the paper's machine and the defaults,
@@ -371,6 +372,10 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
         SingularityError: ``parallel`` where passive motions with the actuators
             locked (beyond the idle ones) move the requested rows of the frame.
     """
+    if frame is None or reference is None or rows is None:  # the robot's default task
+        frame, reference, rows, select = robot._jacobian_key(frame, reference, rows)
+        if select is not None:
+            return closed_loop_jacobian(robot, q, frame, reference, rows)[select]
     b = robot.buffers()
     try:
         plan = b.plans.get((frame, reference, rows))
@@ -399,7 +404,7 @@ def _skew_stack(d: np.ndarray) -> np.ndarray:
     )
 
 
-def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
+def closed_loop_jacobians(robot, Q, frame=None, reference=None, rows=None) -> np.ndarray:
     """:func:`closed_loop_jacobian` for many configurations (the batch path).
 
     The loop over configurations only calls Pinocchio and copies its Jacobians
@@ -420,6 +425,10 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
             included), for the first offending configuration, whose index the message
             names.
     """
+    if frame is None or reference is None or rows is None:  # the robot's default task
+        frame, reference, rows, select = robot._jacobian_key(frame, reference, rows)
+        if select is not None:
+            return closed_loop_jacobians(robot, Q, frame, reference, rows)[:, select]
     Q = robot._floats(Q, "configurations")
     if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
         raise PkmError(f"configurations must have shape (N, nq = {robot.model.nq}), got {Q.shape}")

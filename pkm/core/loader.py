@@ -14,7 +14,6 @@ model is validated (finite placements and masses, nonzero axes) before any
 
 from __future__ import annotations
 
-import json
 import os
 import warnings
 from pathlib import Path
@@ -398,12 +397,7 @@ def load_mjcf(
         cms = _remap_constraints(model, reduced, cms)
         model = reduced
     _validate_model(model, source)
-    extras = {t.get("name"): t.get("data", "") for t in root.iter("text") if t.get("name")}
-    if "pkm_design" in extras:
-        try:
-            extras["design"] = json.loads(extras["pkm_design"])
-        except ValueError as exc:
-            raise ClosureSpecError(f"{source}: custom text pkm_design is not JSON: {exc}") from None
+    extras = {t.get("name"): t.get("data", "") for t in root.iter("text") if t.get("name")}  # custom texts, unparsed
     pairs, types = (side.pairs, side.types) if side is not None else ((), ())
     spec = ClosureSpec(pairs, types, act, extras=MappingProxyType(extras), source=source)
     if pairs:

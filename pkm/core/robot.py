@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,7 +21,8 @@ from pkm.core.forward import _solve
 from pkm.core.jacobian import _fast2 as _fast_jacobian
 from pkm.core.jacobian import closed_loop_jacobian as _closed_loop_jacobian
 from pkm.core.sidecar import ClosureSpec
-from pkm.errors import JointLimitError, PkmError
+from pkm.core.task import Task, axes_name, axis_indices, parse_axes
+from pkm.errors import ClosureSpecError, JointLimitError, PkmError, UnreachableError
 from pkm.util.text import brief
 
 __all__ = ["RANK_RTOL", "Buffers", "ClosedLoopRobot"]
@@ -33,6 +35,8 @@ _ZERO_ROW_TOL = 1e-12
 #: Largest |q| of a sampled coordinate without finite limits (rad or m).
 _SAMPLE_SPAN = 1.0
 _F64 = np.dtype(np.float64)
+#: Row names the Jacobian plans take as they are (others: selected from xyz or full).
+_PLAN_ROWS = ("xy", "xyz", "full")
 
 
 @dataclass
@@ -98,14 +102,16 @@ class ClosedLoopRobot:
             :mod:`pkm.core.mobility` and :attr:`mobility_info`.
         constraint_rows: Constraint rows not structurally zero at sampled
             configurations (informational: every row is always checked).
-        design: A machine description set by a layer above the core (the paper's
-            :class:`pkm.paper.robot.PaperRobot` sets its Design); None here.
         urdf_xml: The URDF text the model was built from.
         package_dirs: Mesh search folders given to the loader.
+        seed_function: ``fn(robot, actuated) -> q or None``, the seed of forward
+            kinematics without a seed, given to this robot by the layer that loads it
+            (the paper's machine: its analytic working mode); None: home's assembly
+            mode (:mod:`pkm.core.home`).
     """
 
-    #: Set by subclasses of layers above the core (see ``pkm.paper.robot``).
-    design: object | None = None
+    #: Per robot, set by the layer that loads it (see ``pkm.describe.bundled``); None here.
+    seed_function: Callable[[object, np.ndarray], np.ndarray | None] | None = None
     #: What the fast path of forward kinematics checks inputs against, set on first
     #: use (``pkm.core.forward._fast_inputs``; None where it does not apply).
     _forward_inputs: tuple | None | bool = False
@@ -180,7 +186,16 @@ class ClosedLoopRobot:
             a.setflags(write=False)
         from pkm.core.mobility import analyze_robot
 
+        self._home_lock = threading.RLock()
+        if spec is not None:
+            for key in ("effector", "reference"):
+                name = getattr(spec, key, None)
+                if name is not None and name != "world" and not model.existFrame(name):
+                    raise ClosureSpecError(f"{spec.source}: {key} names unknown frame {brief(name)}")
+            if spec.home is not None and len(spec.home) != len(self.actuated):
+                raise ClosureSpecError(f"{spec.source}: 'home' must list {len(self.actuated)} actuator values")
         self.mobility_info = analyze_robot(self)
+        self._ready = True  # home and the default task may be computed from now on (lazily)
 
     @property
     def mobility(self) -> int:
@@ -271,8 +286,9 @@ class ClosedLoopRobot:
                 rj(model, data, cds, Q[k], r, out[k], exact=True)
         return out
 
-    def frame_positions(self, Q, frame: str = "tool", reference: str = "world") -> np.ndarray:
-        """:meth:`frame_position` at many configurations (the same numbers).
+    def frame_positions(self, Q, frame: str | None = None, reference: str = "world") -> np.ndarray:
+        """:meth:`frame_position` at many configurations (the same numbers); ``frame``
+        defaults to ``robot.task.frame``.
 
         Args:
             Q: Configurations, shape (N, nq).
@@ -284,7 +300,7 @@ class ClosedLoopRobot:
             PkmError: unknown frame, wrong shape or non-finite entries.
         """
         Q = self._configurations(Q)
-        fid = self.frame_id(frame)
+        fid = self.frame_id(self.task.frame if frame is None else frame)
         rid = None if reference == "world" else self.frame_id(reference)
         b = self.buffers()
         model, data = self.model, b.data
@@ -419,14 +435,75 @@ class ClosedLoopRobot:
             same = [i for i, f in enumerate(self.model.frames) if f.name == frame]
             return next((i for i in same if self.model.frames[i].type == pin.FrameType.BODY), same[0])
 
+    # -- home and the default task -------------------------------------------------
+    def _home_or_none(self) -> np.ndarray | None:
+        """Home (closed; computed once, on first use), or None while loading or when
+        the robot does not close at its home values. Not a copy: do not modify."""
+        if not self.__dict__.get("_ready"):
+            return None
+        found = self.__dict__.get("_home")
+        if found is None:
+            with self._home_lock:
+                found = self.__dict__.get("_home")
+                if found is None:
+                    from pkm.core.home import home_configuration
+
+                    q = home_configuration(self)
+                    if q is not None:
+                        q = q.copy()
+                        q.setflags(write=False)
+                    found = (q,)
+                    self.__dict__["_home"] = found
+        return found[0]
+
+    @property
+    def home(self) -> np.ndarray:
+        """The home configuration (a new closed configuration, nq): the sidecar's
+        ``home:`` actuator values, else an MJCF keyframe ``home``, else the values the
+        loader closed the robot at (:mod:`pkm.core.home`). Forward kinematics without
+        a seed stays on its assembly mode.
+
+        Raises:
+            UnreachableError: the robot does not close at its home values.
+        """
+        q = self._home_or_none()
+        if q is None:
+            from pkm.core.home import home_values
+
+            raise UnreachableError(
+                f"'{self.name}' does not close at its home actuator values "
+                f"{np.round(home_values(self), 6).tolist()} (m or rad); give 'home:' in its sidecar"
+            )
+        return q.copy()
+
+    @property
+    def task(self):
+        """The robot's default :class:`pkm.core.task.Task` (frame, reference, rows): the
+        sidecar's ``effector:`` / ``reference:``, the community's ``effector`` frame, or
+        the last frame of the longest branch, in ``world``; rows: the translational ones
+        the frame moves along at home (:func:`pkm.core.home.default_task`)."""
+        t = self.__dict__.get("_task")
+        if t is None:
+            from pkm.core.home import default_task
+
+            t = default_task(self)
+            if self.__dict__.get("_ready"):
+                self.__dict__["_task"] = t
+        return t
+
     # -- kinematics (delegates) ------------------------------------------------------
     def default_seed(self, actuated) -> np.ndarray:
         """The seed configuration used when ``forward`` gets none.
 
-        The answer of the first seed function registered with
-        :func:`pkm.core.hooks.register_seed` (the paper's machine registers its analytic
-        working mode, docs/model.md section 2); otherwise the neutral configuration
-        with the actuated values set.
+        The answer of this robot's ``seed_function`` (given by the layer that loaded it:
+        the paper's machine has its analytic working mode, docs/model.md section 2),
+        else of a seed function registered with :func:`pkm.core.hooks.register_seed`,
+        else home's configuration continued along the segment of actuator values to
+        ``actuated`` (closed, on home's assembly mode: :func:`pkm.core.home.branch_seed`),
+        else (no home) the neutral configuration with the actuated values set.
+
+        Raises:
+            UnreachableError: home's branch does not reach ``actuated``.
         """
         from pkm.core.forward import default_seed
 
@@ -435,15 +512,57 @@ class ClosedLoopRobot:
     #: Closed-loop forward kinematics (globally convergent damped least squares):
     #: ``robot.forward(actuated_values, seed=None, *, base_pose=None, tol=1e-12,
     #: max_iter=100)``, the function ``pkm.core.forward._solve`` bound as the method
-    #: (one call less per solve); its docstring gives the arguments.
+    #: (one call less per solve); its docstring gives the arguments. Without a seed
+    #: the result is on home's assembly mode (:meth:`default_seed`); ``seed=`` picks one.
     forward = _solve
 
-    def jacobian(self, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
-        """Closed-loop Jacobian: velocity of ``frame`` relative to ``reference`` per actuated rate.
+    def _jacobian_key(self, frame, reference, rows) -> tuple:
+        """(frame, reference, rows name for the Jacobian plan, task row selection or None)."""
+        if isinstance(frame, Task):
+            if reference is not None or rows is not None:
+                raise PkmError("give either a Task or frame/reference/rows, not both")
+            frame, reference, rows = frame.frame, frame.reference, frame.axes
+        if frame is None or reference is None or rows is None:
+            d = self.task
+            frame = d.frame if frame is None else frame
+            reference = d.reference if reference is None else reference
+            rows = d.axes if rows is None else rows
+        if isinstance(rows, str) and rows in _PLAN_ROWS:
+            return frame, reference, rows, None
+        axes = parse_axes(rows)
+        name = axes_name(axes)
+        if name in _PLAN_ROWS:
+            return frame, reference, name, None
+        idx = axis_indices(axes)
+        return frame, reference, ("xyz" if max(idx) < 3 else "full"), list(idx)
 
-        For the paper's machine with the defaults this is J_op (eq. 13), in the
-        table frame, m/s per m/s. See :func:`pkm.core.jacobian.closed_loop_jacobian`.
+    def jacobian(self, q, frame=None, reference=None, rows=None) -> np.ndarray:
+        """Closed-loop Jacobian: velocity of ``frame`` relative to ``reference`` (in
+        ``reference``) per actuated rate, rows in the task's order.
+
+        Args:
+            q: A closed configuration.
+            frame: Frame name, or a :class:`pkm.core.task.Task`; default ``robot.task``.
+            reference: Frame name or ``"world"``; default ``robot.task.reference``.
+            rows: Task rows (``"xy"``, ``"x,y,rz"``, a sequence); default ``robot.task.axes``.
+
+        For the paper's machine (whose sidecar declares ``effector: tool``,
+        ``reference: table``) the defaults give J_op (eq. 13), in the table frame,
+        m/s per m/s. See :func:`pkm.core.jacobian.closed_loop_jacobian`.
         """
+        if frame is None or reference is None or rows is None:
+            key = self.__dict__.get("_default_key") if frame is None and reference is None and rows is None else None
+            if key is None:
+                key = self._jacobian_key(frame, reference, rows)
+                if frame is None and reference is None and rows is None:
+                    self.__dict__["_default_key"] = key
+            frame, reference, rows, select = key
+            if select is not None:
+                return _closed_loop_jacobian(self, q, frame, reference, rows)[select]
+        elif not (isinstance(rows, str) and rows in _PLAN_ROWS) or isinstance(frame, Task):
+            frame, reference, rows, select = self._jacobian_key(frame, reference, rows)
+            if select is not None:
+                return _closed_loop_jacobian(self, q, frame, reference, rows)[select]
         b = getattr(self._local, "buffers", None) or self.buffers()
         try:
             plan = b.plans.get((frame, reference, rows))
@@ -460,14 +579,51 @@ class ClosedLoopRobot:
             return _fast_jacobian(self, b, plan, q)
         return _closed_loop_jacobian(self, q, frame, reference, rows)
 
+    def inverse(self, target, frame=None, reference=None, rows=None, seed=None, *, tol: float = 1e-12) -> np.ndarray:
+        """Closed-loop inverse kinematics: the closed configuration whose task
+        coordinates equal ``target``, on the seed's working and assembly mode (default
+        seed ``robot.home``); see :func:`pkm.core.inverse.inverse`.
+
+        Args:
+            target: Task coordinates in row order (m for x/y/z, rad for rx/ry/rz: the
+                rotation vector's components, for a planar rz the angle about z), or a
+                ``pin.SE3`` for six rows.
+            frame, reference, rows: The task (default ``robot.task``), or a Task as ``frame``.
+            seed: Configuration choosing the modes; default ``robot.home``.
+            tol: Closure residual and task error (m, rad), at most 1e-10.
+
+        Raises:
+            UnreachableError, SingularityError, JointLimitError, PkmError: see
+            :func:`pkm.core.inverse.inverse`.
+        """
+        from pkm.core.inverse import inverse
+
+        return inverse(self, target, frame, reference, rows, seed, tol=tol)
+
+    def inverse_path(self, targets, frame=None, reference=None, rows=None, seed=None, *, tol: float = 1e-12):
+        """Follow targets (N, len(rows)) by continuation, each solve seeded by the
+        previous; a :class:`pkm.core.inverse.PathResult` (configurations solved, index
+        and reason of the stop). See :func:`pkm.core.inverse.inverse_path`."""
+        from pkm.core.inverse import inverse_path
+
+        return inverse_path(self, targets, frame, reference, rows, seed, tol=tol)
+
+    def task_coordinates(self, q, frame=None, reference=None, rows=None) -> np.ndarray:
+        """Task coordinates of q (m, rad), the map :meth:`inverse` inverts; see
+        :func:`pkm.core.inverse.task_coordinates`."""
+        from pkm.core.inverse import task_coordinates
+
+        return task_coordinates(self, q, frame, reference, rows)
+
     def actuated_values(self, q) -> np.ndarray:
         """The actuated coordinates of a full configuration q."""
         return self.check_q(q)[self.actuated_idx_q]
 
-    def frame_position(self, q, frame: str = "tool", reference: str = "world") -> np.ndarray:
-        """Position (m) of ``frame`` in ``reference`` coordinates at configuration q."""
+    def frame_position(self, q, frame: str | None = None, reference: str = "world") -> np.ndarray:
+        """Position (m) of ``frame`` (default ``robot.task.frame``) in ``reference``
+        coordinates at configuration q."""
         q = self.check_q(q)
-        fid = self.frame_id(frame)
+        fid = self.frame_id(self.task.frame if frame is None else frame)
         rid = None if reference == "world" else self.frame_id(reference)
         b = self.buffers()
         pin.forwardKinematics(self.model, b.data, q)

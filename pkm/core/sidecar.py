@@ -8,6 +8,9 @@ sits beside an unchanged URDF::
     name_mot: [joint names of the actuators]
     joint_name: [URDF joint names]         # optional, same length as joint_type
     joint_type: [SPHERICAL | UJOINT_ab | FIXED, ...]   # a, b in X, Y, Z
+    effector: frame            # optional: the default task frame (robot.task)
+    reference: frame           # optional: the frame it is measured in (default world)
+    home: [values, ...]        # optional: actuator values of robot.home (m or rad)
 
 Other top-level keys are kept unparsed in :attr:`ClosureSpec.extras` (the paper
 layer reads its ``design`` there); the core gives them no meaning.
@@ -18,6 +21,7 @@ layer reads its ``design`` there); the core gives them no meaning.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from collections.abc import Mapping
@@ -42,7 +46,7 @@ __all__ = [
 ]
 
 _TYPES = ("3d", "6d")
-_KNOWN = ("closed_loop", "type", "name_mot", "joint_name", "joint_type")
+_KNOWN = ("closed_loop", "type", "name_mot", "joint_name", "joint_type", "effector", "reference", "home")
 #: Joint conversions of the format: SPHERICAL, FIXED, UJOINT_ab with a != b in X/Y/Z.
 CONVERSIONS = re.compile(r"^(SPHERICAL|FIXED|UJOINT_[XYZ][XYZ])$")
 #: Largest sidecar accepted, bytes (the community's files are < 1 kB).
@@ -63,6 +67,10 @@ class ClosureSpec:
         joint_types: Their conversions (``SPHERICAL``, ``FIXED``, ``UJOINT_ab``; upper case).
         extras: Other top-level keys, unparsed (read-only mapping).
         source: Where the sidecar came from (for messages).
+        effector: Default task frame (``effector:``), or None.
+        reference: Frame the default task is measured in (``reference:``), or None.
+        home: Actuator values of the home configuration (``home:``, m or rad, in
+            ``actuated`` order), or None.
 
     Raises:
         ClosureSpecError: ``pairs`` and ``types``, or ``joint_names`` and
@@ -76,6 +84,9 @@ class ClosureSpec:
     joint_types: tuple[str, ...] = ()
     extras: Mapping = field(default_factory=lambda: MappingProxyType({}))
     source: str = "<dict>"
+    effector: str | None = None
+    reference: str | None = None
+    home: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if len(self.pairs) != len(self.types):
@@ -212,8 +223,35 @@ def parse_sidecar(doc, source: str = "<dict>") -> ClosureSpec:
     for i, j in enumerate(jn):
         if j in act:
             raise ClosureSpecError(f"{source}: joint_name[{i}] = {brief(j)} is an actuated joint (name_mot)")
+    effector, reference = (_frame_name(doc.get(k), k, source) for k in ("effector", "reference"))
+    home = _home_values(doc.get("home"), len(act), source)
     extras = MappingProxyType({k: v for k, v in doc.items() if k not in _KNOWN})
-    return ClosureSpec(tuple(pairs), tuple(types), tuple(act), tuple(jn), tuple(jt), extras, source)
+    return ClosureSpec(
+        tuple(pairs), tuple(types), tuple(act), tuple(jn), tuple(jt), extras, source, effector, reference, home
+    )
+
+
+def _frame_name(value, key: str, source: str) -> str | None:
+    """An optional frame name (``effector:``, ``reference:``)."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value:
+        raise ClosureSpecError(f"{source}: '{key}' must be a frame name, got {brief(value)}")
+    return value
+
+
+def _home_values(value, n: int, source: str) -> tuple[float, ...] | None:
+    """The optional ``home:`` actuator values: n finite numbers (m or rad)."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) != n:
+        raise ClosureSpecError(f"{source}: 'home' must list {n} actuator value(s) (m or rad), got {brief(value)}")
+    out = []
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ClosureSpecError(f"{source}: home[{i}] must be a finite number (m or rad), got {brief(v)}")
+        out.append(float(v))
+    return tuple(out)
 
 
 def find_frame(model: pin.Model, name: str) -> int | None:

@@ -32,7 +32,7 @@ class _AutoRobot:
     """Robot factory: a PaperRobot when the spec carries a design, else a ClosedLoopRobot."""
 
     def __new__(cls, model, cms, spec, xml, package_dirs=None, source="<xml>"):
-        has = spec is not None and spec.extras.get("design") is not None
+        has = spec is not None and (spec.extras.get("design") is not None or "pkm_design" in spec.extras)
         k = PaperRobot if has else ClosedLoopRobot
         return k(model, cms, spec, xml, package_dirs, source)
 

@@ -131,14 +131,18 @@ def sidecar_text(design: Design, name: str | None = None, closure: str = "3d") -
     """Closure sidecar (YAML) in the community format, plus a ``design`` extension key.
 
     Keys: ``closed_loop`` (frame pairs), ``type`` ('3d' or '6d' per pair),
-    ``name_mot`` (actuated joints, in the paper's order rho1, rho2[, rho3]) and
-    ``design`` (this package's design parameters; other tools ignore it).
+    ``name_mot`` (actuated joints, in the paper's order rho1, rho2[, rho3]),
+    ``effector: tool`` and ``reference: table`` (the default task: point C in the
+    table frame T) and ``design`` (this package's design parameters; other tools
+    ignore it).
     """
     desc = describe(design, name, closure)
     doc = {
         "closed_loop": [list(desc.closure)],
         "type": [desc.closure_type],
         "name_mot": list(desc.actuated),
+        "effector": "tool",
+        "reference": "table",
         "design": design.as_dict(),
     }
     head = (

@@ -1,24 +1,15 @@
 """The paper's machine (Moreno & Pamanes 2011): design parameters, frames, the analytic
 kinematics, the closed forms of A_op, B_op and J_op (eqs. 11-13) and their vectorized batch.
 
-Importing this package registers the machine's working-mode seed with the core
-(:func:`pkm.core.hooks.register_seed`, see :mod:`pkm.paper.seed`)."""
+Importing this package changes nothing in the core: the machine's working-mode seed
+(:mod:`pkm.paper.seed`) is given to each of its robots when it is loaded
+(:class:`pkm.paper.robot.PaperRobot`)."""
 
 from __future__ import annotations
 
 import importlib
 
 __all__ = ["analytic", "batch", "closed_form", "design", "frames", "robot", "seed"]
-
-
-def _register() -> None:
-    from pkm.core.hooks import register_seed
-    from pkm.paper.seed import working_mode_seed
-
-    register_seed(working_mode_seed)
-
-
-_register()
 
 
 def __getattr__(name: str):

@@ -7,7 +7,10 @@ paper's pose angles.
 
 from __future__ import annotations
 
+import json
+
 from pkm.core.robot import ClosedLoopRobot
+from pkm.core.task import Task, parse_axes
 from pkm.errors import ClosureSpecError, PkmError
 from pkm.paper.design import Design
 
@@ -21,6 +24,11 @@ def design_of(spec) -> Design | None:
         ClosureSpecError: the design entry is not a valid design mapping (names the source).
     """
     raw = spec.extras.get("design") if spec is not None else None
+    if raw is None and spec is not None and "pkm_design" in spec.extras:  # MJCF: <custom><text name="pkm_design">
+        try:
+            raw = json.loads(spec.extras["pkm_design"])
+        except (TypeError, ValueError) as exc:
+            raise ClosureSpecError(f"{spec.source}: custom text pkm_design is not JSON: {exc}") from None
     if raw is None:
         return None
     if isinstance(raw, Design):
@@ -38,6 +46,9 @@ class PaperRobot(ClosedLoopRobot):
 
     Attributes:
         design: The :class:`Design` (gamma1, theta1, L, slider limits).
+        seed_function: The machine's analytic working mode
+            (:func:`pkm.paper.seed.working_mode_seed`), the seed of ``forward``
+            without a seed.
     """
 
     design: Design | None
@@ -46,6 +57,22 @@ class PaperRobot(ClosedLoopRobot):
         design = design_of(spec)
         super().__init__(model, constraint_models, spec, urdf_xml, package_dirs, source)
         self.design = design
+        if design is not None:
+            from pkm.paper.seed import working_mode_seed
+
+            self.seed_function = working_mode_seed  # this robot's, not registered globally
+
+    @property
+    def task(self) -> Task:
+        """The default task: the sidecar's (``effector: tool``, ``reference: table``),
+        else (an MJCF file) point C (``tool``) in the table frame T, rows xy."""
+        if self.spec is not None and self.spec.effector is None and self.model.existFrame("tool"):
+            t = self.__dict__.get("_task")
+            if t is None:
+                ref = "table" if self.model.existFrame("table") else "world"
+                t = self.__dict__["_task"] = Task("tool", ref, parse_axes("xy"))
+            return t
+        return super().task
 
     def pose_angles(self, q) -> tuple[float, float]:
         """The paper's pose angles (gamma2, gamma3), rad; see :func:`pose_angles`."""

@@ -1,9 +1,9 @@
 """The paper machine's default seed for forward kinematics: its working mode.
 
-Registered with :func:`pkm.core.hooks.register_seed` when :mod:`pkm.paper` loads, so
-``robot.forward(rho)`` on the paper's machine starts from the analytic working-mode
-configuration (circle intersection with sin(gamma2 + gamma3) > 0, docs/model.md section 2)
-instead of the neutral configuration.
+Given to each robot of the paper's machine when it is loaded (its ``seed_function``,
+set by :class:`pkm.paper.robot.PaperRobot`), so ``robot.forward(rho)`` on the paper's
+machine starts from the analytic working-mode configuration (circle intersection with
+sin(gamma2 + gamma3) > 0, docs/model.md section 2) instead of the neutral configuration.
 """
 
 from __future__ import annotations

@@ -1,0 +1,359 @@
+"""The home configuration of a robot, its default task, and forward kinematics on home's
+assembly mode.
+
+**Home** (``robot.home``): a closed configuration, found once per robot (on first use):
+
+1. the sidecar's optional ``home:`` actuator values (m or rad, ``name_mot`` order);
+2. else an MJCF ``<keyframe>`` ``<key name="home">`` (its actuated joints' ``qpos``);
+3. else the values at which the loader closed the robot (midpoint of finite limits,
+   else 0, clipped into the limits),
+
+closed from the robot's seed function when a layer above gave one (the paper's machine:
+its analytic working mode), else from the neutral configuration with those values.
+
+**One assembly mode** (:func:`branch_seed`): ``robot.forward(values)`` without a seed
+returns the configuration of home's assembly mode. It follows the segment of actuator
+values from home's to ``values`` by continuation: Newton steps on the passive joints
+that must converge with contraction and keep the sign of the determinant of the passive
+closure block (on its rows that are not structurally zero, when that block is square),
+the step shortened until they do. When no step length works (the branch ends: a
+parallel singularity or the edge of the reachable set on the way) and that block is
+square, a closure at ``values`` with home's sign of that determinant (home's assembly
+mode, reached around the edge) is searched from a few seeds; without one, forward
+kinematics raises :class:`pkm.errors.UnreachableError` naming where the branch ended. A robot with a
+seed function (given by the layer above, e.g. the paper's analytic working mode) starts
+from that function's answer instead; a robot without a home (it closes nowhere near its
+home values) starts from the neutral configuration, as a seed-less solve always did.
+``seed=`` chooses the mode explicitly and costs what it always did.
+
+**Default task** (:func:`default_task`, ``robot.task``): the frame is the sidecar's
+``effector:``, else a frame named ``effector`` (the community's robots), else the last
+frame of the longest branch of the tree; the reference is the sidecar's ``reference:``,
+else ``"world"``; the rows are the translational rows along which that frame moves at
+home (``xy`` for a planar robot in the xy plane, ``xyz`` for a Delta).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+
+from pkm.core.constraints import RANK_RTOL
+from pkm.core.task import Task, parse_axes
+from pkm.errors import ClosureSpecError, PkmError, UnreachableError
+
+__all__ = ["branch_seed", "default_task", "home_configuration", "home_values"]
+
+_NEWTON_ITER = 12
+_MIN_FRACTION = 1.0 / 4096
+_CONTRACTION = 0.5
+_MAX_STEP = 0.5  # rad or m per Newton step and passive coordinate
+_TOL = 1e-12
+
+
+def _load_values(robot) -> np.ndarray:
+    """The loader's home values: midpoint of finite limits, else 0 clipped into them."""
+    lo, hi = robot.lower, robot.upper
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    mid = 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0))
+    return np.where(finite, mid, np.clip(0.0, lo, hi))
+
+
+def _keyframe_values(robot) -> np.ndarray | None:
+    """Actuator values of an MJCF ``<key name="home">`` (qpos in MuJoCo's joint order), or None."""
+    xml = robot.urdf_xml
+    if not xml or "<keyframe" not in xml or "<mujoco" not in xml:
+        return None
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:
+        return None
+    key = next((k for k in root.iter("key") if k.get("name") == "home" and k.get("qpos")), None)
+    if key is None:
+        return None
+    sizes = {"free": 7, "ball": 4, "slide": 1, "hinge": 1}
+    offset, where = 0, {}
+    for body in root.iter("body"):
+        for c in body:
+            if c.tag == "freejoint":
+                offset += 7
+            elif c.tag == "joint":
+                where[c.get("name")] = offset
+                offset += sizes.get(c.get("type") or "hinge", 1)
+    try:
+        qpos = [float(v) for v in key.get("qpos", "").split()]
+    except ValueError:
+        return None
+    if len(qpos) != offset or any(n not in where for n in robot.actuated):
+        return None
+    # MuJoCo's qpos of a hinge is in radians whatever the compiler's angle unit
+    out = [qpos[where[n]] for n in robot.actuated]
+    return np.array(out)
+
+
+def home_values(robot) -> np.ndarray:
+    """The actuator values of home (m or rad): sidecar ``home:``, MJCF keyframe
+    ``home``, else the loader's (see the module docstring).
+
+    Raises:
+        ClosureSpecError: the sidecar's home values lie outside the actuated joints' limits.
+    """
+    spec = robot.spec
+    if spec is not None and getattr(spec, "home", None) is not None:
+        a = np.array(spec.home, dtype=float)
+        for n, v, lo, hi in zip(robot.actuated, a.tolist(), robot.lower.tolist(), robot.upper.tolist(), strict=True):
+            if not lo - 1e-12 <= v <= hi + 1e-12:
+                raise ClosureSpecError(f"{spec.source}: home value {v:.6g} of '{n}' is outside [{lo:.6g}, {hi:.6g}]")
+        return a
+    k = _keyframe_values(robot)
+    if k is not None and np.all(k >= robot.lower - 1e-12) and np.all(k <= robot.upper + 1e-12):
+        return k
+    return _load_values(robot)
+
+
+def _neutral_seed(robot, a: np.ndarray) -> np.ndarray:
+    q = pin.neutral(robot.model)
+    q[robot.actuated_idx_q] = a
+    return q
+
+
+def _function_seed(robot, a: np.ndarray) -> np.ndarray | None:
+    from pkm.core.hooks import seed_functions
+
+    fns = ((robot.seed_function,) if robot.seed_function is not None else ()) + seed_functions()
+    q = next((s for s in (fn(robot, a) for fn in fns) if s is not None), None)
+    if q is None:
+        return None
+    q = np.array(q, dtype=float)
+    q[robot.actuated_idx_q] = a
+    return q
+
+
+def home_configuration(robot) -> np.ndarray | None:
+    """Home, closed (see the module docstring), or None when it does not close.
+
+    Raises:
+        ClosureSpecError: sidecar home values outside the limits.
+    """
+    from pkm.core.forward import solve_closure
+
+    a = home_values(robot)
+    explicit = robot.spec is not None and getattr(robot.spec, "home", None) is not None
+    seeds = []
+    try:
+        s = _function_seed(robot, a)
+        if s is not None:
+            seeds.append(s)
+    except PkmError:
+        pass
+    seeds.append(_neutral_seed(robot, a))
+    for s in seeds:
+        try:
+            return solve_closure(robot, a, seed=s)
+        except PkmError:
+            continue
+    if explicit:
+        raise ClosureSpecError(
+            f"{robot.spec.source}: the loop does not close at the home values {a.tolist()} (m or rad)"
+        )
+    return None
+
+
+# -- forward kinematics on home's assembly mode ------------------------------------
+def _rows(robot):
+    """(rows of the passive block used for the sign, square?)"""
+    rows = robot.constraint_rows
+    return rows, rows.size == robot.passive_idx_v.size and rows.size > 0
+
+
+def _sign(J: np.ndarray, robot, rows, square) -> float:
+    if not square:
+        return 0.0
+    return float(np.sign(np.linalg.det(J[np.ix_(rows, robot.passive_idx_v)])))
+
+
+def _evaluate(robot, b, q):
+    r, J = b.r, b.J
+    robot.constraints.residual_jacobian(robot.model, b.data, b.constraint_datas, q, r, J, exact=True)
+    return r, J
+
+
+def _step(J: np.ndarray, r: np.ndarray, pas) -> np.ndarray:
+    Jp = J[:, pas]
+    U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
+    if not s.size or s[0] == 0.0:
+        return np.zeros(pas.size)
+    k = int(np.sum(s > RANK_RTOL * s[0]))
+    dq = -(Vt[:k].T @ ((U[:, :k].T @ r) / s[:k]))
+    big = float(np.abs(dq).max()) if dq.size else 0.0
+    return dq * (_MAX_STEP / big) if big > _MAX_STEP else dq
+
+
+def _move(robot, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    if robot.euclidean:
+        out = q.copy()
+        out[robot.passive_idx_v] += dq
+        return out
+    v = np.zeros(robot.model.nv)
+    v[robot.passive_idx_v] = dq
+    return pin.integrate(robot.model, q, v)
+
+
+def _newton(robot, b, q: np.ndarray):
+    """(q, converged, J) of Newton's iteration on the passive joints from q, stopped as
+    soon as a step is not at most half the previous one (no contraction)."""
+    pas = robot.passive_idx_v
+    r, J = _evaluate(robot, b, q)
+    prev = None
+    for _ in range(_NEWTON_ITER):
+        if float(r @ r) <= _TOL * _TOL:
+            return q, True, J
+        dq = _step(J, r, pas)
+        n = float(np.linalg.norm(dq))
+        if prev is not None and n > _CONTRACTION * prev and n > 1e-9:
+            return q, False, J
+        prev = n
+        q = _move(robot, q, dq)
+        r, J = _evaluate(robot, b, q)
+    return q, bool(float(r @ r) <= _TOL * _TOL), J
+
+
+def _values_text(robot, a) -> str:
+    return ", ".join(f"{n}={v:.6g}" for n, v in zip(robot.actuated, np.asarray(a).tolist(), strict=True))
+
+
+def follow(robot, q0: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Continuation of the closed configuration q0 along the segment of actuator values
+    from q0's to ``a`` (see the module docstring).
+
+    Raises:
+        UnreachableError: the branch of q0 ends before ``a``.
+    """
+    b = robot.buffers()
+    a0 = q0[robot.actuated_idx_q].copy()
+    rows, square = _rows(robot)
+    q = q0.copy()
+    _, J = _evaluate(robot, b, q)
+    sign = _sign(J, robot, rows, square)
+    done, h = 0.0, 1.0
+    while done < 1.0:
+        h = min(h, 1.0 - done)
+        lam = done + h
+        trial = q.copy()
+        trial[robot.actuated_idx_q] = a0 + lam * (a - a0) if lam < 1.0 else a
+        qn, ok, Jn = _newton(robot, b, trial)
+        if ok and _sign(Jn, robot, rows, square) == sign:
+            q, done = qn, lam
+            h *= 2.0
+            continue
+        h *= 0.25
+        if h < _MIN_FRACTION:
+            here = a0 + done * (a - a0)
+            raise UnreachableError(
+                f"the loop cannot close for {_values_text(robot, a)} on home's assembly mode: its branch ends "
+                f"near {_values_text(robot, here)} (a parallel singularity or the edge of the reachable set); "
+                "pass seed= to choose another mode"
+            )
+    return q
+
+
+def branch_seed(robot, a: np.ndarray) -> np.ndarray:
+    """Home continued to ``a`` (closed, home's assembly mode), or the neutral
+    configuration for a robot without a home (the last resort of
+    :func:`pkm.core.hooks.default_seed`).
+
+    Raises:
+        UnreachableError: home's branch does not reach ``a``.
+    """
+    home = robot._home_or_none()
+    if home is None or not robot.constraint_models or robot.passive_idx_v.size == 0:
+        return _neutral_seed(robot, a)
+    try:
+        return follow(robot, home, a)
+    except UnreachableError as exc:
+        found = _same_mode(robot, home, a)
+        if found is None:
+            raise exc from None
+        return found
+
+
+#: Perturbations (rad or m, std) of the passive joints of the seeds tried when the
+#: segment from home leaves the reachable set (fixed random seeds: reproducible).
+_SPREADS = (0.0, 0.0, 0.5, 1.0, 2.0, 3.0, 3.0, 3.0)
+
+
+def _same_mode(robot, home: np.ndarray, a: np.ndarray) -> np.ndarray | None:
+    """When the segment from home leaves the reachable set before ``a``: a closure at
+    ``a`` with the sign of home's passive block (its assembly mode), from a few seeds;
+    None when none is found or the block is not square (no sign tells the mode)."""
+    from pkm.core.forward import solve_closure
+
+    rows, square = _rows(robot)
+    if not square:
+        return None
+    b = robot.buffers()
+    _, J = _evaluate(robot, b, home)
+    sign = _sign(J, robot, rows, square)
+    rng = np.random.default_rng(7)
+    for k, spread in enumerate(_SPREADS):
+        s = home.copy() if k != 1 else pin.neutral(robot.model)
+        s[robot.actuated_idx_q] = a
+        if spread:
+            v = np.zeros(robot.model.nv)
+            v[robot.passive_idx_v] = rng.normal(0.0, spread, robot.passive_idx_v.size)
+            s = pin.integrate(robot.model, s, v)
+        try:
+            q = solve_closure(robot, a, seed=s)
+        except PkmError:
+            continue
+        _, J = _evaluate(robot, b, q)
+        if _sign(J, robot, rows, square) == sign:
+            return q
+    return None
+
+
+# -- default task ------------------------------------------------------------------
+def _deepest_frame(robot) -> str:
+    m = robot.model
+    if m.njoints <= 1:
+        return next((f.name for f in m.frames if f.type == pin.FrameType.BODY), m.frames[0].name)
+    depth = [len(m.supports[j]) for j in range(m.njoints)]
+    deepest = max(range(1, m.njoints), key=lambda j: (depth[j], -j))
+    last = None
+    for f in m.frames:
+        if f.parentJoint == deepest:
+            last = f.name
+    return last or m.names[deepest]
+
+
+def default_task(robot) -> Task:
+    """The robot's default task (see the module docstring).
+
+    Raises:
+        ClosureSpecError: the sidecar names a frame the model does not have.
+    """
+    spec = robot.spec
+    frame = getattr(spec, "effector", None) if spec is not None else None
+    reference = getattr(spec, "reference", None) if spec is not None else None
+    for key, name in (("effector", frame), ("reference", reference)):
+        if name is not None and name != "world" and not robot.model.existFrame(name):
+            raise ClosureSpecError(f"{spec.source}: {key} names unknown frame '{name}'")
+    if frame is None:
+        frame = "effector" if robot.model.existFrame("effector") else _deepest_frame(robot)
+    reference = reference or "world"
+    axes: tuple[str, ...] = ("x", "y", "z")
+    home = robot._home_or_none()
+    if home is not None and robot.model.nv:
+        try:
+            from pkm.core.jacobian import closed_loop_jacobian
+
+            J = closed_loop_jacobian(robot, home, frame, reference, "xyz")
+            scale = max(float(np.abs(J).max()), 1e-300)
+            moving = tuple(a for a, row in zip(("x", "y", "z"), J, strict=True) if np.abs(row).max() > 1e-9 * scale)
+            if moving:
+                axes = moving
+        except PkmError:
+            pass
+    return Task(frame, reference, parse_axes(axes))

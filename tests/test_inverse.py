@@ -1,0 +1,219 @@
+"""Closed-loop inverse kinematics (pkm.core.inverse) against analytic models the tests
+build themselves: the five-bar, the biglide of examples/, a planar 3-RRR and a Delta
+(tests/parallel_fixtures.py). Lengths in m, angles in rad."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import pkm
+from pkm.core.task import Task
+from pkm.errors import JointLimitError, PkmError, UnreachableError
+from tests.parallel_fixtures import RRR3, Delta, delta_ik, delta_robot, rrr3_ik, rrr3_modes, rrr3_robot
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+FB_D, FB_L1, FB_L2 = 0.5, 0.6, 0.8  # the bundled five-bar (pkm.describe.fivebar.FiveBar)
+BG_L, BG_A0, BG_B0 = 0.5, -0.3, 0.3  # the biglide (examples/biglide.py)
+
+
+def _wrap(a):
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+def fivebar_ik(p, modes) -> np.ndarray:
+    """Motor angles of the five-bar for tool point p: leg i's elbow on side modes[i]."""
+    out = []
+    for o, s in zip((np.array([-FB_D / 2, 0.0]), np.array([FB_D / 2, 0.0])), modes, strict=True):
+        d = np.asarray(p) - o
+        D = float(np.hypot(*d))
+        out.append(math.atan2(d[1], d[0]) + s * math.acos((FB_L1**2 + D * D - FB_L2**2) / (2 * FB_L1 * D)))
+    return np.array(out)
+
+
+def fivebar_modes(q_act, p) -> tuple[int, ...]:
+    out = []
+    for o, t in zip((np.array([-FB_D / 2, 0.0]), np.array([FB_D / 2, 0.0])), q_act, strict=True):
+        d, e = np.asarray(p) - o, np.array([math.cos(t), math.sin(t)])
+        out.append(1 if d[0] * e[1] - d[1] * e[0] > 0 else -1)
+    return tuple(out)
+
+
+def biglide_ik(x, y) -> np.ndarray:
+    h = math.sqrt(BG_L**2 - y * y)
+    return np.array([x - h - BG_A0, x + h - BG_B0])
+
+
+@pytest.fixture(scope="module")
+def fivebar():
+    return pkm.load("fivebar")
+
+
+@pytest.fixture(scope="module")
+def biglide():
+    return pkm.load(EXAMPLES / "biglide.urdf")
+
+
+@pytest.fixture(scope="module")
+def rrr3(tmp_path_factory):
+    return rrr3_robot(tmp_path_factory.mktemp("rrr3"))
+
+
+@pytest.fixture(scope="module")
+def delta(tmp_path_factory):
+    return delta_robot(tmp_path_factory.mktemp("delta"))
+
+
+def _closed(robot, q, tol=1e-10):
+    assert float(np.abs(robot.constraint_residual(q)).max()) <= tol
+
+
+def test_fivebar_against_the_analytic_inverse(fivebar):
+    home = fivebar.home
+    p0 = fivebar.frame_position(home, "tool")[:2]
+    modes = fivebar_modes(fivebar.actuated_values(home), p0)
+    rng = np.random.default_rng(1)
+    for _ in range(12):
+        p = p0 + rng.uniform(-0.15, 0.15, 2)
+        q = fivebar.inverse(p)
+        _closed(fivebar, q)
+        np.testing.assert_allclose(_wrap(fivebar.actuated_values(q) - fivebar_ik(p, modes)), 0, atol=1e-9)
+        np.testing.assert_allclose(fivebar.frame_position(q, "tool")[:2], p, atol=1e-10)
+        # round trip: forward kinematics of the actuated values gives the target back
+        q2 = fivebar.forward(fivebar.actuated_values(q))
+        np.testing.assert_allclose(fivebar.task_coordinates(q2), p, atol=1e-9)
+
+
+def test_fivebar_keeps_the_seeds_working_mode(fivebar):
+    home = fivebar.home
+    p0 = fivebar.frame_position(home, "tool")[:2]
+    modes = fivebar_modes(fivebar.actuated_values(home), p0)
+    other = (-modes[0], modes[1])
+    a = fivebar_ik(p0, other)  # the same tool point with leg 1's elbow on its other side
+    seed = fivebar.forward(a, seed=fivebar.inverse(p0))
+    assert fivebar_modes(fivebar.actuated_values(seed), fivebar.frame_position(seed, "tool")[:2]) == other
+    p = p0 + np.array([0.05, -0.04])
+    q = fivebar.inverse(p, seed=seed)
+    np.testing.assert_allclose(_wrap(fivebar.actuated_values(q) - fivebar_ik(p, other)), 0, atol=1e-9)
+
+
+def test_biglide_against_its_analytic_model(biglide):
+    for x, y in ((0.0, 0.4), (0.05, 0.42), (-0.08, 0.38), (0.05, 0.45)):
+        q = biglide.inverse([x, y], frame="tool", reference="world", rows="xy")
+        _closed(biglide, q)
+        np.testing.assert_allclose(biglide.actuated_values(q), biglide_ik(x, y), atol=1e-9)
+        q2 = biglide.forward(biglide.actuated_values(q))
+        np.testing.assert_allclose(biglide.frame_position(q2, "tool")[:2], [x, y], atol=1e-9)
+
+
+def test_rrr3_planar_pose_x_y_rz(rrr3):
+    home = rrr3.home
+    theta0 = rrr3.actuated_values(home)
+    modes = rrr3_modes(theta0, (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(_wrap(theta0 - rrr3_ik((0.0, 0.0, 0.0), modes)), 0, atol=1e-12)  # the sidecar's home
+    for pose in ((0.03, -0.02, 0.1), (-0.05, 0.04, -0.2), (0.0, 0.06, 0.3)):
+        q = rrr3.inverse(pose, rows="x,y,rz")
+        _closed(rrr3, q)
+        np.testing.assert_allclose(_wrap(rrr3.actuated_values(q) - rrr3_ik(pose, modes)), 0, atol=1e-9)
+        np.testing.assert_allclose(rrr3.task_coordinates(q, rows="x,y,rz"), pose, atol=1e-10)
+        q2 = rrr3.forward(rrr3.actuated_values(q))
+        np.testing.assert_allclose(rrr3.task_coordinates(q2, rows=("x", "y", "rz")), pose, atol=1e-9)
+
+
+def test_rrr3_redundant_xy_is_the_minimum_norm_solution(rrr3):
+    """Two rows, three motors: a one-parameter family of solutions (the platform angle);
+    the result is the one closest to the seed."""
+    home = rrr3.home
+    target = np.array([0.02, -0.015])
+    q = rrr3.inverse(target, rows="xy")
+    _closed(rrr3, q)
+    np.testing.assert_allclose(rrr3.task_coordinates(q, rows="xy"), target, atol=1e-10)
+    phis = np.linspace(-0.05, 0.05, 201)
+    dist = [np.linalg.norm(rrr3.inverse([*target, f], rows="x,y,rz") - home) for f in phis]
+    phi = rrr3.task_coordinates(q, rows="rz")[0]
+    assert abs(phi - phis[int(np.argmin(dist))]) <= 1e-3
+    assert np.linalg.norm(q - home) <= min(dist) + 1e-6
+
+
+def test_rrr3_se3_target_of_six_rows(rrr3):
+    M = pin.SE3(pin.exp3(np.array([0.0, 0.0, 0.15])), np.array([0.02, 0.01, 0.0]))
+    q = rrr3.inverse(M, rows="full")
+    np.testing.assert_allclose(rrr3.task_coordinates(q, rows="x,y,rz"), [0.02, 0.01, 0.15], atol=1e-10)
+
+
+def test_delta_against_its_analytic_inverse(delta):
+    assert delta.task == Task("platform", "world", "xyz")
+    rng = np.random.default_rng(3)
+    p0 = delta.frame_position(delta.home)
+    for _ in range(8):
+        p = p0 + rng.uniform(-0.08, 0.08, 3)
+        q = delta.inverse(p)
+        _closed(delta, q)
+        np.testing.assert_allclose(delta.actuated_values(q), delta_ik(p), atol=1e-9)
+        q2 = delta.forward(delta.actuated_values(q))
+        np.testing.assert_allclose(delta.frame_position(q2), p, atol=1e-9)
+
+
+def test_paper_machine_default_task(tmp_path):
+    """The paper's machine: tool in the table frame (its sidecar's task); three sliders, two rows."""
+    r = pkm.load("assisted_pkm")
+    target = np.array([0.05, 0.9])
+    q = r.inverse(target)
+    _closed(r, q)
+    np.testing.assert_allclose(r.task_coordinates(q), target, atol=1e-10)
+    np.testing.assert_allclose(r.frame_position(q, "tool", "table")[:2], target, atol=1e-10)
+
+
+def test_path_follows_and_says_where_it_stops(fivebar):
+    p0 = fivebar.frame_position(fivebar.home, "tool")[:2]
+    t = np.linspace(0, 2 * math.pi, 25)
+    circle = p0 + 0.1 * np.stack([np.cos(t), np.sin(t)], -1) - [0.1, 0.0]
+    res = fivebar.inverse_path(circle)
+    assert res.complete and res.configurations.shape == (25, fivebar.model.nq)
+    for q, p in zip(res.configurations, circle, strict=True):
+        np.testing.assert_allclose(fivebar.frame_position(q, "tool")[:2], p, atol=1e-10)
+    bad = circle.copy()
+    bad[10] = [5.0, 5.0]  # far out of reach
+    res = fivebar.inverse_path(bad)
+    assert res.stopped == 10 and res.configurations.shape == (10, fivebar.model.nq)
+    assert isinstance(res.error, UnreachableError) and "target 10" in res.reason
+
+
+def test_bad_input(fivebar, biglide):
+    home = fivebar.home
+    for target, match in (
+        ([0.1], "2 values"),
+        ([0.1, float("nan")], "non-finite"),
+        ([0.1, 1j], "complex"),
+        ("ab", "numbers"),
+    ):
+        with pytest.raises(PkmError, match=match):
+            fivebar.inverse(target)
+    with pytest.raises(PkmError, match="unknown frame"):
+        fivebar.inverse([0.0, 1.0], frame="nope")
+    with pytest.raises(PkmError, match="unknown task row"):
+        fivebar.inverse([0.0, 1.0], rows="x,w")
+    with pytest.raises(PkmError, match="not both"):
+        fivebar.inverse([0.0, 1.0], frame=Task("tool"), rows="xy")
+    with pytest.raises(PkmError, match="six rows"):
+        fivebar.inverse(pin.SE3.Identity())
+    with pytest.raises(UnreachableError, match="not reached"):
+        fivebar.inverse([3.0, 3.0])
+    # the biglide's carriages stop at +-0.15 m: x = 0.3 needs rho2 > 0.15
+    with pytest.raises((JointLimitError, UnreachableError), match="rho"):
+        biglide.inverse([0.3, 0.4])
+    np.testing.assert_array_equal(fivebar.home, home)  # nothing changed
+
+
+def test_task_coordinates_match_pinocchio(rrr3):
+    q = rrr3.inverse([0.01, 0.02, -0.1], rows="x,y,rz")
+    data = rrr3.model.createData()
+    pin.framesForwardKinematics(rrr3.model, data, q)
+    M = data.oMf[rrr3.model.getFrameId("platform")]
+    phi = math.atan2(M.rotation[1, 0], M.rotation[0, 0])
+    np.testing.assert_allclose(rrr3.task_coordinates(q, rows="rz,x"), [phi, M.translation[0]], atol=1e-14)
+    assert RRR3() == RRR3() and Delta() == Delta()
