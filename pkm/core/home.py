@@ -40,7 +40,6 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.constraints import RANK_RTOL
 from pkm.core.task import Task, parse_axes
 from pkm.errors import ClosureSpecError, PkmError, UnreachableError
 
@@ -49,7 +48,6 @@ __all__ = ["branch_seed", "default_task", "home_configuration", "home_values"]
 _NEWTON_ITER = 12
 _MIN_FRACTION = 1.0 / 4096
 _CONTRACTION = 0.5
-_MAX_STEP = 0.5  # rad or m per Newton step and passive coordinate
 _TOL = 1e-12
 
 
@@ -181,14 +179,9 @@ def _evaluate(robot, b, q):
 
 
 def _step(J: np.ndarray, r: np.ndarray, pas) -> np.ndarray:
-    Jp = J[:, pas]
-    U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
-    if not s.size or s[0] == 0.0:
-        return np.zeros(pas.size)
-    k = int(np.sum(s > RANK_RTOL * s[0]))
-    dq = -(Vt[:k].T @ ((U[:, :k].T @ r) / s[:k]))
-    big = float(np.abs(dq).max()) if dq.size else 0.0
-    return dq * (_MAX_STEP / big) if big > _MAX_STEP else dq
+    from pkm.core.inverse import gauss_newton_step
+
+    return gauss_newton_step(J[:, pas], r)
 
 
 def _move(robot, q: np.ndarray, dq: np.ndarray) -> np.ndarray:

@@ -103,37 +103,76 @@ def resolve_task(robot, frame=None, reference=None, rows=None) -> Task:
 
 
 class _Problem:
-    """One task on one robot: ids, row indices, the free coordinates; evaluates F and G."""
+    """One task on one robot: ids, row order, the free coordinates, the limits, the
+    determinant-sign rows; evaluates F and G. Kept per thread (the robot's buffers)."""
 
     def __init__(self, robot, task: Task):
         self.robot, self.task = robot, task
         m = robot.model
         self.fid = robot.frame_id(task.frame)
         self.rid = None if task.reference == "world" else robot.frame_id(task.reference)
-        self.lin = [i for i in task.indices if i < 3]
-        self.ang = [i - 3 for i in task.indices if i >= 3]
         self.order = list(task.indices)
+        self.ang = [i - 3 for i in self.order if i >= 3]
         self.all_ang = len(self.ang) == 3
         base = set(robot.base_idx_v.tolist())
-        self.free = np.array([i for i in range(m.nv) if i not in base], dtype=int)
+        self.all_free = np.array([i for i in range(m.nv) if i not in base], dtype=int)
+        self.free = self.all_free
         self.nc = robot.residual_size
         self.n = len(self.order)
         self.target_R: np.ndarray | None = None
         self.target = np.zeros(self.n)
+        self.simple = robot.euclidean and not robot.floating  # q = v coordinates: integrate is a sum
+        mask = np.zeros(m.nv, dtype=bool)
+        mask[self.all_free] = True
+        self.limits = _limits(robot, mask)
+        self.actuated_v = set(robot.actuated_idx_v.tolist())
+        self._signs_for(self.free)
+
+    def _signs_for(self, free: np.ndarray) -> None:
+        """Rows and columns of the determinants of :meth:`signs` for these free coordinates."""
+        robot = self.robot
+        fl = free.tolist()
+        self.sign_rows = np.concatenate([robot.constraint_rows, self.nc + np.arange(self.n)]).astype(int)
+        self.sign_pas = np.array([fl.index(i) for i in robot.passive_idx_v.tolist() if i in fl], dtype=int)
+        self.square_all = self.sign_rows.size == free.size
+        ncr = robot.constraint_rows.size
+        self.square_pas = ncr == self.sign_pas.size and ncr > 0
+        self.sign_block = np.ix_(self.sign_rows[:ncr], self.sign_pas)
+
+    def hold(self, iv: int) -> None:
+        """Hold the coordinate of velocity index iv (a joint at its limit)."""
+        self.free = np.array([k for k in self.free.tolist() if k != iv], dtype=int)
+        self._signs_for(self.free)
+
+    def release(self) -> None:
+        self.free = self.all_free
+        self._signs_for(self.free)
+
+    def signs(self, G: np.ndarray) -> tuple:
+        """Signs of the determinants of the square systems at G: the passive closure
+        block (assembly mode) and the whole closure + task system (working mode), each
+        on the rows not structurally zero; left out where a system is not square."""
+        out = []
+        if self.square_pas:
+            out.append(float(np.sign(np.linalg.det(G[self.sign_block]))))
+        if self.square_all:
+            out.append(float(np.sign(np.linalg.det(G[self.sign_rows]))))
+        return tuple(out)
 
     # -- task coordinates ------------------------------------------------------------
     def placements(self, data):
-        Mf = data.oMf[self.fid]
+        """(p, R) of the frame in the reference, from placed joints (updates the frames)."""
+        m = self.robot.model
+        Mf = pin.updateFramePlacement(m, data, self.fid)
         if self.rid is None:
-            return Mf.translation.copy(), Mf.rotation.copy()
-        Mr = data.oMf[self.rid]
+            return Mf.translation, Mf.rotation
+        Mr = pin.updateFramePlacement(m, data, self.rid)
         Rt = Mr.rotation.T
         return Rt @ (Mf.translation - Mr.translation), Rt @ Mf.rotation
 
     def coordinates(self, p: np.ndarray, R: np.ndarray) -> np.ndarray:
         phi = pin.log3(R) if self.ang else np.zeros(3)
-        full = np.concatenate([p, phi])
-        return full[self.order]
+        return np.concatenate([p, phi])[self.order]
 
     def set_target(self, target) -> None:
         """Validate a target (numbers in task order, or an SE3 for six rows)."""
@@ -141,8 +180,7 @@ class _Problem:
         if isinstance(target, pin.SE3):
             if self.n != 6:
                 raise PkmError(f"a pin.SE3 target needs a task of all six rows, got rows {self.task.rows}")
-            full = np.concatenate([target.translation, pin.log3(target.rotation)])
-            t = full[self.order]
+            t = np.concatenate([target.translation, pin.log3(target.rotation)])[self.order]
             R = target.rotation.copy()
         else:
             t = robot._floats(target, "target").reshape(-1)
@@ -162,131 +200,129 @@ class _Problem:
                 R = pin.exp3(phi)
         self.target, self.target_R = t, R
 
-    def error(self, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-        """Task error (task order) at placement (p, R); and the matrices mapping the
+    def error(self, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Task error (task order) at placement (p, R), and the matrix mapping the
         relative angular velocity (reference coordinates) to the angular error rates."""
-        e = np.empty(self.n)
-        phi = None
-        Jang = None
-        if self.ang:
-            if self.all_ang:
-                Rerr = self.target_R.T @ R  # type: ignore[union-attr]
-                phi = pin.log3(Rerr)
-                Jang = pin.Jlog3(Rerr) @ R.T  # d log3(Rt^T R) = Jlog3 (R^T w) dt
-            else:
-                phi = pin.log3(R)
-                Jang = pin.Jlog3(R) @ R.T
+        if not self.ang:
+            return p[self.order] - self.target, None
+        if self.all_ang:
+            Rerr = self.target_R.T @ R  # type: ignore[union-attr]
+            phi = pin.log3(Rerr)
+            Jang = pin.Jlog3(Rerr) @ R.T  # d log3(Rt^T R) = Jlog3 (R^T w) dt
+            full = np.concatenate([p, phi])[self.order]
+            e = full - np.where(np.array(self.order) < 3, self.target, 0.0)
+            return e, Jang
+        phi = pin.log3(R)
+        Jang = pin.Jlog3(R) @ R.T
+        e = np.concatenate([p, phi])[self.order] - self.target
         for k, i in enumerate(self.order):
-            if i < 3:
-                e[k] = p[i] - self.target[k]
-            elif self.all_ang:
-                e[k] = phi[i - 3]  # type: ignore[index]
-            else:
-                d = phi[i - 3] - self.target[k]  # type: ignore[index]
-                e[k] = (d + math.pi) % _TWO_PI - math.pi
-        return e, Jang, phi
+            if i >= 3:
+                e[k] = (e[k] + math.pi) % _TWO_PI - math.pi
+        return e, Jang
 
     def evaluate(self, q: np.ndarray, b) -> tuple[np.ndarray, np.ndarray]:
         """(F, G) at q: closure residual and task error, and their derivative by the free
         coordinates (velocity space)."""
         robot, m = self.robot, self.robot.model
         data = b.data
-        F = np.empty(self.nc + self.n)
-        G = np.empty((self.nc + self.n, self.free.size))
+        free = self.free
         if self.nc:
             r, J = b.r, b.J
             robot.constraints.residual_jacobian(m, data, b.constraint_datas, q, r, J, exact=True)
-            F[: self.nc] = r
-            G[: self.nc] = J[:, self.free]
         else:
             pin.computeJointJacobians(m, data, q)
-        pin.updateFramePlacements(m, data)
-        p, R = self.placements(data)
-        e, Jang, _ = self.error(p, R)
-        F[self.nc :] = e
+        Mf = pin.updateFramePlacement(m, data, self.fid)
+        if self.rid is None:
+            p, R = Mf.translation, Mf.rotation
+        else:
+            Mr = pin.updateFramePlacement(m, data, self.rid)
+            Rt = Mr.rotation.T
+            p, R = Rt @ (Mf.translation - Mr.translation), Rt @ Mf.rotation
+        e, Jang = self.error(p, R)
         Jf = pin.getFrameJacobian(m, data, self.fid, _LWA).reshape(6, m.nv)
         if self.rid is None:
-            lin, ang = Jf[:3], Jf[3:]
+            J6 = Jf
         else:
             Jr = pin.getFrameJacobian(m, data, self.rid, _LWA).reshape(6, m.nv)
-            Mf, Mr = data.oMf[self.fid], data.oMf[self.rid]
-            Rt = Mr.rotation.T
             lin = Rt @ (Jf[:3] - Jr[:3] + pin.skew(Mf.translation - Mr.translation) @ Jr[3:])
-            ang = Rt @ (Jf[3:] - Jr[3:])
-        dang = Jang @ ang if Jang is not None else None
-        for k, i in enumerate(self.order):
-            G[self.nc + k] = lin[i][self.free] if i < 3 else dang[i - 3][self.free]  # type: ignore[index]
-        return F, G
+            J6 = np.vstack([lin, Rt @ (Jf[3:] - Jr[3:])])
+        if Jang is not None:
+            J6 = np.vstack([J6[:3], Jang @ J6[3:]])
+        Gt = J6[self.order][:, free]
+        if not self.nc:
+            return e, Gt
+        return np.concatenate([b.r, e]), np.vstack([b.J[:, free], Gt])
 
     def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        robot = self.robot
-        if robot.euclidean and not robot.floating:
+        if self.simple:
             out = q.copy()
             out[self.free] += dq
             return out
-        v = np.zeros(robot.model.nv)
+        v = np.zeros(self.robot.model.nv)
         v[self.free] = dq
-        return pin.integrate(robot.model, q, v)
+        return pin.integrate(self.robot.model, q, v)
 
 
-def _pinv_step(G: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Minimum-norm Gauss-Newton step -G^+ F (relative cut) and the singular values."""
-    U, s, Vt = np.linalg.svd(G, full_matrices=False)
-    if not s.size or s[0] == 0.0:
-        return np.zeros(G.shape[1]), s
-    k = int(np.sum(s > RANK_RTOL * s[0]))
-    return -(Vt[:k].T @ ((U[:, :k].T @ F) / s[:k])), s
+def gauss_newton_step(G: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """The minimum-norm Gauss-Newton step ``-G^+ F``, each entry capped to ``_MAX_STEP``.
 
-
-def _cap(dq: np.ndarray) -> np.ndarray:
+    On the rows of G that are not exactly zero, by an LU solve where that system is
+    square or wide with full row rank (``dq = -G^T (G G^T)^-1 F`` for a wide one: the
+    same minimum-norm step), checked to solve it; else by the SVD with the relative
+    cut ``RANK_RTOL`` (a rank-deficient or tall system).
+    """
+    live = np.abs(G).max(axis=1) > 0.0 if G.size else np.zeros(G.shape[0], dtype=bool)
+    Gs, Fs = (G, F) if live.all() else (G[live], F[live])
+    m, n = Gs.shape
+    dq = None
+    if 0 < m <= n:
+        try:
+            dq = -np.linalg.solve(Gs, Fs) if m == n else -(Gs.T @ np.linalg.solve(Gs @ Gs.T, Fs))
+            if not (
+                np.isfinite(dq).all()
+                and float(np.abs(Gs @ dq + Fs).max()) <= 1e-6 * max(float(np.abs(Fs).max()), 1e-300)
+            ):
+                dq = None
+        except np.linalg.LinAlgError:
+            dq = None
+    if dq is None:
+        if not m:
+            return np.zeros(n)
+        U, s, Vt = np.linalg.svd(Gs, full_matrices=False)
+        if not s.size or s[0] == 0.0:
+            return np.zeros(n)
+        k = int(np.sum(s > RANK_RTOL * s[0]))
+        dq = -(Vt[:k].T @ ((U[:, :k].T @ Fs) / s[:k]))
     big = float(np.abs(dq).max()) if dq.size else 0.0
     return dq * (_MAX_STEP / big) if big > _MAX_STEP else dq
 
 
-class _Signs:
-    """Signs of the determinants of the square systems at a configuration: the passive
-    closure block (assembly mode) and the whole closure + task system (working mode),
-    each on the rows not structurally zero; None where a system is not square."""
-
-    def __init__(self, prob: _Problem):
-        robot = prob.robot
-        self.rows = np.concatenate([robot.constraint_rows, prob.nc + np.arange(prob.n)]).astype(int)
-        free = prob.free.tolist()
-        self.passive = np.array([free.index(i) for i in robot.passive_idx_v.tolist() if i in free], dtype=int)
-        self.square_all = self.rows.size == prob.free.size
-        self.square_pas = robot.constraint_rows.size == self.passive.size and self.passive.size > 0
-        self.ncr = robot.constraint_rows.size
-
-    def of(self, G: np.ndarray) -> tuple:
-        out = []
-        if self.square_pas:
-            out.append(np.sign(np.linalg.det(G[np.ix_(self.rows[: self.ncr], self.passive)])))
-        if self.square_all:
-            out.append(np.sign(np.linalg.det(G[self.rows])))
-        return tuple(out)
-
-
-def _newton(prob: _Problem, q: np.ndarray, scale: np.ndarray, b, tol: float, iters: int):
-    """Newton's iteration on F(q) + scale = 0 (scale: the part of the task error not yet
-    asked for, on the task rows). (q, converged, contracted, G at q)."""
-    F, G = prob.evaluate(q, b)
-    F[prob.nc :] -= scale
-    first = None
-    prev = None
-    for _ in range(iters):
+def _newton(prob: _Problem, q: np.ndarray, scale: np.ndarray, b, tol: float, first=None):
+    """Newton's iteration on F(q) - [0; scale] = 0 (scale: the part of the task error
+    not yet asked for). Stops, not converged, as soon as a step is not at most half the
+    previous one (no contraction). (q, converged, G at q)."""
+    F, G = first if first is not None else prob.evaluate(q, b)
+    nc = prob.nc
+    prev = math.inf
+    for _ in range(_NEWTON_ITER):
+        if nc:
+            F[nc:] -= scale
+        else:
+            F = F - scale
         if float(np.abs(F).max()) <= tol:
-            return q, True, True, G
-        dq, s = _pinv_step(G, F)
-        n = float(np.linalg.norm(dq))
-        if first is None:
-            first = n
-        elif prev is not None and n > _CONTRACTION * prev and n > 1e3 * tol:
-            return q, False, False, G
+            return q, True, G
+        dq = gauss_newton_step(G, F)
+        n = float(np.abs(dq).max())
+        if n > _CONTRACTION * prev and n > 1e3 * tol:
+            return q, False, G
         prev = n
-        q = prob.integrate(q, _cap(dq))
+        q = prob.integrate(q, dq)
         F, G = prob.evaluate(q, b)
-        F[prob.nc :] -= scale
-    return q, bool(float(np.abs(F).max()) <= tol), True, G
+    if nc:
+        F[nc:] -= scale
+    else:
+        F = F - scale
+    return q, bool(float(np.abs(F).max()) <= tol), G
 
 
 def _limits(robot, free_mask: np.ndarray) -> list:
@@ -307,9 +343,10 @@ def _limits(robot, free_mask: np.ndarray) -> list:
 def _fit(limits, q: np.ndarray):
     """Revolutes moved by 2 pi k into their limits, in place; the first joint left
     outside (its entry and value), else None."""
+    ql = q.tolist()
     for entry in limits:
         i, _, lo, hi, revolute, _ = entry
-        v = float(q[i])
+        v = ql[i]
         if lo - 1e-9 <= v <= hi + 1e-9:
             continue
         if revolute:
@@ -323,19 +360,24 @@ def _fit(limits, q: np.ndarray):
     return None
 
 
-def _continue(prob: _Problem, q: np.ndarray, b, tol: float) -> np.ndarray:
-    """From a closed q, the task error taken to zero along its segment (see the module
-    docstring). Raises Unreachable/SingularityError when no step of the segment works."""
-    signs = _Signs(prob)
-    F, G = prob.evaluate(q, b)
+def _continue(prob: _Problem, q: np.ndarray, b, tol: float, first=None) -> np.ndarray:
+    """From q, the task error taken to zero along its segment (module docstring).
+
+    Raises:
+        UnreachableError, SingularityError: no step of the segment works.
+    """
+    F, G = first if first is not None else prob.evaluate(q, b)
     e0 = F[prob.nc :].copy()
-    sig = signs.of(G)
+    sig = prob.signs(G)
     done, h = 0.0, 1.0
+    start: tuple | None = (F, G)
+    Gn = G
     while done < 1.0:
         h = min(h, 1.0 - done)
         lam = done + h
-        qn, ok, contracted, Gn = _newton(prob, q, (1.0 - lam) * e0, b, tol, _NEWTON_ITER)
-        if ok and signs.of(Gn) == sig:
+        qn, ok, Gn = _newton(prob, q, (1.0 - lam) * e0, b, tol, start)
+        start = None
+        if ok and prob.signs(Gn) == sig:
             q, done, G = qn, lam, Gn
             h *= 2.0
             continue
@@ -344,7 +386,7 @@ def _continue(prob: _Problem, q: np.ndarray, b, tol: float) -> np.ndarray:
             s = np.linalg.svd(G, compute_uv=False)
             ratio = float(s[-1] / s[0]) if s.size and s[0] > 0 else 0.0
             where = f"{100 * done:.3g} % of the way from the seed"
-            if len(sig) and signs.of(Gn) != sig and ok:
+            if ok and len(sig) and prob.signs(Gn) != sig:
                 raise SingularityError(
                     "parallel",
                     f"the target is reached only across a singularity from the seed's mode (stopped {where}); "
@@ -352,30 +394,34 @@ def _continue(prob: _Problem, q: np.ndarray, b, tol: float) -> np.ndarray:
                     distance=ratio,
                 )
             raise UnreachableError(
-                f"the target {brief(prob.target)} ({prob.task.rows} of {prob.task.frame!r} in "
+                f"the target {brief(prob.target.tolist())} ({prob.task.rows} of {prob.task.frame!r} in "
                 f"{prob.task.reference!r}) is not reached from the seed on its mode: stopped {where}, task error "
-                f"{float(np.linalg.norm(F[prob.nc :] if done == 0.0 else (1.0 - done) * e0)):.3g}"
+                f"{float(np.linalg.norm((1.0 - done) * e0)):.3g}"
             )
     return q
 
 
 def _seed(robot, seed) -> np.ndarray:
-    """A closed seed configuration: ``robot.home`` by default; a given one closed first
-    (by forward kinematics from itself) when it is not."""
+    """The seed configuration: ``robot.home`` by default, else a validated copy."""
     if seed is None:
-        return robot.home.copy()
-    q = robot.check_q(seed)
-    r = robot.constraint_residual(q) if robot.residual_size else np.zeros(0)
-    if r.size and float(np.linalg.norm(r)) > ACCEPT_TOL:
-        base = robot.base_idx_q
-        q = robot.forward(robot.actuated_values(q), seed=q, base_pose=q[base] if base.size else None)
-    return q
+        return robot.home
+    return robot.check_q(seed)
 
 
-def _options(tol, max_iter):
+def _options(tol) -> float:
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):
         raise PkmError(f"tol must be a positive number (m, rad), got {brief(tol)}")
     return min(float(tol), ACCEPT_TOL)
+
+
+def _problem(robot, task: Task) -> _Problem:
+    """This thread's problem of a task (kept in the robot's buffers)."""
+    b = robot.buffers()
+    key = ("inverse", task)
+    prob = b.plans.get(key)
+    if prob is None:
+        prob = b.plans[key] = _Problem(robot, task)
+    return prob
 
 
 def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, tol: float = 1e-12) -> np.ndarray:
@@ -388,8 +434,9 @@ def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, 
         frame: Effector frame, or a :class:`pkm.core.task.Task`; default ``robot.task``.
         reference: Frame the target is given in (``"world"`` for the world).
         rows: Task rows (``"xy"``, ``"x,y,rz"``, a sequence...).
-        seed: A configuration choosing the working and assembly mode (closed first when
-            it is not); default ``robot.home``. A floating base keeps the seed's pose.
+        seed: A configuration choosing the working and assembly mode (closed first, by
+            forward kinematics from itself, when it is not); default ``robot.home``. A
+            floating base keeps the seed's pose.
         tol: Closure residual and task error to reach (each entry, m or rad); at most
             :data:`ACCEPT_TOL` whatever is asked.
 
@@ -399,55 +446,57 @@ def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, 
 
     Raises:
         PkmError: malformed target, seed, rows, unknown frame.
+        JointLimitError: the target needs an actuated joint beyond its limits.
         UnreachableError: the target is not reached on the seed's mode (outside the
-            workspace, beyond joint limits: the joint is named).
+            workspace, a passive joint beyond its limits: the joint is named).
         SingularityError: only across a singularity from the seed's mode.
     """
     task = resolve_task(robot, frame, reference, rows)
-    tol = _options(tol, None)
-    prob = _Problem(robot, task)
+    tol = _options(tol)
+    prob = _problem(robot, task)
     prob.set_target(target)
-    q0 = _seed(robot, seed)
-    return _solve(prob, q0, tol)
+    return _solve(prob, _seed(robot, seed), tol)
 
 
 def _solve(prob: _Problem, q0: np.ndarray, tol: float) -> np.ndarray:
+    """Solve from q0 (closed first when it is not), holding joints that end beyond their limits."""
     robot = prob.robot
     b = robot.buffers()
-    all_free = prob.free.copy()
-    mask = np.zeros(robot.model.nv, dtype=bool)
-    mask[all_free] = True
-    limits = _limits(robot, mask)
+    first = prob.evaluate(q0, b)
+    if prob.nc and float(np.abs(first[0][: prob.nc]).max()) > ACCEPT_TOL:
+        base = robot.base_idx_q
+        q0 = robot.forward(robot.actuated_values(q0), seed=q0, base_pose=q0[base] if base.size else None)
+        first = prob.evaluate(q0, b)
+    q = _continue(prob, q0, b, tol, first)
+    bad = _fit(prob.limits, q) if prob.limits else None
+    if bad is None:
+        return q
     held: list = []
-    q = q0
-    bad = None
-    for _ in range(len(limits) + 1):
-        if not held:
-            q = _continue(prob, q0, b, tol)
-        else:
+    try:
+        while bad is not None:
+            entry, v = bad
+            i, iv, lo, hi, _, _ = entry
+            if entry in held or prob.free.size <= 1:
+                break
+            held.append(entry)  # hold the joint at the limit it crossed, solve again with the others
+            q = q.copy()
+            q[i] = min(max(v, lo), hi)
+            prob.hold(iv)
             try:
                 q = _continue(prob, q, b, tol)
             except PkmError:
                 break  # no solution with that joint held: the limit is what stops it
-        bad = _fit(limits, q)
-        if bad is None:
-            return q
-        entry, v = bad
-        i, iv, lo, hi, _, name = entry
-        if entry in held or prob.free.size <= 1:
-            break
-        # hold the joint at the limit it crossed, solve again with the others
-        held.append(entry)
-        q = q.copy()
-        q[i] = min(max(v, lo), hi)
-        prob.free = np.array([k for k in prob.free.tolist() if k != iv], dtype=int)
-    prob.free = all_free
-    assert bad is not None
-    i, iv, lo, hi, _, name = bad[0]
-    if iv in robot.actuated_idx_v.tolist():
-        raise JointLimitError(name, bad[1], lo, hi)
+            nxt = _fit(prob.limits, q)
+            if nxt is None:
+                return q
+            bad = nxt
+    finally:
+        prob.release()
+    (i, iv, lo, hi, _, name), v = bad
+    if iv in prob.actuated_v:
+        raise JointLimitError(name, v, lo, hi)
     raise UnreachableError(
-        f"the target is reached only with joint '{name}' at {bad[1]:.6g}, outside its limits [{lo:.6g}, {hi:.6g}]"
+        f"the target is reached only with joint '{name}' at {v:.6g}, outside its limits [{lo:.6g}, {hi:.6g}]"
     )
 
 
@@ -459,10 +508,9 @@ def task_coordinates(robot, q, frame=None, reference=None, rows=None) -> np.ndar
     """
     task = resolve_task(robot, frame, reference, rows)
     q = robot.check_q(q)
-    prob = _Problem(robot, task)
+    prob = _problem(robot, task)
     data = robot.buffers().data
     pin.forwardKinematics(robot.model, data, q)
-    pin.updateFramePlacements(robot.model, data)
     p, R = prob.placements(data)
     return prob.coordinates(p, R)
 
@@ -506,8 +554,8 @@ def inverse_path(robot, targets, frame=None, reference=None, rows=None, seed=Non
         PkmError: a malformed task, seed or target array (before anything is solved).
     """
     task = resolve_task(robot, frame, reference, rows)
-    tol = _options(tol, None)
-    prob = _Problem(robot, task)
+    tol = _options(tol)
+    prob = _problem(robot, task)
     if isinstance(targets, Sequence) and targets and all(isinstance(t, pin.SE3) for t in targets):
         items: list = list(targets)
     else:

@@ -192,8 +192,14 @@ class ClosedLoopRobot:
                 name = getattr(spec, key, None)
                 if name is not None and name != "world" and not model.existFrame(name):
                     raise ClosureSpecError(f"{spec.source}: {key} names unknown frame {brief(name)}")
-            if spec.home is not None and len(spec.home) != len(self.actuated):
-                raise ClosureSpecError(f"{spec.source}: 'home' must list {len(self.actuated)} actuator values")
+            if spec.home is not None:
+                if len(spec.home) != len(self.actuated):
+                    raise ClosureSpecError(f"{spec.source}: 'home' must list {len(self.actuated)} actuator values")
+                for n, v, lo, hi in zip(self.actuated, spec.home, self._lower_list, self._upper_list, strict=True):
+                    if not lo - 1e-12 <= v <= hi + 1e-12:
+                        raise ClosureSpecError(
+                            f"{spec.source}: home value {v:.6g} of '{n}' is outside its limits [{lo:.6g}, {hi:.6g}]"
+                        )
         self.mobility_info = analyze_robot(self)
         self._ready = True  # home and the default task may be computed from now on (lazily)
 

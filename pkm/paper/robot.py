@@ -64,15 +64,20 @@ class PaperRobot(ClosedLoopRobot):
 
     @property
     def task(self) -> Task:
-        """The default task: the sidecar's (``effector: tool``, ``reference: table``),
-        else (an MJCF file) point C (``tool``) in the table frame T, rows xy."""
-        if self.spec is not None and self.spec.effector is None and self.model.existFrame("tool"):
-            t = self.__dict__.get("_task")
-            if t is None:
-                ref = "table" if self.model.existFrame("table") else "world"
-                t = self.__dict__["_task"] = Task("tool", ref, parse_axes("xy"))
-            return t
-        return super().task
+        """The default task: point C in the table frame T, rows xy (J_op, eq. 13): the
+        sidecar's ``effector`` / ``reference`` (``tool`` / ``table``), else (an MJCF
+        file) ``tool`` in ``table``."""
+        if self.design is None:
+            return super().task
+        t = self.__dict__.get("_task")
+        if t is None:
+            spec = self.spec
+            frame = (spec.effector if spec is not None else None) or "tool"
+            ref = (spec.reference if spec is not None else None) or (
+                "table" if self.model.existFrame("table") else "world"
+            )
+            t = self.__dict__["_task"] = Task(frame, ref, parse_axes("xy"))
+        return t
 
     def pose_angles(self, q) -> tuple[float, float]:
         """The paper's pose angles (gamma2, gamma3), rad; see :func:`pose_angles`."""

@@ -1,0 +1,253 @@
+"""Home, the default task and one assembly mode for forward kinematics (pkm.core.home).
+
+References: the analytic five-bar (pkm.describe.fivebar.FiveBar's circle intersection),
+the Delta and 3-RRR of tests/parallel_fixtures.py, the paper's analytic forward
+kinematics (pkm.paper.analytic.forward_c), and the continuation from home by small
+warm-started steps. Lengths in m, angles in rad."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import pkm
+from pkm.core.sidecar import parse_sidecar
+from pkm.core.task import Task
+from pkm.describe.fivebar import FiveBar
+from pkm.errors import ClosureSpecError, PkmWarning, UnreachableError
+from tests.parallel_fixtures import delta_fk, delta_robot, rrr3_ik, rrr3_modes, rrr3_pose, rrr3_robot, rrr3_texts
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared" / "robots"
+
+
+@pytest.fixture(scope="module")
+def rrr3(tmp_path_factory):
+    return rrr3_robot(tmp_path_factory.mktemp("rrr3"))
+
+
+@pytest.fixture(scope="module")
+def delta(tmp_path_factory):
+    return delta_robot(tmp_path_factory.mktemp("delta"))
+
+
+def _continuation(robot, a0, a1, n: int, substeps: int = 20) -> list[np.ndarray]:
+    """The configurations at n values along a0 -> a1, followed from home by small
+    warm-started steps (each forward solve seeded by the previous)."""
+    q = robot.home
+    out = []
+    for k in range(1, n + 1):
+        for j in range(1, substeps + 1):
+            lam = (k - 1 + j / substeps) / n
+            q = robot.forward(a0 + lam * (a1 - a0), seed=q)
+        out.append(q)
+    return out
+
+
+def _sweep(robot, a1, n: int = 30) -> list[np.ndarray]:
+    a0 = robot.actuated_values(robot.home)
+    a1 = np.asarray(a1, float)
+    ref = _continuation(robot, a0, a1, n)
+    got = []
+    for k, q_ref in enumerate(ref, start=1):
+        q = robot.forward(a0 + k / n * (a1 - a0))  # no seed: home's assembly mode
+        np.testing.assert_allclose(q, q_ref, atol=1e-8)
+        got.append(q)
+    return got
+
+
+def test_fivebar_sweep_stays_on_homes_assembly_mode():
+    robot, fb = pkm.load("fivebar"), FiveBar()
+    a0 = robot.actuated_values(robot.home)
+    p0 = robot.frame_position(robot.home, "tool")[:2]
+    mode = next(m for m in (1, -1) if np.allclose(fb.forward(*a0, m), p0, atol=1e-9))
+    a1 = a0 + np.array([0.6, -0.5])
+    for k, q in enumerate(_sweep(robot, a1), start=1):
+        a = a0 + k / 30 * (a1 - a0)
+        np.testing.assert_allclose(robot.frame_position(q, "tool")[:2], fb.forward(*a, mode), atol=1e-9)
+
+
+def test_rrr3_sweep_stays_on_homes_assembly_mode(rrr3):
+    a0 = rrr3.actuated_values(rrr3.home)
+    a1 = a0 + np.array([0.3, -0.3, 0.0])
+    pose0 = rrr3_pose(rrr3, rrr3.home)
+    modes = rrr3_modes(a0, pose0)
+    for q in _sweep(rrr3, a1):
+        pose = rrr3_pose(rrr3, q)
+        th = rrr3.actuated_values(q)
+        assert rrr3_modes(th, pose) == modes
+        d = (th - rrr3_ik(pose, modes) + math.pi) % (2 * math.pi) - math.pi  # the analytic IK agrees
+        assert np.abs(d).max() <= 1e-9
+
+
+def test_delta_sweep_and_the_platform_stays_below_the_base(delta):
+    for q in _sweep(delta, [-1.0, -1.0, -1.0]):
+        a = delta.actuated_values(q)
+        np.testing.assert_allclose(delta.frame_position(q), delta_fk(a, below=True), atol=1e-9)
+    q = delta.forward([-1.0, -1.0, -1.0])
+    p = delta.frame_position(q)
+    assert p[2] < 0 and np.allclose(p, delta_fk([-1.0, -1.0, -1.0], below=True), atol=1e-9)
+    assert delta_fk([-1.0, -1.0, -1.0], below=False)[2] > 0  # the other assembly mode is above
+
+
+def test_paper_machine_sweep():
+    from pkm.paper.analytic import forward_c
+
+    robot = pkm.load("assisted_pkm")
+    a0 = robot.actuated_values(robot.home)
+    for k, q in enumerate(_sweep(robot, [1.2, 0.45, 0.6]), start=1):
+        a = a0 + k / 30 * (np.array([1.2, 0.45, 0.6]) - a0)
+        np.testing.assert_allclose(robot.frame_position(q, "tool")[:2], forward_c(robot.design, a[0], a[1]), atol=1e-9)
+
+
+def test_seed_still_chooses_the_mode_and_unreachable_values_raise():
+    robot, fb = pkm.load("fivebar"), FiveBar()
+    q_home = robot.forward([0.3, 1.2])
+    other = None
+    for m in (1, -1):
+        P = fb.forward(0.3, 1.2, m)
+        if not np.allclose(P, robot.frame_position(q_home, "tool")[:2], atol=1e-9):
+            p1, p2 = fb.passive_angles(0.3, 1.2, P)
+            other = robot.forward([0.3, 1.2], seed=np.array([0.3, p1, 1.2, p2]))
+            np.testing.assert_allclose(robot.frame_position(other, "tool")[:2], P, atol=1e-9)
+    assert other is not None
+    with pytest.raises(UnreachableError):
+        robot.forward([math.pi, 0.0])  # the arms cannot meet
+
+
+def test_home_from_the_sidecar_and_its_errors(tmp_path):
+    urdf, side = rrr3_texts()
+    spec = parse_sidecar(side)
+    assert spec.effector == "platform" and spec.reference is None and spec.home == tuple(side["home"])
+    for bad, match in (
+        ({"home": [0.0, 0.0]}, "3 actuator"),
+        ({"home": [0.0, True, 0.0]}, "home\\[1\\]"),
+        ({"home": [0.0, float("nan"), 0.0]}, "home\\[1\\]"),
+        ({"home": "up"}, "home"),
+        ({"effector": 3}, "effector"),
+        ({"reference": ""}, "reference"),
+    ):
+        with pytest.raises(ClosureSpecError, match=match):
+            parse_sidecar({**side, **bad})
+    for bad, match in (({"effector": "nope"}, "unknown frame"), ({"home": [4.0, 0.0, 0.0]}, "outside its limits")):
+        d = tmp_path / str(len(match))
+        d.mkdir()
+        (d / "r.urdf").write_text(urdf)
+        (d / "r.closures.yaml").write_text(yaml.safe_dump({**side, **bad}))
+        with pytest.raises(ClosureSpecError, match=match):
+            pkm.load(d / "r.urdf")
+
+
+def test_home_from_an_mjcf_keyframe(tmp_path):
+    inertial = '<inertial pos="0 0 0" mass="0.1" diaginertia="1e-3 1e-3 1e-3"/>'
+    xml = f"""<mujoco model="fourbar"><worldbody><body name="base">{inertial}
+      <body name="crank"><joint name="j_crank" type="hinge" axis="0 0 1"/>{inertial}
+        <body name="coupler" pos="0.2 0 0"><joint name="j_coupler" type="hinge" axis="0 0 1"/>{inertial}</body>
+      </body>
+      <body name="rocker" pos="0.6 0 0"><joint name="j_rocker" type="hinge" axis="0 0 1"/>{inertial}</body>
+    </body></worldbody>
+    <equality><connect body1="coupler" body2="rocker" anchor="0.3 0.4 0"/></equality>
+    <actuator><motor joint="j_crank"/></actuator>
+    <keyframe><key name="home" qpos="0.3 0 0"/></keyframe></mujoco>"""
+    p = tmp_path / "fourbar.xml"
+    p.write_text(xml)
+    robot = pkm.load(p)
+    assert robot.actuated_values(robot.home) == pytest.approx([0.3], abs=1e-15)
+    assert np.abs(robot.constraint_residual(robot.home)).max() <= 1e-10
+
+
+def test_home_is_a_closed_copy():
+    robot = pkm.load(ROOT / "examples" / "biglide.urdf")
+    h = robot.home
+    h[:] = 7.0
+    assert np.abs(robot.constraint_residual(robot.home)).max() <= 1e-10
+
+
+def test_default_tasks():
+    assert pkm.load("assisted_pkm").task == Task("tool", "table", "xy")
+    assert pkm.load("orthoglide_2dof").task == Task("tool", "table", "xy")
+    assert pkm.load("fivebar").task == Task("tool", "world", "xy")  # the last frame of the longest branch
+    assert pkm.load(ROOT / "examples" / "biglide.urdf").task == Task("tool", "world", "xy")
+    serial = pkm.load(
+        """<robot name="two"><link name="base"/><link name="l1"/><link name="l2"/>
+        <joint name="q1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+        <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+        <joint name="q2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.5 0 0"/>
+        <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint></robot>"""
+    )
+    assert serial.task.frame == "l2" and serial.task.reference == "world"
+
+
+def _robots():
+    out = [("assisted_pkm", None), ("orthoglide_2dof", None), ("fivebar", None)]
+    out += [(str(p), None) for p in sorted((ROOT / "examples").glob("*.urdf"))]
+    return out
+
+
+@pytest.mark.parametrize("name", [n for n, _ in _robots()])
+def test_jacobian_without_arguments_on_every_robot(name):
+    robot = pkm.load(name)
+    J = robot.jacobian(robot.home)
+    assert J.shape == (len(robot.task.axes), len(robot.actuated)) and np.isfinite(J).all()
+
+
+@pytest.mark.parametrize("name", ["5bar_linkage", "robot_delta", "cassie_like", "digit_like_2legs_6D"])
+def test_jacobian_without_arguments_on_the_community_robots(name):
+    path = SHARED / name / "robot.urdf"
+    if not path.is_file():
+        pytest.skip(f"{SHARED} is absent (the community robots live beside the checkout)")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        robot = pkm.load(path)
+    J = robot.jacobian(robot.home)
+    assert J.shape == (len(robot.task.axes), len(robot.actuated)) and np.isfinite(J).all()
+    # the default rows: the ones along which the effector moves (a finite-difference check)
+    h = 1e-6
+    q0 = robot.home
+    a0 = robot.actuated_values(q0)
+    for k in range(len(robot.actuated)):
+        da = np.zeros_like(a0)
+        da[k] = h
+        qp, qm = robot.forward(a0 + da, seed=q0), robot.forward(a0 - da, seed=q0)
+        fd = (robot.task_coordinates(qp) - robot.task_coordinates(qm)) / (2 * h)
+        np.testing.assert_allclose(J[:, k], fd, atol=1e-6)
+
+
+_CHILD = r"""
+import json, sys
+import numpy as np
+from pkm.core import loader
+r = loader.load(sys.argv[1], closures=sys.argv[2])
+before = r.forward([0.8, 0.7, 0.1]).tolist()
+import pkm.paper, pkm.paper.robot, pkm.paper.seed, pkm.describe.bundled, pkm.analysis  # noqa
+from pkm.core import hooks
+r2 = loader.load(sys.argv[1], closures=sys.argv[2])
+after = r2.forward([0.8, 0.7, 0.1]).tolist()
+print(json.dumps({"before": before, "after": after, "hooks": len(hooks.seed_functions())}))
+"""
+
+
+def test_importing_a_module_never_changes_forward(tmp_path):
+    from pkm.describe.assets import asset_path
+
+    side = tmp_path / "plain.yaml"
+    plain = {"closed_loop": [["tool", "C_BC"]], "type": ["3d"], "name_mot": ["rho1", "rho2", "rho3"]}
+    side.write_text(json.dumps(plain))
+    r = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(asset_path("assisted_pkm")), str(side)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=str(ROOT),
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["hooks"] == 0 and out["before"] == out["after"]
