@@ -217,3 +217,20 @@ def test_task_coordinates_match_pinocchio(rrr3):
     phi = math.atan2(M.rotation[1, 0], M.rotation[0, 0])
     np.testing.assert_allclose(rrr3.task_coordinates(q, rows="rz,x"), [phi, M.translation[0]], atol=1e-14)
     assert RRR3() == RRR3() and Delta() == Delta()
+
+
+def test_floating_base_and_overdetermined_tasks(tmp_path):
+    from tests import closed_fixtures as cf
+
+    r = cf.load(tmp_path, "floating_fourbar_mjcf")
+    base = r.home.copy()
+    base[:7] = [0.1, -0.2, 0.3, 0.0, 0.0, math.sin(0.2), math.cos(0.2)]  # the base moved: the seed's pose is kept
+    x = r.task_coordinates(base, "coupler_end", "base", "x")
+    q = r.inverse(x + 0.01, "coupler_end", "base", "x", seed=base)
+    np.testing.assert_allclose(q[:7], base[:7], atol=0)
+    np.testing.assert_allclose(r.task_coordinates(q, "coupler_end", "base", "x"), x + 0.01, atol=1e-10)
+    _closed(r, q)
+    rssr = cf.load(tmp_path, "rssr")  # one degree of freedom, two default rows (y, z)
+    assert len(rssr.task.axes) == 2
+    with pytest.raises(UnreachableError, match="1 degree"):
+        rssr.inverse(rssr.task_coordinates(rssr.home) + 0.01)

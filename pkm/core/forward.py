@@ -61,9 +61,10 @@ _TWO_PI = 2.0 * math.pi
 
 
 def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
-    """Seed for :func:`solve_closure`: the first registered seed function's answer
-    (:func:`pkm.core.hooks.register_seed`; the paper's machine registers its working
-    mode), else the actuated values in the neutral configuration.
+    """Seed for :func:`solve_closure` without one (:func:`pkm.core.hooks.default_seed`):
+    the robot's own seed function (the paper's machine: its working mode), else a
+    registered one, else home continued to the values (home's assembly mode,
+    :mod:`pkm.core.home`), else the actuated values in the neutral configuration.
 
     Raises:
         UnreachableError: from a seed function (e.g. the paper's circles do not meet).

@@ -4,8 +4,8 @@ The core knows no particular machine. The seed of a forward solve without a seed
 in order:
 
 1. the robot's own ``seed_function`` (``fn(robot, actuated) -> q or None``), given to
-   that robot by the layer that loads it (``pkm.describe.bundled`` gives the paper's
-   machines their analytic working mode, :mod:`pkm.paper.seed`);
+   that robot by the layer that loads it (the paper's machines get their analytic
+   working mode, :mod:`pkm.paper.seed`, from :class:`pkm.paper.robot.PaperRobot`);
 2. the first answer of the seed functions registered here with :func:`register_seed`
    (by a user, explicitly: no module of the package registers one, so importing a
    module never changes what ``forward`` returns);

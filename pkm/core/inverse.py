@@ -85,6 +85,20 @@ def resolve_task(robot, frame=None, reference=None, rows=None) -> Task:
     Raises:
         PkmError: a Task given with other arguments, bad rows, unknown frames.
     """
+    try:
+        key = (frame, reference, rows if not isinstance(rows, list) else tuple(rows))
+        known = robot.__dict__.setdefault("_resolved_tasks", {}).get(key)
+    except TypeError:  # unhashable: checked below
+        key, known = None, None
+    if known is not None:
+        return known
+    task = _resolve(robot, frame, reference, rows)
+    if key is not None and len(robot._resolved_tasks) < 256:
+        robot._resolved_tasks[key] = task
+    return task
+
+
+def _resolve(robot, frame, reference, rows) -> Task:
     if isinstance(frame, Task):
         if reference is not None or rows is not None:
             raise PkmError("give either a Task or frame/reference/rows, not both")
@@ -182,6 +196,14 @@ class _Problem:
                 raise PkmError(f"a pin.SE3 target needs a task of all six rows, got rows {self.task.rows}")
             t = np.concatenate([target.translation, pin.log3(target.rotation)])[self.order]
             R = target.rotation.copy()
+        elif (
+            type(target) is np.ndarray
+            and target.dtype == np.float64
+            and target.shape == (self.n,)
+            and math.isfinite(sum(target.tolist()))
+            and not self.all_ang
+        ):
+            t, R = target.copy(), None
         else:
             t = robot._floats(target, "target").reshape(-1)
             if t.size != self.n:
@@ -393,10 +415,18 @@ def _continue(prob: _Problem, q: np.ndarray, b, tol: float, first=None) -> np.nd
                     "give a seed on the target's side",
                     distance=ratio,
                 )
+            info = prob.robot.mobility_info
+            dof = info.mobility - info.idle
+            more = (
+                f"; the task has {prob.n} rows but the robot {dof} degree(s) of freedom: reachable targets lie "
+                "on a lower-dimensional set (choose fewer rows)"
+                if prob.n > dof
+                else ""
+            )
             raise UnreachableError(
                 f"the target {brief(prob.target.tolist())} ({prob.task.rows} of {prob.task.frame!r} in "
                 f"{prob.task.reference!r}) is not reached from the seed on its mode: stopped {where}, task error "
-                f"{float(np.linalg.norm((1.0 - done) * e0)):.3g}"
+                f"{float(np.linalg.norm((1.0 - done) * e0)):.3g}{more}"
             )
     return q
 
