@@ -594,7 +594,9 @@ class ClosedLoopRobot:
             target: Task coordinates in row order (m for x/y/z, rad for rx/ry/rz: the
                 rotation vector's components, for a planar rz the angle about z), or a
                 ``pin.SE3`` for six rows.
-            frame, reference, rows: The task (default ``robot.task``), or a Task as ``frame``.
+            frame: Effector frame, or a :class:`pkm.core.task.Task`; default ``robot.task.frame``.
+            reference: Frame the target is given in; default ``robot.task.reference``.
+            rows: Task rows; default ``robot.task.axes``.
             seed: Configuration choosing the modes; default ``robot.home``.
             tol: Closure residual and task error (m, rad), at most 1e-10.
 
