@@ -100,11 +100,11 @@ def _api_cases():
         ("R.forward([0.8, 0.9, 0.1], max_iter={v})", "core-numerics", "closes"),
         ("R.forward([0.8, 0.9, 0.1], tol={v})", "core-numerics", "closes"),
         ("R.forward([0.8, 0.9, 0.1], seed={v})", "core-numerics", "closes", {"None"}),
-        ("R.jacobian(Q, frame={v})", "core-numerics", "finite"),
-        ("R.jacobian(Q, reference={v})", "core-numerics", "finite"),
-        ("R.jacobian(Q, rows={v})", "core-numerics", "finite"),
+        ("R.jacobian(Q, frame={v})", "core-numerics", "finite", {"None"}),  # None: the robot's default task
+        ("R.jacobian(Q, reference={v})", "core-numerics", "finite", {"None"}),
+        ("R.jacobian(Q, rows={v})", "core-numerics", "finite", {"None"}),
         ("R.jacobian({v})", "core-numerics", "finite"),
-        ("R.frame_position(Q, {v})", "core-numerics", "finite"),
+        ("R.frame_position(Q, {v})", "core-numerics", "finite", {"None"}),
         ("R.frame_position({v})", "core-numerics", "finite"),
         ("pkm.reproduction.report_jacobian.jacobian_report(D, {v})", "core-numerics", None),
         ("pkm.reproduction.report_jacobian.jacobian_report(D, [0.8, 0.9, 0.1], {v})", "reliability", None),
@@ -434,7 +434,7 @@ def _issue_cases():
             )
         )
     for code in (
-        "R.jacobian(Q, rows=['x'])",
+        "R.jacobian(Q, rows=['w'])",
         "R.jacobian(Q, frame=['tool'])",
         "R.forward([0.8, 0.9, 0.1], max_iter=2.5)",
         "pkm.paper.batch.kappa_map('abc')",
@@ -444,7 +444,7 @@ def _issue_cases():
         "pkm.planning.planner.plan(D, LINE, 'optimal', levels=-3)",
         "pkm.load('assisted_pkm', package_dirs=5)",
         "R.jacobian(Q, reference=5)",
-        "R.frame_position(Q, frame=None)",
+        "R.frame_position(Q, frame=5)",
         "pkm.reproduction.cases.case(2.5)",
     ):
         out.append(
