@@ -337,9 +337,13 @@ def test_a_chain_within_the_limits_loads():
     assert r.model.nv == 40
 
 
-def test_load_flags_that_do_not_apply():
-    with pytest.raises(PkmError, match="MJCF files only"):
-        core.load(_loop_urdf(), closures=LOOP_YAML, actuated=["a"])
+def test_actuated_replaces_name_mot_of_a_urdf():
+    r = core.load(_loop_urdf(), closures=LOOP_YAML, actuated=["d"])
+    assert r.actuated == ("d",) and r.mobility == 1
+    with pytest.raises(ClosureSpecError, match=r"name_mot names unknown joint 'aa' \(closest joints: 'a'"):
+        core.load(_loop_urdf(), closures=LOOP_YAML, actuated=["aa"])
+    with pytest.raises(PkmError, match="actuated must be a list"):
+        core.load(_loop_urdf(), closures=LOOP_YAML, actuated="a")
 
 
 # -- MJCF ---------------------------------------------------------------------------------------
@@ -393,9 +397,10 @@ def test_mjcf_actuators_springs_and_shared_names(tmp_path):
     from pkm.core.sidecar import find_frame
 
     assert r.model.frames[find_frame(r.model, "crank")].type == pin.FrameType.BODY
-    # named free, the spring stays a joint: undriven with one motor (refused), driven with two
-    with pytest.raises(ClosureSpecError, match="flex are not driven by any actuator"):
-        core.load(_mjcf(tmp_path), free=["flex"])
+    # named free, the spring stays a joint: undriven with one motor (warned), driven with two
+    with pytest.warns(PkmWarning, match="flex are not driven by any actuator"):
+        u = core.load(_mjcf(tmp_path), free=["flex"])
+    assert u.mobility_info.undriven == ("c1", "rocker", "flex")
     f = core.load(_mjcf(tmp_path, actuators=TWO_MOTORS, name="fb2.xml"))
     assert f.model.existJointName("flex") and f.model.nq == 4 and f.mobility == 2
     with pytest.raises(PkmError, match="free names unknown joint 'nope'"):
@@ -439,8 +444,9 @@ def test_mjcf_without_actuators_takes_them_from_an_argument_or_a_sidecar(tmp_pat
     assert core.load(p, actuated=["c1"]).actuated == ("c1",)
     side = {"closed_loop": [], "type": [], "name_mot": ["rocker"]}
     assert core.load(p, closures=side).actuated == ("rocker",)
+    assert core.load(_mjcf(tmp_path, name="b.xml"), actuated=["c1"]).actuated == ("c1",)  # replaces <actuator>
     with pytest.raises(PkmError, match="names its actuators"):
-        core.load(_mjcf(tmp_path, name="b.xml"), actuated=["c1"])
+        core.load(_mjcf(tmp_path, name="b2.xml"), closures=side)
     with pytest.raises(ClosureSpecError, match="unknown joint 'zz'"):
         core.load(p, actuated=["zz"])
 
@@ -536,19 +542,19 @@ def test_mjcf_spring_stiffness_from_default_classes(tmp_path):
     assert not core.load(p2).model.existJointName("flex")
     # no stiffness anywhere: a free joint
     p3 = _mjcf(tmp_path, name="d.xml", **{'stiffness="50" springref="0"': ""})
-    with pytest.raises(ClosureSpecError, match="flex are not driven"):  # a joint, undriven: refused
+    with pytest.warns(PkmWarning, match="flex are not driven"):  # a joint, undriven: warned
         core.load(p3)
 
 
 def test_public_load_passes_mjcf_options_and_urdf_text(tmp_path):
     p = _mjcf(tmp_path, actuators="")
     assert not pkm.load(p, actuated=["crank"]).model.existJointName("flex")
-    with pytest.raises(ClosureSpecError, match="flex are not driven"):  # free= reached the MJCF loader
+    with pytest.warns(PkmWarning, match="flex are not driven"):  # free= reached the MJCF loader
         pkm.load(p, actuated=["crank"], free=["flex"])
     with pytest.raises(PkmError, match="MJCF files only"):
         pkm.load("fivebar", actuated=["q1"])
-    with pytest.raises(PkmError, match="MJCF files only"):
-        pkm.load(_loop_urdf(), closures=LOOP_YAML, free=["b"])
+    with pytest.raises(PkmError, match="free names 'a', an actuated joint"):
+        pkm.load(_loop_urdf(), closures=LOOP_YAML, free=["a"])
     r = pkm.load(_loop_urdf(), closures=LOOP_YAML)
     assert r.source == "<urdf text>" and r.mobility == 1
 

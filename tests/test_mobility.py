@@ -8,7 +8,7 @@ import pytest
 
 import pkm
 from pkm.core.mobility import analyze, loop_joints
-from pkm.errors import ClosureSpecError, PkmWarning, UnreachableError
+from pkm.errors import ClosureSpecError, PkmError, PkmWarning, UnreachableError
 
 from . import closed_fixtures as F
 
@@ -54,13 +54,20 @@ def test_dependent_actuator_is_named():
         )
 
 
-def test_missing_actuator_names_the_uncontrolled_joints():
+def test_missing_actuator_names_the_undriven_joints_in_one_warning():
     from pkm.describe.assets import asset_path
 
-    with pytest.raises(ClosureSpecError, match=r"1 actuated joint\(s\).*2 degree\(s\).*not driven by any actuator"):
-        pkm.load(
-            asset_path("fivebar"), closures={"closed_loop": [["tool", "tip_2"]], "type": ["3d"], "name_mot": ["q1"]}
-        )
+    side = {"closed_loop": [["tool", "tip_2"]], "type": ["3d"], "name_mot": ["q1"]}
+    with pytest.warns(PkmWarning, match=r"1 actuated joint\(s\).*2 degree\(s\).*p1, q2, p2 are not driven") as seen:
+        r = pkm.load(asset_path("fivebar"), closures=side)
+    assert len(seen) == 1 and r.mobility_info.undriven == ("p1", "q2", "p2")
+    # free= acknowledges them: no warning; actuated= drives them: fully actuated
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert pkm.load(asset_path("fivebar"), closures=side, free=["p1", "q2", "p2"]).mobility_info.undriven
+        assert pkm.load(asset_path("fivebar"), closures=side, actuated=["q1", "q2"]).mobility_info.undriven == ()
+    with pytest.raises(PkmError, match="free names unknown joint 'q3' \\(closest joints: 'q2', 'q1'\\)"):
+        pkm.load(asset_path("fivebar"), closures=side, free=["q3"])
 
 
 def test_actuating_an_idle_joint_makes_it_controlled(tmp_path):
@@ -73,16 +80,18 @@ def test_actuating_an_idle_joint_makes_it_controlled(tmp_path):
 
 def test_a_robot_that_cannot_close_loads_and_forward_refuses(tmp_path):
     for name in ("gap_fivebar", "far_fivebar"):
-        r = pkm.load(_write(tmp_path, name))
+        with pytest.warns(PkmWarning, match=r"do not close.*least closure residual found \d.*tool=tip_2 stay open"):
+            r = pkm.load(_write(tmp_path, name))
+        assert r.mobility_info.residual > 0.1 and r.mobility_info.open_closures == ("tool=tip_2",)
         assert not r.mobility_info.closed and r.mobility == 2  # generic rank of sampled configurations
         with pytest.raises(UnreachableError):
             r.forward([0.0, 0.0])
 
 
-def test_mobility_measured_at_the_first_closure_when_home_does_not_close(tmp_path):
+def test_mobility_measured_with_the_actuators_released_when_home_does_not_close(tmp_path):
     urdf, side = F._fivebar_3d("wide", 1.9, 0.6, 0.4, 0.0)  # closes only with the arms folded inward
     r = pkm.load(_write(tmp_path, "wide", urdf, side))
-    assert not r.mobility_info.closed
+    assert r.mobility_info.closed and r.mobility == 2  # measured at a closure found with the actuators free
     with pytest.raises(UnreachableError):
         r.forward([0.0, 0.0])
     q = r.forward([0.0, math.pi - 0.2])

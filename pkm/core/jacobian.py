@@ -19,8 +19,9 @@ paper's J_op (eq. 13), derived without the closed form.
 
 Passive motions left with the actuators locked (the cut null space of J_c,p) are
 left out (the minimum-norm solution). As long as there are no more of them than the
-robot's idle motions (:mod:`pkm.core.mobility`) nothing is raised, even for a frame
-on an idly spinning body (its spin rate is then taken as 0). With more, the
+robot's idle and undriven motions (:mod:`pkm.core.mobility`) nothing is raised, even
+for a frame on an idly spinning body (its spin rate is then taken as 0; an undriven
+motion of an under-actuated robot likewise: the minimum-norm Jacobian). With more, the
 configuration is a parallel singularity, and where those motions move the requested
 rows of ``frame`` its velocity is not determined by the actuators:
 :class:`pkm.errors.SingularityError` ``"parallel"``.
@@ -242,7 +243,10 @@ def _general(robot, b, plan: _Plan, Jc: np.ndarray, k: int | None = None) -> np.
     Sp, N, ratio = _passive_map_svd(robot, Jc)
     Jrel = _relative(robot, b, plan)
     pas = robot.passive_idx_v
-    if N.shape[1] > robot.mobility_info.idle:  # more than the idle motions: a singularity, if it moves the frame
+    info = robot.mobility_info
+    # more than the idle and undriven motions (those are left at rate 0: the minimum-norm
+    # solution): a singularity, if it moves the frame
+    if N.shape[1] > info.idle + info.uncontrolled:
         moved = Jrel[:, pas] @ N
         if moved.size and float(np.abs(moved).max()) > FRAME_TOL * max(1.0, float(np.abs(Jrel).max())):
             _singular(ratio, k)

@@ -14,6 +14,8 @@ model is validated (finite placements and masses, nonzero axes) before any
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 import json
 import os
 import warnings
@@ -23,7 +25,7 @@ from types import MappingProxyType
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.conversions import apply_conversions, lock_joints
+from pkm.core.conversions import apply_conversions
 from pkm.core.robot import ClosedLoopRobot
 from pkm.core.sidecar import ClosureSpec, build_constraint_models, find_frame, parse_sidecar, sidecar_for
 from pkm.core.xmlcheck import MAX_MOVABLE, check_mjcf, check_urdf, parse_xml
@@ -35,7 +37,6 @@ __all__ = ["MAX_NV", "load", "load_mjcf", "load_urdf", "package_dirs_list"]
 #: Most joints and velocity coordinates of a loaded model (after conversions), checked
 #: before any ``createData`` (see :data:`pkm.core.xmlcheck.MAX_MOVABLE`).
 MAX_NV = MAX_MOVABLE
-_ACTUATOR_TAGS = ("position", "motor", "velocity", "general", "intvelocity", "damper", "cylinder", "muscle")
 
 
 def package_dirs_list(package_dirs) -> list[str]:
@@ -137,8 +138,8 @@ def _unlimit(model: pin.Model, names) -> None:
 
 
 def _checked(robot: ClosedLoopRobot) -> ClosedLoopRobot:
-    """Actuated joints must be 1-dof (nq = nv = 1), and no more actuators than the closed
-    mechanism's degrees of freedom."""
+    """Actuated joints must be 1-dof (nq = nv = 1), and, measured at a closed
+    configuration, no more actuators than the closed mechanism's degrees of freedom."""
     m = robot.model
     for name in robot.actuated:
         jm = m.joints[m.getJointId(name)]
@@ -147,7 +148,7 @@ def _checked(robot: ClosedLoopRobot) -> ClosedLoopRobot:
                 f"{robot.source}: actuated joint {brief(name)} is a {jm.shortname()} (nq={jm.nq}, nv={jm.nv}); "
                 "pkm-kinematics drives 1-dof prismatic or revolute joints only"
             )
-    if robot.constraint_models and len(robot.actuated) > robot.mobility:
+    if robot.constraint_models and robot.mobility_info.closed and len(robot.actuated) > robot.mobility:
         raise ClosureSpecError(
             f"{robot.source}: name_mot lists {len(robot.actuated)} actuated joint(s) but the closed-loop "
             f"mechanism has {robot.mobility} degree(s) of freedom; the actuators cannot all be independent"
@@ -155,10 +156,74 @@ def _checked(robot: ClosedLoopRobot) -> ClosedLoopRobot:
     return robot
 
 
+def _closest(name: str, model: pin.Model) -> str:
+    """``'name'`` and the closest joint names of the model (for messages)."""
+    names = [n for n in model.names[1:]] + [f.name for f in model.frames if f.type == pin.FrameType.FIXED_JOINT]
+    near = difflib.get_close_matches(name, names, n=3, cutoff=0.5)
+    return brief(name) + (f" (closest joints: {', '.join(brief(n, 60) for n in near)})" if near else "")
+
+
+def _build(robot_class, free, *args) -> ClosedLoopRobot:
+    """``robot_class(*args)``, checked; the undriven-motion warning is dropped when every
+    joint it names is in ``free`` (the user said they are free)."""
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        robot = _checked(robot_class(*args))
+    free = set(free)
+    for w in seen:
+        undriven = robot.mobility_info.undriven
+        if (
+            issubclass(w.category, PkmWarning)
+            and "not driven by any actuator" in str(w.message)
+            and undriven
+            and set(undriven) <= free
+        ):
+            continue
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return robot
+
+
+def _check_free(model: pin.Model, spec: ClosureSpec | None, free, source: str) -> tuple:
+    if isinstance(free, str) or not all(isinstance(a, str) for a in free):
+        raise PkmError("free must be a list of joint names")
+    act = set(spec.actuated) if spec is not None else set()
+    for n in free:
+        if not model.existJointName(n) or n == "universe":
+            raise PkmError(f"free names unknown joint {_closest(n, model)}")
+        if n in act:
+            raise PkmError(f"free names {brief(n)}, an actuated joint")
+    return tuple(free)
+
+
+def _misnamed_sidecar(path: Path) -> None:
+    """Refuse a URDF without a sidecar of the right name when a closure sidecar of another
+    name lies beside it (``X.closure.yaml``, ``X.closures.yml``, ...)."""
+    stem, folder = path.stem, path.parent
+    try:
+        entries = sorted(folder.iterdir())[:1000]
+    except OSError:
+        return
+    for f in entries:
+        low = f.name.lower()
+        if f.suffix.lower() not in (".yaml", ".yml") or not (low.startswith(stem.lower()) or "closure" in low):
+            continue
+        try:
+            if not f.is_file() or f.stat().st_size > 1_000_000 or "closed_loop" not in f.read_text("utf-8", "replace"):
+                continue
+        except OSError:
+            continue
+        raise ClosureSpecError(
+            f"{path}: no closure sidecar found, but found {f.name}; sidecars are named {stem}.closures.yaml or "
+            f"{stem}.yaml (robot.yaml beside robot.urdf), or pass closures="
+        )
+
+
 def _spec_of(closures, source_path: Path | None) -> ClosureSpec | None:
     """The closure spec from the ``closures`` argument, or the sidecar beside the file."""
     if closures is None:
         side = sidecar_for(source_path) if source_path is not None else None
+        if side is None and source_path is not None:
+            _misnamed_sidecar(source_path)
         return parse_sidecar(side) if side is not None else None
     if isinstance(closures, ClosureSpec):
         return closures
@@ -183,7 +248,7 @@ def _check_actuated_names(model: pin.Model, names, fixed, source: str) -> None:
         if j in fixed:
             raise ClosureSpecError(f"{source}: name_mot names {brief(j)}, a fixed joint")
         if not model.existJointName(j):
-            raise ClosureSpecError(f"{source}: name_mot names unknown joint {brief(j)}")
+            raise ClosureSpecError(f"{source}: name_mot names unknown joint {_closest(j, model)}")
 
 
 def _warn_closure_frames(model: pin.Model, source: str, where: str) -> None:
@@ -198,7 +263,9 @@ def _warn_closure_frames(model: pin.Model, source: str, where: str) -> None:
         )
 
 
-def load_urdf(urdf, closures=None, package_dirs=None, *, robot_class=ClosedLoopRobot) -> ClosedLoopRobot:
+def load_urdf(
+    urdf, closures=None, package_dirs=None, *, actuated=None, free=(), robot_class=ClosedLoopRobot
+) -> ClosedLoopRobot:
     """Load a URDF (path or text) with its loop closures.
 
     Args:
@@ -208,6 +275,9 @@ def load_urdf(urdf, closures=None, package_dirs=None, *, robot_class=ClosedLoopR
             robot is serial and every movable joint is actuated.
         package_dirs: Mesh search folder(s) (str/PathLike or a list); default the
             URDF's folder. Kinematics never reads the meshes.
+        actuated: Actuated joint names replacing the sidecar's ``name_mot`` (None: keep it).
+        free: Joints the user knows no actuator drives: no warning about undriven
+            motions when they are the only joints those move.
         robot_class: The robot class to build (a layer above may pass a subclass).
 
     Returns:
@@ -227,13 +297,30 @@ def load_urdf(urdf, closures=None, package_dirs=None, *, robot_class=ClosedLoopR
         if not dirs:
             dirs = [str(path.resolve().parent)]
     spec = _spec_of(closures, path)
-    return build_from_urdf(xml, source, spec, dirs, robot_class=robot_class)
+    return build_from_urdf(xml, source, spec, dirs, robot_class=robot_class, actuated=actuated, free=free)
 
 
 def build_from_urdf(
-    xml: str, source: str, spec: ClosureSpec | None, package_dirs=None, *, robot_class=ClosedLoopRobot
+    xml: str,
+    source: str,
+    spec: ClosureSpec | None,
+    package_dirs=None,
+    *,
+    robot_class=ClosedLoopRobot,
+    actuated=None,
+    free=(),
 ) -> ClosedLoopRobot:
     """The robot of URDF text and a parsed spec (see :func:`load_urdf`)."""
+    if actuated is not None:
+        if isinstance(actuated, str) or not all(isinstance(a, str) for a in actuated):
+            raise PkmError("actuated must be a list of joint names")
+        if len(set(actuated)) != len(actuated):
+            raise PkmError(f"actuated lists joint {brief(next(a for a in actuated if actuated.count(a) > 1))} twice")
+        spec = (
+            dataclasses.replace(spec, actuated=tuple(actuated))
+            if spec is not None
+            else ClosureSpec((), (), tuple(actuated), source=source)
+        )
     facts = check_urdf(parse_xml(xml, source), source)
     try:
         model = pin.buildModelFromXML(xml)
@@ -241,6 +328,10 @@ def build_from_urdf(
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise ClosureSpecError(f"{source}: Pinocchio cannot parse this URDF: {brief(first, 200)}") from None
     if spec is not None:
+        for i, n in enumerate(spec.joint_names):
+            fixed_frame = any(f.name == n and f.type == pin.FrameType.FIXED_JOINT for f in model.frames)
+            if (not model.existJointName(n) or n == "universe") and not fixed_frame:
+                raise ClosureSpecError(f"{spec.source}: joint_name[{i}] names unknown joint {_closest(n, model)}")
         if len(spec.joint_names) > 0:
             model = apply_conversions(model, spec.joint_names, spec.joint_types, spec.source)
         _check_actuated_names(model, spec.actuated, facts.fixed_joints, spec.source)
@@ -253,152 +344,72 @@ def build_from_urdf(
     _unlimit(model, facts.unlimited)
     _validate_model(model, source)
     cms = build_constraint_models(model, spec) if spec is not None else ()
-    return _checked(robot_class(model, cms, spec, xml, package_dirs_list(package_dirs), source))
-
-
-def _remap_constraints(old: pin.Model, new: pin.Model, cms) -> list:
-    """Constraint models of ``old`` rebuilt on ``new`` (a reduced model): a side on a
-    locked joint moves to the fixed frame that replaced it."""
-    out = []
-    for cm in cms:
-        sides = []
-        for jid, M in ((cm.joint1_id, cm.joint1_placement), (cm.joint2_id, cm.joint2_placement)):
-            name = old.names[jid]
-            if jid == 0:
-                sides += [0, M]
-            elif new.existJointName(name):
-                sides += [new.getJointId(name), M]
-            else:
-                f = next(f for f in new.frames if f.name == name and f.type == pin.FrameType.FIXED_JOINT)
-                sides += [f.parentJoint, f.placement * M]
-        c = type(cm)(new, *sides)
-        c.name = cm.name
-        out.append(c)
-    return out
-
-
-def _mjcf_joint_attributes(root, attrs) -> dict:
-    """Joint name -> {attr: value or None}, with MJCF defaults resolved: the joint's own
-    attribute, else its ``class`` (or the nearest ``childclass`` of its bodies), else that
-    class's ancestors up to the top-level ``<default>`` ("main")."""
-    classes = {}  # class -> (parent class, {tag: attributes})
-
-    def walk(d, parent):
-        name = d.get("class", "main")
-        classes[name] = (parent, {c.tag: dict(c.attrib) for c in d if c.tag != "default"})
-        stack.extend((c, name) for c in d.findall("default"))
-
-    stack: list[tuple] = [(d, None) for d in root.findall("default")]  # (element, class name or None)
-    while stack:
-        walk(*stack.pop())
-
-    def lookup(cls, attr):
-        seen = 0
-        while cls in classes and seen <= len(classes):
-            parent, own = classes[cls]
-            if attr in own.get("joint", {}):
-                return own["joint"][attr]
-            cls, seen = parent, seen + 1
-        return None
-
-    out = {}
-    stack = [(wb, "main") for wb in root.findall("worldbody")]
-    while stack:
-        el, active = stack.pop()
-        for c in el:
-            if c.tag == "body":
-                stack.append((c, c.get("childclass", active)))
-            elif c.tag == "joint" and c.get("name"):
-                cls = c.get("class", active)
-                out[c.get("name")] = {a: c.get(a) if c.get(a) is not None else lookup(cls, a) for a in attrs}
-    return out
+    free = _check_free(model, spec, free, source)
+    return _build(robot_class, free, model, cms, spec, xml, package_dirs_list(package_dirs), source)
 
 
 def load_mjcf(
     path, closures=None, package_dirs=None, *, actuated=None, free=(), robot_class=ClosedLoopRobot
 ) -> ClosedLoopRobot:
-    """Load an MJCF file: closures from its ``<equality>`` (``<connect>``, ``<weld>``).
+    """Load an MJCF file as MuJoCo reads it (:mod:`pkm.core.mjcf`): closures from its
+    ``<equality>`` (``<connect>``, ``<weld>``), actuated joints from its ``<actuator>``.
 
     Args:
-        path: The ``.xml`` file (Pinocchio's MJCF parser reads files only).
+        path: The ``.xml`` file.
         closures: Optional sidecar: its ``name_mot`` gives the actuated joints when the
             file has no ``<actuator>``; its ``closed_loop`` pairs add closures.
         package_dirs: Mesh search folder(s) (default the file's folder).
-        actuated: Actuated joint names, when the file has no ``<actuator>``.
+        actuated: Actuated joint names; they replace the file's ``<actuator>`` joints.
         free: Unactuated joints with stiffness (springs) to leave free; the other
-            springs are held (locked) at their reference ``springref`` (default 0; in the
-            compiler's angle unit, degrees by default, for hinges).
+            springs are held (locked) at their reference ``springref`` (MuJoCo's
+            compiled ``qpos_spring``: rad for hinges, m for slides).
         robot_class: The robot class to build.
 
     Returns:
         The robot; ``spec.extras`` holds the ``<custom><text>`` entries (name -> data).
 
     Raises:
-        PkmError: missing file, ``actuated`` given with a file that has ``<actuator>``.
-        ClosureSpecError: malformed or unsupported MJCF (element and attribute named).
+        PkmError: missing file, MuJoCo not installed (extra ``[mjcf]``), a bad ``free``.
+        ClosureSpecError: malformed or unsupported MJCF (MuJoCo's compile error, an
+            equality coupling, a spring held outside its range; element named).
     """
+    from pkm.core import mjcf
+
     if not isinstance(path, (str, os.PathLike)):
         raise PkmError(f"expected an MJCF path, got {type(path).__name__}")
     path, source, xml = _read_file(path, "MJCF")
     dirs = package_dirs_list(package_dirs) or [str(path.resolve().parent)]
     root = parse_xml(xml, source)
     check_mjcf(root, source)
-    try:
-        model, points, frames = pin.buildModelAndConstraintsFromMJCF(str(path))
-    except (RuntimeError, ValueError, TypeError) as exc:
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise ClosureSpecError(f"{source}: Pinocchio cannot parse this MJCF: {brief(first, 200)}") from None
-    cms = list(points) + list(frames)
-    for cm in cms:  # what Pinocchio made of the file's <equality>: finite placements on its joints
-        ok = all(0 <= j < model.njoints for j in (cm.joint1_id, cm.joint2_id)) and all(
-            np.all(np.isfinite(M.homogeneous)) for M in (cm.joint1_placement, cm.joint2_placement)
-        )
-        if not ok:
-            raise ClosureSpecError(f"{source}: Pinocchio read a closure of this MJCF with invalid joints or placements")
+    if actuated is not None and (isinstance(actuated, str) or not all(isinstance(a, str) for a in actuated)):
+        raise PkmError("actuated must be a list of joint names")
+    if isinstance(free, str) or not all(isinstance(a, str) for a in free):
+        raise PkmError("free must be a list of joint names")
     side = _spec_of(closures, None) if closures is not None else None
-    act = tuple(a.get("joint", "") for a in root.iter() if a.tag in _ACTUATOR_TAGS and a.get("joint"))
-    if act and (actuated is not None or (side is not None and side.actuated)):
-        raise PkmError(f"{source}: the file names its actuators in <actuator>; do not pass actuated= or name_mot")
-    if not act and actuated is not None:
-        if isinstance(actuated, str) or not all(isinstance(a, str) for a in actuated):
-            raise PkmError("actuated must be a list of joint names")
-        act = tuple(actuated)
-    if not act and side is not None:
-        act = side.actuated
+    compiled = mjcf.compile_mjcf(path, source)
+    if compiled.njnt > MAX_NV or compiled.nv > MAX_NV:
+        raise ClosureSpecError(f"{source}: {compiled.njnt} joints, nv = {compiled.nv}; at most {MAX_NV} are supported")
+    given = tuple(actuated) if actuated is not None else None
+    if given is None and side is not None and side.actuated:
+        if compiled.nu:
+            raise PkmError(f"{source}: the file names its actuators in <actuator>; do not pass name_mot (use actuated=)")
+        given = side.actuated
+    built = mjcf.build_model(compiled, source, actuated=given, free=free)
+    model, cms = built.model, list(built.constraint_models)
+    act = built.actuated
     if not act and not cms and not (side and side.pairs):
         act = tuple(model.names[j] for j in range(1, model.njoints) if model.joints[j].nv == 1)
     if not act:
         raise ClosureSpecError(
             f"{source}: a closed-loop MJCF needs actuated joints: <actuator> elements, a sidecar name_mot, or actuated="
         )
-    if isinstance(free, str) or not all(isinstance(a, str) for a in free):
-        raise PkmError("free must be a list of joint names")
-    springs = {}
-    joints = _mjcf_joint_attributes(root, ("stiffness", "springref", "type"))
-    comp = root.find("compiler")
-    per_unit = 1.0 if comp is not None and comp.get("angle", "degree") == "radian" else np.pi / 180.0
-    for name, attrs in joints.items():
-        if float(attrs["stiffness"] or 0) > 0 and name not in act and name not in free:
-            # MuJoCo's springref: in the compiler's angle unit (degrees by default) for hinges;
-            # Pinocchio's hinge coordinate is MuJoCo's qpos (its ref is folded into the placement)
-            unit = per_unit if (attrs["type"] or "hinge") == "hinge" else 1.0
-            springs[name] = float(attrs["springref"] or 0) * unit
-    for n in free:
-        if n not in joints:
-            raise PkmError(f"free names unknown joint {brief(n)}")
-        if not float(joints[n]["stiffness"] or 0) > 0 or n in act:
-            raise PkmError(f"free names {brief(n)}, which is not an unactuated spring joint (stiffness > 0)")
-    _check_actuated_names(model, act, (), source)
-    if springs:
-        q = pin.neutral(model)
-        for n, v in springs.items():
-            if model.existJointName(n) and model.joints[model.getJointId(n)].nq == 1:
-                q[model.joints[model.getJointId(n)].idx_q] = v
-        reduced = lock_joints(model, [n for n in springs if model.existJointName(n)], q)
-        cms = _remap_constraints(model, reduced, cms)
-        model = reduced
+    for name in act:
+        if name in built.springs:
+            continue
+        if not model.existJointName(name) or name == "universe":
+            raise ClosureSpecError(f"{source}: actuator on unknown joint {_closest(name, model)}")
     _validate_model(model, source)
-    extras = {t.get("name"): t.get("data", "") for t in root.iter("text") if t.get("name")}
+    extras = dict(built.texts)
     if "pkm_design" in extras:
         try:
             extras["design"] = json.loads(extras["pkm_design"])
@@ -408,10 +419,22 @@ def load_mjcf(
     spec = ClosureSpec(pairs, types, act, extras=MappingProxyType(extras), source=source)
     if pairs:
         cms += list(build_constraint_models(model, spec))
-    for name in act:
-        if find_frame(model, name) is None or not model.existJointName(name):
-            raise ClosureSpecError(f"{source}: actuator on unknown joint {brief(name)}")
-    return _checked(robot_class(model, cms, spec, xml, dirs, source))
+    try:
+        return _build(robot_class, free, model, cms, spec, xml, dirs, source)
+    except ClosureSpecError as exc:
+        if not built.springs:
+            raise
+        held = ", ".join(
+            f"{n} at {v * (180 / np.pi if hinge else 1):.6g} {'deg' if hinge else 'm'}"
+            + (f" (range [{lo * (180 / np.pi if hinge else 1):.6g}, {hi * (180 / np.pi if hinge else 1):.6g}])"
+               if np.isfinite(lo) and np.isfinite(hi) else "")
+            for n, (v, lo, hi, hinge) in list(built.springs.items())[:8]
+            if np.ndim(v) == 0
+        )
+        raise ClosureSpecError(
+            f"{exc}; {len(built.springs)} spring joint(s) of this file are held at their springref: "
+            f"{held or ', '.join(built.springs)} (free=[...] / --free leaves them free)"
+        ) from None
 
 
 def load(
@@ -419,10 +442,9 @@ def load(
 ) -> ClosedLoopRobot:
     """Load a robot from a URDF (path or text) or an MJCF file (``.xml``/``.mjcf``).
 
-    See :func:`load_urdf` and :func:`load_mjcf`; ``actuated`` and ``free`` apply to MJCF only.
-
-    Raises:
-        PkmError: a flag that does not apply (``actuated``/``free`` with a URDF).
+    See :func:`load_urdf` and :func:`load_mjcf`. ``actuated`` replaces the actuated
+    joints (the sidecar's ``name_mot``, the MJCF's ``<actuator>``); ``free`` names joints
+    to leave free (MJCF springs; joints no actuator drives, without a warning).
     """
     is_mjcf = (
         isinstance(source, (str, os.PathLike))
@@ -431,6 +453,4 @@ def load(
     )
     if is_mjcf:
         return load_mjcf(source, closures, package_dirs, actuated=actuated, free=free, robot_class=robot_class)
-    if actuated is not None or tuple(free):
-        raise PkmError("actuated= and free= apply to MJCF files only (a URDF's actuators are the sidecar's name_mot)")
-    return load_urdf(source, closures, package_dirs, robot_class=robot_class)
+    return load_urdf(source, closures, package_dirs, actuated=actuated, free=free, robot_class=robot_class)

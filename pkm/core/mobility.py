@@ -15,14 +15,21 @@ With the constraint Jacobian J_c (every row, the base's columns left out) at a
   two coaxial joints sharing one rotation): accepted with a
   :class:`pkm.errors.PkmWarning` naming the joints, and resolved by minimum-norm
   solutions (forward kinematics and Jacobian). Any other such motion is a degree of
-  freedom no actuator drives: refused (ClosureSpecError).
+  freedom no actuator drives, an **undriven motion** (an under-actuated robot: a biped
+  whose ``name_mot`` lists only its loop motors): accepted with one PkmWarning naming
+  the joints it moves, and resolved as the community's toolbox does: forward
+  kinematics keeps it where the seed put it (least change, minimum norm), the
+  closed-loop Jacobian is the minimum-norm one (:attr:`Mobility.undriven`).
 
 Ranks use the relative singular-value threshold :data:`pkm.core.constraints.RANK_RTOL`.
 At load the mechanism is closed at its home actuator values (midpoint of finite
 limits, else 0) and two nearby values; the highest rank wins (a singular closed
-configuration would overstate the mobility). A robot that cannot close there gets
-the generic rank (and dependent actuators) of sampled configurations, replaced at its
-first closure.
+configuration would overstate the mobility). A robot that cannot close there loads
+with a PkmWarning giving the least residual found and the closures that stay open,
+and the generic rank of sampled configurations, replaced at its first closure;
+dependent actuators are refused only when measured at a closed configuration.
+When dependent actuators come from a '6d' closure whose rotation rows over-constrain
+the loop (a weld where the joint is a ball, say), the message names that closure.
 """
 
 from __future__ import annotations
@@ -61,6 +68,10 @@ class Mobility:
         closed: True when measured at a closed configuration, False for the generic
             rank of sampled (not closed) configurations.
         passive_rank: Rank of the passive columns of the constraint Jacobian.
+        overconstraining: '6d' closures whose rotation rows make the actuators dependent
+            (as '3d' they would not be).
+        residual: Least closure residual found (m, rad) when not closed, else 0.
+        open_closures: Closures (names) that stay open at that least residual.
     """
 
     mobility: int
@@ -72,6 +83,15 @@ class Mobility:
     uncontrolled_joints: tuple[str, ...] = ()
     closed: bool = True
     passive_rank: int = 0
+    overconstraining: tuple[str, ...] = ()
+    residual: float = 0.0
+    open_closures: tuple[str, ...] = ()
+
+    @property
+    def undriven(self) -> tuple[str, ...]:
+        """Joints moved by the motions no actuator drives (not idle): empty for a fully
+        actuated robot."""
+        return self.uncontrolled_joints
 
 
 def _null_space(A: np.ndarray, tol_abs: float | None = None) -> tuple[np.ndarray, int]:
@@ -146,6 +166,7 @@ def analyze(robot, q: np.ndarray) -> Mobility:
             kept.append(k)
         else:
             dependent.append(robot.actuated[k])
+    over = _overconstraining(robot, J, cols, act_rows) if dependent else ()
     pas = robot.passive_idx_v
     Np, prank = _null_space(J[:, pas]) if pas.size else (np.zeros((0, 0)), 0)
     idle, unc = 0, 0
@@ -174,15 +195,39 @@ def analyze(robot, q: np.ndarray) -> Mobility:
             # the complement of the idle motions inside the passive null space
             _, _, Vt = np.linalg.svd(GN, full_matrices=True)
             unc_names = _names_of(robot, pcols, Np @ Vt[:grank].T)
-    return Mobility(mobility, int(rank), idle, idle_names, tuple(dependent), unc, unc_names, True, int(prank))
+    return Mobility(
+        mobility, int(rank), idle, idle_names, tuple(dependent), unc, unc_names, True, int(prank), tuple(over)
+    )
+
+
+def _dependent_count(J: np.ndarray, cols, act_rows) -> int:
+    """Number of dependent actuators with the constraint Jacobian J."""
+    N, _ = _null_space(J[:, cols])
+    Na = N[act_rows] if N.size else np.zeros((len(act_rows), 0))
+    r = int(np.sum(np.linalg.svd(Na, compute_uv=False) > 1e-9)) if Na.size else 0
+    return len(act_rows) - r
+
+
+def _overconstraining(robot, J: np.ndarray, cols, act_rows) -> tuple[str, ...]:
+    """The '6d' closures whose rotation rows alone make actuators dependent."""
+    out = []
+    base = _dependent_count(J, cols, act_rows)
+    for cm, kind, sl in zip(robot.constraints.models, robot.constraints.kinds, robot.constraints.slices, strict=True):
+        if kind != "6d":
+            continue
+        keep = np.ones(J.shape[0], dtype=bool)
+        keep[sl.start + 3 : sl.stop] = False
+        if _dependent_count(J[keep], cols, act_rows) < base:
+            out.append(cm.name or f"closure {len(out)}")
+    return tuple(out)
 
 
 def check_actuation(robot, info: Mobility) -> None:
-    """Refuse dependent actuators and uncontrolled motions; warn about idle motions.
+    """Refuse dependent actuators; warn about undriven and idle motions.
 
     Raises:
-        ClosureSpecError: names the dependent actuators, or the joints that move with
-            every actuator locked (and not idly).
+        ClosureSpecError: names the dependent actuators (and the '6d' closures that
+            over-constrain the loop, when that is the cause).
     """
     n = len(robot.actuated)
     head = (
@@ -190,13 +235,25 @@ def check_actuation(robot, info: Mobility) -> None:
         f"{info.mobility} degree(s) of freedom ({info.idle} idle)"
     )
     if info.dependent:
+        why = ""
+        if info.overconstraining:
+            why = (
+                f"; closure(s) {', '.join(info.overconstraining)} of type '6d' over-constrain the loop (their "
+                "rotation rows lock motions the joints allow, a weld where the loop closes on a ball or revolute "
+                "joint): as '3d' point closures the actuators would be independent"
+            )
         raise ClosureSpecError(
-            f"{head}: actuated joint(s) {', '.join(info.dependent)} cannot move independently of the others"
+            f"{head}: actuated joint(s) {', '.join(info.dependent)} cannot move independently of the others{why}"
         )
     if info.uncontrolled:
         shown = ", ".join(info.uncontrolled_joints[:12]) + (" ..." if len(info.uncontrolled_joints) > 12 else "")
-        raise ClosureSpecError(
-            f"{head}: {info.uncontrolled} motion(s) of joint(s) {shown} are not driven by any actuator"
+        warnings.warn(
+            f"{head}: {info.uncontrolled} motion(s) of joint(s) {shown} are not driven by any actuator; "
+            "under-actuated: forward kinematics keeps them at the seed's values (least change, minimum norm) and "
+            "the Jacobian is the minimum-norm one (robot.mobility_info.undriven; actuated= drives them, free= "
+            "acknowledges them)",
+            PkmWarning,
+            stacklevel=5,
         )
     if info.idle:
         shown = ", ".join(info.idle_joints[:12]) + (" ..." if len(info.idle_joints) > 12 else "")
@@ -213,6 +270,42 @@ def _home(robot) -> np.ndarray:
     lo, hi = robot.lower, robot.upper
     finite = np.isfinite(lo) & np.isfinite(hi)
     return np.where(finite, 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)), np.clip(0.0, lo, hi))
+
+
+def _home_seed(robot, home: np.ndarray) -> np.ndarray:
+    q = pin.neutral(robot.model)
+    q[robot.actuated_idx_q] = home
+    return q
+
+
+def _close_freely(robot, q: np.ndarray | None, max_iter: int = 200) -> np.ndarray | None:
+    """A closed configuration (residual <= 1e-10) found by damped least squares on every
+    coordinate but the base's (actuators included), from q (None: a sampled one); None
+    when the loops do not close from there."""
+    model = robot.model
+    q = robot._sample_configurations(1)[0] if q is None else q.copy()
+    cols = np.setdiff1d(np.arange(model.nv), robot.base_idx_v)
+    r = robot.constraint_residual(q)
+    f = float(r @ r)
+    lam = 1e-6
+    for _ in range(max_iter):
+        if f <= 1e-20:
+            return q
+        J = robot.constraint_jacobian(q)[:, cols]
+        G = J.T @ J
+        G[np.diag_indices_from(G)] += lam * max(1.0, float(np.trace(G)) / max(1, cols.size))
+        v = np.zeros(model.nv)
+        v[cols] = np.clip(-np.linalg.solve(G, J.T @ r), -0.5, 0.5)
+        trial = pin.integrate(model, q, v)
+        rt = robot.constraint_residual(trial)
+        ft = float(rt @ rt)
+        if ft < f:
+            q, r, f, lam = trial, rt, ft, max(lam / 3.0, 1e-12)
+        else:
+            lam *= 4.0
+            if lam > 1e12:
+                break
+    return q if f <= 1e-20 else None
 
 
 def _closures(robot) -> list[np.ndarray]:
@@ -232,6 +325,11 @@ def _closures(robot) -> list[np.ndarray]:
         except PkmError:
             continue
     if q0 is None:
+        # the actuators released too: a closed configuration anywhere, to measure at
+        for start in (_home_seed(robot, home), None):
+            q0 = _close_freely(robot, start)
+            if q0 is not None:
+                return [q0]
         return []
     out = [q0]
     span = np.where(np.isfinite(robot.upper - robot.lower), 0.05 * (robot.upper - robot.lower), 0.05)
@@ -260,14 +358,52 @@ def analyze_robot(robot) -> Mobility:
         return Mobility(int(cols), 0)
     found = [analyze(robot, q) for q in _closures(robot)]
     if not found:
-        # generic configurations: the rank and the dependent actuators (idle motions need a closure)
-        generic = max((analyze(robot, q) for q in robot._sample_configurations()), key=lambda m: m.rank)
+        # generic configurations: the rank (dependent actuators and idle motions need a closure)
+        residual, open_ = _least_residual(robot)
         info = Mobility(
-            int(cols - robot._generic_rank), int(robot._generic_rank), dependent=generic.dependent, closed=False
+            int(cols - robot._generic_rank), int(robot._generic_rank), closed=False, residual=residual,
+            open_closures=open_,
         )
-        if info.dependent:
-            check_actuation(robot, info)
+        shown = ", ".join(open_[:8]) + (" ..." if len(open_) > 8 else "")
+        warnings.warn(
+            f"{robot.source}: the loops do not close (at the home actuator values, nor with the actuators "
+            f"released): least closure residual found "
+            f"{residual:.3g} (m, rad), closure(s) {shown or '?'} stay open; loaded, but forward kinematics raises "
+            "UnreachableError where the loops cannot close",
+            PkmWarning,
+            stacklevel=4,
+        )
         return info
     info = max(found, key=lambda m: (m.rank, m.passive_rank))
     check_actuation(robot, info)
     return info
+
+
+def _least_residual(robot) -> tuple[float, tuple[str, ...]]:
+    """The least closure residual norm found from the home seeds (m, rad) and the
+    closures open there (residual above the forward solver's acceptance)."""
+    from pkm.core.forward import ACCEPT_TOL, _attempt
+
+    home = _home(robot)
+    best, best_q = np.inf, None
+    for seed in (robot.default_seed, None):
+        try:
+            if seed is not None:
+                q = seed(home)
+            else:
+                q = pin.neutral(robot.model)
+            q[robot.actuated_idx_q] = home
+            qs, f2 = _attempt(robot, q, ACCEPT_TOL**2, _LOAD_ITER, robot.buffers())
+        except PkmError:
+            continue
+        if f2 < best:
+            best, best_q = f2, qs
+    if best_q is None:
+        return float("nan"), ()
+    r = robot.constraint_residual(best_q)
+    names = tuple(
+        cm.name or f"closure {i}"
+        for i, (cm, sl) in enumerate(zip(robot.constraints.models, robot.constraints.slices, strict=True))
+        if float(np.linalg.norm(r[sl])) > 1e-8
+    )
+    return float(np.sqrt(best)), names

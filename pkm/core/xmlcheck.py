@@ -1,4 +1,4 @@
-"""Checks of URDF and MJCF text before Pinocchio parses it.
+"""Checks of URDF and MJCF text before Pinocchio (URDF) or MuJoCo (MJCF) parses it.
 
 Pinocchio's parsers crash or misread some inputs instead of refusing them: a
 5000-link chain segfaults the URDF parser, a 500-joint chain makes ``createData``
@@ -285,8 +285,8 @@ def check_mjcf(root: ET.Element, source: str) -> None:
             count (names element and attribute); more than :data:`MAX_MOVABLE`
             joints; a ``<equality><joint>`` coupling (not supported); a
             ``<connect>``/``<weld>`` naming a body or site that the file does not
-            define, or a joint/geom/site/inertial holding elements (Pinocchio's
-            parser reads past its tables there).
+            define (files without ``<include>``), or a joint/geom/site/inertial holding
+            elements. MuJoCo's compiler (:mod:`pkm.core.mjcf`) checks the rest.
     """
     if root.tag != "mujoco":
         raise ClosureSpecError(f"{source}: an MJCF's root element must be <mujoco>, got {brief(root.tag, 40)}")
@@ -316,6 +316,8 @@ def check_mjcf(root: ET.Element, source: str) -> None:
                     f"{source}: <{el.tag} {brief(el.get('name') or '', 60)}> holds <{el[0].tag}>; "
                     f"<{el.tag}> elements of a body hold no elements"
                 )
+    if any(True for _ in root.iter("include")):
+        return  # names may live in the included files: MuJoCo's compiler checks them (pkm.core.mjcf)
     bodies = {b.get("name") for b in root.iter("body")} | {"world"}
     sites = {b.get("name") for b in root.iter("site")}
     for eq in root.iter("equality"):
