@@ -294,7 +294,7 @@ def _iterate2(
         if f2 <= tol2:
             break
         if k % _STALL_WINDOW == 0:
-            if f2 > (1.0 - _STALL_DECREASE) * window:
+            if k and f2 > (1.0 - _STALL_DECREASE) * window:  # k = 0: no window yet (as _attempt)
                 break  # stalled: |r|^2 decreased by less than 0.1 % over the window
             window = f2
         closed_form = False

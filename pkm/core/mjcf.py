@@ -68,7 +68,8 @@ def compile_mjcf(path: Path, source: str):
     except Exception as exc:  # MuJoCo's parse and compile errors (ValueError, mujoco.FatalError)
         lines = [s.strip() for s in str(exc).strip().splitlines() if s.strip()] or [type(exc).__name__]
         text = "; ".join(lines[:3])
-        raise ClosureSpecError(f"{source}: MuJoCo cannot compile this MJCF: {brief(text, 300)}") from None
+        text = text if len(text) <= 300 else text[:297] + "..."
+        raise ClosureSpecError(f"{source}: MuJoCo cannot compile this MJCF: {text}") from None
 
 
 @dataclass
