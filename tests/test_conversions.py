@@ -201,7 +201,8 @@ def test_loader_applies_sidecar_conversions_and_closes_nothing_else(tmp_path):
         "closed_loop: [[closedloop1_A, base]]\ntype: ['3d']\nname_mot: [j1]\n"
         "joint_name: [jb]\njoint_type: [SPHERICAL]\n"
     )
-    r = pkm.core.loader.load(u)
+    with pytest.warns(PkmWarning, match="do not close"):  # the test closure is not closable: loaded, warned
+        r = pkm.core.loader.load(u)
     assert r.model.joints[r.model.getJointId("jb")].shortname() == "JointModelSpherical"
     assert (r.model.nq, r.model.nv) == (8, 6) and r.actuated == ("j1",)
     assert {f.name for f in pin.buildModelFromXML(_robot(JB)).frames} <= {f.name for f in r.model.frames}
