@@ -273,3 +273,35 @@ def test_unclosable_weld_loads_and_forward_refuses(tmp_path):
     assert not r.mobility_info.closed and r.mobility_info.open_closures == ("mount=slider",)
     with pytest.raises(UnreachableError):
         r.forward([0.1])
+
+
+def test_cli_actuated_and_free_reach_the_loader(tmp_path, capsys):
+    """``--actuated`` replaces the file's actuators, ``--free`` leaves a spring free: the
+    MJCF with a spring outside its range is analysed from the command line."""
+    import json
+
+    from pkm.cli import main
+
+    text = MF.STATIC_ROOT.replace(
+        '<joint name="rocker" type="hinge" axis="0 0 1"/>',
+        '<joint name="rocker" type="hinge" axis="0 0 1" range="-10 10" stiffness="5" springref="40"/>',
+    )
+    p = tmp_path / "spring.xml"
+    p.write_text(text)
+    out = tmp_path / "res"
+    common = ["--frame", "coupler_end", "--rows", "xyz", "--grid", "5", "--quiet", "--json"]
+    assert main(["analyze", str(p), *common, "--bounds", "crank", "-0.2", "0.2", "--out", str(out)]) != 0
+    assert "spring joint 'rocker' would be held" in json.loads(capsys.readouterr().out)["error"]
+    assert (
+        main(
+            ["analyze", str(p), *common, "--free", "rocker", "--bounds", "crank", "-0.2", "0.2", "--out", str(out)]
+        )
+        == 0
+    )
+    assert json.loads(capsys.readouterr().out)["robot"] == "fixture"
+    # bounds of c1 apply only when --actuated makes c1 the actuated joint
+    args = ["analyze", str(p), *common, "--free", "rocker", "--bounds", "c1", "-0.2", "0.2"]
+    assert main([*args, "--out", str(tmp_path / "r2")]) != 0
+    capsys.readouterr()
+    assert main([*args, "--actuated", "c1", "--out", str(tmp_path / "r3")]) == 0
+    assert json.loads(capsys.readouterr().out)["actuated_units"] == ["rad"]

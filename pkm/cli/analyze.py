@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from pkm.cli.common import load_robot, robot_args
 from pkm.errors import PkmError
 
 __all__ = ["register"]
@@ -32,12 +33,11 @@ def _cmd_analyze(args) -> int:
     from pkm.analysis.figures import FIGURES, write_figures
     from pkm.analysis.pipeline import analyze
     from pkm.analysis.report import analysis_document, summary_lines
-    from pkm.describe.bundled import load
     from pkm.util.staging import staged_output
 
     if args.grid < 2:
         raise PkmError(f"--grid must be at least 2 samples per actuated joint, got {args.grid}")
-    robot = load(args.robot)
+    robot = load_robot(args)
     a = analyze(
         robot,
         args.frame,
@@ -74,6 +74,7 @@ def register(sub) -> None:
         metavar="ROBOT",
         help="bundled robot name (orthoglide_2dof, assisted_pkm, fivebar) or a URDF/MJCF path, as pkm.load takes it",
     )
+    robot_args(r)
     r.add_argument("--frame", required=True, help="task frame whose position and velocity are analysed")
     r.add_argument("--reference", default="world", help="frame the task is measured in (default world)")
     r.add_argument(

@@ -8,7 +8,18 @@ import math
 
 from pkm.errors import PkmError
 
-__all__ = ["Parser", "UsageError", "design_args", "design_from", "fmt", "given", "short", "version"]
+__all__ = [
+    "Parser",
+    "UsageError",
+    "design_args",
+    "design_from",
+    "fmt",
+    "given",
+    "load_robot",
+    "robot_args",
+    "short",
+    "version",
+]
 
 
 class UsageError(PkmError):
@@ -122,3 +133,35 @@ def design_from(args):
         lims,
         table=not getattr(args, "no_table", False),
     )
+
+
+def robot_args(p: argparse.ArgumentParser) -> None:
+    """The options of every command that loads a user's robot: which joints are actuated
+    (replacing the sidecar's ``name_mot`` or the MJCF's ``<actuator>``) and which to leave
+    free (MJCF springs; undriven joints, without the warning). Read by :func:`load_robot`."""
+    p.add_argument(
+        "--actuated",
+        nargs="+",
+        metavar="JOINT",
+        help="actuated joints, in order (replace the sidecar's name_mot or the MJCF's <actuator>)",
+    )
+    p.add_argument(
+        "--free",
+        nargs="+",
+        metavar="JOINT",
+        default=[],
+        help="joints to leave free: MJCF springs (held at springref otherwise), or joints no actuator "
+        "drives (under-actuated robots; no warning about them)",
+    )
+
+
+def load_robot(args, source=None):
+    """``pkm.load`` of ``args.robot`` (or ``source``) with the options of :func:`robot_args`."""
+    from pkm.describe.bundled import load
+
+    actuated = getattr(args, "actuated", None)
+    free = tuple(getattr(args, "free", None) or ())
+    src = args.robot if source is None else source
+    if actuated is None and not free:
+        return load(src)
+    return load(src, actuated=actuated, free=free)
