@@ -645,3 +645,29 @@ def test_mjcf_closure_naming_nothing_is_refused_before_pinocchio(tmp_path, old, 
     site (a crash seen in the hostile corpus); the loader refuses it first."""
     with pytest.raises(ClosureSpecError, match=match):
         core.load(_mjcf(tmp_path, **{old: new}))
+
+
+# -- messages naming the cause (issue 18) ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("wrong", ["robot.closure.yaml", "robot.closures.yml", "robot_closures.yaml"])
+def test_a_misnamed_sidecar_beside_the_urdf_is_named(tmp_path, wrong):
+    u = tmp_path / "robot.urdf"
+    u.write_text(_loop_urdf())
+    (tmp_path / wrong).write_text(LOOP_YAML)
+    with pytest.raises(
+        ClosureSpecError,
+        match=rf"found {wrong}; sidecars are named robot.closures.yaml or robot.yaml .*, or pass closures=",
+    ):
+        pkm.load(u)
+    assert len(pkm.load(u, closures=tmp_path / wrong).constraint_models) == 1
+    (tmp_path / "notes.yaml").write_text("colour: red\n")  # a YAML file that is no sidecar is not one
+    (tmp_path / wrong).unlink()
+    with pytest.warns(PkmWarning, match="no closure sidecar"):
+        pkm.load(u)
+
+
+def test_a_joint_name_typo_names_the_joint_and_the_closest_ones(tmp_path):
+    side = LOOP_YAML + "joint_name: [bb]\njoint_type: [SPHERICAL]\n"
+    with pytest.raises(ClosureSpecError, match=r"joint_name\[0\] names unknown joint 'bb' \(closest joints: 'b'"):
+        core.load(_loop_urdf(), closures=side)
