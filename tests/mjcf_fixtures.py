@@ -73,7 +73,7 @@ STATIC_ROOT = _doc(
 )
 
 INCLUDE_PARTS = {
-    "parts/bodies.xml": f"<mujoco><worldbody><body name=\"mech\" pos=\"0 0 0.5\" zaxis=\"0 1 1\">{_fourbar()}"
+    "parts/bodies.xml": f'<mujoco><worldbody><body name="mech" pos="0 0 0.5" zaxis="0 1 1">{_fourbar()}'
     "</body></worldbody></mujoco>\n",
     "parts/closure.xml": f"<mujoco>{_EQ}</mujoco>\n",
 }
@@ -93,9 +93,11 @@ FRAME = _doc(
 EULER = _doc(
     f"""
     <body name="mech" pos="0 0 0.2" euler="0.3 0.5 0.7">
-      <body name="tilt" xyaxes="0 1 0 -1 0 1">{_fourbar(joint='type="hinge" axis="0 0 1" ref="0.25"').replace(
-        'euler="0 0 60"', 'euler="1.0471975511965976 0 0"'
-    )}
+      <body name="tilt" xyaxes="0 1 0 -1 0 1">{
+        _fourbar(joint='type="hinge" axis="0 0 1" ref="0.25"').replace(
+            'euler="0 0 60"', 'euler="1.0471975511965976 0 0"'
+        )
+    }
       </body>
     </body>""",
     head='\n  <compiler angle="radian" eulerseq="ZYX"/>',

@@ -205,8 +205,7 @@ def test_compile_errors_are_closure_spec_errors_naming_the_file(tmp_path):
 def test_actuator_on_a_tendon_is_refused_unless_actuated_is_given(tmp_path):
     text = MF.STATIC_ROOT.replace(
         "<actuator>",
-        '<tendon><fixed name="t1"><joint joint="crank" coef="1"/></fixed></tendon><actuator>'
-        '<motor tendon="t1"/>',
+        '<tendon><fixed name="t1"><joint joint="crank" coef="1"/></fixed></tendon><actuator><motor tendon="t1"/>',
     )
     p = tmp_path / "tendon.xml"
     p.write_text(text)
@@ -223,8 +222,9 @@ def test_spring_held_outside_its_range_is_named(tmp_path):
     p = tmp_path / "spring.xml"
     p.write_text(text)
     with pytest.raises(
-        ClosureSpecError, match=r"spring joint 'rocker' would be held at its springref 40 deg, outside its range "
-        r"\[-10, 10\] deg; pass free=\['rocker'\]"
+        ClosureSpecError,
+        match=r"spring joint 'rocker' would be held at its springref 40 deg, outside its range "
+        r"\[-10, 10\] deg; pass free=\['rocker'\]",
     ):
         core.load(p)
     with warnings.catch_warnings():
@@ -241,8 +241,9 @@ def test_dependent_actuators_name_the_held_springs(tmp_path):
     p = tmp_path / "spring0.xml"
     p.write_text(text)
     with pytest.raises(
-        ClosureSpecError, match=r"crank cannot move independently.*1 spring joint\(s\) .* held at their springref: "
-        r"rocker at 0 deg \(range \[-10, 10\]\)"
+        ClosureSpecError,
+        match=r"crank cannot move independently.*1 spring joint\(s\) .* held at their springref: "
+        r"rocker at 0 deg \(range \[-10, 10\]\)",
     ):
         core.load(p)
 
@@ -293,9 +294,7 @@ def test_cli_actuated_and_free_reach_the_loader(tmp_path, capsys):
     assert main(["analyze", str(p), *common, "--bounds", "crank", "-0.2", "0.2", "--out", str(out)]) != 0
     assert "spring joint 'rocker' would be held" in json.loads(capsys.readouterr().out)["error"]
     assert (
-        main(
-            ["analyze", str(p), *common, "--free", "rocker", "--bounds", "crank", "-0.2", "0.2", "--out", str(out)]
-        )
+        main(["analyze", str(p), *common, "--free", "rocker", "--bounds", "crank", "-0.2", "0.2", "--out", str(out)])
         == 0
     )
     assert json.loads(capsys.readouterr().out)["robot"] == "fixture"
@@ -305,3 +304,15 @@ def test_cli_actuated_and_free_reach_the_loader(tmp_path, capsys):
     capsys.readouterr()
     assert main([*args, "--actuated", "c1", "--out", str(tmp_path / "r3")]) == 0
     assert json.loads(capsys.readouterr().out)["actuated_units"] == ["rad"]
+
+
+def test_mujoco_is_the_mjcf_extra_and_a_test_dependency():
+    from pathlib import Path
+
+    import tomllib
+
+    extras = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"
+    ]
+    for extra in ("mjcf", "test"):
+        assert any(r.replace(" ", "").startswith("mujoco>=3.2") for r in extras[extra]), extra

@@ -27,7 +27,7 @@ import pinocchio as pin
 
 from pkm.core.conversions import apply_conversions
 from pkm.core.robot import ClosedLoopRobot
-from pkm.core.sidecar import ClosureSpec, build_constraint_models, find_frame, parse_sidecar, sidecar_for
+from pkm.core.sidecar import ClosureSpec, build_constraint_models, parse_sidecar, sidecar_for
 from pkm.core.xmlcheck import MAX_MOVABLE, check_mjcf, check_urdf, parse_xml
 from pkm.errors import ClosureSpecError, PkmError, PkmWarning
 from pkm.util.text import brief
@@ -392,7 +392,9 @@ def load_mjcf(
     given = tuple(actuated) if actuated is not None else None
     if given is None and side is not None and side.actuated:
         if compiled.nu:
-            raise PkmError(f"{source}: the file names its actuators in <actuator>; do not pass name_mot (use actuated=)")
+            raise PkmError(
+                f"{source}: the file names its actuators in <actuator>; do not pass name_mot (use actuated=)"
+            )
         given = side.actuated
     built = mjcf.build_model(compiled, source, actuated=given, free=free)
     model, cms = built.model, list(built.constraint_models)
@@ -426,8 +428,11 @@ def load_mjcf(
             raise
         held = ", ".join(
             f"{n} at {v * (180 / np.pi if hinge else 1):.6g} {'deg' if hinge else 'm'}"
-            + (f" (range [{lo * (180 / np.pi if hinge else 1):.6g}, {hi * (180 / np.pi if hinge else 1):.6g}])"
-               if np.isfinite(lo) and np.isfinite(hi) else "")
+            + (
+                f" (range [{lo * (180 / np.pi if hinge else 1):.6g}, {hi * (180 / np.pi if hinge else 1):.6g}])"
+                if np.isfinite(lo) and np.isfinite(hi)
+                else ""
+            )
             for n, (v, lo, hi, hinge) in list(built.springs.items())[:8]
             if np.ndim(v) == 0
         )

@@ -229,13 +229,13 @@ def build_model(m, source: str, *, actuated=None, free=()) -> MjcfModel:
                 placement, after = off.inverse(), pin.SE3.Identity()
                 limits = (np.full(7, -np.inf), np.full(7, np.inf))
             elif j in locked:
-                v = locked[j]
+                held = locked[j]
                 if t == int(J.mjJNT_HINGE):
-                    off = off * _trans(p) * _rot(axis, float(v[0]) - ref) * _trans(-p)
+                    off = off * _trans(p) * _rot(axis, float(held[0]) - ref) * _trans(-p)
                 elif t == int(J.mjJNT_SLIDE):
-                    off = off * _trans(axis * (float(v[0]) - ref))
+                    off = off * _trans(axis * (float(held[0]) - ref))
                 else:  # ball
-                    off = off * _trans(p) * pin.SE3(_quat_wxyz(v).matrix(), np.zeros(3)) * _trans(-p)
+                    off = off * _trans(p) * pin.SE3(_quat_wxyz(held).matrix(), np.zeros(3)) * _trans(-p)
                 continue
             elif t == int(J.mjJNT_BALL):
                 jm = pin.JointModelSpherical()
@@ -258,7 +258,8 @@ def build_model(m, source: str, *, actuated=None, free=()) -> MjcfModel:
         inertia = pin.Inertia(
             float(m.body_mass[b]),
             m.body_ipos[b].astype(float),
-            _quat_wxyz(m.body_iquat[b]).matrix() @ np.diag(m.body_inertia[b].astype(float))
+            _quat_wxyz(m.body_iquat[b]).matrix()
+            @ np.diag(m.body_inertia[b].astype(float))
             @ _quat_wxyz(m.body_iquat[b]).matrix().T,
         )
         model.appendBodyToJoint(pj, inertia, off)

@@ -210,7 +210,7 @@ def _dependent_count(J: np.ndarray, cols, act_rows) -> int:
 
 def _overconstraining(robot, J: np.ndarray, cols, act_rows) -> tuple[str, ...]:
     """The '6d' closures whose rotation rows alone make actuators dependent."""
-    out = []
+    out: list[str] = []
     base = _dependent_count(J, cols, act_rows)
     for cm, kind, sl in zip(robot.constraints.models, robot.constraints.kinds, robot.constraints.slices, strict=True):
         if kind != "6d":
@@ -361,7 +361,10 @@ def analyze_robot(robot) -> Mobility:
         # generic configurations: the rank (dependent actuators and idle motions need a closure)
         residual, open_ = _least_residual(robot)
         info = Mobility(
-            int(cols - robot._generic_rank), int(robot._generic_rank), closed=False, residual=residual,
+            int(cols - robot._generic_rank),
+            int(robot._generic_rank),
+            closed=False,
+            residual=residual,
             open_closures=open_,
         )
         shown = ", ".join(open_[:8]) + (" ..." if len(open_) > 8 else "")
