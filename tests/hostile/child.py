@@ -105,6 +105,42 @@ def _robot(r) -> None:
         _finite(J)
 
 
+def _mujoco_agrees(robot, path) -> None:
+    """Every body and site of the MJCF is where MuJoCo's mj_kinematics puts it (1e-12) at
+    qpos0 and a perturbed qpos; hinge and slide limits are MuJoCo's (none where not limited)."""
+    import mujoco
+    import numpy as np
+    import pinocchio as pin
+
+    from pkm.core.mjcf import q_from_qpos
+
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    model = robot.model
+    data = model.createData()
+    for qpos in (m.qpos0.copy(), m.qpos0 + 0.3 * np.sin(np.arange(1, m.nq + 1))):
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(m, d)
+        pin.framesForwardKinematics(model, data, q_from_qpos(m, model, qpos))
+        for kind, n, xpos, xmat, obj in (
+            (pin.FrameType.BODY, m.nbody, d.xpos, d.xmat, mujoco.mjtObj.mjOBJ_BODY),
+            (pin.FrameType.OP_FRAME, m.nsite, d.site_xpos, d.site_xmat, mujoco.mjtObj.mjOBJ_SITE),
+        ):
+            for i in range(1 if kind == pin.FrameType.BODY else 0, n):
+                name = mujoco.mj_id2name(m, obj, i)
+                fid = next(k for k, f in enumerate(model.frames) if f.name == name and f.type == kind)
+                M = data.oMf[fid]
+                err = max(np.abs(M.translation - xpos[i]).max(), np.abs(M.rotation - xmat[i].reshape(3, 3)).max())
+                assert err <= 1e-12, f"{name} is {err:.3g} from where MuJoCo puts it"
+    for j in range(m.njnt):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+        if m.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE) and model.existJointName(name):
+            i = model.joints[model.getJointId(name)].idx_q
+            want = tuple(m.jnt_range[j]) if m.jnt_limited[j] else (-np.inf, np.inf)
+            got = (model.lowerPositionLimit[i], model.upperPositionLimit[i])
+            assert np.allclose(got, want, rtol=0, atol=1e-12), f"joint {name}: limits {got}, MuJoCo's {want}"
+
+
 def _finite(x) -> None:
     import numpy as np
 
@@ -144,6 +180,9 @@ def validate(check, result, ns) -> None:
             assert "aaaa" not in names and "root:" not in names, "an XML entity was expanded"
         if check == "no_mimic_actuator":
             assert "j1" not in result.actuated, "the mimicking joint became an independent actuator"
+    elif check == "mujoco":
+        _robot(result)
+        _mujoco_agrees(result, ns["W"] / "m.xml")
     elif check == "path":
         assert isinstance(result, pkm.planning.toolpath.ToolPath)
         assert math.isfinite(result.length), "infinite path length"

@@ -518,6 +518,102 @@ def _issue_cases():
     return out
 
 
+# -- MJCF that Pinocchio's parser misread (issue 18): now read by MuJoCo's compiler -----------------------------
+_CHAIN = (
+    '<joint name="h1" type="hinge" axis="0 1 0"/><geom size="0.05"/>'
+    '<body name="b2" pos="0.3 0 0"><joint name="h2" type="hinge" axis="0 0 1" range="-30 30"/><geom size="0.05"/>'
+    '<site name="tip" pos="0.2 0 0"/></body>'
+)
+
+
+def _mj(body: str, head: str = "", tail: str = "") -> str:
+    return f'<mujoco model="m">{head}<worldbody>{body}</worldbody>{tail}</mujoco>'
+
+
+def _mjcf_misread_cases():
+    """Each loads, and every body and site is where MuJoCo's mj_kinematics puts it (check
+    ``mujoco``), or MuJoCo's refusal is a ClosureSpecError."""
+    unlimited = _CHAIN.replace("range", 'limited="false" range')
+    ok = {
+        "defaults": _mj(
+            f'<body name="b1" childclass="c2">{_CHAIN}</body>',
+            head='<default><geom size="0.01"/></default><default><default class="c2"><joint pos="0.02 0.01 0"/>'
+            '</default></default><default><default class="c3"/></default>',
+        ),
+        "static_pos": _mj(f'<body name="root" pos="1 3 3"><body name="b1">{_CHAIN}</body></body>'),
+        "second_top": _mj(f'<body name="b0" pos="0 0 1"/><body name="b1" pos="0.5 0 0">{_CHAIN}</body>'),
+        "frame": _mj(f'<frame pos="0.1 0.2 0.3" euler="10 20 30"><body name="b1">{_CHAIN}</body></frame>'),
+        "radian_limited": _mj(
+            f'<body name="b1" euler="0.1 0.2 0.3">{unlimited}</body>',
+            head='<compiler angle="radian"/>',
+        ),
+        "sites_of_second_body": _mj(
+            f'<body name="b0" pos="0.5 0 0"><joint name="h0" type="hinge" axis="0 1 0"/><geom size="0.05"/>'
+            f'<site name="s0" pos="-0.2 0 0"/></body><body name="b1">{_CHAIN}</body>',
+            tail='<equality><connect site1="tip" site2="s0"/></equality><actuator><motor joint="h1"/></actuator>',
+        ),
+    }
+    for orient in ('quat="0.8 0.2 0.5 0.2"', 'axisangle="1 1 0 60"', 'xyaxes="0 1 0 -1 0 1"', 'zaxis="0 1 1"'):
+        ok[orient] = _mj(f'<body name="root" pos="1 3 3" {orient}><body name="b1">{_CHAIN}</body></body>')
+    for seq in ("xyz", "ZYX", "zxz", "XYX"):
+        ok[seq] = _mj(
+            f'<body name="root" pos="1 3 3" euler="60 20 -30"><body name="b1">{_CHAIN}</body></body>',
+            head=f'<compiler eulerseq="{seq}"/>',
+        )
+    out = [
+        _c(
+            "silent_wrong",
+            "core-format",
+            "load",
+            "any",
+            check="mujoco",
+            files={"m.xml": t},
+            code="pkm.load(W / 'm.xml')",
+        )
+        for t in ok.values()
+    ]
+    out.append(
+        _c(
+            "silent_wrong",
+            "core-format",
+            "load",
+            "any",
+            check="mujoco",
+            files={
+                "m.xml": _mj("", head='<include file="part.xml"/>'),
+                "part.xml": _mj(f'<body name="b1">{_CHAIN}</body>'),
+            },
+            code="pkm.load(W / 'm.xml')",
+        )
+    )
+    for inc in ("missing.xml", "m.xml", "/dev/zero"):
+        out.append(
+            _c(
+                "silent_wrong",
+                "core-format",
+                "load",
+                "error",
+                files={"m.xml": _mj(f'<body name="b1">{_CHAIN}</body>', head=f'<include file="{inc}"/>')},
+                code="pkm.load(W / 'm.xml')",
+            )
+        )
+    tendon = (
+        '<tendon><fixed name="t1"><joint joint="h1" coef="1"/></fixed><fixed name="t2"><joint joint="h2" coef="1"/>'
+        '</fixed></tendon><equality><tendon tendon1="t1" tendon2="t2"/></equality>'
+    )
+    out.append(
+        _c(
+            "silent_wrong",
+            "core-format",
+            "load",
+            "error",
+            files={"m.xml": _mj(f'<body name="b1">{_CHAIN}</body>', tail=tendon)},
+            code="pkm.load(W / 'm.xml')",
+        )
+    )
+    return out
+
+
 # -- lost files ------------------------------------------------------------------------------------------------
 def _lost_file_cases():
     out = []
@@ -1065,7 +1161,15 @@ def generate() -> list[dict]:
     from pkm.paper.design import Design
 
     _MJCF_BASE = mjcf_text(Design())
-    cases = _api_cases() + _issue_cases() + _lost_file_cases() + _fuzz_cases() + _holds_cases() + _cli_cases()
+    cases = (
+        _api_cases()
+        + _issue_cases()
+        + _mjcf_misread_cases()
+        + _lost_file_cases()
+        + _fuzz_cases()
+        + _holds_cases()
+        + _cli_cases()
+    )
     for c in cases:
         c.setdefault("timeout", 20)
         c.setdefault("isolate", False)

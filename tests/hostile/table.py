@@ -25,8 +25,9 @@ OWNERS = ("reliability", "core-format", "core-numerics", "planning")
 CATEGORIES = {
     "crash": "inputs that crashed the interpreter inside Pinocchio (robot without joints, 5000-link chain)",
     "memory": "inputs that exhausted memory (500-joint chain, YAML alias bomb, tiny dt or feed, huge maps)",
-    "silent_wrong": "inputs once answered wrongly without a word (non-numbers in MJCF, `universe` actuated, "
-    "`<mimic>`, overflowing G-code, NaN masses, complex values)",
+    "silent_wrong": "inputs once answered wrongly without a word (non-numbers in MJCF, MJCF poses, defaults, "
+    "includes and frames Pinocchio's parser dropped, `universe` actuated, `<mimic>`, overflowing G-code, NaN "
+    "masses, complex values)",
     "lost_files": "writing commands over files they did not write, failing or blocked outputs",
     "traceback": "CLI inputs that printed a traceback (overflow, bad path descriptions, deep nesting, full disk, "
     "Ctrl-C)",
