@@ -1,6 +1,7 @@
 """The generic closed-loop core: closure sidecars (the community format, ``sidecar``),
 joint conversions (``conversions``), checks of XML before Pinocchio (``xmlcheck``),
-loading URDF and MJCF (``loader``), the robot and its constraints, forward kinematics,
+loading URDF and MJCF (``loader``; MJCF compiled by MuJoCo, ``mjcf``), mobility and
+idle/undriven motions (``mobility``), the robot and its constraints, forward kinematics,
 the closed-loop Jacobian, and extension points for the layers above (``hooks``).
 
 It imports nothing of ``pkm.paper``, ``pkm.describe`` or any layer above
@@ -11,7 +12,19 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["conversions", "forward", "hooks", "jacobian", "loader", "robot", "sidecar", "task", "xmlcheck"]
+__all__ = [
+    "conversions",
+    "forward",
+    "hooks",
+    "jacobian",
+    "loader",
+    "mjcf",
+    "mobility",
+    "robot",
+    "sidecar",
+    "task",
+    "xmlcheck",
+]
 
 
 def __getattr__(name: str):
