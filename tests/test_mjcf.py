@@ -316,3 +316,18 @@ def test_mujoco_is_the_mjcf_extra_and_a_test_dependency():
     ]
     for extra in ("mjcf", "test"):
         assert any(r.replace(" ", "").startswith("mujoco>=3.2") for r in extras[extra]), extra
+
+
+def test_missing_mesh_files_do_not_stop_the_kinematics(tmp_path):
+    text = MF.STATIC_ROOT.replace(
+        "<worldbody>", '<asset><mesh name="shell" file="absent.stl"/></asset><worldbody>'
+    ).replace(
+        '<site name="coupler_end" pos="0.5 0 0"/>',
+        '<site name="coupler_end" pos="0.5 0 0"/><geom type="mesh" mesh="shell"/>',
+    )
+    p = tmp_path / "meshes.xml"
+    p.write_text(text)
+    with pytest.warns(PkmWarning, match=r"cannot read its meshes .*absent.stl.*replaced by small spheres"):
+        r = _load(p)
+    ref = _load(MF.write(tmp_path, "static_root"))
+    np.testing.assert_allclose(r.forward([0.1]), ref.forward([0.1]), atol=1e-12)

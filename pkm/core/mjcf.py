@@ -23,13 +23,14 @@ and ``<flex>`` couplings are refused, never ignored.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from pkm.errors import ClosureSpecError, PkmError
+from pkm.errors import ClosureSpecError, PkmError, PkmWarning
 from pkm.util.text import brief
 
 __all__ = ["MjcfModel", "build_model", "compile_mjcf", "q_from_qpos", "qpos_from_q"]
@@ -47,29 +48,61 @@ def _mujoco():
     return mujoco
 
 
+def _spec(mujoco, path: Path):
+    spec = mujoco.MjSpec.from_file(str(path))
+    # massless moving bodies (common in kinematic files) get a tiny mass and inertia instead
+    # of MuJoCo's refusal: kinematics never reads them
+    if spec.compiler.boundmass <= 0:
+        spec.compiler.boundmass = _BOUND_MASS
+    if spec.compiler.boundinertia <= 0:
+        spec.compiler.boundinertia = _BOUND_INERTIA
+    return spec
+
+
+def _message(exc: BaseException) -> str:
+    lines = [s.strip() for s in str(exc).strip().splitlines() if s.strip()] or [type(exc).__name__]
+    text = "; ".join(lines[:3])
+    return text if len(text) <= 300 else text[:297] + "..."
+
+
 def compile_mjcf(path: Path, source: str):
     """MuJoCo's compiled model of the file.
 
+    A file whose mesh files cannot be read is compiled again with each mesh geometry
+    replaced by a small sphere (a :class:`~pkm.errors.PkmWarning` says so): kinematics
+    never reads the meshes.
+
     Raises:
         PkmError: MuJoCo is not installed.
-        ClosureSpecError: MuJoCo refuses the file (its first message line; a missing,
-            self- or empty include named by MuJoCo).
+        ClosureSpecError: MuJoCo refuses the file (its message; a missing, self- or empty
+            include named by MuJoCo).
     """
     mujoco = _mujoco()
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
-        # massless moving bodies (common in kinematic files) get a tiny mass and inertia instead
-        # of MuJoCo's refusal: kinematics never reads them
-        if spec.compiler.boundmass <= 0:
-            spec.compiler.boundmass = _BOUND_MASS
-        if spec.compiler.boundinertia <= 0:
-            spec.compiler.boundinertia = _BOUND_INERTIA
+        spec = _spec(mujoco, path)
         return spec.compile()
     except Exception as exc:  # MuJoCo's parse and compile errors (ValueError, mujoco.FatalError)
-        lines = [s.strip() for s in str(exc).strip().splitlines() if s.strip()] or [type(exc).__name__]
-        text = "; ".join(lines[:3])
-        text = text if len(text) <= 300 else text[:297] + "..."
-        raise ClosureSpecError(f"{source}: MuJoCo cannot compile this MJCF: {text}") from None
+        first = _message(exc)
+    try:
+        spec = _spec(mujoco, path)
+        if len(spec.meshes):
+            for g in spec.geoms:
+                if g.type == mujoco.mjtGeom.mjGEOM_MESH:
+                    g.type, g.meshname = mujoco.mjtGeom.mjGEOM_SPHERE, ""
+                    g.size = [0.001, 0.0, 0.0]
+            for mesh in list(spec.meshes):
+                spec.delete(mesh)
+            compiled = spec.compile()
+            warnings.warn(
+                f"{source}: MuJoCo cannot read its meshes ({first}); loaded with the mesh geometries replaced by "
+                "small spheres (kinematics never reads them; masses taken from meshes are not those of the file)",
+                PkmWarning,
+                stacklevel=4,
+            )
+            return compiled
+    except Exception:  # noqa: BLE001 - the first error is the one to report
+        pass
+    raise ClosureSpecError(f"{source}: MuJoCo cannot compile this MJCF: {first}")
 
 
 @dataclass
