@@ -405,8 +405,8 @@ def test_mjcf_actuators_springs_and_shared_names(tmp_path):
     assert f.model.existJointName("flex") and f.model.nq == 4 and f.mobility == 2
     with pytest.raises(PkmError, match="free names unknown joint 'nope'"):
         core.load(_mjcf(tmp_path), free=["nope"])
-    with pytest.raises(PkmError, match="'c1', which is not an unactuated spring"):
-        core.load(_mjcf(tmp_path), free=["c1"])
+    with pytest.raises(PkmError, match="free names 'crank', an actuated joint"):
+        core.load(_mjcf(tmp_path), free=["crank"])
 
 
 @pytest.mark.parametrize("compiler, springref", [("", "17.188733853924695"), ('<compiler angle="radian"/>', "0.3")])

@@ -360,9 +360,10 @@ def load_mjcf(
             file has no ``<actuator>``; its ``closed_loop`` pairs add closures.
         package_dirs: Mesh search folder(s) (default the file's folder).
         actuated: Actuated joint names; they replace the file's ``<actuator>`` joints.
-        free: Unactuated joints with stiffness (springs) to leave free; the other
-            springs are held (locked) at their reference ``springref`` (MuJoCo's
-            compiled ``qpos_spring``: rad for hinges, m for slides).
+        free: Unactuated joints to leave free: springs (joints with stiffness; the other
+            springs are held (locked) at their reference ``springref``, MuJoCo's compiled
+            ``qpos_spring``: rad for hinges, m for slides), or joints no actuator drives
+            (no warning about them).
         robot_class: The robot class to build.
 
     Returns:

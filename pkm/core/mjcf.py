@@ -180,13 +180,14 @@ def build_model(m, source: str, *, actuated=None, free=()) -> MjcfModel:
         m: ``mujoco.MjModel``.
         source: The file, for messages.
         actuated: Actuated joint names overriding the file's ``<actuator>`` (None: the file's).
-        free: Unactuated spring joints (stiffness > 0) to leave free; the other springs are
-            locked at their ``springref``.
+        free: Unactuated joints to leave free: springs (stiffness > 0; the other springs are
+            locked at their ``springref``), or joints no actuator drives (named, no warning).
 
     Raises:
         ClosureSpecError: an equality coupling joints, tendons or flexes; an actuator on
             something else than a joint (without ``actuated``); a spring locked outside its
-            range; ``free`` naming a joint that is not an unactuated spring.
+            range.
+        PkmError: ``free`` naming an actuated or unknown joint.
     """
     mujoco = _mujoco()
     J = mujoco.mjtJoint
@@ -216,8 +217,8 @@ def build_model(m, source: str, *, actuated=None, free=()) -> MjcfModel:
         t = int(m.jnt_type[j])
         adr = int(m.jnt_qposadr[j])
         if name in free:
-            if not m.jnt_stiffness[j] > 0 or name in act:
-                raise PkmError(f"free names {brief(name)}, which is not an unactuated spring joint (stiffness > 0)")
+            if name in act:
+                raise PkmError(f"free names {brief(name)}, an actuated joint")
             continue
         if m.jnt_stiffness[j] > 0 and name not in act and t in (int(J.mjJNT_HINGE), int(J.mjJNT_SLIDE)):
             v = float(m.qpos_spring[adr])
