@@ -661,8 +661,12 @@ def test_a_misnamed_sidecar_beside_the_urdf_is_named(tmp_path, wrong):
     ):
         pkm.load(u)
     assert len(pkm.load(u, closures=tmp_path / wrong).constraint_models) == 1
-    (tmp_path / "notes.yaml").write_text("colour: red\n")  # a YAML file that is no sidecar is not one
     (tmp_path / wrong).unlink()
+    # the sidecars of the folder's other URDFs are theirs, and a YAML file without closed_loop is no sidecar
+    for other in ("robot_v2", "other"):
+        (tmp_path / f"{other}.urdf").write_text(_loop_urdf())
+        (tmp_path / f"{other}.closures.yaml").write_text(LOOP_YAML)
+    (tmp_path / "notes.yaml").write_text("colour: red\n")
     with pytest.warns(PkmWarning, match="no closure sidecar"):
         pkm.load(u)
 

@@ -203,9 +203,16 @@ def _misnamed_sidecar(path: Path) -> None:
         entries = sorted(folder.iterdir())[:1000]
     except OSError:
         return
+    # sidecars of the folder's other URDFs (Y.closures.yaml beside Y.urdf) are theirs, not misnamed
+    others = [f.stem.lower() for f in entries if f.suffix.lower() == ".urdf" and f.name != path.name]
     for f in entries:
         low = f.name.lower()
         if f.suffix.lower() not in (".yaml", ".yml") or not (low.startswith(stem.lower()) or "closure" in low):
+            continue
+        if any(
+            low.startswith(o) and len(o) > len(stem) or not low.startswith(stem.lower()) and low.startswith(o)
+            for o in others
+        ):
             continue
         try:
             if not f.is_file() or f.stat().st_size > 1_000_000 or "closed_loop" not in f.read_text("utf-8", "replace"):
