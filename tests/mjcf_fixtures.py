@@ -13,6 +13,7 @@ qpos0 by MuJoCo's definition), written in one of the forms of the issue:
 - ``frame``: the bodies inside a ``<frame>`` with ``pos`` and ``axisangle``;
 - ``euler``: ``compiler angle="radian" eulerseq="ZYX"``, ``euler``, ``xyaxes`` and
   ``zaxis`` orientations, a hinge ``ref``;
+- ``floating``: a free-flyer root (``<freejoint>``) whose body pose only sets qpos0;
 - ``sites_weld``: a ``<connect>`` on sites and a spatial crank-rod-rocker with a
   ball joint (an idle spin) and an extra ``<weld>`` with ``relpose``.
 
@@ -131,6 +132,16 @@ SITES_WELD = _doc(
     act='<actuator><motor joint="crank"/></actuator>',
 )
 
+FLOATING = _doc(
+    f"""
+    <body name="pelvis" pos="0.3 0.2 1" quat="0.9 0.1 0.3 0.2">
+      <freejoint name="root"/>
+      {_IN}
+      <body name="mech" pos="0.05 0 -0.1" euler="0 90 0">{_fourbar()}
+      </body>
+    </body>""",
+)
+
 #: fixture name -> (main file text, {relative path: text of an included file})
 MJCF = {
     "defaults": (DEFAULTS, {}),
@@ -139,6 +150,7 @@ MJCF = {
     "frame": (FRAME, {}),
     "euler": (EULER, {}),
     "sites_weld": (SITES_WELD, {}),
+    "floating": (FLOATING, {}),
 }
 
 
