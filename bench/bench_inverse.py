@@ -1,0 +1,96 @@
+"""Benchmark of closed-loop inverse kinematics (issue 19) and seed-less forward kinematics (issue 17).
+
+Rows (medians of repeated runs, interleaved in one process; the ratio is to the warm
+``robot.forward`` of the same robot, seed 0.01 away in every passive coordinate):
+
+- warm ``robot.inverse`` (seed: the closed configuration of a target 1 mm away) of the
+  bundled five-bar and of the Delta of tests/parallel_fixtures.py [target <= 2x the warm forward];
+- cold ``robot.inverse`` from ``robot.home`` (targets 2-8 cm from home's);
+- ``robot.forward`` without a seed (home's assembly mode: continuation from home).
+
+Run: python bench/bench_inverse.py [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT))
+from common import machine, median_time  # noqa: E402
+
+import pkm  # noqa: E402
+from pkm.errors import PkmWarning  # noqa: E402
+
+
+def _cycle(items):
+    while True:
+        yield from items
+
+
+def _rows(name, robot, rng, number):
+    home = robot.home
+    x0 = robot.task_coordinates(home)
+    targets = [x0 + rng.uniform(-0.03, 0.03, x0.size) for _ in range(32)]
+    qs = [robot.inverse(x) for x in targets]
+    warm_ik = [(x + 1e-3 * rng.choice([-1.0, 1.0], x.size), q) for x, q in zip(targets, qs, strict=True)]
+    warm_fk = []
+    for q in qs:
+        v = np.zeros(robot.model.nv)
+        v[robot.passive_idx_v] = 0.01 * rng.choice([-1.0, 1.0], robot.passive_idx_v.size)
+        warm_fk.append((robot.actuated_values(q), pin.integrate(robot.model, q, v)))
+    seedless = [robot.actuated_values(q) for q in qs]
+    it_ik, it_fk, it_cold, it_free = _cycle(warm_ik), _cycle(warm_fk), _cycle(targets), _cycle(seedless)
+    t_fk, t_ik, t_cold, t_free = [], [], [], []
+    for _ in range(3):  # interleaved
+        t_fk.append(median_time(lambda: robot.forward(*next(it_fk)), number))
+        t_ik.append(median_time(lambda: (lambda x, s: robot.inverse(x, seed=s))(*next(it_ik)), number))
+        t_cold.append(median_time(lambda: robot.inverse(next(it_cold)), number // 5))
+        t_free.append(median_time(lambda: robot.forward(next(it_free)), number // 5))
+    fk = float(np.median(t_fk))
+    out = [(f"{name}: warm robot.forward (the reference)", fk, 1.0, "")]
+    out.append((f"{name}: warm robot.inverse", float(np.median(t_ik)), float(np.median(t_ik)) / fk, "<= 2x"))
+    out.append((f"{name}: robot.inverse from home", float(np.median(t_cold)), float(np.median(t_cold)) / fk, ""))
+    out.append((f"{name}: robot.forward without seed", float(np.median(t_free)), float(np.median(t_free)) / fk, ""))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", help="write the rows as JSON")
+    ap.add_argument("--number", type=int, default=200, help="calls per timed run")
+    args = ap.parse_args()
+    from tests.parallel_fixtures import delta_robot
+
+    rng = np.random.default_rng(5)
+    rows = _rows("fivebar", pkm.load("fivebar"), rng, args.number)
+    with tempfile.TemporaryDirectory() as d, warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        rows += _rows("delta", delta_robot(d), rng, args.number)
+    print(f"machine: {machine()}")
+    print(f"{'what':52s} {'median us':>10s} {'ratio':>8s}  target")
+    for name, t, ratio, target in rows:
+        print(f"{name:52s} {t * 1e6:10.1f} {ratio:7.1f}x  {target}")
+    if args.json:
+        Path(args.json).write_text(
+            json.dumps(
+                {
+                    "machine": machine(),
+                    "rows": [{"name": n, "median_s": t, "ratio": r, "target": g} for n, t, r, g in rows],
+                },
+                indent=2,
+            )
+        )
+
+
+if __name__ == "__main__":
+    main()
