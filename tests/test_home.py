@@ -251,3 +251,15 @@ def test_importing_a_module_never_changes_forward(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert out["hooks"] == 0 and out["before"] == out["after"]
+
+
+def test_a_home_that_does_not_close():
+    from pkm.describe.assets import asset_path
+
+    side = {"closed_loop": [["tool", "tip_2"]], "type": ["3d"], "name_mot": ["q1", "q2"], "home": [math.pi, 0.0]}
+    robot = pkm.load(asset_path("fivebar"), closures=side)  # the arms cannot meet at (pi, 0)
+    with pytest.raises(UnreachableError, match="home"):
+        _ = robot.home
+    q = robot.forward([0.3, 1.2])  # without a home: from the neutral configuration, as before
+    assert np.abs(robot.constraint_residual(q)).max() <= 1e-10
+    assert robot.task == Task("tool", "world", "xyz")  # no home to tell the rows the tool moves along

@@ -130,15 +130,10 @@ def _function_seed(robot, a: np.ndarray) -> np.ndarray | None:
 
 
 def home_configuration(robot) -> np.ndarray | None:
-    """Home, closed (see the module docstring), or None when it does not close.
-
-    Raises:
-        ClosureSpecError: sidecar home values outside the limits.
-    """
+    """Home, closed (see the module docstring), or None when it does not close."""
     from pkm.core.forward import solve_closure
 
     a = home_values(robot)
-    explicit = robot.spec is not None and getattr(robot.spec, "home", None) is not None
     seeds = []
     try:
         s = _function_seed(robot, a)
@@ -152,11 +147,7 @@ def home_configuration(robot) -> np.ndarray | None:
             return solve_closure(robot, a, seed=s)
         except PkmError:
             continue
-    if explicit:
-        raise ClosureSpecError(
-            f"{robot.spec.source}: the loop does not close at the home values {a.tolist()} (m or rad)"
-        )
-    return None
+    return None  # robot.home says so; forward without a seed starts from the neutral configuration
 
 
 # -- forward kinematics on home's assembly mode ------------------------------------

@@ -522,6 +522,7 @@ def _solve(prob: _Problem, q0: np.ndarray, tol: float) -> np.ndarray:
             bad = nxt
     finally:
         prob.release()
+    assert bad is not None  # the loop leaves only by return or with a joint outside its limits
     (i, iv, lo, hi, _, name), v = bad
     if iv in prob.actuated_v:
         raise JointLimitError(name, v, lo, hi)
