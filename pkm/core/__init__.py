@@ -2,7 +2,9 @@
 joint conversions (``conversions``), checks of XML before Pinocchio (``xmlcheck``),
 loading URDF and MJCF (``loader``; MJCF compiled by MuJoCo, ``mjcf``), mobility and
 idle/undriven motions (``mobility``), the robot and its constraints, forward kinematics,
-the closed-loop Jacobian, and extension points for the layers above (``hooks``).
+the closed-loop Jacobian, task rows (``task``), home, the default task and one assembly
+mode (``home``), inverse kinematics (``inverse``), and extension points for the layers
+above (``hooks``).
 
 It imports nothing of ``pkm.paper``, ``pkm.describe`` or any layer above
 (tests/test_layering.py); bundled assets and designs are resolved in
@@ -15,7 +17,9 @@ import importlib
 __all__ = [
     "conversions",
     "forward",
+    "home",
     "hooks",
+    "inverse",
     "jacobian",
     "loader",
     "mjcf",
