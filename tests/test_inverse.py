@@ -234,3 +234,13 @@ def test_floating_base_and_overdetermined_tasks(tmp_path):
     assert len(rssr.task.axes) == 2
     with pytest.raises(UnreachableError, match="1 degree"):
         rssr.inverse(rssr.task_coordinates(rssr.home) + 0.01)
+
+
+def test_a_seed_that_is_not_closed_is_closed_first(fivebar):
+    p = fivebar.task_coordinates(fivebar.home) + [0.03, -0.02]
+    rough = fivebar.home + 0.05  # every coordinate off by 0.05 rad: not closed
+    q = fivebar.inverse(p, seed=rough)
+    _closed(fivebar, q)
+    np.testing.assert_allclose(q, fivebar.inverse(p), atol=1e-9)
+    with pytest.raises(PkmError, match="configuration"):
+        fivebar.inverse(p, seed=[0.0, 1.0])
