@@ -58,6 +58,20 @@ _PLACE_ONLY = 1e-2
 _RESTART_SPREAD = (0.3, 1.0, 2.0, 3.0, 3.0, 3.0)  # rad or m, std of the restart perturbations
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _TWO_PI = 2.0 * math.pi
+_RANK2 = RANK_RTOL * RANK_RTOL
+#: |r|^2 (m^2) above which the '6d' rows use the exact derivative of log6 in the step;
+#: below, Pinocchio's constraint Jacobian (its rows times Jlog6^-1 = I + O(|r|): the same
+#: row and null spaces, hence the same minimum-norm behaviour, and quadratic convergence).
+_EXACT_ABOVE = 1e-6
+try:  # np.linalg.solve without its Python wrapper (5 us less per call on 12 x 12)
+    from numpy.linalg._umath_linalg import solve1 as _solve1
+except ImportError:  # pragma: no cover - another numpy layout
+
+    def _solve1(G, r):
+        try:
+            return np.linalg.solve(G, r)
+        except np.linalg.LinAlgError:
+            return np.full(G.shape[0], np.nan)
 
 
 def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
@@ -157,30 +171,113 @@ def base_configuration(robot, base_pose) -> np.ndarray | None:
     return v
 
 
+def _gn2(a: float, b: float, c: float, d: float, e0: float, e1: float) -> tuple[float, float, float] | None:
+    """The Gauss-Newton step of a 2 x 2 block [[a, b], [c, d]] for the residual rows
+    (e0, e1), on Python floats, and |block|_F^2; None when |det| <= 1e-10 |block|_F^2
+    (the general step decides). The one implementation of the 2 x 2 step (used by
+    :func:`_step` and :func:`_iterate2`)."""
+    det = a * d - b * c
+    f2 = a * a + b * b + c * c + d * d
+    if abs(det) > 1e-10 * f2:
+        return (b * e1 - d * e0) / det, (c * e0 - a * e1) / det, f2
+    return None
+
+
+class _Shape:
+    """Per robot: the index plan of the passive step (immutable, shared by threads).
+
+    Attributes:
+        cols: The passive columns (a slice when contiguous).
+        rows, zero: The constraint rows not structurally zero and the others (None
+            when there are none): the step uses ``rows`` where the ``zero`` rows of J
+            are exactly zero at this configuration (checked at each step).
+        dual: The Gram matrix of the step is J_p J_p^T (rows <= columns: the minimum-norm
+            step of an under-determined system) rather than J_p^T J_p.
+        gram: J_p generically has full rank on its smaller side (at sampled
+            configurations), so the Gram matrix is invertible away from singularities.
+    """
+
+    __slots__ = ("cols", "rows", "zero", "dual", "gram", "n")
+
+    def __init__(self, robot):
+        self.cols = _selector(robot.passive_idx_v)
+        self.n = int(robot.passive_idx_v.size)
+        self.zero = robot._zero_sel
+        self.rows = robot._row_sel if self.zero is not None else None
+        m = int(robot.constraint_rows.size if self.zero is not None else robot.residual_size)
+        self.dual = m <= self.n
+        rank = 0
+        if self.n and m:
+            for q in robot._sample_configurations():
+                J = robot.constraint_jacobian(q)
+                Jp = (J[self.rows] if self.rows is not None else J)[:, self.cols]
+                s = np.linalg.svd(Jp, compute_uv=False)
+                if s.size and s[0] > 0:
+                    rank = max(rank, int(np.sum(s > RANK_RTOL * s[0])))
+        self.gram = rank == min(m, self.n) and rank > 0
+
+
+def _selector(idx: np.ndarray):
+    """A slice for contiguous indices (a view when indexing), else the index array."""
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + int(idx.size))
+    return idx
+
+
+def _shape(robot) -> _Shape:
+    s = robot.__dict__.get("_step_shape")
+    if s is None:
+        robot.__dict__["_step_shape"] = s = _Shape(robot)
+    return s
+
+
 def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray | list[float], float]:
     """The damped least-squares step on the passive coordinates, and the scale of
-    lambda: |J_p|_F^2 (the sum of the squared singular values). The step is a list of two
-    floats when the 2 x 2 closed form applies."""
-    passive = robot.passive_idx_v
+    lambda: |J_p|_F^2 (the trace of the Gram matrix, the sum of the squared singular
+    values). The step is a list of two floats when the 2 x 2 closed form applies.
+
+    One factorisation: the Gram matrix of the smaller side of J_p (J_p J_p^T when J_p
+    has no more rows than columns, then dq = -J_p^T (J_p J_p^T + lambda I)^-1 r, the
+    minimum-norm step; else dq = -(J_p^T J_p + lambda I)^-1 J_p^T r) solved by LU
+    (``np.linalg.solve``). Where J_p has no generic full rank on its smaller side
+    (redundant rows), or the solve fails or is not finite, the SVD step: lambda = 0 cuts
+    singular values <= ``RANK_RTOL * s_max`` (the minimum-norm least-squares step),
+    lambda > 0 gives V diag(s / (s^2 + lambda)) U^T r. Rows of J that are zero at this
+    configuration (structurally zero rows, checked exactly) are left out: they move
+    nothing."""
     if lam == 0.0 and robot._square2:
         blk = robot._block2(J.tolist())
         if blk is not None:  # two passive joints, two rows that are not zero here: 2 x 2 closed form
             a, b, c, d, i0, i1 = blk
-            det = a * d - b * c
-            f2 = a * a + b * b + c * c + d * d
-            if abs(det) > 1e-10 * f2:
-                r0, r1 = float(r[i0]), float(r[i1])
-                return [(b * r1 - d * r0) / det, (c * r0 - a * r1) / det], f2
-    Jp = J[:, passive]
-    if lam > 0.0:  # (Jp^T Jp + lambda I) dq = -Jp^T r: well conditioned, in the row space of Jp
-        G = Jp.T @ Jp
-        scale = float(np.trace(G))
-        G[np.diag_indices_from(G)] += lam
-        return -np.linalg.solve(G, Jp.T @ r), scale
+            s = _gn2(a, b, c, d, float(r[i0]), float(r[i1]))
+            if s is not None:
+                return [s[0], s[1]], s[2]
+    sh = robot.__dict__.get("_step_shape") or _shape(robot)
+    if sh.rows is not None and not J[sh.zero].any():
+        J, r = J[sh.rows], r[sh.rows]
+    Jp = J[:, sh.cols]
+    if sh.gram:
+        Jt = Jp.T
+        G = Jp.dot(Jt) if sh.dual else Jt.dot(Jp)
+        scale = float(G.trace())
+        if scale == 0.0:
+            return np.zeros(sh.n), 0.0
+        if lam > 0.0:
+            G.flat[:: G.shape[0] + 1] += lam
+        with np.errstate(all="ignore"):  # a singular G gives nan (LU without the wrapper of np.linalg.solve)
+            dq = -Jt.dot(_solve1(G, r)) if sh.dual else -_solve1(G, Jt.dot(r))
+        d2 = float(dq.dot(dq))
+        # |dq| <= |r| / s_min < |r| k^(1/2) / (RANK_RTOL |J_p|_F) where s_min > RANK_RTOL s_max
+        # (k: the smaller side): a larger step is a (near) singular solve, left to the SVD
+        if math.isfinite(d2) and (lam > 0.0 or d2 * _RANK2 * scale <= float(r.dot(r)) * G.shape[0]):
+            return dq, scale
     U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
     if not s.size or s[0] == 0.0:
-        return np.zeros(passive.size), 0.0
-    inv = np.where(s > RANK_RTOL * s[0], 1.0 / np.where(s > 0, s, 1.0), 0.0)
+        return np.zeros(sh.n), 0.0
+    if lam > 0.0:
+        inv = s / (s * s + lam)
+    else:
+        inv = np.where(s > RANK_RTOL * s[0], 1.0 / np.where(s > 0, s, 1.0), 0.0)
     return -(Vt.T @ (inv * (U.T @ r))), float(s @ s)
 
 
@@ -210,21 +307,16 @@ def _attempt2(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.n
 def _iterate2(
     robot, q: np.ndarray, qm: Any, x0: float, x1: float, tol2: float, max_iter: int, b
 ) -> tuple[np.ndarray, float, float, float]:
-    """The iteration of :func:`_attempt` on q in place, for robots with ``_fast2``: the
-    2 x 2 Gauss-Newton step on Python floats, the residual read from its view
-    (``b.errors``), trial points written into q itself through ``qm`` (a memoryview of
-    q; its accepted passive values put back at the end), and the constraint Jacobian
-    of a trial point taken only when the point is accepted and not yet converged.
-
-    The first iterations run in a lane of plain Gauss-Newton steps (lambda = 0, the
-    closed form, every step accepted: the common case near a solution), taking the
-    same decisions as the general loop after it, which goes on from where the lane
-    stops (at the first rejected step, a block without the closed form, or the end of
-    the first stall window). Trial points with |r|^2 <= ``_PLACE_ONLY * sqrt(tol2)``
-    at the current point (expected to converge under quadratic convergence) are placed
-    by ``forwardKinematics`` alone, without the joint Jacobians (the same placements,
-    bit for bit); these are computed there after all if such a point is accepted
-    without having converged.
+    """The first iterations of :func:`_attempt` on q in place, for robots with
+    ``_fast2``: a lane of plain Gauss-Newton steps (lambda = 0, the 2 x 2 closed form
+    :func:`_gn2` on Python floats, every step accepted: the common case near a
+    solution) with the residual read from its view (``b.errors``), trial points written
+    into q itself through ``qm`` (a memoryview of q), the constraint Jacobian of a trial
+    point taken only when it is accepted and not yet converged, and trial points expected
+    to converge placed by ``forwardKinematics`` alone (as :func:`_attempt` does). It takes
+    the decisions of :func:`_attempt`, which goes on from where the lane stops (at the
+    first rejected step, a block without the closed form, or the end of the first stall
+    window): the same numbers bit for bit (tested).
 
     Args:
         x0, x1: q[p0], q[p1] (p0, p1: the two passive coordinates), as floats.
@@ -238,31 +330,25 @@ def _iterate2(
     calc(model, data, cd)
     e = err.tolist()
     J = jac(model, data, cd)
-    e0, e1, e2 = e
-    f2 = e0 * e0 + e1 * e1 + e2 * e2  # |r|^2 as numpy's r @ r (a sequential sum: 3 rows)
+    dot = err.dot
+    f2 = float(dot(err))  # |r|^2 exactly as _attempt computes it
+    window = f2  # |r|^2 at the start of the current stall window
     lam, nu = 0.0, 2.0
-    window = f2  # |r|^2 at the start of the current stall window (the general loop sets it at it = 0)
-    moved = False  # q holds a rejected trial point
     place_below = _PLACE_ONLY * math.sqrt(tol2)
     lane_end = max_iter if max_iter < _STALL_WINDOW else _STALL_WINDOW
-    for it in range(lane_end):  # the Gauss-Newton lane
+    for it in range(lane_end):
         if f2 <= tol2:
             break
         Jl = J.tolist()
         if Jl[z] != zrow:  # not exactly zero (NaN included): the general loop decides
             break
         r0, r1 = Jl[i0], Jl[i1]
-        a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
-        det = a * d - bb * c
-        smax2 = a * a + bb * bb + c * c + d * d
-        if not abs(det) > 1e-10 * smax2:
+        step = _gn2(r0[p0], r0[p1], r1[p0], r1[p1], e[i0], e[i1])
+        if step is None:
             break
-        e0, e1 = e[i0], e[i1]
-        s0, s1 = (bb * e1 - d * e0) / det, (c * e0 - a * e1) / det
+        s0, s1, smax2 = step
         if not (-max_step <= s0 <= max_step and -max_step <= s1 <= max_step):  # NaN included
-            big = abs(s0)  # max(abs(s0), abs(s1)), NaN included
-            if abs(s1) > big:
-                big = abs(s1)
+            big = max(abs(s0), abs(s1))
             if big > max_step:
                 s0, s1 = s0 * (max_step / big), s1 * (max_step / big)
         qm[p0] = y0 = x0 + s0
@@ -271,8 +357,7 @@ def _iterate2(
         (fk if placed_only else cjj)(model, data, q)
         calc(model, data, cd)
         en = err.tolist()
-        e0, e1, e2 = en
-        fn = e0 * e0 + e1 * e1 + e2 * e2
+        fn = float(dot(err))
         if fn < f2:  # accepted: lambda stays 0, nu 2
             if fn > tol2:
                 if placed_only:  # expected to converge, and did not: the joint Jacobians after all
@@ -280,95 +365,82 @@ def _iterate2(
                     calc(model, data, cd)
                 J = jac(model, data, cd)
             f2, e, x0, x1 = fn, en, y0, y1
-        else:  # rejected: as the general loop does, then on with it from the next iteration
-            moved = True
-            lam = 1e-6 * smax2
-            nu = 4.0
+        else:  # rejected: as _attempt does, which goes on from the next iteration
+            qm[p0], qm[p1] = x0, x1
+            lam, nu = 1e-6 * smax2, 4.0
             it += 1
             break
     else:
         it = lane_end
-    if f2 <= tol2:
-        return q, f2, x0, x1  # q holds the accepted point: the lane accepts every step it takes
-    for k in range(it, max_iter):  # the general loop of _attempt, from iteration it
-        if f2 <= tol2:
-            break
-        if k % _STALL_WINDOW == 0:
-            if f2 > (1.0 - _STALL_DECREASE) * window:
-                break  # stalled: |r|^2 decreased by less than 0.1 % over the window
-            window = f2
-        closed_form = False
-        if lam == 0.0:  # the closed form of _step, with the same checks
-            Jl = J.tolist()
-            if Jl[z] == zrow:
-                r0, r1 = Jl[i0], Jl[i1]
-                a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
-                det = a * d - bb * c
-                smax2 = a * a + bb * bb + c * c + d * d
-                if abs(det) > 1e-10 * smax2:
-                    e0, e1 = e[i0], e[i1]
-                    s0, s1 = (bb * e1 - d * e0) / det, (c * e0 - a * e1) / det
-                    closed_form = True
-        if not closed_form:
-            step, smax2 = _step(robot, J, np.array(e), lam)
-            if smax2 == 0.0:
-                break
-            s0, s1 = float(step[0]), float(step[1])
-        big = abs(s0)
-        if abs(s1) > big:
-            big = abs(s1)
-        if big > max_step:
-            s0, s1 = s0 * (max_step / big), s1 * (max_step / big)
-        qm[p0] = y0 = x0 + s0
-        qm[p1] = y1 = x1 + s1
-        cjj(model, data, q)
-        calc(model, data, cd)
-        en = err.tolist()
-        e0, e1, e2 = en
-        fn = e0 * e0 + e1 * e1 + e2 * e2
-        if fn < f2:
-            f2, e, x0, x1, moved = fn, en, y0, y1, False
-            if fn > tol2:
-                J = jac(model, data, cd)
-            lam = lam / 3.0 if lam > 1e-14 * smax2 else 0.0
-            nu = 2.0
-        else:
-            moved = True
-            lam = max(lam * nu, 1e-6 * smax2)
-            nu *= 2.0
-            if lam > 1e12 * smax2:
-                break  # stalled: a local minimum of |r|^2
-    if moved:
-        qm[p0] = x0
-        qm[p1] = x1
-    return q, f2, x0, x1
+    if f2 <= tol2 or it >= max_iter:
+        return q, f2, x0, x1  # q holds the accepted point
+    q, f2 = _attempt(robot, q, tol2, max_iter, b, start=(it, lam, nu, window))
+    ql = q.tolist()
+    return q, f2, ql[p0], ql[p1]
 
 
-def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.ndarray, float]:
-    """One Levenberg-Marquardt run from q; (best q, its squared residual norm)."""
-    model, stack = robot.model, robot.constraints
-    data, cds = b.data, b.constraint_datas
-    passive = robot.passive_idx_v
+def _solver_state(robot, b) -> tuple:
+    """What :func:`_attempt` reads, per thread (kept in ``b.solver``): the model, data,
+    Pinocchio functions, and per closure (calc, jacobian, data, residual view or None,
+    row slice of r, row view of J, '6d')."""
+    terms = []
+    J = b.J
+    for i, ((cm, sl), cd) in enumerate(zip(robot.constraints._pairs, b.constraint_datas, strict=True)):
+        err = b.errors[i] if b.errors is not None else None
+        terms.append((cm.calc, cm.jacobian, cd, err, sl, J[sl], robot.constraints.kinds[i] == "6d"))
+    b.solver = st = (robot.model, b.data, pin.computeJointJacobians, pin.forwardKinematics, tuple(terms), J)
+    return st
+
+
+def _attempt(
+    robot, q: np.ndarray, tol2: float, max_iter: int, b, start: tuple | None = None
+) -> tuple[np.ndarray, float]:
+    """One Levenberg-Marquardt run from q; (best q, its squared residual norm). q is
+    not modified.
+
+    Each iteration: one step (:func:`_step`), the residual at the trial point, and the
+    exact constraint Jacobian only where the trial point is accepted and not yet
+    converged. A trial point from a point with |r|^2 <= ``_PLACE_ONLY * tol`` (expected
+    to converge) is placed by ``forwardKinematics`` alone, without the joint Jacobians
+    (the same placements); they are computed there after all if it is accepted without
+    having converged. '6d' rows: the exact derivative of log6(c1Mc2) is
+    ``Jlog6(c1Mc2) Ad(c2Mc1) J_c = Jlog6(c2Mc1) J_c`` (one 6 x 6 product per closure),
+    used where |r|^2 > ``_EXACT_ABOVE``; closer, Pinocchio's J_c itself (Jlog6 = I + O(|r|)
+    is invertible: the same row and null spaces, so the steps stay minimum-norm, and
+    the convergence stays quadratic).
+
+    Args:
+        start: (iteration, lambda, nu, |r|^2 at the start of the stall window) to go on
+            from (:func:`_iterate2` hands over there); None for a fresh attempt.
+    """
+    model, data, cjj, fk, terms, J = b.solver or _solver_state(robot, b)
     euclid = robot.euclidean
-    if robot._square2:
-        p0, p1 = passive.tolist()
-    r, J, r2, J2 = b.r, b.J, b.r2, b.J2
-    stack.residual_jacobian(model, data, cds, q, r, J)
-    f2 = float(r @ r)
-    lam, nu = 0.0, 2.0
+    passive = robot.passive_idx_v
+    r, rn = b.r, b.r2
+    q = q.copy()
+    cjj(model, data, q)
+    for calc, _, cd, err, sl, _, _ in terms:
+        calc(model, data, cd)
+        r[sl] = cd.constraint_position_error if err is None else err
+    f2 = float(r.dot(r))
+    exact = f2 > _EXACT_ABOVE
+    for _, jac, cd, _, _, Jv, six in terms:
+        J6 = jac(model, data, cd)
+        Jv[...] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J6) if six and exact else J6
+    it0, lam, nu, window = (0, 0.0, 2.0, f2) if start is None else start
+    place_below = _PLACE_ONLY * math.sqrt(tol2)
     dv = np.zeros(0 if euclid else model.nv)  # used only when not euclid
-    history: list[float] = []
-    for it in range(max_iter):
+    for it in range(it0, max_iter):
         if f2 <= tol2:
             break
         if it % _STALL_WINDOW == 0:
-            if len(history) and f2 > (1.0 - _STALL_DECREASE) * history[-1]:
+            if it and f2 > (1.0 - _STALL_DECREASE) * window:
                 break  # stalled: |r|^2 decreased by less than 0.1 % over the window
-            history.append(f2)
+            window = f2
         step, smax2 = _step(robot, J, r, lam)
         if smax2 == 0.0:
             break
-        if isinstance(step, list):  # the 2 x 2 closed form, on Python floats
+        if type(step) is list:  # the 2 x 2 closed form, on Python floats
             big = max(abs(step[0]), abs(step[1]))
             if big > _MAX_STEP:
                 step = [step[0] * (_MAX_STEP / big), step[1] * (_MAX_STEP / big)]
@@ -379,18 +451,31 @@ def _attempt(robot, q: np.ndarray, tol2: float, max_iter: int, b) -> tuple[np.nd
         if not euclid:
             dv[passive] = step
             qn = pin.integrate(model, q, dv)
-        elif type(step) is list:
-            qn = q.copy()
-            qn[p0] += step[0]
-            qn[p1] += step[1]
         else:
             qn = q.copy()
-            qn[passive] += step  # nq = nv, q_dot = v: integrate is a sum
-        stack.residual_jacobian(model, data, cds, qn, r2, J2)
-        fn = float(r2 @ r2)
+            if type(step) is list:
+                p0, p1 = robot._passive_list
+                qn[p0] += step[0]
+                qn[p1] += step[1]
+            else:
+                qn[passive] += step  # nq = nv, q_dot = v: integrate is a sum
+        placed_only = f2 <= place_below
+        (fk if placed_only else cjj)(model, data, qn)
+        for calc, _, cd, err, sl, _, _ in terms:
+            calc(model, data, cd)
+            rn[sl] = cd.constraint_position_error if err is None else err
+        fn = float(rn.dot(rn))
         if fn < f2:
-            q, f2 = qn, fn
-            r, J, r2, J2 = r2, J2, r, J
+            q, f2, r, rn = qn, fn, rn, r
+            if fn > tol2:
+                if placed_only:  # expected to converge, and did not: the joint Jacobians after all
+                    cjj(model, data, q)
+                exact = fn > _EXACT_ABOVE
+                for calc, jac, cd, _, _, Jv, six in terms:
+                    if placed_only:
+                        calc(model, data, cd)
+                    J6 = jac(model, data, cd)
+                    Jv[...] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J6) if six and exact else J6
             lam = lam / 3.0 if lam > 1e-14 * smax2 else 0.0
             nu = 2.0
         else:

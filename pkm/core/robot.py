@@ -50,6 +50,8 @@ class Buffers:
             None when Pinocchio hands out copies.
         fast2: What the forward solver of two-passive robots reads, unpacked once
             (``pkm.core.forward._fast_state``).
+        solver: What the general forward solver reads, unpacked once
+            (``pkm.core.forward._solver_state``).
     """
 
     data: pin.Data
@@ -61,6 +63,7 @@ class Buffers:
     J2: np.ndarray | None = None
     errors: tuple | None = None
     fast2: tuple | None = None
+    solver: tuple | None = None
 
 
 def _selector(rows: np.ndarray):
