@@ -321,7 +321,17 @@ def test_robot_without_joints_is_refused_before_pinocchio(tmp_path):
 
 @pytest.mark.parametrize(
     "kw",
-    [{"rows": ["x"]}, {"rows": "x"}, {"frame": ["tool"]}, {"frame": 3}, {"reference": ["table"]}, {"reference": None}],
+    [
+        {"rows": ["q"]},
+        {"rows": "xq"},
+        {"rows": ""},
+        {"rows": ["x", "x"]},
+        {"rows": 3},
+        {"frame": ["tool"]},
+        {"frame": 3},
+        {"reference": ["table"]},
+        {"reference": None},
+    ],
 )
 def test_bad_frames_and_rows_are_pkm_errors(assisted, kw):
     q = assisted.forward([0.8, 0.7, 0.0])
@@ -407,3 +417,19 @@ def test_idle_spin_is_resolved_by_the_minimum_norm_rates(tmp_path):
         assert np.abs(J_d1[5] - J_d2[5]).max() > 0.1  # the mean differs from either link's rate
         np.testing.assert_allclose(J_end[5], (J_d1[5] + J_d2[5]) / 2, atol=1e-9)
         np.testing.assert_allclose(J_end[3:5], 0.0, atol=1e-12)  # planar: no rotation about x or y
+
+
+@pytest.mark.parametrize("rows", ["x,y,rz", "rz y", ("x", "rz"), ["z", "x"], "X, Y", "xyz", "full"])
+def test_rows_take_every_spelling_of_the_task_vocabulary(assisted, rows):
+    """Any spelling of pkm.core.task.parse_axes selects those rows of the full twist,
+    in that order (on a fast-path robot and through the general path)."""
+    from pkm.core.task import axis_indices
+
+    q = assisted.forward([0.8, 0.7, 0.1])
+    sel = list(axis_indices(rows))
+    for reference in ("table", "world", "link_BC"):
+        full = assisted.jacobian(q, reference=reference, rows="full")
+        np.testing.assert_allclose(assisted.jacobian(q, reference=reference, rows=rows), full[sel], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(
+            generic_jacobians(assisted, [q], reference=reference, rows=rows)[0], full[sel], atol=1e-14
+        )

@@ -22,18 +22,126 @@ is not accepted here).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
 from pkm.errors import ClosureSpecError
 
-__all__ = ["RANK_RTOL", "ConstraintStack"]
+__all__ = ["RANK_RTOL", "ConstraintStack", "PassivePlan", "gram_solve", "passive_plan"]
 
 #: Relative singular-value threshold of every rank decision (mobility, idle motions,
 #: singularities, pseudo-inverses): singular values <= RANK_RTOL * sigma_max count as 0.
 RANK_RTOL = 1e-8
 
 _KINDS = {"PointAnchorConstraintModel": "3d", "FrameAnchorConstraintModel": "6d"}
+_RANK2 = RANK_RTOL * RANK_RTOL
+_CONSISTENT = 1e-12  # largest |J_p X - B|^2 / |B|^2 of an accepted minimum-norm solve
+try:  # LU solves without the Python wrapper of np.linalg.solve (5 us less per call on 12 x 12)
+    from numpy.linalg._umath_linalg import solve as _solve_m
+    from numpy.linalg._umath_linalg import solve1 as _solve_v
+except ImportError:  # pragma: no cover - another numpy layout
+    _solve_m = _solve_v = np.linalg.solve
+
+
+def _selector(idx: np.ndarray):
+    """A slice for contiguous indices (a view when indexing), else the index array."""
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + int(idx.size))
+    return idx
+
+
+class PassivePlan:
+    """Per robot: the index plan of the passive block J_p of the constraint Jacobian
+    (immutable, shared by threads; :func:`passive_plan`).
+
+    Attributes:
+        cols: The passive columns (a slice when contiguous).
+        n: Their number.
+        rows, zero: The constraint rows not structurally zero and the others (both None
+            when every row is used): callers use ``rows`` only where the ``zero`` rows
+            of J are exactly zero at the configuration at hand (checked, never assumed).
+        m: The number of rows used.
+        dual: m <= n: the Gram matrix is J_p J_p^T (the minimum-norm solution of an
+            under-determined system) rather than J_p^T J_p.
+        gram: J_p has full rank on its smaller side at sampled configurations, so the
+            Gram matrix is invertible away from singularities; otherwise (redundant
+            rows) callers take the SVD.
+    """
+
+    __slots__ = ("cols", "n", "rows", "zero", "m", "dual", "gram")
+
+    def __init__(self, robot):
+        self.cols = _selector(robot.passive_idx_v)
+        self.n = int(robot.passive_idx_v.size)
+        self.zero = robot._zero_sel
+        self.rows = robot._row_sel if self.zero is not None else None
+        self.m = int(robot.constraint_rows.size if self.zero is not None else robot.residual_size)
+        self.dual = self.m <= self.n
+        rank = 0
+        if self.n and self.m:
+            for q in robot._sample_configurations():
+                J = robot.constraint_jacobian(q)
+                Jp = (J[self.rows] if self.rows is not None else J)[:, self.cols]
+                s = np.linalg.svd(Jp, compute_uv=False)
+                if s.size and s[0] > 0:
+                    rank = max(rank, int(np.sum(s > RANK_RTOL * s[0])))
+        self.gram = rank > 0 and rank == min(self.m, self.n)
+
+
+def passive_plan(robot) -> PassivePlan:
+    """The robot's :class:`PassivePlan` (made on first use, then kept on the robot)."""
+    plan = robot.__dict__.get("_passive_plan")
+    if plan is None:
+        robot.__dict__["_passive_plan"] = plan = PassivePlan(robot)
+    return plan
+
+
+def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.0):
+    """X = J_p^+ B through one factorisation (LU) of the Gram matrix of the smaller side
+    of J_p, damped by lam: ``J_p^T (J_p J_p^T + lam I)^-1 B`` when ``plan.dual`` (the
+    minimum-norm solution), else ``(J_p^T J_p + lam I)^-1 J_p^T B``; the one
+    implementation of the passive solve (forward steps and Jacobian passive maps).
+
+    Args:
+        plan: The robot's passive plan (``plan.gram`` true).
+        Jp: The passive block (m x n), rows as in ``plan``.
+        B: Right-hand side (m,) or (m, k).
+        lam: Damping (>= 0).
+
+    Returns:
+        (X or None, |J_p|_F^2). None where the solve is not finite or, without damping,
+        where |X|_F exceeds ``|B|_F sqrt(k) / (RANK_RTOL |J_p|_F)`` (k = min(m, n)): the
+        bound of |J_p^+ B| while sigma_min > RANK_RTOL sigma_max, so a larger X is a
+        (near) singular solve; and, for the minimum-norm solve, where
+        |J_p X - B| > 1e-6 |B| (rows dependent at this configuration: a singular
+        J_p J_p^T whose wrong solve J_p^T filters). The caller then takes the SVD
+        with the RANK_RTOL cut.
+    """
+    Jt = Jp.T
+    G = Jp.dot(Jt) if plan.dual else Jt.dot(Jp)
+    scale = float(G.trace())
+    if scale == 0.0:
+        return None, 0.0
+    if lam > 0.0:
+        G.flat[:: G.shape[0] + 1] += lam
+    solve = _solve_v if B.ndim == 1 else _solve_m
+    with np.errstate(all="ignore"):  # a singular G gives nan or inf here
+        X = Jt.dot(solve(G, B)) if plan.dual else solve(G, Jt.dot(B))
+    x2 = float(np.vdot(X, X))
+    if not math.isfinite(x2):
+        return None, scale
+    if lam == 0.0:
+        b2 = float(np.vdot(B, B))
+        if x2 * _RANK2 * scale > b2 * G.shape[0]:
+            return None, scale
+        if plan.dual:  # dependent rows: Jp^T filters a wrong solve, J_p X = B shows it
+            E = Jp.dot(X)
+            E -= B
+            if float(np.vdot(E, E)) > _CONSISTENT * b2:
+                return None, scale
+    return X, scale
 
 
 class ConstraintStack:

@@ -36,7 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.core import hooks
-from pkm.core.constraints import RANK_RTOL
+from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan
 from pkm.errors import PkmError, UnreachableError
 from pkm.util.text import brief
 
@@ -58,20 +58,10 @@ _PLACE_ONLY = 1e-2
 _RESTART_SPREAD = (0.3, 1.0, 2.0, 3.0, 3.0, 3.0)  # rad or m, std of the restart perturbations
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _TWO_PI = 2.0 * math.pi
-_RANK2 = RANK_RTOL * RANK_RTOL
 #: |r|^2 (m^2) above which the '6d' rows use the exact derivative of log6 in the step;
 #: below, Pinocchio's constraint Jacobian (its rows times Jlog6^-1 = I + O(|r|): the same
 #: row and null spaces, hence the same minimum-norm behaviour, and quadratic convergence).
 _EXACT_ABOVE = 1e-6
-try:  # np.linalg.solve without its Python wrapper (5 us less per call on 12 x 12)
-    from numpy.linalg._umath_linalg import solve1 as _solve1
-except ImportError:  # pragma: no cover - another numpy layout
-
-    def _solve1(G, r):
-        try:
-            return np.linalg.solve(G, r)
-        except np.linalg.LinAlgError:
-            return np.full(G.shape[0], np.nan)
 
 
 def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
@@ -183,54 +173,6 @@ def _gn2(a: float, b: float, c: float, d: float, e0: float, e1: float) -> tuple[
     return None
 
 
-class _Shape:
-    """Per robot: the index plan of the passive step (immutable, shared by threads).
-
-    Attributes:
-        cols: The passive columns (a slice when contiguous).
-        rows, zero: The constraint rows not structurally zero and the others (None
-            when there are none): the step uses ``rows`` where the ``zero`` rows of J
-            are exactly zero at this configuration (checked at each step).
-        dual: The Gram matrix of the step is J_p J_p^T (rows <= columns: the minimum-norm
-            step of an under-determined system) rather than J_p^T J_p.
-        gram: J_p generically has full rank on its smaller side (at sampled
-            configurations), so the Gram matrix is invertible away from singularities.
-    """
-
-    __slots__ = ("cols", "rows", "zero", "dual", "gram", "n")
-
-    def __init__(self, robot):
-        self.cols = _selector(robot.passive_idx_v)
-        self.n = int(robot.passive_idx_v.size)
-        self.zero = robot._zero_sel
-        self.rows = robot._row_sel if self.zero is not None else None
-        m = int(robot.constraint_rows.size if self.zero is not None else robot.residual_size)
-        self.dual = m <= self.n
-        rank = 0
-        if self.n and m:
-            for q in robot._sample_configurations():
-                J = robot.constraint_jacobian(q)
-                Jp = (J[self.rows] if self.rows is not None else J)[:, self.cols]
-                s = np.linalg.svd(Jp, compute_uv=False)
-                if s.size and s[0] > 0:
-                    rank = max(rank, int(np.sum(s > RANK_RTOL * s[0])))
-        self.gram = rank == min(m, self.n) and rank > 0
-
-
-def _selector(idx: np.ndarray):
-    """A slice for contiguous indices (a view when indexing), else the index array."""
-    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
-        return slice(int(idx[0]), int(idx[0]) + int(idx.size))
-    return idx
-
-
-def _shape(robot) -> _Shape:
-    s = robot.__dict__.get("_step_shape")
-    if s is None:
-        robot.__dict__["_step_shape"] = s = _Shape(robot)
-    return s
-
-
 def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray | list[float], float]:
     """The damped least-squares step on the passive coordinates, and the scale of
     lambda: |J_p|_F^2 (the trace of the Gram matrix, the sum of the squared singular
@@ -252,25 +194,20 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray |
             s = _gn2(a, b, c, d, float(r[i0]), float(r[i1]))
             if s is not None:
                 return [s[0], s[1]], s[2]
-    sh = robot.__dict__.get("_step_shape") or _shape(robot)
-    if sh.rows is not None and not J[sh.zero].any():
-        J, r = J[sh.rows], r[sh.rows]
+    sh = robot.__dict__.get("_passive_plan") or passive_plan(robot)
+    gram = sh.gram
+    if sh.rows is not None:
+        if J[sh.zero].any():  # rows zero by structure are not zero here: every row, by the SVD
+            gram = False
+        else:
+            J, r = J[sh.rows], r[sh.rows]
     Jp = J[:, sh.cols]
-    if sh.gram:
-        Jt = Jp.T
-        G = Jp.dot(Jt) if sh.dual else Jt.dot(Jp)
-        scale = float(G.trace())
+    if gram:
+        dq, scale = gram_solve(sh, Jp, r, lam)
         if scale == 0.0:
             return np.zeros(sh.n), 0.0
-        if lam > 0.0:
-            G.flat[:: G.shape[0] + 1] += lam
-        with np.errstate(all="ignore"):  # a singular G gives nan (LU without the wrapper of np.linalg.solve)
-            dq = -Jt.dot(_solve1(G, r)) if sh.dual else -_solve1(G, Jt.dot(r))
-        d2 = float(dq.dot(dq))
-        # |dq| <= |r| / s_min < |r| k^(1/2) / (RANK_RTOL |J_p|_F) where s_min > RANK_RTOL s_max
-        # (k: the smaller side): a larger step is a (near) singular solve, left to the SVD
-        if math.isfinite(d2) and (lam > 0.0 or d2 * _RANK2 * scale <= float(r.dot(r)) * G.shape[0]):
-            return dq, scale
+        if dq is not None:
+            return -dq, scale
     U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
     if not s.size or s[0] == 0.0:
         return np.zeros(sh.n), 0.0

@@ -34,14 +34,13 @@ from typing import cast
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.constraints import RANK_RTOL
+from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan
+from pkm.core.task import axis_indices
 from pkm.errors import PkmError, SingularityError, UnreachableError
 from pkm.util.text import brief
 
-__all__ = ["CLOSURE_TOL", "FRAME_TOL", "ROWS", "closed_loop_jacobian", "closed_loop_jacobians", "passive_map"]
+__all__ = ["CLOSURE_TOL", "FRAME_TOL", "closed_loop_jacobian", "closed_loop_jacobians", "passive_map"]
 
-#: Rows of the relative twist (linear x, y, z, angular x, y, z) by name.
-ROWS = {"xy": (0, 1), "xyz": (0, 1, 2), "full": (0, 1, 2, 3, 4, 5)}
 #: Largest closure residual (m) a configuration may have for a Jacobian to be taken.
 CLOSURE_TOL = 1e-8
 #: A locked-actuator motion moves the frame when its velocity exceeds this
@@ -122,11 +121,24 @@ class _Plan:
     whether the reference frame only translates (its support chain is prismatic
     or empty), in which case its rotation is constant and its angular Jacobian zero."""
 
-    __slots__ = ("fid", "rid", "sel", "n", "translational", "Rt_sel", "Jr_rel", "S", "one", "fast", "KT", "S_aug")
+    __slots__ = (
+        "fid",
+        "rid",
+        "sel",
+        "n",
+        "prefix",
+        "translational",
+        "Rt_sel",
+        "Jr_rel",
+        "S",
+        "one",
+        "fast",
+        "KT",
+        "S_aug",
+    )
 
     def __init__(self, robot, frame, reference, rows):
-        if not isinstance(rows, str) or rows not in ROWS:
-            raise PkmError(f"rows must be one of {', '.join(ROWS)}, got {brief(rows)}")
+        sel = axis_indices(rows)  # PkmError for rows that are not task rows
         if not isinstance(reference, str):
             raise PkmError(f"reference must be a frame name or 'world', got {brief(reference)}")
         model = robot.model
@@ -134,15 +146,16 @@ class _Plan:
         self.rid = None if reference == "world" else robot.frame_id(reference)
         if model.nv == 0:  # Pinocchio crashes in computeJointJacobians of a model without joints
             raise PkmError(f"'{robot.name}' has no joints: it has no Jacobian")
-        self.sel = list(ROWS[rows])
-        self.n = len(self.sel)  # every ROWS entry is a prefix: rows [:n]
+        self.sel = list(sel)
+        self.n = len(self.sel)
+        self.prefix = self.sel == list(range(self.n))  # rows [:n]: a view of the frame Jacobian
         self.one = model.nv == 1  # Pinocchio returns 1-D Jacobians then
         self.translational = False
         self.Rt_sel = self.Jr_rel = None
         if self.rid is not None:
             j = model.frames[self.rid].parentJoint
             chain = [k for k in model.supports[j] if k > 0]
-            if all(model.joints[k].shortname() in _TRANSLATIONAL for k in chain) and len(self.sel) <= 3:
+            if all(model.joints[k].shortname() in _TRANSLATIONAL for k in chain) and max(self.sel) < 3:
                 data = model.createData()
                 pin.computeJointJacobians(model, data, pin.neutral(model))
                 pin.updateFramePlacements(model, data)
@@ -165,7 +178,14 @@ def _fast_args(robot, b, plan: _Plan) -> tuple | None:
     passive block, its residual as a view, a reference that only translates and whose
     Jacobian has no passive columns), or None."""
     na = len(robot.actuated)
-    if not (robot._fast2 and na and b.errors is not None and not plan.one and (plan.rid is None or plan.translational)):
+    if not (
+        robot._fast2
+        and na
+        and b.errors is not None
+        and not plan.one
+        and plan.prefix
+        and (plan.rid is None or plan.translational)
+    ):
         return None
     cm, cd = robot.constraints.models[0], b.constraint_datas[0]
     nv, n = robot.model.nv, plan.n
@@ -202,7 +222,10 @@ def _plan(robot, b, frame, reference, rows) -> _Plan:
     if plan is None:
         plan = _Plan(robot, frame, reference, rows)
         plan.fast = _fast_args(robot, b, plan)
-        b.plans[(frame, reference, rows)] = plan
+        try:
+            b.plans[(frame, reference, rows)] = plan
+        except TypeError:  # rows given as a list: planned again at each call
+            pass
     return plan
 
 
@@ -306,6 +329,29 @@ def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
     return KA.dot(S_aug)  # [K, -I] [S; Jr_rel S] = (Rt_sel Jf[:3] - Jr_rel) S
 
 
+def _passive_rows(robot, J: np.ndarray) -> np.ndarray | list | None:
+    """The passive rows of S = dq/dq_a from the constraint Jacobian J at a closed
+    configuration where this needs no singularity decision, else None (then
+    :func:`_general` decides): the 2 x 2 closed form (robots with ``_square2``), or
+    -J_p^+ J_a by one factorisation of the Gram matrix (:func:`pkm.core.constraints.gram_solve`)
+    where J_p has full rank on its smaller side and its null space holds no more than
+    the idle motions."""
+    if robot._square2:
+        Jl = J.tolist()
+        blk = robot._block2(Jl)
+        if blk is not None:
+            return _passive_map_2x2(blk, Jl, robot._actuated_list)
+    sh = robot.__dict__.get("_passive_plan") or passive_plan(robot)
+    if not sh.gram or (sh.dual and sh.n - sh.m > robot.mobility_info.idle):
+        return None
+    if sh.rows is not None:
+        if J[sh.zero].any():  # rows zero by structure are not zero here: the SVD decides
+            return None
+        J = J[sh.rows]
+    X, _ = gram_solve(sh, J[:, sh.cols], J[:, robot.actuated_idx_v])
+    return None if X is None else -X
+
+
 def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndarray:
     """J for a validated q: closure check, passive map, relative frame Jacobian."""
     model, data = robot.model, b.data
@@ -316,36 +362,19 @@ def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndar
         stack.residual_jacobian(model, data, b.constraint_datas, q, r, J, exact=False)
         if not float(r @ r) <= CLOSURE_TOL * CLOSURE_TOL:
             _check_closed(r, k)
-        pas = robot.passive_idx_v
-        if pas.size:
-            rows = None
-            if robot._square2:
-                Jl = J.tolist()
-                blk = robot._block2(Jl)
-                if blk is not None:
-                    rows = _passive_map_2x2(blk, Jl, robot._actuated_list)
+        if robot.passive_idx_v.size:
+            rows = _passive_rows(robot, J)
             if rows is None:
                 return _general(robot, b, plan, J, k)
-            p0, p1 = robot._passive_list
-            S[p0] = rows[0]
-            S[p1] = rows[1]
+            if type(rows) is tuple:  # the 2 x 2 closed form: two lists
+                p0, p1 = robot._passive_list
+                S[p0] = rows[0]
+                S[p1] = rows[1]
+            else:
+                S[robot.passive_idx_v] = rows
     else:
         pin.computeJointJacobians(model, data, q)
-    fid, rid, n = plan.fid, plan.rid, plan.n
-    Jf = _frame_jacobian(model, data, fid, plan.one)
-    if rid is None:
-        return Jf[:n] @ S
-    if plan.translational:
-        return (plan.Rt_sel @ Jf[:3] - plan.Jr_rel) @ S
-    Jr = _frame_jacobian(model, data, rid, plan.one)
-    Mf = pin.updateFramePlacement(model, data, fid)
-    Mr = pin.updateFramePlacement(model, data, rid)
-    Rt = Mr.rotation.T
-    lin = Jf[:3] - Jr[:3]
-    lin += pin.skew(Mf.translation - Mr.translation) @ Jr[3:]
-    if n > 3:
-        return np.vstack([Rt @ lin, Rt @ (Jf[3:] - Jr[3:])]) @ S
-    return Rt[:n] @ (lin @ S)
+    return _relative(robot, b, plan).dot(S)
 
 
 def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
@@ -387,26 +416,12 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
     return _core(robot, b, plan, robot.check_q(q, copy=False))
 
 
-def _skew_stack(d: np.ndarray) -> np.ndarray:
-    z = np.zeros(d.shape[0])
-    return np.stack(
-        [
-            np.stack([z, -d[:, 2], d[:, 1]], -1),
-            np.stack([d[:, 2], z, -d[:, 0]], -1),
-            np.stack([-d[:, 1], d[:, 0], z], -1),
-        ],
-        -2,
-    )
-
-
 def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
     """:func:`closed_loop_jacobian` for many configurations (the batch path).
 
-    The loop over configurations only calls Pinocchio and copies its Jacobians
-    into preallocated stacks; the closure check, passive map and relative Jacobian
-    are then computed for all configurations at once. Configurations whose passive
-    block is rank-deficient (idle motions, singularities) go through the
-    single-configuration path, with the same results and errors.
+    One plan (frame ids, row selection, passive index plan) and this thread's
+    buffers for all configurations, each through the single-configuration path (the
+    same numbers, the same decisions), written into one preallocated array.
 
     Args:
         robot: A :class:`pkm.core.robot.ClosedLoopRobot`.
@@ -425,70 +440,18 @@ def closed_loop_jacobians(robot, Q, frame: str = "tool", reference: str = "table
         raise PkmError(f"configurations must have shape (N, nq = {robot.model.nq}), got {Q.shape}")
     if not np.isfinite(Q).all():
         raise PkmError(f"configuration {int(np.argwhere(~np.isfinite(Q))[0, 0])} has non-finite entries")
-    model = robot.model
     b = robot.buffers()
     plan = _plan(robot, b, frame, reference, rows)
-    data, cds, stack = b.data, b.constraint_datas, robot.constraints
-    N, nv = Q.shape[0], model.nv
-    fid, rid, one = plan.fid, plan.rid, plan.one
-    general = rid is not None and not plan.translational
-    R = np.empty((N, stack.size))
-    JC = np.empty((N, stack.size, nv))
-    JF = np.empty((N, 6, nv))
-    JR = np.empty((N, 6, nv if rid is not None else 0))  # read only with a reference frame
-    if general:
-        PD, RR = np.empty((N, 3)), np.empty((N, 3, 3))
-    cjj, ufp = pin.computeJointJacobians, pin.updateFramePlacement
-    rj = stack.residual_jacobian
-    for k in range(N):
-        if stack.size:
-            rj(model, data, cds, Q[k], R[k], JC[k], exact=False)
-        else:
-            cjj(model, data, Q[k])
-        JF[k] = _frame_jacobian(model, data, fid, one)
-        if rid is not None:
-            JR[k] = _frame_jacobian(model, data, rid, one)
-        if general:
-            Mr = ufp(model, data, rid)
-            PD[k] = ufp(model, data, fid).translation - Mr.translation
-            RR[k] = Mr.rotation
-    act, pas = robot.actuated_idx_v, robot.passive_idx_v
-    slow = np.zeros(N, dtype=bool)
-    if stack.size:
-        res = np.sqrt(np.einsum("ij,ij->i", R, R))
-        bad = np.flatnonzero(~(res <= CLOSURE_TOL))
-        if bad.size:
-            _check_closed(R[int(bad[0])], int(bad[0]))
-        if pas.size:
-            drop = robot._zero_sel is not None and not JC[:, robot._zero_sel].any()
-            Jsel = JC[:, robot._row_sel] if drop else JC
-            Jp, Ja = Jsel[:, :, pas], Jsel[:, :, act]
-            sv = np.linalg.svd(Jp, compute_uv=False)
-            s0 = np.where(sv[:, 0] > 0, sv[:, 0], 1.0)
-            ratio = np.where(sv[:, 0] > 0, sv[:, -1] / s0, 0.0)
-            slow = (ratio <= RANK_RTOL) | (Jp.shape[1] < Jp.shape[2])
-            ok = ~slow
-            Sp = np.zeros((N, pas.size, act.size))
-            if ok.any():
-                Sp[ok] = -(
-                    np.linalg.solve(Jp[ok], Ja[ok]) if Jp.shape[1] == Jp.shape[2] else np.linalg.pinv(Jp[ok]) @ Ja[ok]
-                )
-    sel = plan.sel
-    if rid is None:
-        Jrel = JF[:, sel]
-    elif plan.translational:
-        Rt_sel = cast(np.ndarray, plan.Rt_sel)  # set for a translational reference
-        Jrel = np.einsum("ij,njk->nik", Rt_sel, JF[:, :3] - JR[:, :3])
-    else:
-        lin = JF[:, :3] - JR[:, :3] + _skew_stack(PD) @ JR[:, 3:]
-        Rt = np.swapaxes(RR, 1, 2)
-        full = np.concatenate([Rt @ lin, Rt @ (JF[:, 3:] - JR[:, 3:])], axis=1)
-        Jrel = full[:, sel]
-    out = Jrel[:, :, act]
-    if stack.size and pas.size:
-        out = out + Jrel[:, :, pas] @ Sp
-    for k in np.flatnonzero(slow).tolist():  # rank-deficient passive blocks: the exact single path
+    out = np.empty((Q.shape[0], plan.n, len(robot.actuated)))
+    fast = plan.fast is not None
+    for k in range(Q.shape[0]):
         q = Q[k]
-        stack.residual_jacobian(model, data, cds, q, b.r, b.J, exact=False)
-        out[k] = _general(robot, b, plan, b.J, k)
+        if fast:
+            try:
+                out[k] = _fast2(robot, b, plan, q)
+            except PkmError:
+                _core(robot, b, plan, q, k)  # the same error, naming the configuration
+                raise
+        else:
+            out[k] = _core(robot, b, plan, q, k)
     return out
