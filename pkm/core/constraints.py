@@ -126,20 +126,26 @@ def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.
         return None, 0.0
     if lam > 0.0:
         G.flat[:: G.shape[0] + 1] += lam
-    solve = _solve_v if B.ndim == 1 else _solve_m
+    vec = B.ndim == 1
     with np.errstate(all="ignore"):  # a singular G gives nan or inf here
-        X = Jt.dot(solve(G, B)) if plan.dual else solve(G, Jt.dot(B))
-    x2 = float(np.vdot(X, X))
+        if plan.dual:
+            X = Jt.dot((_solve_v if vec else _solve_m)(G, B))
+        else:
+            X = (_solve_v if vec else _solve_m)(G, Jt.dot(B))
+    x = X if vec else X.ravel()
+    x2 = float(x.dot(x))
     if not math.isfinite(x2):
         return None, scale
     if lam == 0.0:
-        b2 = float(np.vdot(B, B))
+        b = B if vec else B.ravel()
+        b2 = float(b.dot(b))
         if x2 * _RANK2 * scale > b2 * G.shape[0]:
             return None, scale
         if plan.dual:  # dependent rows: Jp^T filters a wrong solve, J_p X = B shows it
             E = Jp.dot(X)
             E -= B
-            if float(np.vdot(E, E)) > _CONSISTENT * b2:
+            e = E if vec else E.ravel()
+            if float(e.dot(e)) > _CONSISTENT * b2:
                 return None, scale
     return X, scale
 

@@ -58,15 +58,90 @@ def kappa_2rows(J: np.ndarray) -> np.ndarray:
 _CHUNK = 1 << 16  # points per kernel call: keeps temporaries in cache and memory flat
 
 
-def _kappa_kernel(design: Design, cx: np.ndarray, cy: np.ndarray, inside, k_o, k_op, rho1=None, rho2=None):
-    """Working-mode IK, mask and kappa_o/kappa_op for flat arrays of C (world, m), in place.
+def _kappa_values(design: Design, cx, cy, p1, p2):
+    """kappa_o, kappa_op and the assembly-mode mask ``s > 0`` at points C (world, m)
+    with their working-mode slider positions p1, p2 (flat arrays of points already
+    known to be reachable within the slider limits). Values are computed where the mask
+    holds (the others are not returned).
 
     No trigonometry: with r4 = (C - A)/L, r5 = (C - B)/L in world coordinates,
     s = sin(g2 + g3) = r4 x r5, ca = cos(g1 - g3) = -r1.r4, cb = cos(g1 - g2) = -r2.r5,
     and the columns of J_op are (ca/s) rot90(r5), (cb/s) rot-90(r4) and -r3
     (eq. 13 rotated from T to the world; kappa does not change under a rotation).
+    kappa = lambda_max / sqrt(det K) for K = J J^T (closed form of the 2 x 2 K; det K
+    by Cauchy-Binet), inf where det K = 0.
+
+    Returns:
+        (mask s > 0, kappa_o, kappa_op) with the two kappas over the masked points.
     """
     r1, r2, r3 = slider_axes_world(design)
+    inv_L = 1.0 / design.length
+    r4x, r4y = (cx - p1 * r1[0]) * inv_L, (cy - p1 * r1[1]) * inv_L
+    r5x, r5y = (cx - p2 * r2[0]) * inv_L, (cy - p2 * r2[1]) * inv_L
+    s = r4x * r5y - r4y * r5x
+    mode = s > 0
+    if not mode.all():
+        r4x, r4y, r5x, r5y, s = r4x[mode], r4y[mode], r5x[mode], r5y[mode], s[mode]
+    ds = 1.0 / s
+    ca = -(r1[0] * r4x + r1[1] * r4y) * ds
+    cb = -(r2[0] * r5x + r2[1] * r5y) * ds
+    a1, b1 = -r5y * ca, r5x * ca  # (ca/s) rot90(r5)
+    a2, b2 = r4y * cb, -r4x * cb  # (cb/s) rot-90(r4)
+    p, q = -r3[0], -r3[1]
+    # kappa_o: 2x2 [[a1, a2], [b1, b2]]; kappa_op adds the column (p, q)
+    m12 = a1 * b2 - a2 * b1
+    k11 = a1 * a1
+    k11 += a2 * a2
+    k22 = b1 * b1
+    k22 += b2 * b2
+    k12 = a1 * b1
+    k12 += a2 * b2
+    det_o = m12 * m12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = k11 - k22
+        d *= d
+        w = k12 * k12
+        w *= 4.0
+        d += w
+        np.sqrt(d, out=d)
+        d += k11
+        d += k22
+        d *= 0.5  # lambda_max of K_o
+        np.abs(m12, out=m12)
+        kap_o = np.divide(d, m12, out=d)
+        kap_o[det_o == 0] = np.inf  # det_o > 0 everywhere else (also for nan: never here)
+        k11 += p * p
+        k22 += q * q
+        k12 += p * q
+        m13 = a1 * q
+        m13 -= p * b1
+        m23 = a2 * q
+        m23 -= p * b2
+        det_op = m13
+        det_op *= m13
+        m23 *= m23
+        det_op += m23
+        det_op += det_o
+        d = k11 - k22
+        d *= d
+        k12 *= k12
+        k12 *= 4.0
+        d += k12
+        np.sqrt(d, out=d)
+        d += k11
+        d += k22
+        d *= 0.5
+        singular = det_op == 0
+        np.sqrt(det_op, out=det_op)
+        kap_op = np.divide(d, det_op, out=d)
+        kap_op[singular] = np.inf
+    return mode, kap_o, kap_op
+
+
+def _kappa_kernel(design: Design, cx: np.ndarray, cy: np.ndarray, inside, k_o, k_op, rho1=None, rho2=None):
+    """Working-mode IK, mask and kappa_o/kappa_op for flat arrays of C (world, m), in place
+    (nan outside the mask; kappas computed only inside, by :func:`_kappa_values`)."""
+    r1, r2, _ = slider_axes_world(design)
     L = design.length
     (lo1, hi1), (lo2, hi2) = design.rho_limits[:2]
     cc = cx * cx + cy * cy
@@ -75,42 +150,24 @@ def _kappa_kernel(design: Design, cx: np.ndarray, cy: np.ndarray, inside, k_o, k
     for r, lo, hi in ((r1, lo1, hi1), (r2, lo2, hi2)):
         rho, reach = working_mode_rho(L, cc, cx * r[0] + cy * r[1])
         ok &= reach
-        ok &= (rho >= lo) & (rho <= hi)
+        ok &= rho >= lo
+        ok &= rho <= hi
         rhos.append(rho)
-    p1, p2 = rhos
-    inv_L = 1.0 / L
-    r4x, r4y = (cx - p1 * r1[0]) * inv_L, (cy - p1 * r1[1]) * inv_L
-    r5x, r5y = (cx - p2 * r2[0]) * inv_L, (cy - p2 * r2[1]) * inv_L
-    s = r4x * r5y - r4y * r5x
-    ok &= s > 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ds = 1.0 / np.where(ok, s, 1.0)
-    ca = -(r1[0] * r4x + r1[1] * r4y) * ds
-    cb = -(r2[0] * r5x + r2[1] * r5y) * ds
-    a1, b1 = -r5y * ca, r5x * ca  # (ca/s) rot90(r5)
-    a2, b2 = r4y * cb, -r4x * cb  # (cb/s) rot-90(r4)
-    p, q = -r3[0], -r3[1]
-    # kappa_o: 2x2 [[a1, a2], [b1, b2]]; kappa_op adds the column (p, q)
-    m12 = a1 * b2 - a2 * b1
-    ko = a1 * a1 + a2 * a2 + b1 * b1 + b2 * b2  # trace of K_o
-    k11, k22, k12 = a1 * a1 + a2 * a2, b1 * b1 + b2 * b2, a1 * b1 + a2 * b2
-    det_o = m12 * m12
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = 0.5 * (ko + np.sqrt((k11 - k22) ** 2 + 4.0 * k12 * k12))
-        kap_o = np.where(det_o > 0, lam / np.abs(m12), np.inf)
-        k11 += p * p
-        k22 += q * q
-        k12 += p * q
-        m13, m23 = a1 * q - p * b1, a2 * q - p * b2
-        det_op = det_o + m13 * m13 + m23 * m23
-        lam = 0.5 * (k11 + k22 + np.sqrt((k11 - k22) ** 2 + 4.0 * k12 * k12))
-        kap_op = np.where(det_op > 0, lam / np.sqrt(det_op), np.inf)
+    idx = np.flatnonzero(ok)
+    p1, p2 = rhos[0][idx], rhos[1][idx]
+    mode, kap_o, kap_op = _kappa_values(design, cx[idx], cy[idx], p1, p2)
+    ok[idx[~mode]] = False
+    idx = idx[mode]
     inside[:] = ok
-    k_o[:] = np.where(ok, kap_o, np.nan)
-    k_op[:] = np.where(ok, kap_op, np.nan)
+    k_o.fill(np.nan)
+    k_op.fill(np.nan)
+    k_o[idx] = kap_o
+    k_op[idx] = kap_op
     if rho1 is not None:
-        rho1[:] = np.where(ok, p1, np.nan)
-        rho2[:] = np.where(ok, p2, np.nan)
+        rho1.fill(np.nan)
+        rho2.fill(np.nan)
+        rho1[idx] = p1[mode]
+        rho2[idx] = p2[mode]
 
 
 class KappaMap:
@@ -280,13 +337,37 @@ def kappa_map(
     x = np.linspace(xmin, xmax, n)
     y = np.linspace(ymin, ymax, n)
     inside = np.empty((n, n), bool)
-    ko, kop = np.empty((n, n)), np.empty((n, n))
+    ko, kop = np.full((n, n), np.nan), np.full((n, n), np.nan)
+    r1, r2, _ = slider_axes_world(design)
+    L = design.length
+    limits = design.rho_limits[:2]
+    x2 = x * x
     rows = max(1, _CHUNK // n)
     for a in range(0, n, rows):
         b = min(a + rows, n)
-        cx = np.broadcast_to(x, (b - a, n)).ravel()
-        cy = np.repeat(y[a:b], n)
-        _kappa_kernel(design, cx, cy, inside[a:b].reshape(-1), ko[a:b].reshape(-1), kop[a:b].reshape(-1))
+        yy = y[a:b, None]
+        cc = x2 + yy * yy  # |C|^2 over the rows of the chunk (the grid is x by y)
+        ok = inside[a:b]
+        ok[...] = True
+        rhos = []
+        for r, (lo, hi) in zip((r1, r2), limits, strict=True):
+            cr = x * r[0]
+            cr = cr + yy * r[1]
+            rho, reach = working_mode_rho(L, cc, cr)
+            ok &= reach
+            ok &= rho >= lo
+            ok &= rho <= hi
+            rhos.append(rho)
+        idx = np.flatnonzero(ok)  # in the chunk, row-major
+        if not idx.size:
+            continue
+        i, j = np.divmod(idx, n)
+        mode, kap_o, kap_op = _kappa_values(design, x[j], y[a + i], rhos[0].ravel()[idx], rhos[1].ravel()[idx])
+        flat = ok.reshape(-1)
+        flat[idx[~mode]] = False
+        idx = idx[mode]
+        ko[a:b].reshape(-1)[idx] = kap_o
+        kop[a:b].reshape(-1)[idx] = kap_op
     return KappaMap(x, y, inside, ko, kop, design)
 
 
