@@ -126,3 +126,61 @@ def test_forward_points_masks_unreachable():
     fp = forward_points(Design(), np.array([[1.5, 1.5, 0.0], [1.0, 1.0, 0.0]]))
     assert fp["valid"].tolist() == [False, True]
     assert np.isnan(fp["J_op"][0]).all() and np.isfinite(fp["J_op"][1]).all()
+
+
+def _kappa_grid_reference(design, x, y):
+    """The kappa map by the test's own closed form over the whole grid (the formula of
+    the implementation before issue 20, with whole-grid arrays): working-mode slider
+    positions, the assembly-mode mask, J_op in the world, kappa = lambda_max / sqrt(det K)."""
+    from pkm.paper.frames import slider_axes_world
+
+    r1, r2, r3 = slider_axes_world(design)
+    L = design.length
+    cx, cy = np.meshgrid(x, y)
+    ok = np.ones(cx.shape, bool)
+    rho = []
+    for r, (lo, hi) in zip((r1, r2), design.rho_limits[:2], strict=True):
+        cr = cx * r[0] + cy * r[1]
+        disc = L * L - (cx * cx + cy * cy) + cr * cr
+        p = cr + np.sqrt(np.maximum(disc, 0.0))
+        ok &= (disc >= 0) & (p >= lo) & (p <= hi)
+        rho.append(p)
+    r4 = np.stack([cx - rho[0] * r1[0], cy - rho[0] * r1[1]]) / L
+    r5 = np.stack([cx - rho[1] * r2[0], cy - rho[1] * r2[1]]) / L
+    s = r4[0] * r5[1] - r4[1] * r5[0]
+    ok &= s > 0
+    s = np.where(ok, s, 1.0)
+    ca = -(r1[0] * r4[0] + r1[1] * r4[1]) / s
+    cb = -(r2[0] * r5[0] + r2[1] * r5[1]) / s
+    J = np.zeros(cx.shape + (2, 3))
+    J[..., 0, 0], J[..., 1, 0] = -r5[1] * ca, r5[0] * ca
+    J[..., 0, 1], J[..., 1, 1] = r4[1] * cb, -r4[0] * cb
+    J[..., 0, 2], J[..., 1, 2] = -r3[0], -r3[1]
+
+    def kappa(M):
+        K = M @ np.swapaxes(M, -1, -2)
+        k11, k22, k12 = K[..., 0, 0], K[..., 1, 1], K[..., 0, 1]
+        a, b = M[..., 0, :], M[..., 1, :]
+        n = M.shape[-1]  # det K by Cauchy-Binet: the sum of the squared 2 x 2 minors
+        det = sum((a[..., i] * b[..., j] - a[..., j] * b[..., i]) ** 2 for i in range(n) for j in range(i + 1, n))
+        lam = 0.5 * (k11 + k22 + np.sqrt((k11 - k22) ** 2 + 4 * k12 * k12))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(det > 0, lam / np.sqrt(np.abs(det)), np.inf)
+
+    return ok, kappa(J[..., :2]), kappa(J)
+
+
+def test_kappa_map_equals_an_independent_closed_form_and_the_svd():
+    """Mask and values of kappa_map against the test's own whole-grid closed form (to
+    1e-12) and against SVD condition numbers (to 1e-9), at two designs."""
+    for m in (kappa_map(301), kappa_map(157, gamma1_deg=60, theta1_deg=10, length=1.2)):
+        ok, ko, kop = _kappa_grid_reference(m.design, m.x, m.y)
+        np.testing.assert_array_equal(m.inside, ok)
+        assert ok.sum() > 1000
+        np.testing.assert_allclose(m.kappa_o[ok], ko[ok], rtol=1e-12)
+        np.testing.assert_allclose(m.kappa_op[ok], kop[ok], rtol=1e-12)
+        assert np.isnan(m.kappa_o[~ok]).all() and np.isnan(m.kappa_op[~ok]).all()
+        ev = evaluate_points(m.design, np.stack(np.meshgrid(m.x, m.y), -1))
+        J = ev["J_op"][ok]
+        np.testing.assert_allclose(m.kappa_op[ok], np.linalg.cond(J), rtol=1e-9)
+        np.testing.assert_allclose(m.kappa_o[ok], np.linalg.cond(J[:, :, :2]), rtol=1e-9)

@@ -1,0 +1,141 @@
+"""The general core paths (issue 20): the one Gram solve of the passive block against an
+independent pseudo-inverse, and the Gram paths of forward and jacobian against the SVD
+paths they replace, on the project's fixtures and the community robots."""
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pkm
+from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan
+from pkm.errors import PkmWarning
+
+from . import closed_fixtures as F
+
+ROBOTS = Path(__file__).resolve().parents[1].parent / "shared" / "robots"
+#: (fixture or community robot, effector frame, reference)
+FIXTURES = [
+    ("coaxial_fivebar", "end_1", "world"),
+    ("rssr", "rocker_tip", "world"),
+    ("floating_fourbar_mjcf", "coupler_end", "base"),
+    ("floating_leg_mjcf", "foot", "pelvis"),
+]
+COMMUNITY = [
+    ("5bar_linkage", "effector", "world"),
+    ("robot_delta", "effector", "world"),
+    ("cassie_like", "foot", "world"),
+    ("digit_like_2legs_6D", "foot", "world"),
+]
+
+
+class _Plan:
+    """A passive plan built by the test (no rows dropped)."""
+
+    def __init__(self, m, n):
+        self.m, self.n, self.dual, self.gram = m, n, m <= n, True
+
+
+@pytest.mark.parametrize("m, n, k", [(3, 5, 1), (5, 5, 2), (7, 4, 1), (12, 14, 5), (36, 36, 3)])
+def test_gram_solve_is_the_pseudo_inverse_and_the_damped_least_squares(m, n, k):
+    rng = np.random.default_rng(m * 100 + n)
+    Jp = rng.normal(size=(m, n))
+    B = rng.normal(size=(m, k)) if k > 1 else rng.normal(size=m)
+    X, scale = gram_solve(_Plan(m, n), Jp, B)
+    tol = 1e-14 * np.linalg.cond(Jp) ** 2  # the normal equations square the condition number
+    np.testing.assert_allclose(X, np.linalg.pinv(Jp) @ B, rtol=0, atol=tol)
+    assert scale == pytest.approx(float(np.sum(Jp * Jp)), rel=1e-14)
+    lam = 0.3
+    U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
+    damped = Vt.T @ ((s / (s * s + lam))[:, None] * (U.T @ B.reshape(m, -1)))
+    Xd, _ = gram_solve(_Plan(m, n), Jp, B, lam)
+    np.testing.assert_allclose(Xd.reshape(n, -1), damped, rtol=0, atol=tol)
+
+
+@pytest.mark.parametrize("m, n", [(4, 6), (6, 4), (5, 5)])
+def test_gram_solve_refuses_rank_deficient_blocks(m, n):
+    """Dependent rows (dual) or columns (primal), exactly or within RANK_RTOL: None, so
+    that the caller takes the SVD with its cut."""
+    rng = np.random.default_rng(m + 10 * n)
+    for eps in (0.0, 0.1 * RANK_RTOL):
+        Jp = rng.normal(size=(m, n))
+        if m <= n:
+            Jp[-1] = Jp[0] + eps * rng.normal(size=n)
+        else:
+            Jp[:, -1] = Jp[:, 0] + eps * rng.normal(size=m)
+        B = rng.normal(size=m)
+        X, _ = gram_solve(_Plan(m, n), Jp, B)
+        assert X is None
+
+
+def _robots(tmp_path):
+    out = []
+    for name, frame, reference in FIXTURES:
+        out.append((F.load(tmp_path, name), frame, reference))
+    return out
+
+
+def _community(name):
+    folder = ROBOTS / name
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        return pkm.load(folder / "robot.urdf", closures=folder / "robot.yaml", package_dirs=str(folder))
+
+
+def _compare(robot, frame, reference, draws):
+    """Forward from warm seeds (0.01 rad away: the same configurations to 1e-12) and from
+    the neutral configuration (the same closure and frame; along idle motions the
+    configuration may differ by rounding, which no step corrects), and the Jacobians,
+    with the Gram paths and with the SVD paths."""
+    import pinocchio as pin
+
+    plan = passive_plan(robot)
+    n = len(robot.actuated)
+    rng = np.random.default_rng(n)
+    cases = [np.zeros(n)] + [rng.uniform(-0.1, 0.1, n) for _ in range(draws)]
+    closed = [robot.forward(a) for a in cases]
+    seeds = []
+    for q in closed:
+        v = np.zeros(robot.model.nv)
+        v[robot.passive_idx_v] = 0.01 * rng.choice([-1.0, 1.0], robot.passive_idx_v.size)
+        seeds.append(pin.integrate(robot.model, q, v))
+
+    def run():
+        warm = [robot.forward(a, seed=s) for a, s in zip(cases, seeds, strict=True)]
+        cold = [robot.forward(a) for a in cases]
+        jac = [robot.jacobian(q, frame=frame, reference=reference, rows="xyz") for q in closed]
+        return warm, cold, jac
+
+    fast = run()
+    saved = plan.gram
+    plan.gram = False
+    try:
+        slow = run()
+    finally:
+        plan.gram = saved
+    for qa, qb in zip(fast[0], slow[0], strict=True):
+        np.testing.assert_allclose(qa, qb, rtol=0, atol=1e-12)
+    for qa, qb in zip(fast[1], slow[1], strict=True):
+        for q in (qa, qb):
+            assert np.linalg.norm(robot.constraint_residual(q)) <= 1e-10
+        np.testing.assert_allclose(robot.frame_position(qa, frame), robot.frame_position(qb, frame), atol=1e-12)
+    for ja, jb in zip(fast[2], slow[2], strict=True):
+        np.testing.assert_allclose(ja, jb, rtol=0, atol=1e-12)
+    return plan
+
+
+def test_gram_and_svd_paths_agree_on_the_fixtures(tmp_path):
+    used = 0
+    for robot, frame, reference in _robots(tmp_path):
+        plan = _compare(robot, frame, reference, 3)
+        used += plan.gram
+    assert used  # at least one fixture takes the Gram path
+
+
+@pytest.mark.skipif(not ROBOTS.is_dir(), reason=f"community robots not found at {ROBOTS}")
+@pytest.mark.parametrize("name, frame, reference", COMMUNITY)
+def test_gram_and_svd_paths_agree_on_the_community_robots(name, frame, reference):
+    robot = _community(name)
+    plan = _compare(robot, frame, reference, 2)
+    assert plan.gram  # the Gram path is the one taken on these robots
