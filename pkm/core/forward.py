@@ -7,12 +7,17 @@ its exact Jacobian J:
 
     dq_p = -V diag(s / (s^2 + lambda)) U^T r,    J_p = U diag(s) V^T,
 
-so every step lies in the row space of J_p (minimum norm: idle motions stay where
-the seed put them). lambda = 0 (Gauss-Newton, singular values below
-``RANK_RTOL * s_max`` cut) while the residual norm decreases; on a rejected step
-lambda grows (by a factor that doubles at each rejection in a row; divided by 3 at
-each accepted step) and the step shrinks towards steepest descent, so the iteration
-converges from far away (metres, rotations near pi). Each step is also capped to
+so every step lies in the row space of J_p (minimum norm: idle motions, and the
+undriven motions of an under-actuated robot, stay where the seed put them). The step
+is computed by one factorisation, an LU solve of the Gram matrix of the smaller side
+of J_p (:func:`pkm.core.constraints.gram_solve`), or the SVD where J_p has redundant
+rows or the solve is (near) singular. lambda = 0 (Gauss-Newton, singular values below
+``RANK_RTOL * s_max`` cut) while the residual norm decreases, unless the first
+Gauss-Newton step of an attempt exceeds the step cap (then lambda starts at
+``_LAM_START |J_p|_F^2``); on a rejected step lambda grows (by a factor that doubles
+at each rejection in a row); at an accepted damped step it follows Nielsen's gain-ratio
+rule (divided by up to 3), and the step shrinks towards steepest descent where needed,
+so the iteration converges from far away (metres, rotations near pi). Each step is also capped to
 ``_MAX_STEP`` (rad or m) per coordinate. An attempt stalls when lambda is exhausted,
 |r|^2 decreased by less than 0.1 % in 10 iterations, or after ``max_iter``
 iterations; it then restarts from the seed perturbed at random (fixed random seeds:
@@ -62,6 +67,10 @@ _TWO_PI = 2.0 * math.pi
 #: below, Pinocchio's constraint Jacobian (its rows times Jlog6^-1 = I + O(|r|): the same
 #: row and null spaces, hence the same minimum-norm behaviour, and quadratic convergence).
 _EXACT_ABOVE = 1e-6
+#: lambda (relative to |J_p|_F^2) of an attempt whose first Gauss-Newton step exceeds
+#: ``_MAX_STEP``: the step is then damped from the start (from the neutral configuration
+#: of the community bipeds: 21-27 steps instead of 42-87, no restart).
+_LAM_START = 1e-4
 
 
 def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
@@ -377,6 +386,9 @@ def _attempt(
         step, smax2 = _step(robot, J, r, lam)
         if smax2 == 0.0:
             break
+        if it == 0 and lam == 0.0 and type(step) is not list and float(np.abs(step).max()) > _MAX_STEP:
+            lam = _LAM_START * smax2  # a first Gauss-Newton step beyond the cap: not trusted, damped
+            step, smax2 = _step(robot, J, r, lam)
         if type(step) is list:  # the 2 x 2 closed form, on Python floats
             big = max(abs(step[0]), abs(step[1]))
             if big > _MAX_STEP:
@@ -396,6 +408,11 @@ def _attempt(
                 qn[p1] += step[1]
             else:
                 qn[passive] += step  # nq = nv, q_dot = v: integrate is a sum
+        pred = 0.0  # the decrease of |r|^2 the linear model predicts for a damped step
+        if lam > 0.0 and type(step) is not list:
+            m = J[:, passive].dot(step)
+            m += r
+            pred = f2 - float(m.dot(m))
         placed_only = f2 <= place_below
         (fk if placed_only else cjj)(model, data, qn)
         for calc, _, cd, err, sl, _, _ in terms:
@@ -403,6 +420,7 @@ def _attempt(
             rn[sl] = cd.constraint_position_error if err is None else err
         fn = float(rn.dot(rn))
         if fn < f2:
+            f2_prev = f2
             q, f2, r, rn = qn, fn, rn, r
             if fn > tol2:
                 if placed_only:  # expected to converge, and did not: the joint Jacobians after all
@@ -413,7 +431,12 @@ def _attempt(
                         calc(model, data, cd)
                     J6 = jac(model, data, cd)
                     Jv[...] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J6) if six and exact else J6
-            lam = lam / 3.0 if lam > 1e-14 * smax2 else 0.0
+            if not lam > 1e-14 * smax2:
+                lam = 0.0
+            elif pred > 0.0:  # Nielsen's update by the gain ratio rho (/3 at rho = 1, kept at rho = 1/2)
+                lam *= max(1.0 / 3.0, 1.0 - (2.0 * (f2_prev - fn) / pred - 1.0) ** 3)
+            else:
+                lam /= 3.0
             nu = 2.0
         else:
             lam = max(lam * nu, 1e-6 * smax2)
