@@ -139,3 +139,38 @@ def test_gram_and_svd_paths_agree_on_the_community_robots(name, frame, reference
     robot = _community(name)
     plan = _compare(robot, frame, reference, 2)
     assert plan.gram  # the Gram path is the one taken on these robots
+
+
+def test_forward_many_and_jacobians_are_the_single_calls(tmp_path):
+    """The batch entry points return what robot.forward and robot.jacobian return, sample
+    by sample; unreachable samples are recorded, malformed input is refused."""
+    from pkm import JointLimitError, PkmError
+
+    for robot, frame, reference in _robots(tmp_path)[:2] + [(pkm.load("assisted_pkm"), "tool", "table")]:
+        n = len(robot.actuated)
+        rng = np.random.default_rng(5)
+        A = np.array([np.clip(rng.uniform(-0.1, 0.1, n), robot.lower, robot.upper) for _ in range(6)])
+        if robot.name.startswith("assisted"):
+            A = np.column_stack([rng.uniform(0.6, 1.1, (6, 2)), rng.uniform(-1, 1, 6)])
+        Q, solved = robot.forward_many(A)
+        assert solved.all()
+        for k in range(len(A)):
+            np.testing.assert_array_equal(Q[k], robot.forward(A[k]))
+        seed = robot.forward(A[0])
+        Qs, _ = robot.forward_many(A, seeds=seed)
+        for k in range(len(A)):
+            np.testing.assert_array_equal(Qs[k], robot.forward(A[k], seed=seed))
+        J = robot.jacobians(Q, frame=frame, reference=reference, rows="xyz")
+        for k in range(len(A)):
+            np.testing.assert_array_equal(J[k], robot.jacobian(Q[k], frame=frame, reference=reference, rows="xyz"))
+    robot = pkm.load("assisted_pkm")
+    Q, solved = robot.forward_many([[0.8, 0.9, 0.0], [1.5, 1.5, 0.0]])
+    assert solved.tolist() == [True, False] and np.isnan(Q[1]).all() and np.isfinite(Q[0]).all()
+    with pytest.raises(JointLimitError, match="rho3"):
+        robot.forward_many([[0.8, 0.9, 0.0], [0.8, 0.9, 1.5]])
+    with pytest.raises(PkmError, match="shape"):
+        robot.forward_many([0.8, 0.9, 0.0])
+    with pytest.raises(PkmError, match="sample 1"):
+        robot.forward_many([[0.8, 0.9, 0.0], [0.8, np.nan, 0.0]])
+    with pytest.raises(PkmError, match="seeds"):
+        robot.forward_many([[0.8, 0.9, 0.0]], seeds=np.zeros(3))

@@ -23,6 +23,7 @@ is not accepted here).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -39,9 +40,11 @@ _KINDS = {"PointAnchorConstraintModel": "3d", "FrameAnchorConstraintModel": "6d"
 _RANK2 = RANK_RTOL * RANK_RTOL
 _CONSISTENT = 1e-12  # largest |J_p X - B|^2 / |B|^2 of an accepted minimum-norm solve
 try:  # LU solves without the Python wrapper of np.linalg.solve (5 us less per call on 12 x 12)
-    from numpy.linalg._umath_linalg import solve as _solve_m
-    from numpy.linalg._umath_linalg import solve1 as _solve_v
-except ImportError:  # pragma: no cover - another numpy layout
+    from numpy.linalg import _umath_linalg
+
+    _solve_m: Any = _umath_linalg.solve
+    _solve_v: Any = _umath_linalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - another numpy layout
     _solve_m = _solve_v = np.linalg.solve
 
 

@@ -45,7 +45,7 @@ from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan
 from pkm.errors import PkmError, UnreachableError
 from pkm.util.text import brief
 
-__all__ = ["ACCEPT_TOL", "MAX_ITER", "RESTARTS", "default_seed", "solve_closure"]
+__all__ = ["ACCEPT_TOL", "MAX_ITER", "RESTARTS", "default_seed", "forward_many", "solve_closure"]
 
 #: Largest closure residual (m) ever returned by :func:`solve_closure`.
 ACCEPT_TOL = 1e-10
@@ -200,9 +200,9 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray |
         blk = robot._block2(J.tolist())
         if blk is not None:  # two passive joints, two rows that are not zero here: 2 x 2 closed form
             a, b, c, d, i0, i1 = blk
-            s = _gn2(a, b, c, d, float(r[i0]), float(r[i1]))
-            if s is not None:
-                return [s[0], s[1]], s[2]
+            gn = _gn2(a, b, c, d, float(r[i0]), float(r[i1]))
+            if gn is not None:
+                return [gn[0], gn[1]], gn[2]
     sh = robot.__dict__.get("_passive_plan") or passive_plan(robot)
     gram = sh.gram
     if sh.rows is not None:
@@ -396,7 +396,7 @@ def _attempt(
         else:
             big = float(np.abs(step).max())
             if big > _MAX_STEP:
-                step *= _MAX_STEP / big
+                step *= _MAX_STEP / big  # type: ignore[operator]
         if not euclid:
             dv[passive] = step
             qn = pin.integrate(model, q, dv)
@@ -563,9 +563,15 @@ def _solve(
     q[robot.actuated_idx_q] = a
     if base is not None:
         q[robot.base_idx_q] = base
+    return _close(robot, a, q, tol2, max_iter, first, _analyze)
+
+
+def _close(robot, a: np.ndarray, q: np.ndarray, tol2: float, max_iter: int, first, _analyze: bool) -> np.ndarray:
+    """The attempts of :func:`_solve` from a checked seed q (actuated values and base set):
+    the first from q (or ``first``, its result when already run), then restarts."""
     if not robot.constraint_models or robot.model.nv == 0:
         return q
-    b = robot.buffers()
+    b = getattr(robot._local, "buffers", None) or robot.buffers()
     limits = passive_limits(robot)
     seed_q = q
     best = math.inf
@@ -608,6 +614,70 @@ def _solve(
 
 
 _F64 = np.dtype(np.float64)
+
+
+def forward_many(
+    robot, actuated, seeds=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`ClosedLoopRobot.forward` for many actuated samples in one call (the batch
+    entry point of analyses): the inputs checked once for all, this thread's buffers
+    and plans reused, each sample solved by the same solver (the same configurations
+    as ``robot.forward``), unreachable samples recorded instead of raised.
+
+    Args:
+        robot: A :class:`pkm.core.robot.ClosedLoopRobot`.
+        actuated: Actuated values, shape (N, n_actuated), m or rad.
+        seeds: None (each sample from ``robot.default_seed``), one configuration (nq,)
+            for all samples, or one per sample (N, nq).
+        base_pose: A floating base's pose for all samples (see ``robot.forward``).
+        tol, max_iter: As ``robot.forward``.
+
+    Returns:
+        (Q, solved): Q (N, nq) the closed configurations (nan rows where not solved),
+        solved (N,) bool, False where the loop does not close (or only beyond a
+        passive joint's limits) from that seed.
+
+    Raises:
+        JointLimitError: a sample outside the actuated limits (the first; names it).
+        PkmError: wrong shapes, non-finite values, bad seeds, base pose or options.
+    """
+    tol2 = _options(tol, max_iter) ** 2
+    A = robot._floats(actuated, "actuated values")
+    na = len(robot.actuated)
+    if A.ndim != 2 or A.shape[1] != na:
+        raise PkmError(f"actuated values must have shape (N, {na}), got {A.shape}")
+    if not np.isfinite(A).all():
+        raise PkmError(f"sample {int(np.argwhere(~np.isfinite(A))[0, 0])} has non-finite actuated values")
+    outside = np.flatnonzero(((A < robot.lower - 1e-12) | (A > robot.upper + 1e-12)).any(axis=1))
+    if outside.size:
+        robot.check_actuated(A[int(outside[0])])  # raises JointLimitError naming the joint
+    N, nq = A.shape[0], robot.model.nq
+    if seeds is None:
+        S = None
+    else:
+        S = robot._floats(seeds, "seeds")
+        if S.shape == (nq,):
+            S = np.broadcast_to(S, (N, nq))
+        if S.shape != (N, nq):
+            raise PkmError(f"seeds must have shape (nq = {nq},) or (N = {N}, nq), got {S.shape}")
+        if not np.isfinite(S).all():
+            raise PkmError(f"seed {int(np.argwhere(~np.isfinite(S))[0, 0])} has non-finite entries")
+    base = None if base_pose is None and not robot.floating else base_configuration(robot, base_pose)
+    Q = np.full((N, nq), np.nan)
+    solved = np.zeros(N, dtype=bool)
+    act_q = robot.actuated_idx_q
+    for k in range(N):
+        a = A[k]
+        try:
+            q = default_seed(robot, a) if S is None else S[k].copy()  # a seed function may raise
+            q[act_q] = a
+            if base is not None:
+                q[robot.base_idx_q] = base
+            Q[k] = _close(robot, a, q, tol2, max_iter, None, True)
+        except UnreachableError:
+            continue
+        solved[k] = True
+    return Q, solved
 
 
 def _box(lower: list, upper: list):

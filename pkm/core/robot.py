@@ -17,8 +17,10 @@ import pinocchio as pin
 
 from pkm.core.constraints import RANK_RTOL, ConstraintStack
 from pkm.core.forward import _solve
+from pkm.core.forward import forward_many as _forward_many
 from pkm.core.jacobian import _fast2 as _fast_jacobian
 from pkm.core.jacobian import closed_loop_jacobian as _closed_loop_jacobian
+from pkm.core.jacobian import closed_loop_jacobians as _closed_loop_jacobians
 from pkm.core.sidecar import ClosureSpec
 from pkm.errors import JointLimitError, PkmError
 from pkm.util.text import brief
@@ -440,6 +442,17 @@ class ClosedLoopRobot:
     #: max_iter=100)``, the function ``pkm.core.forward._solve`` bound as the method
     #: (one call less per solve); its docstring gives the arguments.
     forward = _solve
+    #: Forward kinematics of many samples in one call (batch entry point of analyses):
+    #: ``robot.forward_many(actuated (N, n_actuated), seeds=None, *, base_pose=None,
+    #: tol=1e-12, max_iter=100) -> (Q (N, nq), solved (N,))``; see
+    #: ``pkm.core.forward.forward_many``.
+    forward_many = _forward_many
+
+    def jacobians(self, Q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
+        """:meth:`jacobian` at many closed configurations Q (N, nq): array (N, len(rows),
+        n_actuated), the same numbers (see :func:`pkm.core.jacobian.closed_loop_jacobians`;
+        errors name the first offending configuration)."""
+        return _closed_loop_jacobians(self, Q, frame, reference, rows)
 
     def jacobian(self, q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
         """Closed-loop Jacobian: velocity of ``frame`` relative to ``reference`` per actuated rate.
