@@ -157,32 +157,37 @@ def _load(name):
         return pkm.load(folder / "robot.urdf", closures=folder / "robot.yaml", package_dirs=str(folder))
 
 
-def _timed(fn):
-    t0 = time.perf_counter()
+#: The clock of the figures: CPU time of this process (``--clock cpu``, the default: the
+#: machine is shared, and wall time then measures the other jobs too) or wall time.
+CLOCK = {"timer": time.process_time}
+
+
+def _ok(fn):
     try:
-        ok = bool(fn() is not False)
+        return bool(fn() is not False)
     except (pkm.PkmError, RuntimeError, np.linalg.LinAlgError):
-        ok = False
-    return time.perf_counter() - t0, ok
+        return False
+
+
+def _run(fn, number):
+    """Time (s) per call of ``number`` calls of fn, failures not raised."""
+    timer = CLOCK["timer"]
+    t0 = timer()
+    for _ in range(number):
+        _ok(fn)
+    return (timer() - t0) / number
 
 
 def _interleaved(cases, ours, theirs, rounds, number=1):
-    """Per case and round: ``number`` calls of ours, then of theirs. Medians (s per call) and
-    failure counts over the first round."""
-    t_a, t_b, fails_a, fails_b = [], [], 0, 0
-    for k in range(rounds):
+    """Per round and case: ``number`` calls of ours, then ``number`` of theirs. Medians
+    (s per call) over rounds and cases, and failure counts (checked once, untimed)."""
+    fails_a = sum(not _ok(lambda c=c: ours(c)) for c in cases)
+    fails_b = sum(not _ok(lambda c=c: theirs(c)) for c in cases)
+    t_a, t_b = [], []
+    for _ in range(rounds):
         for c in cases:
-            ta = tb = 0.0
-            for _ in range(number):
-                dt, ok = _timed(lambda c=c: ours(c))
-                ta += dt
-                fails_a += (not ok) and k == 0
-            for _ in range(number):
-                dt, ok = _timed(lambda c=c: theirs(c))
-                tb += dt
-                fails_b += (not ok) and k == 0
-            t_a.append(ta / number)
-            t_b.append(tb / number)
+            t_a.append(_run(lambda c=c: ours(c), number))
+            t_b.append(_run(lambda c=c: theirs(c), number))
     return statistics.median(t_a), statistics.median(t_b), fails_a, fails_b
 
 
@@ -281,7 +286,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--json", metavar="FILE")
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu")
     args = ap.parse_args(argv)
+    CLOCK["timer"] = time.process_time if args.clock == "cpu" else time.perf_counter
     rng = np.random.default_rng(0)
     table = []
     with open("/proc/loadavg") if os.path.exists("/proc/loadavg") else open(os.devnull) as f:
@@ -296,7 +303,7 @@ def main(argv=None):
         print(f"(community robots not found at {ROBOTS}: their rows are skipped)")
     with open("/proc/loadavg") if os.path.exists("/proc/loadavg") else open(os.devnull) as f:
         load_after = f.read().strip()
-    print(f"machine: {machine()}; /proc/loadavg before: {load_before}, after: {load_after}")
+    print(f"machine: {machine()}; /proc/loadavg before: {load_before}, after: {load_after}; clock: {args.clock}")
     print(f"{'what':58s} {'pkm':>10s} {'baseline':>10s} {'ratio':>7s} {'fails':>11s}")
     for name, ta, tb, fa, fb in table:
         unit, k = ("ms", 1e3) if max(ta, tb) > 2e-3 else ("us", 1e6)
@@ -307,6 +314,7 @@ def main(argv=None):
                 {
                     "machine": machine(),
                     "loadavg": [load_before, load_after],
+                    "clock": args.clock,
                     "rows": [
                         {"name": n, "pkm_s": a, "baseline_s": b, "ratio": b / a, "fails_pkm": fa, "fails_baseline": fb}
                         for n, a, b, fa, fb in table

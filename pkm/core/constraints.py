@@ -101,17 +101,20 @@ def passive_plan(robot) -> PassivePlan:
     return plan
 
 
-def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.0):
+def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.0, check: bool = True):
     """X = J_p^+ B through one factorisation (LU) of the Gram matrix of the smaller side
     of J_p, damped by lam: ``J_p^T (J_p J_p^T + lam I)^-1 B`` when ``plan.dual`` (the
     minimum-norm solution), else ``(J_p^T J_p + lam I)^-1 J_p^T B``; the one
-    implementation of the passive solve (forward steps and Jacobian passive maps).
+    implementation of the passive solve (forward steps and Jacobian passive maps). A
+    square J_p without damping is solved directly (one LU of J_p, no Gram matrix).
 
     Args:
         plan: The robot's passive plan (``plan.gram`` true).
         Jp: The passive block (m x n), rows as in ``plan``.
         B: Right-hand side (m,) or (m, k).
         lam: Damping (>= 0).
+        check: Test J_p X = B for the minimum-norm solve (below); forward steps, whose
+            decrease of the residual is tested anyway, leave it out.
 
     Returns:
         (X or None, |J_p|_F^2). None where the solve is not finite or, without damping,
@@ -122,19 +125,27 @@ def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.
         J_p J_p^T whose wrong solve J_p^T filters). The caller then takes the SVD
         with the RANK_RTOL cut.
     """
-    Jt = Jp.T
-    G = Jp.dot(Jt) if plan.dual else Jt.dot(Jp)
-    scale = float(G.trace())
-    if scale == 0.0:
-        return None, 0.0
-    if lam > 0.0:
-        G.flat[:: G.shape[0] + 1] += lam
+    m, n = Jp.shape
     vec = B.ndim == 1
-    with np.errstate(all="ignore"):  # a singular G gives nan or inf here
-        if plan.dual:
-            X = Jt.dot((_solve_v if vec else _solve_m)(G, B))
-        else:
-            X = (_solve_v if vec else _solve_m)(G, Jt.dot(B))
+    solve = _solve_v if vec else _solve_m
+    square = lam == 0.0 and m == n
+    if square:  # one LU of J_p itself (the unique solution; no Gram matrix)
+        jf = Jp.ravel() if Jp.flags.c_contiguous else Jp.reshape(-1)
+        scale = float(jf.dot(jf))
+        if scale == 0.0:
+            return None, 0.0
+        with np.errstate(all="ignore"):  # a singular J_p gives nan or inf here
+            X = solve(Jp, B)
+    else:
+        Jt = Jp.T
+        G = Jp.dot(Jt) if plan.dual else Jt.dot(Jp)
+        scale = float(G.trace())
+        if scale == 0.0:
+            return None, 0.0
+        if lam > 0.0:
+            G.flat[:: G.shape[0] + 1] += lam
+        with np.errstate(all="ignore"):  # a singular G gives nan or inf here
+            X = Jt.dot(solve(G, B)) if plan.dual else solve(G, Jt.dot(B))
     x = X if vec else X.ravel()
     x2 = float(x.dot(x))
     if not math.isfinite(x2):
@@ -142,9 +153,9 @@ def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.
     if lam == 0.0:
         b = B if vec else B.ravel()
         b2 = float(b.dot(b))
-        if x2 * _RANK2 * scale > b2 * G.shape[0]:
+        if x2 * _RANK2 * scale > b2 * min(m, n):
             return None, scale
-        if plan.dual:  # dependent rows: Jp^T filters a wrong solve, J_p X = B shows it
+        if check and plan.dual and not square:  # dependent rows: J_p^T filters a wrong solve, J_p X = B shows it
             E = Jp.dot(X)
             E -= B
             e = E if vec else E.ravel()

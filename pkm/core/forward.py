@@ -66,7 +66,7 @@ _TWO_PI = 2.0 * math.pi
 #: |r|^2 (m^2) above which the '6d' rows use the exact derivative of log6 in the step;
 #: below, Pinocchio's constraint Jacobian (its rows times Jlog6^-1 = I + O(|r|): the same
 #: row and null spaces, hence the same minimum-norm behaviour, and quadratic convergence).
-_EXACT_ABOVE = 1e-6
+_EXACT_ABOVE = 1e-2
 #: lambda (relative to |J_p|_F^2) of an attempt whose first Gauss-Newton step exceeds
 #: ``_MAX_STEP``: the step is then damped from the start (from the neutral configuration
 #: of the community bipeds: 21-27 steps instead of 42-87, no restart).
@@ -212,7 +212,7 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray |
             J, r = J[sh.rows], r[sh.rows]
     Jp = J[:, sh.cols]
     if gram:
-        dq, scale = gram_solve(sh, Jp, r, lam)
+        dq, scale = gram_solve(sh, Jp, r, lam, check=False)
         if scale == 0.0:
             return np.zeros(sh.n), 0.0
         if dq is not None:
@@ -394,7 +394,7 @@ def _attempt(
             if big > _MAX_STEP:
                 step = [step[0] * (_MAX_STEP / big), step[1] * (_MAX_STEP / big)]
         else:
-            big = float(np.abs(step).max())
+            big = max(float(step.max()), -float(step.min()))
             if big > _MAX_STEP:
                 step *= _MAX_STEP / big  # type: ignore[operator]
         if not euclid:
