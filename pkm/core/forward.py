@@ -386,7 +386,7 @@ def _attempt(
         step, smax2 = _step(robot, J, r, lam)
         if smax2 == 0.0:
             break
-        if it == 0 and lam == 0.0 and type(step) is not list and float(np.abs(step).max()) > _MAX_STEP:
+        if it == 0 and lam == 0.0 and type(step) is not list and max(map(abs, step.tolist())) > _MAX_STEP:
             lam = _LAM_START * smax2  # a first Gauss-Newton step beyond the cap: not trusted, damped
             step, smax2 = _step(robot, J, r, lam)
         if type(step) is list:  # the 2 x 2 closed form, on Python floats
@@ -394,7 +394,7 @@ def _attempt(
             if big > _MAX_STEP:
                 step = [step[0] * (_MAX_STEP / big), step[1] * (_MAX_STEP / big)]
         else:
-            big = max(float(step.max()), -float(step.min()))
+            big = max(map(abs, step.tolist()))  # |step|_inf (on floats: cheaper than numpy here)
             if big > _MAX_STEP:
                 step *= _MAX_STEP / big  # type: ignore[operator]
         if not euclid:
