@@ -386,8 +386,10 @@ def closed_loop_jacobian(robot, q, frame: str = "tool", reference: str = "table"
         frame: Frame whose velocity is taken (default ``tool``, point C).
         reference: Frame it is measured against and expressed in (default
             ``table``, the paper's T), or ``"world"``.
-        rows: ``"xy"``, ``"xyz"`` (linear, m/s) or ``"full"`` (linear then
-            angular, m/s and rad/s).
+        rows: Task rows in any spelling of :func:`pkm.core.task.parse_axes`:
+            ``"xy"``, ``"xyz"`` (linear, m/s), ``"full"`` (linear then angular, m/s
+            and rad/s), ``"x,y,rz"``, ``("x", "rz")``; the result has these rows,
+            in that order.
 
     Returns:
         Array (len(rows), n_actuated). For the paper's machine and the defaults,

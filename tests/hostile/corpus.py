@@ -434,7 +434,7 @@ def _issue_cases():
             )
         )
     for code in (
-        "R.jacobian(Q, rows=['x'])",
+        "R.jacobian(Q, rows=['q'])",  # a list of names is a valid spelling; an unknown name is not
         "R.jacobian(Q, frame=['tool'])",
         "R.forward([0.8, 0.9, 0.1], max_iter=2.5)",
         "pkm.paper.batch.kappa_map('abc')",
