@@ -69,8 +69,9 @@ _TWO_PI = 2.0 * math.pi
 _EXACT_ABOVE = 1e-2
 #: lambda (relative to |J_p|_F^2) of an attempt whose first Gauss-Newton step exceeds
 #: ``_MAX_STEP``: the step is then damped from the start (from the neutral configuration
-#: of the community bipeds: 21-27 steps instead of 42-87, no restart).
-_LAM_START = 1e-4
+#: of the community bipeds, 30 draws within +-0.1 rad: 15 / 24 steps on cassie_like /
+#: digit_like_2legs_6D instead of 42 / 87 with restarts; 1e-4 gave 27 / 22, 5e-4 19 / 45).
+_LAM_START = 3e-4
 
 
 def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
