@@ -277,8 +277,8 @@ def _iterate2(
     calc(model, data, cd)
     e = err.tolist()
     J = jac(model, data, cd)
-    dot = err.dot
-    f2 = float(dot(err))  # |r|^2 exactly as _attempt computes it
+    e0, e1, e2 = e
+    f2 = e0 * e0 + e1 * e1 + e2 * e2  # |r|^2 exactly as _attempt computes it (_norm2)
     window = f2  # |r|^2 at the start of the current stall window
     lam, nu = 0.0, 2.0
     place_below = _PLACE_ONLY * math.sqrt(tol2)
@@ -304,7 +304,8 @@ def _iterate2(
         (fk if placed_only else cjj)(model, data, q)
         calc(model, data, cd)
         en = err.tolist()
-        fn = float(dot(err))
+        e0, e1, e2 = en
+        fn = e0 * e0 + e1 * e1 + e2 * e2
         if fn < f2:  # accepted: lambda stays 0, nu 2
             if fn > tol2:
                 if placed_only:  # expected to converge, and did not: the joint Jacobians after all
@@ -324,6 +325,17 @@ def _iterate2(
     q, f2 = _attempt(robot, q, tol2, max_iter, b, start=(it, lam, nu, window))
     ql = q.tolist()
     return q, f2, ql[p0], ql[p1]
+
+
+def _norm2(r: np.ndarray) -> float:
+    """|r|^2: a sequential sum on Python floats for short residuals (the sum
+    :func:`_iterate2` takes, bit for bit), else ``r.dot(r)``."""
+    if r.size > 8:
+        return float(r.dot(r))
+    s = 0.0
+    for x in r.tolist():
+        s += x * x
+    return s
 
 
 def _solver_state(robot, b) -> tuple:
@@ -369,7 +381,7 @@ def _attempt(
     for calc, _, cd, err, sl, _, _ in terms:
         calc(model, data, cd)
         r[sl] = cd.constraint_position_error if err is None else err
-    f2 = float(r.dot(r))
+    f2 = _norm2(r)
     exact = f2 > _EXACT_ABOVE
     for _, jac, cd, _, _, Jv, six in terms:
         J6 = jac(model, data, cd)
@@ -419,7 +431,7 @@ def _attempt(
         for calc, _, cd, err, sl, _, _ in terms:
             calc(model, data, cd)
             rn[sl] = cd.constraint_position_error if err is None else err
-        fn = float(rn.dot(rn))
+        fn = _norm2(rn)
         if fn < f2:
             f2_prev = f2
             q, f2, r, rn = qn, fn, rn, r
