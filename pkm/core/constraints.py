@@ -30,7 +30,15 @@ import pinocchio as pin
 
 from pkm.errors import ClosureSpecError
 
-__all__ = ["RANK_RTOL", "ConstraintStack", "PassivePlan", "gram_solve", "passive_plan"]
+__all__ = [
+    "RANK_RTOL",
+    "ZERO_ROW_TOL",
+    "ConstraintStack",
+    "PassivePlan",
+    "gram_solve",
+    "passive_plan",
+    "zero_rows_vanish",
+]
 
 #: Relative singular-value threshold of every rank decision (mobility, idle motions,
 #: singularities, pseudo-inverses): singular values <= RANK_RTOL * sigma_max count as 0.
@@ -64,7 +72,8 @@ class PassivePlan:
         n: Their number.
         rows, zero: The constraint rows not structurally zero and the others (both None
             when every row is used): callers use ``rows`` only where the ``zero`` rows
-            of J are exactly zero at the configuration at hand (checked, never assumed).
+            of J are zero at the configuration at hand (:func:`zero_rows_vanish`:
+            checked, never assumed).
         m: The number of rows used.
         dual: m <= n: the Gram matrix is J_p J_p^T (the minimum-norm solution of an
             under-determined system) rather than J_p^T J_p.
@@ -91,6 +100,19 @@ class PassivePlan:
                 if s.size and s[0] > 0:
                     rank = max(rank, int(np.sum(s > RANK_RTOL * s[0])))
         self.gram = rank > 0 and rank == min(self.m, self.n)
+
+
+#: Entries of the structurally zero rows below this (m or rad per rad) count as zero in a
+#: passive solve: the SVD would cut them anyway (4e-16 on the planar '6d' loops of the
+#: community 5-bar and Delta). The load uses the same threshold to classify the rows.
+ZERO_ROW_TOL = 1e-12
+
+
+def zero_rows_vanish(plan: PassivePlan, J: np.ndarray) -> bool:
+    """Whether the structurally zero rows of J (``plan.zero``) are zero here, to
+    :data:`ZERO_ROW_TOL` (so the passive solve may use ``plan.rows`` only). NaN: False."""
+    Z = J[plan.zero]
+    return not Z.any() or bool(np.abs(Z).max() <= ZERO_ROW_TOL)
 
 
 def passive_plan(robot) -> PassivePlan:

@@ -41,7 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.core import hooks
-from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan
+from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan, zero_rows_vanish
 from pkm.errors import PkmError, UnreachableError
 from pkm.util.text import brief
 
@@ -207,10 +207,10 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray |
     sh = robot.__dict__.get("_passive_plan") or passive_plan(robot)
     gram = sh.gram
     if sh.rows is not None:
-        if J[sh.zero].any():  # rows zero by structure are not zero here: every row, by the SVD
-            gram = False
-        else:
+        if zero_rows_vanish(sh, J):
             J, r = J[sh.rows], r[sh.rows]
+        else:  # rows zero by structure are not zero here: every row, by the SVD
+            gram = False
     Jp = J[:, sh.cols]
     if gram:
         dq, scale = gram_solve(sh, Jp, r, lam, check=False)

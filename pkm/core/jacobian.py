@@ -34,7 +34,7 @@ from typing import cast
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan
+from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan, zero_rows_vanish
 from pkm.core.task import axis_indices
 from pkm.errors import PkmError, SingularityError, UnreachableError
 from pkm.util.text import brief
@@ -345,7 +345,7 @@ def _passive_rows(robot, J: np.ndarray) -> np.ndarray | list | None:
     if not sh.gram or (sh.dual and sh.n - sh.m > robot.mobility_info.idle):
         return None
     if sh.rows is not None:
-        if J[sh.zero].any():  # rows zero by structure are not zero here: the SVD decides
+        if not zero_rows_vanish(sh, J):  # rows zero by structure are not zero here: the SVD decides
             return None
         J = J[sh.rows]
     X, _ = gram_solve(sh, J[:, sh.cols], J[:, robot.actuated_idx_v])

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.constraints import RANK_RTOL, ConstraintStack
+from pkm.core.constraints import RANK_RTOL, ZERO_ROW_TOL, ConstraintStack
 from pkm.core.forward import _solve
 from pkm.core.forward import forward_many as _forward_many
 from pkm.core.jacobian import _fast2 as _fast_jacobian
@@ -31,7 +31,7 @@ __all__ = ["RANK_RTOL", "Buffers", "ClosedLoopRobot"]
 #: zero by structure there, e.g. the z row of a planar point closure. Informational
 #: (``constraint_rows``) and a shortcut for the Jacobian, which checks at each q that
 #: those rows are exactly zero before it leaves them out: residuals always use every row.
-_ZERO_ROW_TOL = 1e-12
+_ZERO_ROW_TOL = ZERO_ROW_TOL
 #: Largest |q| of a sampled coordinate without finite limits (rad or m).
 _SAMPLE_SPAN = 1.0
 _F64 = np.dtype(np.float64)
