@@ -399,17 +399,17 @@ def _attempt(
         step, smax2 = _step(robot, J, r, lam)
         if smax2 == 0.0:
             break
-        if it == 0 and lam == 0.0 and type(step) is not list and max(map(abs, step.tolist())) > _MAX_STEP:
+        if it == 0 and lam == 0.0 and not isinstance(step, list) and max(map(abs, step.tolist())) > _MAX_STEP:
             lam = _LAM_START * smax2  # a first Gauss-Newton step beyond the cap: not trusted, damped
             step, smax2 = _step(robot, J, r, lam)
-        if type(step) is list:  # the 2 x 2 closed form, on Python floats
+        if isinstance(step, list):  # the 2 x 2 closed form, on Python floats
             big = max(abs(step[0]), abs(step[1]))
             if big > _MAX_STEP:
                 step = [step[0] * (_MAX_STEP / big), step[1] * (_MAX_STEP / big)]
         else:
             big = max(map(abs, step.tolist()))  # |step|_inf (on floats: cheaper than numpy here)
             if big > _MAX_STEP:
-                step *= _MAX_STEP / big  # type: ignore[operator]
+                step *= _MAX_STEP / big
         if not euclid:
             dv[passive] = step
             qn = pin.integrate(model, q, dv)
