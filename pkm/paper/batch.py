@@ -55,7 +55,7 @@ def kappa_2rows(J: np.ndarray) -> np.ndarray:
     return np.where(det > 0, k, np.inf)
 
 
-_CHUNK = 1 << 16  # points per kernel call: keeps temporaries in cache and memory flat
+_CHUNK = 1 << 14  # points per kernel call: keeps temporaries in cache (1 << 16: 15 % slower) and memory flat
 
 
 def _kappa_values(design: Design, cx, cy, p1, p2):
