@@ -276,16 +276,6 @@ def _general(robot, b, plan: _Plan, Jc: np.ndarray, k: int | None = None) -> np.
     return Jrel[:, robot.actuated_idx_v] + Jrel[:, pas] @ Sp
 
 
-def _sumsq(e: list) -> float:
-    """|e|^2 as numpy's ``r @ r`` computes it (a sequential sum below 16 entries)."""
-    if len(e) >= 16:
-        return float(np.dot(e, e))
-    s = 0.0
-    for x in e:
-        s += x * x
-    return s
-
-
 def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
     """:func:`_core` where ``plan.fast`` applies, without the stacked buffers (the
     residual read once, from its view; the constraint Jacobian straight from the
