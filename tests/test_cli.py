@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from pkm.cli.main import main
+from pkm.cli.main import Interrupted, main
 
 
 def run(*args):
@@ -107,8 +107,11 @@ def _raising(exc):
     [
         (RuntimeError("boom"), 1, "internal error: RuntimeError: boom"),
         (KeyboardInterrupt(), 130, "interrupted"),
-        (OSError(28, "No space left on device"), 1, "No space left on device"),
-        (MemoryError(), 1, "out of memory"),
+        (OSError(28, "No space left on device"), 2, "No space left on device"),
+        (OSError(36, "File name too long"), 2, "File name too long"),
+        (MemoryError(), 2, "out of memory"),
+        (Interrupted(15), 143, "ended by SIGTERM"),
+        (Interrupted(1), 129, "ended by SIGHUP"),
         (RecursionError("deep"), 1, "internal error: RecursionError"),
     ],
 )
@@ -138,12 +141,49 @@ def test_non_finite_or_huge_numbers_are_refused(opt, value):
     assert rc == 2 and opt in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
-def test_json_is_strict_at_a_serial_singularity(capsys):
-    # rho1 = rho2 = 0 with L = 1: kappa_o is infinite there; strict JSON has no Infinity
-    assert main(["jacobian", "--rho", "0", "1.4142135623730951", "0", "--json"]) in (0, 2)
+def _c_world(r1: float, r2: float, length: float = 1.0) -> np.ndarray:
+    """Point C of the paper's design from the test's own geometry: slider A at (-rho1, 0), B at
+    (0, -rho2) (axes 90 deg apart, gamma1 = 45 deg), |AC| = |BC| = L, the working mode's branch
+    (the intersection farther along x + y)."""
+    a, b = np.array([-r1, 0.0]), np.array([0.0, -r2])
+    d = b - a
+    n = np.array([-d[1], d[0]]) / np.linalg.norm(d)
+    h = np.sqrt(length**2 - d @ d / 4)
+    return max(((a + b) / 2 + h * n, (a + b) / 2 - h * n), key=lambda c: c.sum())
+
+
+def test_json_kappa_o_is_the_condition_number_of_dC_drho(capsys):
+    """kappa_o of `jacobian --json` vs the condition number of dC/d(rho1, rho2), central finite
+    differences of the test's own circle intersection (kappa is invariant to the frame's rotation)."""
+    rho1, rho2, e = 0.6, 0.2, 1e-6
+    assert main(["jacobian", "--rho", str(rho1), str(rho2), "0", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    np.testing.assert_allclose(d["c_world"], _c_world(rho1, rho2), atol=1e-12)
+    J = np.column_stack(
+        [
+            (_c_world(rho1 + e, rho2) - _c_world(rho1 - e, rho2)) / (2 * e),
+            (_c_world(rho1, rho2 + e) - _c_world(rho1, rho2 - e)) / (2 * e),
+        ]
+    )
+    s = np.linalg.svd(J, compute_uv=False)
+    assert abs(d["kappa_o"] - s[0] / s[-1]) < 1e-6 * s[0] / s[-1]
+
+
+def test_json_is_strict_when_kappa_o_is_infinite(monkeypatch, capsys):
+    """At a serial singularity kappa_o = inf (not reachable in the paper's working mode within its
+    limits, so the report is replaced): strict JSON prints null, never Infinity."""
+    import pkm.reproduction.report_jacobian as rj
+
+    real = rj.jacobian_report
+
+    def singular(*a, **k):
+        rep = real(*a, **k)
+        return {**rep, "kappa_o": float("inf")}
+
+    monkeypatch.setattr(rj, "jacobian_report", singular)
+    assert main(["jacobian", "--rho", "0.6", "0.2", "0", "--json"]) == 0
     out = capsys.readouterr().out
-    assert "Infinity" not in out and "NaN" not in out
-    json.loads(out)
+    assert "Infinity" not in out and json.loads(out)["kappa_o"] is None
 
 
 def test_every_option_has_help_and_every_command_an_example():

@@ -6,10 +6,15 @@ command prints one line and no traceback:
 - bad input (a :class:`~pkm.errors.PkmError`, or bad options): ``pkm-kinematics:
   error: ...`` on stderr, exit status 2; with ``--json`` the same as one JSON object
   ``{"error": message, "type": class name}`` on stdout;
-- Ctrl-C: ``pkm-kinematics: interrupted`` and status 130 (writing commands
-  leave nothing half-written: they write all or nothing);
-- a system error (disk, permissions): one line, status 1;
-- anything else: ``pkm-kinematics: internal error: ...`` with a hint to report it, status 1.
+- a system error (disk full, permissions, a name too long, out of memory): one line, status 2;
+- Ctrl-C (SIGINT): ``pkm-kinematics: error: interrupted ...`` and status 130; SIGTERM: status
+  143; SIGHUP: status 129 (128 + the signal's number, as a shell reports a process killed by
+  it). Writing commands leave nothing half-written: they write all or nothing, and undo
+  their moves before exiting;
+- anything else (a bug): ``pkm-kinematics: internal error: ...`` with a hint to report it, status 1.
+
+The convention, documented in docs/cli.md: 0 success, 1 internal error only, 2 every user or
+system error, 128 + N ended by signal N (130, 143, 129).
 
 Warnings of the package (:class:`~pkm.errors.PkmWarning`, e.g. idle motions) are printed as one line
 ``pkm-kinematics: warning: ...`` on stderr, without Python's file and source line.
@@ -18,16 +23,58 @@ Warnings of the package (:class:`~pkm.errors.PkmWarning`, e.g. idle motions) are
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import signal
 import sys
+import threading
 import warnings
 
 from pkm.cli import analyze, export, jacobian, plan, reproduce
 from pkm.cli.common import Parser, UsageError, short, version
 from pkm.errors import PkmError, PkmWarning
 
-__all__ = ["build_parser", "main"]
+__all__ = ["EXIT_ERROR", "EXIT_INTERNAL", "Interrupted", "build_parser", "main"]
+
+#: exit status of every user or system error
+EXIT_ERROR = 2
+#: exit status of an internal error (a bug of pkm-kinematics)
+EXIT_INTERNAL = 1
+#: signals handled like Ctrl-C (clean up, then exit with 128 + the signal's number)
+_SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGHUP received: raised in the main thread like Ctrl-C, so every
+    ``finally`` and staging rollback runs (attribute ``signum``)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def _signals_as_interrupts():
+    """SIGTERM/SIGHUP raise :class:`Interrupted` while the command runs (main thread only)."""
+    old = {}
+    if threading.current_thread() is threading.main_thread():
+        for s in _SIGNALS:
+            try:
+                old[s] = signal.signal(s, _raise_interrupted)
+            except (OSError, ValueError):
+                pass
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            with contextlib.suppress(OSError, ValueError, TypeError):
+                signal.signal(s, h)
+
 
 #: built-in subcommand modules, each with ``register(sub)``
 COMMANDS = (jacobian, reproduce, plan, export, analyze)
@@ -90,10 +137,14 @@ def _show_warning(message, category, filename, lineno, file=None, line=None, _de
 
 
 def main(argv=None) -> int:
-    """Entry point of ``pkm-kinematics``; returns the exit status (0, 1, 2 or 130)."""
-    with warnings.catch_warnings():
+    """Entry point of ``pkm-kinematics``; returns the exit status: 0, 2 (user or system
+    error), 130/143/129 (SIGINT/SIGTERM/SIGHUP), 1 (internal error)."""
+    with warnings.catch_warnings(), _signals_as_interrupts():
         warnings.showwarning = _show_warning
-        return _main(argv)
+        try:
+            return _main(argv)
+        except KeyboardInterrupt as exc:  # a second signal while the first was reported
+            return 128 + getattr(exc, "signum", signal.SIGINT)
 
 
 def _main(argv=None) -> int:
@@ -106,13 +157,15 @@ def _main(argv=None) -> int:
         return int(args.func(args) or 0)
     except UsageError as exc:
         _report(as_json, str(exc), "UsageError")
-        return 2
+        return EXIT_ERROR
     except PkmError as exc:
         _report(as_json, str(exc), type(exc).__name__)
-        return 2
-    except KeyboardInterrupt:
-        _report(as_json, "interrupted (nothing was written)", "KeyboardInterrupt", "error")
-        return 130
+        return EXIT_ERROR
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        name = "interrupted" if signum == signal.SIGINT else f"ended by {signal.Signals(signum).name}"
+        _report(as_json, f"{name} (nothing was written)", "KeyboardInterrupt", "error")
+        return 128 + signum
     except BrokenPipeError:
         try:  # stdout's reader went away: stay quiet, also at interpreter exit
             devnull = os.open(os.devnull, os.O_WRONLY)
@@ -122,16 +175,16 @@ def _main(argv=None) -> int:
         return 0
     except MemoryError:
         _report(as_json, "out of memory (the inputs ask for too much; use smaller ones)", "MemoryError")
-        return 1
+        return EXIT_ERROR
     except OSError as exc:
         where = f" '{short(exc.filename, 200)}'" if getattr(exc, "filename", None) else ""
         _report(as_json, f"system error{where}: {exc.strerror or exc}", type(exc).__name__)
-        return 1
+        return EXIT_ERROR
     except SystemExit as exc:  # --help, --version
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except Exception as exc:  # noqa: BLE001 - never a traceback
         _report(as_json, f"{type(exc).__name__}: {short(str(exc), 300)} ({_REPORT})", "InternalError", "internal error")
-        return 1
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

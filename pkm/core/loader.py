@@ -79,13 +79,9 @@ def _read_file(path, kind: str) -> tuple[Path, str, str]:
 def _read_text(path: Path, kind: str) -> str:
     """The file's text, refused before reading when larger than the XML size limit."""
     from pkm.core import xmlcheck
+    from pkm.util.files import read_text_bounded
 
-    try:
-        if path.stat().st_size > xmlcheck.MAX_XML_BYTES:
-            raise ClosureSpecError(f"{path}: {kind} larger than {xmlcheck.MAX_XML_BYTES} bytes")
-        return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ClosureSpecError(f"{path}: cannot read {kind}: {exc}") from None
+    return read_text_bounded(path, xmlcheck.MAX_XML_BYTES, kind, ClosureSpecError)
 
 
 def _validate_model(model: pin.Model, source: str) -> None:

@@ -29,10 +29,12 @@ import pinocchio as pin
 import yaml
 
 from pkm.errors import ClosureSpecError
+from pkm.util.files import read_text_bounded
 from pkm.util.text import brief
 
 __all__ = [
     "CONVERSIONS",
+    "MAX_DEPTH",
     "MAX_SIDECAR_BYTES",
     "ClosureSpec",
     "build_constraint_models",
@@ -49,6 +51,8 @@ CONVERSIONS = re.compile(r"^(SPHERICAL|FIXED|UJOINT_[XYZ][XYZ])$")
 MAX_SIDECAR_BYTES = 1_000_000
 #: Most closures, actuators or conversions one sidecar may list.
 MAX_ENTRIES = 10_000
+#: Deepest nesting of lists/mappings in a sidecar (the format needs 2; ``design`` extras a few more).
+MAX_DEPTH = 32
 
 
 @dataclass(frozen=True)
@@ -93,10 +97,13 @@ class ClosureSpec:
 
 def sidecar_for(urdf_path) -> Path | None:
     """The sidecar found beside a URDF ``X.urdf``: ``X.closures.yaml``, else ``X.yaml``
-    (the community names it ``robot.yaml`` beside ``robot.urdf``); None without one."""
+    (the community names it ``robot.yaml`` beside ``robot.urdf``); None without one.
+
+    Anything of that name counts, also a dangling symbolic link, a FIFO or a folder: reading
+    it then fails with a clear error instead of loading the robot as a serial one."""
     p = Path(urdf_path)
     for cand in (p.with_name(p.stem + ".closures.yaml"), p.with_name(p.stem + ".yaml")):
-        if cand.is_file():
+        if os.path.lexists(cand):
             return cand
     return None
 
@@ -113,11 +120,19 @@ def _names(value, key: str, source: str) -> list[str]:
 
 
 def _no_aliases(text: str, source: str) -> None:
-    """Refuse YAML anchors/aliases (a few hundred bytes of aliases expand to gigabytes)."""
+    """Refuse YAML anchors/aliases (a few hundred bytes of aliases expand to gigabytes) and
+    nesting deeper than :data:`MAX_DEPTH`, on the event stream (before anything recursive runs)."""
+    depth = 0
     try:
         for ev in yaml.parse(text, Loader=yaml.SafeLoader):
             if isinstance(ev, yaml.AliasEvent) or getattr(ev, "anchor", None) is not None:
                 raise ClosureSpecError(f"{source}: YAML anchors and aliases are not supported in a closure sidecar")
+            if isinstance(ev, yaml.CollectionStartEvent):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    raise ClosureSpecError(f"{source}: closure sidecar nested deeper than {MAX_DEPTH} levels")
+            elif isinstance(ev, yaml.CollectionEndEvent):
+                depth -= 1
     except yaml.YAMLError as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ClosureSpecError(f"{source}: malformed YAML: {brief(first, 200)}") from None
@@ -130,12 +145,7 @@ def _read(doc, source: str):
     ):
         path = Path(doc)
         source = str(path)
-        try:
-            if path.stat().st_size > MAX_SIDECAR_BYTES:
-                raise ClosureSpecError(f"{source}: closure sidecar larger than {MAX_SIDECAR_BYTES} bytes")
-            doc = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ClosureSpecError(f"{source}: cannot read closure sidecar: {exc}") from None
+        doc = read_text_bounded(path, MAX_SIDECAR_BYTES, "closure sidecar", ClosureSpecError)
     if isinstance(doc, bytes):
         try:
             doc = doc.decode("utf-8")

@@ -10,6 +10,7 @@ otherwise expand to gigabytes). Files larger than :data:`MAX_BYTES` are refused.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import yaml
 
 from pkm.errors import PkmError
 from pkm.planning.toolpath import ToolPath, from_description, parse_gcode, short
+from pkm.util.files import read_text_bounded
 
 __all__ = ["DESCRIPTION_SUFFIXES", "MAX_ALIASES", "MAX_BYTES", "MAX_DEPTH", "MAX_NODES", "load_yaml", "read_path"]
 
@@ -101,16 +103,10 @@ def read_path(path) -> ToolPath:
         PkmError: unreadable, too large or malformed (naming the file, and the
             entry or line).
     """
+    if path is None or isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
+        raise PkmError(f"tool path must be a file path, got {type(path).__name__}")
     p = Path(path)
-    try:
-        size = p.stat().st_size
-        if size > MAX_BYTES:
-            raise PkmError(f"tool path '{short(str(p), 80)}' has {size} bytes, more than the limit {MAX_BYTES}")
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PkmError(
-            f"cannot read tool path '{short(str(p), 80)}': {getattr(exc, 'strerror', None) or exc}"
-        ) from None
+    text = read_text_bounded(p, MAX_BYTES, "tool path")
     label = short(str(p), 80)
     try:
         if p.suffix.lower() in DESCRIPTION_SUFFIXES:

@@ -7,6 +7,17 @@ run and it is unchanged since (its name and sha256 are kept in the manifest
 ``.pkm-outputs.json`` of the folder), or with ``force=True`` (``--force``).
 Anything else (a file of the user's, a folder or a symlink in the way) is an
 error naming it, raised before any file moves.
+
+The moves are atomic as a whole: a commit journal (``.pkm-commit.json``, naming
+every file that moves and those it replaces) is put in place by one rename before
+the first move and removed after the last. While it is there, pkm-kinematics'
+readers refuse the files it names (:func:`pkm.util.files.read_bytes_bounded`), so a
+URDF is never read beside a sidecar of another run; on an exception or a signal
+(SIGINT, SIGTERM, SIGHUP) the moves are undone at once, and after a SIGKILL the
+next run into the folder rolls them back first (:func:`recover`): the folder then
+holds the earlier outputs exactly and the run goes on without ``--force``. Staging
+folders (``.partial-*``) left by a killed run are recognised by the marker inside
+them (the pid of their process) and removed once that process is gone.
 """
 
 from __future__ import annotations
@@ -16,18 +27,27 @@ import hashlib
 import json
 import os
 import shutil
+import signal
+import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
 from pkm.errors import PkmError
+from pkm.util.files import JOURNAL, read_bytes_bounded
 
-__all__ = ["MANIFEST", "staged_output"]
+__all__ = ["JOURNAL", "MANIFEST", "recover", "staged_output"]
 
 #: Name of the manifest of files written by pkm-kinematics in an output folder.
 MANIFEST = ".pkm-outputs.json"
 
 _MAX_NAME = 200  # longest output file name shown in a message
+_MARK = ".pkm-staging"  # inside a staging folder of ours: the pid of the process that made it
+_JOURNAL_TMP = ".pkm-commit.tmp"
+try:  # test-only hook (see _hook)
+    _STOP_AT = int(os.environ.get("PKM_TEST_COMMIT_STOP", "0"))
+except ValueError:
+    _STOP_AT = 0
 
 
 def _short(s, n: int = _MAX_NAME) -> str:
@@ -62,12 +82,12 @@ def _check_name(n) -> str:
     if (
         not isinstance(n, str)
         or not n
-        or n in (".", "..", MANIFEST)
+        or n in (".", "..", MANIFEST, JOURNAL, _MARK, _JOURNAL_TMP)
         or "/" in n
         or "\0" in n
         or os.sep in n
         or n.startswith(".partial-")
-    ):
+    ) or len(n.encode("utf-8", "surrogatepass")) > 255:
         raise PkmError(f"invalid output file name {_short(repr(n))}")
     return n
 
@@ -157,6 +177,7 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
     names_first = [_check_name(n) for n in (names_in_order or [])]
     if out.exists() and not out.is_dir():
         raise PkmError(f"output folder '{_short(out)}' exists and is not a folder")
+    recover(out)
     manifest = _read_manifest(out) if out.is_dir() else {}
     for n in names_first:
         why = _blocker(out, n, manifest, force)
@@ -170,7 +191,7 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
     done = False
     try:
         try:
-            stage = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
+            stage = _new_stage(out, ".partial-")
         except OSError as exc:
             raise _oserror(out, exc) from None
         try:
@@ -178,7 +199,7 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
         except OSError as exc:
             raise _oserror(out, exc) from None
         names = list(names_first)
-        names += sorted(p.name for p in stage.iterdir() if p.name not in names)
+        names += sorted(p.name for p in stage.iterdir() if p.name not in names and p.name != _MARK)
         for n in names:
             _check_name(n)
             if not (stage / n).is_file() or (stage / n).is_symlink():
@@ -204,8 +225,138 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
                     break
 
 
+def _pid_alive(pid) -> bool:
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def _ours(d: Path) -> int | None:
+    """The pid recorded in a staging folder of ours (None: not one of ours)."""
+    try:
+        st = os.lstat(d / _MARK)
+        if not stat.S_ISREG(st.st_mode) or st.st_size > 100:
+            return None
+        return int((d / _MARK).read_text(encoding="ascii").strip() or "0")
+    except (OSError, ValueError):
+        return None
+
+
+def _new_stage(out: Path, prefix: str) -> Path:
+    d = Path(tempfile.mkdtemp(prefix=prefix, dir=out))
+    (d / _MARK).write_text(str(os.getpid()), encoding="ascii")
+    return d
+
+
+def _rollback(out: Path, journal: dict) -> None:
+    """Undo an unfinished commit described by its journal (idempotent: safe to repeat after
+    a kill during an earlier rollback)."""
+    stage = out / journal["stage"]
+    backup = out / journal["backup"]
+    before = set(journal.get("existed", []))
+    for n in journal.get("names", []):
+        if n != MANIFEST:
+            _check_name(n)  # a journal names files of this folder only
+        dest = out / n
+        if n in before:
+            if os.path.lexists(backup / n):
+                os.replace(backup / n, dest)
+        elif not os.path.lexists(stage / n) and os.path.lexists(dest):
+            os.unlink(dest)
+
+
+def _read_journal(out: Path) -> dict | None:
+    j = out / JOURNAL
+    if not os.path.lexists(j):
+        return None
+    try:
+        d = json.loads(read_bytes_bounded(j, 1 << 20, "commit journal").decode("utf-8"))
+    except (PkmError, ValueError):
+        d = None
+    ok = (
+        isinstance(d, dict)
+        and isinstance(d.get("stage"), str)
+        and isinstance(d.get("backup"), str)
+        and all(isinstance(d.get(k), list) and all(isinstance(n, str) for n in d[k]) for k in ("names", "existed"))
+        and d["stage"].startswith(".partial-")
+        and d["backup"].startswith(".partial-")
+        and "/" not in d["stage"] + d["backup"]
+    )
+    if not ok:
+        raise PkmError(
+            f"output folder '{_short(out)}' holds a commit journal {JOURNAL} that pkm-kinematics cannot read; "
+            "move it away"
+        )
+    return d
+
+
+def recover(out) -> list[str]:
+    """Clean up what an interrupted earlier run of pkm-kinematics left in ``out``.
+
+    An unfinished commit (its journal :data:`~pkm.util.files.JOURNAL` is there and the
+    process that wrote it is gone) is rolled back, so the folder holds the outputs of the
+    run before exactly; staging folders of ours (``.partial-*`` holding our marker) whose
+    process is gone are removed. Anything else is left alone.
+
+    Returns:
+        The names removed or restored (for messages and tests).
+
+    Raises:
+        PkmError: another pkm-kinematics process is writing to ``out`` right now, or the
+            journal is unreadable.
+    """
+    out = Path(out)
+    if not out.is_dir() or out.is_symlink():
+        return []
+    done = []
+    journal = _read_journal(out)
+    if journal is not None:
+        if _pid_alive(journal.get("pid")) and journal.get("pid") != os.getpid():
+            raise PkmError(f"another pkm-kinematics process (pid {journal['pid']}) is writing to '{_short(out)}'")
+        try:
+            _rollback(out, journal)
+            os.unlink(out / JOURNAL)
+        except OSError as exc:
+            raise _oserror(out, exc) from None
+        done.append(JOURNAL)
+    try:
+        entries = list(out.iterdir())
+    except OSError:
+        return done
+    for d in entries:
+        if not d.name.startswith(".partial-") or d.is_symlink() or not d.is_dir():
+            continue
+        pid = _ours(d)
+        if pid is None or _pid_alive(pid):
+            continue
+        shutil.rmtree(d, ignore_errors=True)
+        done.append(d.name)
+    return done
+
+
+def _hook(k: int) -> None:
+    """Test-only: with ``PKM_TEST_COMMIT_STOP=k`` the process stops itself (SIGSTOP) before the
+    k-th rename of the commit, so a test can signal it there (then SIGCONT)."""
+    if _STOP_AT and k == _STOP_AT:
+        os.kill(os.getpid(), signal.SIGSTOP)
+
+
 def _commit(out: Path, stage: Path, names: list[str], manifest: dict[str, str]) -> None:
-    """Move the staged files into ``out``; on any failure restore ``out`` exactly."""
+    """Move the staged files into ``out``; on any failure restore ``out`` exactly.
+
+    Atomic as a whole for readers: a journal naming every file is put in place (one rename)
+    before the first file moves and removed after the last; while it is there, readers
+    (:func:`pkm.util.files.read_bytes_bounded`) refuse the files it names, and the next run
+    rolls the folder back to its previous outputs (:func:`recover`) even after a SIGKILL.
+    """
     new = {n: _sha256(stage / n) for n in names}
     keep = {}
     for n, h in manifest.items():  # entries of earlier runs whose file is still as written
@@ -219,28 +370,57 @@ def _commit(out: Path, stage: Path, names: list[str], manifest: dict[str, str]) 
         json.dumps({"written_by": "pkm-kinematics", "files": {**keep, **new}}, indent=1, sort_keys=True),
         encoding="utf-8",
     )
-    backup = Path(tempfile.mkdtemp(prefix=".partial-old-", dir=out))
-    moved: list[str] = []  # names whose new file is in place
-    saved: list[str] = []  # names whose old file is in backup
+    backup = _new_stage(out, ".partial-old-")
+    order = [*names, MANIFEST]
+    existed = [n for n in order if os.path.lexists(out / n)]
+    journal = {
+        "pid": os.getpid(),
+        "stage": stage.name,
+        "backup": backup.name,
+        "names": order,
+        "existed": existed,
+    }
+    (stage / _JOURNAL_TMP).write_text(json.dumps(journal), encoding="utf-8")
+    k = 0
     try:
-        for n in [*names, MANIFEST]:
+        k += 1
+        _hook(k)
+        os.replace(stage / _JOURNAL_TMP, out / JOURNAL)
+        for n in order:
             dest = out / n
-            if dest.exists() or dest.is_symlink():
+            if n in existed:
+                k += 1
+                _hook(k)
                 os.replace(dest, backup / n)
-                saved.append(n)
+            k += 1
+            _hook(k)
             os.replace(stage / n, dest)
-            moved.append(n)
+        k += 1
+        _hook(k)
+        os.unlink(out / JOURNAL)  # the commit point
     except BaseException:
-        for n in moved:
-            try:
-                os.unlink(out / n)
-            except OSError:
-                pass
-        for n in saved:
-            try:
-                os.replace(backup / n, out / n)
-            except OSError:
-                pass
+        with _signals_held():
+            if os.path.lexists(out / JOURNAL):
+                try:
+                    _rollback(out, journal)
+                    os.unlink(out / JOURNAL)
+                except OSError:
+                    pass
         raise
     finally:
         shutil.rmtree(backup, ignore_errors=True)
+
+
+@contextmanager
+def _signals_held():
+    """Block SIGINT/SIGTERM/SIGHUP while a rollback runs (a second signal must not cut it short)."""
+    sigs = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    except (OSError, ValueError, AttributeError):
+        old = None
+    try:
+        yield
+    finally:
+        if old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
