@@ -26,8 +26,11 @@ Limits (refused with a :class:`~pkm.errors.PkmError` before the work is done):
 from __future__ import annotations
 
 import math
+import numbers
 import re
 import warnings
+
+import numpy as np
 
 from pkm.errors import PkmError, PkmWarning
 from pkm.planning.toolpath import MAX_SEGMENTS, Segment, ToolPath, short
@@ -39,7 +42,7 @@ MAX_CHARS = 20_000_000
 #: largest difference between an arc's start and end radii (m), beyond the relative 1e-5
 ARC_RADIUS_TOLERANCE_M = 5e-6
 
-_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))", re.ASCII)  # ASCII digits only
 _MOTION = {0, 1, 2, 3}
 _IGNORED_G = {17, 40, 49, 80, 94}
 _OFFSETS = {54, 55, 56, 57, 58, 59}
@@ -53,6 +56,21 @@ _WHY_G = {
 }
 _ACCEPTED_M = {3, 4, 5, 6, 7, 8, 9}
 _END_M = {2, 30}
+
+
+def _start(start) -> tuple[float, float]:
+    """``start`` as two finite floats (m); PkmError naming ``start`` otherwise."""
+    if isinstance(start, (str, bytes, dict)) or not isinstance(start, (tuple, list, np.ndarray)) or len(start) != 2:
+        raise PkmError(f"start must be a point (x, y) in m, got {short(start)}")
+    out = []
+    for i, v in enumerate(start):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+            raise PkmError(f"start[{i}] must be a real number (m), got {short(v)}")
+        f = float(v)
+        if not math.isfinite(f):
+            raise PkmError(f"start[{i}] must be finite (m), got {short(v)}")
+        out.append(f)
+    return out[0], out[1]
 
 
 def _bad(no: int, raw: str, what: str) -> PkmError:
@@ -144,7 +162,7 @@ def _parse_gcode(text: str, start, stacklevel: int) -> ToolPath:
     if len(text) > MAX_CHARS:
         raise PkmError(f"the G-code program has {len(text)} characters, more than the limit {MAX_CHARS}")
     unit, absolute, mode, feed, offset = 1e-3, True, None, None, None
-    x, y = (float(v) for v in start)
+    x, y = _start(start)
     segs: list[Segment] = []
     z_words, z_first = 0, 0
     for no, raw in enumerate(text.splitlines(), 1):

@@ -58,6 +58,8 @@ __all__ = ["CORNER_ANGLE_RAD", "NODE_SPACING_M", "STRATEGIES", "Plan", "plan", "
 STRATEGIES = ("fixed", "least_norm", "gradient", "optimal")
 #: spacing of the geometric grid along the path, m (coarser for very long paths: MAX_PATH_NODES)
 NODE_SPACING_M = 1e-3
+#: fewest intervals of the geometric grid along a path (short paths get a finer spacing)
+MIN_PATH_NODES = 16
 #: a junction whose tangent turns by more than this is a corner (slowed to the corner speed), rad
 CORNER_ANGLE_RAD = 1e-3
 _RHO_P = np.array([0.5, 0.5, 0.5])
@@ -162,7 +164,10 @@ def _speeds(segs, feed, rapid) -> np.ndarray:
 def _nodes(segs, speeds):
     """Arc lengths (n,), points (n, 2), speed caps (n,) and corner flags (n,) along the path."""
     lengths = np.array([s.length for s in segs])
-    h = max(NODE_SPACING_M, float(lengths.sum()) / MAX_PATH_NODES * 1.001)
+    total = float(lengths.sum())
+    # at most NODE_SPACING_M apart, closer on short paths (a 1 mm move gets MIN_PATH_NODES nodes, not
+    # two at rest), farther on very long ones (at most MAX_PATH_NODES)
+    h = max(min(NODE_SPACING_M, total / MIN_PATH_NODES), total / MAX_PATH_NODES * 1.001)
     s_parts, p_parts, cap_parts, corner = [], [], [], []
     s0 = 0.0
     prev_tan = None

@@ -52,6 +52,12 @@ class Segment:
         feed_m_s: Feed for this segment (m/s), None for the planner's default.
         rapid: A G0 move (at the planner's rapid speed).
         line_no: Source line (G-code), 0 otherwise.
+        sweep: Arc sweep (rad, > 0 counter-clockwise), for arcs of more than one turn; None:
+            from the end points and ``ccw`` (less than one turn, or a full circle).
+
+    Raises:
+        PkmError: an unknown kind, points that are not two finite numbers (m), an arc without
+            a centre, a feed that is not a finite number > 0 (m/s), a sweep against ``ccw``.
     """
 
     kind: str
@@ -62,6 +68,29 @@ class Segment:
     feed_m_s: float | None = None
     rapid: bool = False
     line_no: int = 0
+    sweep: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("line", "arc"):
+            raise PkmError(f"a segment's kind must be 'line' or 'arc', got {short(self.kind)}")
+        put = object.__setattr__
+        put(self, "start", _point(self.start, "start"))
+        put(self, "end", _point(self.end, "end"))
+        if self.kind == "arc":
+            put(self, "center", _point(self.center, "center"))
+        elif self.center is not None:
+            raise PkmError(f"a line segment has no center, got {short(self.center)}")
+        if not isinstance(self.ccw, (bool, np.bool_)) or not isinstance(self.rapid, (bool, np.bool_)):
+            raise PkmError("a segment's ccw and rapid must be True or False")
+        put(self, "ccw", bool(self.ccw))
+        put(self, "rapid", bool(self.rapid))
+        if self.feed_m_s is not None:
+            put(self, "feed_m_s", _num(self.feed_m_s, "a segment's feed_m_s (m/s)", positive=True, strings=False))
+        if self.sweep is not None:
+            w = _num(self.sweep, "a segment's sweep (rad)", strings=False)
+            if self.kind != "arc" or w == 0 or (w > 0) != self.ccw:
+                raise PkmError(f"a sweep of {w:g} rad needs an arc turning that way (ccw={self.ccw})")
+            put(self, "sweep", w)
 
     def _centre(self) -> tuple:
         """The arc's centre (m); PkmError for an arc built without one."""
@@ -81,6 +110,8 @@ class Segment:
         a1 = math.atan2(self.end[1] - cy, self.end[0] - cx)
         r0 = math.hypot(self.start[0] - cx, self.start[1] - cy)
         r1 = math.hypot(self.end[0] - cx, self.end[1] - cy)
+        if self.sweep is not None:
+            return a0, self.sweep, r0, r1
         sweep = (a1 - a0) % (2 * math.pi) if self.ccw else -((a0 - a1) % (2 * math.pi))
         if abs(sweep) < 1e-12 and math.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1]) < 1e-12:
             sweep = 2 * math.pi if self.ccw else -2 * math.pi  # full circle
@@ -124,9 +155,24 @@ class Segment:
 
 @dataclass(frozen=True)
 class ToolPath:
-    """Segments in table coordinates (m)."""
+    """Segments in table coordinates (m).
+
+    Raises:
+        PkmError: ``segments`` is not a list/tuple of :class:`Segment`.
+    """
 
     segments: tuple
+
+    def __post_init__(self) -> None:
+        segs = self.segments
+        if isinstance(segs, (str, bytes, dict)) or not isinstance(segs, (list, tuple)):
+            raise PkmError(f"a ToolPath's segments must be a tuple of Segment, got {short(segs)}")
+        if len(segs) > MAX_SEGMENTS:
+            raise PkmError(f"a ToolPath has {len(segs)} segments, more than the limit {MAX_SEGMENTS}")
+        for i, sg in enumerate(segs):
+            if not isinstance(sg, Segment):
+                raise PkmError(f"a ToolPath's segments[{i}] must be a Segment, got {short(sg)}")
+        object.__setattr__(self, "segments", tuple(segs))
 
     @property
     def length(self) -> float:
@@ -158,7 +204,14 @@ class ToolPath:
         durations = [s.length / v for s, v in zip(segs, speeds, strict=True)]
         T = float(sum(durations))
         n = T / dt + 2
-        limit = MAX_SAMPLES if max_samples is None else max_samples
+        if max_samples is None:
+            limit = MAX_SAMPLES
+        elif isinstance(max_samples, (bool, np.bool_)) or not isinstance(max_samples, numbers.Integral):
+            raise PkmError(f"max_samples must be an integer, got {short(max_samples)}")
+        elif not 2 <= max_samples <= MAX_SAMPLES:
+            raise PkmError(f"max_samples must be in [2, {MAX_SAMPLES}], got {short(max_samples)}")
+        else:
+            limit = int(max_samples)
         if not n <= limit:
             raise PkmError(
                 f"sampling the path would take {n:.3g} samples, more than the limit {limit} (raise dt or the feed)"
@@ -187,6 +240,8 @@ def _num(v, what: str, positive: bool = False, strings: bool = True) -> float:
     """A finite real number (numeric strings such as ``"1e-2"`` are read as numbers when ``strings``)."""
     if isinstance(v, bool) or not isinstance(v, (numbers.Real, str) if strings else numbers.Real):
         raise PkmError(f"{what} must be a number, got {short(v)}")
+    if isinstance(v, str) and (not v.isascii() or "_" in v or ":" in v):  # no "１", "1_0", sexagesimal "1:30"
+        raise PkmError(f"{what} must be a number, got {short(v)}")
     try:
         x = float(v)
     except (ValueError, OverflowError):
@@ -196,6 +251,16 @@ def _num(v, what: str, positive: bool = False, strings: bool = True) -> float:
     if positive and not x > 0:
         raise PkmError(f"{what} must be > 0, got {short(v)}")
     return x
+
+
+def _point(v, what: str) -> tuple:
+    """A segment's point: two finite real numbers (m), as floats (no strings)."""
+    if isinstance(v, (str, bytes, dict)) or not hasattr(v, "__len__") or len(v) != 2:
+        raise PkmError(f"a segment's {what} must be a point (x, y) in m, got {short(v)}")
+    return (
+        _num(v[0], f"a segment's {what}[0] (m)", strings=False),
+        _num(v[1], f"a segment's {what}[1] (m)", strings=False),
+    )
 
 
 def _pt(v, what: str) -> tuple:
@@ -235,7 +300,15 @@ def _arc(item: dict, kind: str, what: str, feed) -> Segment:
         raise PkmError(f"{what}.arc: start and end angles are equal (use 'circle' for a full circle)")
     p0 = (c[0] + r * math.cos(a0), c[1] + r * math.sin(a0))
     p1 = (c[0] + r * math.cos(a1), c[1] + r * math.sin(a1))
-    return Segment("arc", p0, p1, c, ccw, feed_m_s=feed)
+    sweep = None
+    if kind == "arc" and abs(a1 - a0) > 2 * math.pi:  # more than one turn: end - start, not modulo 2 pi
+        if (a1 > a0) != ccw:
+            raise PkmError(
+                f"{what}.arc: end - start = {a1 - a0:g} rad turns {'clockwise' if a1 < a0 else 'counter-clockwise'} "
+                f"more than once but ccw is {str(ccw).lower()}"
+            )
+        sweep = a1 - a0
+    return Segment("arc", p0, p1, c, ccw, feed_m_s=feed, sweep=sweep)
 
 
 def _seq(v, what: str):
