@@ -112,7 +112,8 @@ class ConstraintStack:
         for (cm, sl), cd in zip(self._pairs, cdatas, strict=False):
             cm.calc(model, data, cd)
             r[sl] = cd.constraint_position_error
-            J[sl] = cm.jacobian(model, data, cd)  # = pin.getConstraintJacobian, bit for bit, cheaper
+            Jc = cm.jacobian(model, data, cd)  # = pin.getConstraintJacobian, bit for bit, cheaper
+            J[sl] = Jc if Jc.ndim == 2 else Jc.reshape(-1, model.nv)  # eigenpy returns (rows,) when nv = 1
         if exact:
             for i in self._six:
                 M = cdatas[i].c1Mc2

@@ -80,7 +80,9 @@ def _null_space(A: np.ndarray, tol_abs: float | None = None) -> tuple[np.ndarray
     n = A.shape[1]
     if A.shape[0] == 0 or n == 0:
         return np.eye(n), 0
-    _, s, Vt = np.linalg.svd(A, full_matrices=True)
+    # the full Vt (n x n) without a full U: for m >= n the thin SVD already has it (a 30000 x 30000
+    # U of 10 000 '3d' closures would take 7 GiB)
+    _, s, Vt = np.linalg.svd(A, full_matrices=A.shape[0] < n)
     cut = tol_abs if tol_abs is not None else RANK_RTOL * max(float(s[0]) if s.size else 0.0, 1e-300)
     rank = int(np.sum(s > cut))
     return Vt[rank:].T, rank

@@ -477,8 +477,46 @@ class ClosedLoopRobot:
         M = pin.updateFramePlacement(self.model, b.data, rid)
         return M.rotation.T @ (p - M.translation)
 
+    def __reduce__(self):
+        """Pickle (and ``copy.deepcopy``) by rebuilding from the source: the URDF text, the closure
+        spec, the package folders and the source name, loaded again by
+        :func:`pkm.core.loader.build_from_urdf` into the same class (the Pinocchio model itself is
+        not picklable). An equal robot: same model, closures, actuators and design, so the same
+        ``forward`` and ``jacobian``.
+
+        Raises:
+            PkmError: a robot loaded from MJCF (MuJoCo reads it from its file, with the loader's
+                ``actuated``/``free`` arguments): rebuild it with ``pkm.load(path, ...)`` in the
+                other process instead.
+        """
+        if _is_mjcf(self.urdf_xml):
+            raise PkmError(
+                f"a robot loaded from MJCF ({brief(self.source, 120)}) cannot be pickled; "
+                "send its path and load arguments and call pkm.load(path, ...) in the other process"
+            )
+        return (_rebuild_urdf, (self.urdf_xml, self.source, self.spec, list(self.package_dirs), type(self)))
+
     def __repr__(self) -> str:
         return (
             f"ClosedLoopRobot({self.name!r}, nq={self.model.nq}, actuated={list(self.actuated)}, "
             f"closures={len(self.constraint_models)}, mobility={self.mobility})"
         )
+
+
+def _is_mjcf(xml: str) -> bool:
+    """True when ``xml``'s root element is ``<mujoco>``."""
+    import re
+
+    m = re.match(r"\s*(?:<\?xml[^>]*\?>\s*)?(?:<!--.*?-->\s*|<!DOCTYPE[^>]*>\s*)*<\s*([A-Za-z_][\w.:-]*)", xml, re.S)
+    return bool(m) and m.group(1) == "mujoco"
+
+
+def _rebuild_urdf(xml: str, source: str, spec, package_dirs, cls) -> ClosedLoopRobot:
+    """The robot :meth:`ClosedLoopRobot.__reduce__` describes (warnings of the first load are not repeated)."""
+    import warnings
+
+    from pkm.core.loader import build_from_urdf
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return build_from_urdf(xml, source, spec, package_dirs or None, robot_class=cls)

@@ -34,6 +34,8 @@ from pkm.util.text import brief
 
 __all__ = [
     "CONVERSIONS",
+    "MAX_CLOSURES",
+    "MAX_CONSTRAINT_ENTRIES",
     "MAX_DEPTH",
     "MAX_SIDECAR_BYTES",
     "ClosureSpec",
@@ -51,6 +53,12 @@ CONVERSIONS = re.compile(r"^(SPHERICAL|FIXED|UJOINT_[XYZ][XYZ])$")
 MAX_SIDECAR_BYTES = 1_000_000
 #: Most closures, actuators or conversions one sidecar may list.
 MAX_ENTRIES = 10_000
+#: Most closures one sidecar may list (the published closed-loop robots have at most a few dozen).
+MAX_CLOSURES = 1_000
+#: Largest constraint Jacobian at load, rows x nv ('3d' closures give 3 rows, '6d' ones 6): the
+#: mobility analysis takes SVDs of it. 260 '6d' closures on 128 joints (the limit) load in 8 s on a
+#: loaded 2-core machine; 10 000 closures took minutes (and 7 GiB before the thin SVD).
+MAX_CONSTRAINT_ENTRIES = 200_000
 #: Deepest nesting of lists/mappings in a sidecar (the format needs 2; ``design`` extras a few more).
 MAX_DEPTH = 32
 
@@ -89,10 +97,22 @@ class ClosureSpec:
                 f"{self.source}: {len(self.joint_names)} joint_name(s) but {len(self.joint_types)} joint_type(s)"
             )
 
+    def __reduce__(self):
+        """Picklable (``extras`` is a read-only mapping view, which pickle refuses)."""
+        return (
+            _spec,
+            (self.pairs, self.types, self.actuated, self.joint_names, self.joint_types, dict(self.extras), self.source),
+        )
+
     @property
     def conversions(self) -> dict[str, str]:
         """``joint_name`` -> ``joint_type``."""
         return dict(zip(self.joint_names, self.joint_types, strict=True))
+
+
+def _spec(pairs, types, actuated, joint_names, joint_types, extras, source) -> ClosureSpec:
+    """The :class:`ClosureSpec` of :meth:`ClosureSpec.__reduce__`."""
+    return ClosureSpec(pairs, types, actuated, joint_names, joint_types, MappingProxyType(extras), source)
 
 
 def sidecar_for(urdf_path) -> Path | None:
@@ -186,8 +206,8 @@ def parse_sidecar(doc, source: str = "<dict>") -> ClosureSpec:
     loops = doc["closed_loop"]
     if not isinstance(loops, list):
         raise ClosureSpecError(f"{source}: 'closed_loop' must be a list of frame pairs")
-    if len(loops) > MAX_ENTRIES:
-        raise ClosureSpecError(f"{source}: 'closed_loop' has {len(loops)} entries (at most {MAX_ENTRIES})")
+    if len(loops) > MAX_CLOSURES:
+        raise ClosureSpecError(f"{source}: 'closed_loop' has {len(loops)} closures (at most {MAX_CLOSURES})")
     pairs = []
     for i, pair in enumerate(loops):
         if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(x, str) and x for x in pair)):
@@ -243,6 +263,20 @@ def find_frame(model: pin.Model, name: str) -> int | None:
     return pick[0]
 
 
+def _frame_index(model: pin.Model) -> dict[str, int]:
+    """{name: :func:`find_frame`'s answer} for every frame name, in one pass (an ambiguous name maps
+    to -1: :func:`find_frame` raises its error when a closure uses it)."""
+    groups: dict[str, list[int]] = {}
+    for i, f in enumerate(model.frames):
+        groups.setdefault(f.name, []).append(i)
+    out: dict[str, int] = {}
+    for name, same in groups.items():
+        bodies = [i for i in same if model.frames[i].type == pin.FrameType.BODY]
+        pick = bodies or same
+        out[name] = pick[0] if len(pick) == 1 else -1
+    return out
+
+
 def build_constraint_models(model: pin.Model, spec: ClosureSpec) -> tuple:
     """Pinocchio constraint models for the closures of ``spec`` on ``model``.
 
@@ -250,11 +284,20 @@ def build_constraint_models(model: pin.Model, spec: ClosureSpec) -> tuple:
         ClosureSpecError: a frame or an actuated joint is not in the model, both frames
             of a pair are on one body, or an actuated joint is not a 1-dof joint.
     """
+    rows = sum(3 if t == "3d" else 6 for t in spec.types)
+    if rows * model.nv > MAX_CONSTRAINT_ENTRIES:
+        raise ClosureSpecError(
+            f"{spec.source}: {len(spec.pairs)} closures ({rows} constraint rows) on nv = {model.nv}: a constraint "
+            f"Jacobian of {rows * model.nv} entries, more than the limit {MAX_CONSTRAINT_ENTRIES} (rows x nv)"
+        )
     out = []
+    index = _frame_index(model) if len(spec.pairs) > 8 else None  # find_frame scans every frame
     for i, ((fa, fb), t) in enumerate(zip(spec.pairs, spec.types, strict=False)):
         ids = []
         for f in (fa, fb):
-            k = find_frame(model, f)
+            k = find_frame(model, f) if index is None else index.get(f)
+            if k == -1:
+                k = find_frame(model, f)  # ambiguous: raises naming it
             if k is None:
                 raise ClosureSpecError(f"{spec.source}: closed_loop[{i}] names unknown frame {brief(f)}")
             ids.append(k)
