@@ -180,3 +180,23 @@ def test_every_work_offset_is_accepted_once(offset):
     )
     assert w == []
     np.testing.assert_allclose(_ends(p)[-1][:2], [0.010, 0.300], atol=1e-12)
+
+
+# -- issue 21: start and digits ------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "start",
+    [(float("nan"), 0), (float("inf"), 0), "ab", None, (1, 2, 3), (1j, 0), (True, 0), ("0", 0)],
+)
+def test_start_is_validated(start):
+    from pkm.planning.toolpath import parse_gcode
+
+    with pytest.raises(PkmError, match="start"):
+        parse_gcode("G1 X1 Y1", start=start)
+
+
+@pytest.mark.parametrize("text", ["G1 X\uff11 Y0", "G1 X\u0661 Y0", "G\uff11 X1", "G1 X1 Y\u0660"])
+def test_only_ascii_digits(text):
+    from pkm.planning.toolpath import parse_gcode
+
+    with pytest.raises(PkmError, match="cannot read"):
+        parse_gcode(text)

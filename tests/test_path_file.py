@@ -120,3 +120,14 @@ def test_warnings_filter_is_respected(tmp_path):
         warnings.simplefilter("error", PkmWarning)
         with pytest.raises(PkmWarning):
             read_path(g)
+
+
+def test_yaml_numbers_are_yaml_1_2(tmp_path):
+    """``1:30`` is YAML 1.1's sexagesimal 90, a string in YAML 1.2: refused as not a number."""
+    from pkm.planning.path_file import load_yaml
+
+    assert load_yaml("a: [1:30, 1e-2, 0x10, 3, .inf]") == {"a": ["1:30", 0.01, 16, 3, float("inf")]}
+    p = tmp_path / "p.yaml"
+    p.write_text("polyline: [[0, 0], [1:30, 0]]\n")
+    with pytest.raises(PkmError, match="must be a number"):
+        read_path(p)

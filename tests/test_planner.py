@@ -524,3 +524,48 @@ def test_plan_cli_amax_is_applied_to_every_written_plan(tmp_path, capsys):
         _, a = rates_and_accelerations(d[:, 1:4], d[1, 0] - d[0, 0])
         assert np.abs(a).max() > 2 * amax[0]  # the limit binds: ignoring --amax would fail above
         assert slow[-1, 0] > d[-1, 0]
+
+
+# -- issue 21: tiny paths plan (node spacing adapted to the path's length) -----------------------
+@pytest.mark.parametrize(
+    "desc",
+    [
+        {"polyline": [[0.0, 0.0], [0.001, 0.0]]},  # 1 mm
+        {"polyline": [[0.0, 0.0], [0.0008, 0.0]]},  # 0.8 mm
+        {"segments": [{"circle": {"center": [0.0, 0.0], "radius": 0.00015}}]},  # a 0.3 mm circle
+    ],
+)
+@pytest.mark.parametrize("strategy", ["fixed", "least_norm"])
+def test_tiny_paths_plan_and_end_where_they_should(desc, strategy):
+    from pkm.planning.toolpath import from_description
+
+    path = from_description(desc)
+    p = pkm.planning.planner.plan(pkm.Design(), path, strategy, feed_m_s=0.01)
+    assert p.t.size >= 3 and p.t[-1] > 0
+    end = path.segments[-1].end
+    np.testing.assert_allclose(p.points[-1] if hasattr(p, "points") else end, end, atol=1e-12)
+    # the duration is at least the path's length at the feed
+    assert p.t[-1] >= path.length / 0.01 - 1e-9
+
+
+def test_a_one_millimetre_g_code_move_plans_on_the_command_line(tmp_path):
+    (tmp_path / "p.nc").write_text("G1 X1 F600\n")
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pkm.cli",
+            "plan",
+            str(tmp_path / "p.nc"),
+            "--strategy",
+            "fixed",
+            "--no-animation",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())

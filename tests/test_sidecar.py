@@ -162,3 +162,62 @@ def test_closure_spec_refuses_lists_of_different_lengths():
     with pytest.raises(ClosureSpecError, match="1 joint_name.*0 joint_type"):
         ClosureSpec((("a", "b"),), ("3d",), ("q1",), joint_names=("j",))
     assert ClosureSpec((("a", "b"),), ("3d",), ("q1",), ("j",), ("FIXED",)).conversions == {"j": "FIXED"}
+
+
+# -- issue 21: sizes at load ------------------------------------------------------------------------
+def test_nesting_is_bounded_before_parsing():
+    from pkm.core.sidecar import MAX_DEPTH
+
+    deep = "closed_loop: [[a, b]]\ntype: [3d]\nname_mot: []\nx: " + "[" * 3000 + "]" * 3000 + "\n"
+    with pytest.raises(ClosureSpecError, match=f"deeper than {MAX_DEPTH}"):
+        parse_sidecar(deep)
+    ok = "closed_loop: [[a, b]]\ntype: [3d]\nname_mot: []\nx: " + "[" * 30 + "]" * 30 + "\n"
+    assert parse_sidecar(ok).pairs == (("a", "b"),)
+
+
+def test_the_closure_count_is_bounded():
+    from pkm.core.sidecar import MAX_CLOSURES
+
+    n = MAX_CLOSURES + 1
+    doc = {"closed_loop": [["a", "b"]] * n, "type": ["3d"] * n, "name_mot": []}
+    with pytest.raises(ClosureSpecError, match=f"at most {MAX_CLOSURES}"):
+        parse_sidecar(doc)
+
+
+def _one_joint(tmp_path, sidecar: str):
+    (tmp_path / "one.urdf").write_text(
+        '<robot name="one"><link name="a"/><link name="b"/><joint name="p" type="prismatic"><parent link="a"/>'
+        '<child link="b"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
+    (tmp_path / "one.closures.yaml").write_text(sidecar)
+    return tmp_path / "one.urdf"
+
+
+def test_the_constraint_jacobian_size_is_bounded(tmp_path):
+    """40 '6d' closures on one joint: 240 constraint rows x nv = 1, refused once the limit is one less."""
+    from pkm.core import sidecar
+
+    n = 40
+    p = _one_joint(tmp_path, f"closed_loop: {[['a', 'b']] * n}\ntype: {['6d'] * n}\nname_mot: []\n".replace("'", ""))
+    old = sidecar.MAX_CONSTRAINT_ENTRIES
+    sidecar.MAX_CONSTRAINT_ENTRIES = 6 * n - 1
+    try:
+        with pytest.raises(ClosureSpecError, match="rows x nv"):
+            pkm.load(p)
+    finally:
+        sidecar.MAX_CONSTRAINT_ENTRIES = old
+
+
+@pytest.mark.parametrize("kind", ["3d", "6d"])
+@pytest.mark.parametrize("mot", ["[p]", "[]"])
+def test_a_closure_on_a_single_joint_robot_is_clean(tmp_path, kind, mot):
+    """nv = 1: a closure that locks the joint (the frames a and b coincide at p = 0 only)."""
+    p = _one_joint(tmp_path, f"closed_loop: [[a, b]]\ntype: [{kind}]\nname_mot: {mot}\n")
+    try:
+        r = pkm.load(p)
+    except ClosureSpecError as exc:  # an actuator that the closure locks
+        assert "degree" in str(exc) and mot == "[p]"
+        return
+    assert r.mobility == 0
+    q = r.forward([])
+    assert abs(float(q[0])) < 1e-9  # the only closed configuration

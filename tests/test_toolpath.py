@@ -152,3 +152,55 @@ def test_sample_refuses_too_many_samples():
     p = from_description([[0, 0], [1, 0]])
     with pytest.raises(PkmError, match=r"would take 1e\+07 samples, more than the limit 1000000"):
         p.sample(1.0, 1e-7)
+
+
+# -- issue 21: validation, arcs of more than a turn ---------------------------------------------
+def test_arc_sweeps_are_not_reduced_modulo_two_pi():
+    import math
+
+    from pkm.planning.toolpath import from_description
+
+    r = 0.01
+    for end, turns in ((3 * math.pi, 1.5), (4 * math.pi, 2.0), (math.pi, 0.5)):
+        p = from_description({"segments": [{"arc": {"center": [0, 0], "radius": r, "start": 0, "end": end}}]})
+        assert abs(p.length - 2 * math.pi * r * turns) < 1e-12
+    with pytest.raises(PkmError, match="ccw"):
+        from_description({"segments": [{"arc": {"center": [0, 0], "radius": r, "start": 0, "end": -7, "ccw": True}}]})
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(feed_m_s=-1.0),
+        dict(feed_m_s=float("nan")),
+        dict(start=(0.0, 0.0, 0.0)),
+        dict(start=("a", "b")),
+        dict(end="xy"),
+        dict(kind="spline"),
+        dict(ccw="yes"),
+    ],
+)
+def test_segments_are_validated(kw):
+    from pkm.planning.toolpath import Segment
+
+    args = dict(kind="line", start=(0.0, 0.0), end=(1.0, 0.0))
+    args.update(kw)
+    with pytest.raises(PkmError):
+        Segment(**args)
+
+
+@pytest.mark.parametrize("segs", ["abc", None, [1, 2], ({"line": 1},)])
+def test_toolpath_needs_segments(segs):
+    from pkm.planning.toolpath import ToolPath
+
+    with pytest.raises(PkmError, match="segments"):
+        ToolPath(segs)
+
+
+@pytest.mark.parametrize("m", ["x", 2.5, True, -1, 10**12])
+def test_sample_max_samples_is_checked(m):
+    from pkm.planning.toolpath import from_description
+
+    p = from_description([[0, 0], [0.01, 0]])
+    with pytest.raises(PkmError, match="max_samples"):
+        p.sample(0.01, 0.01, max_samples=m)
