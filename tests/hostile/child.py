@@ -16,6 +16,7 @@ import os
 import resource
 import shutil
 import signal
+import stat
 import sys
 import time
 import traceback
@@ -46,6 +47,8 @@ def tree(d: Path) -> dict:
                 out[rel] = "link:" + os.readlink(p)
             elif os.path.isdir(p):
                 out[rel] = "dir"
+            elif not stat.S_ISREG(os.stat(p).st_mode):
+                out[rel] = "special"  # a FIFO of a case: never opened (it would block)
             else:
                 with open(p, "rb") as f:
                     out[rel] = hashlib.sha256(f.read()).hexdigest()
@@ -172,6 +175,7 @@ def _fixtures():
     import pkm
     import pkm.describe.export
     import pkm.paper.batch
+    import pkm.planning.path_file
     import pkm.planning.planner
     import pkm.planning.toolpath
     import pkm.reproduction.cases
@@ -191,9 +195,17 @@ def _fixtures():
 
 
 def _setup(W: Path, files: dict) -> None:
+    """Create a case's files: text, None (a folder), {"fifo": True} or {"symlink": target} ({W} in the
+    target is the work folder)."""
     for rel, content in sorted(files.items(), key=lambda kv: kv[0].count("/")):
         p = W / rel
-        if content is None:
+        if isinstance(content, dict):
+            p.parent.mkdir(parents=True, exist_ok=True)
+            if content.get("fifo"):
+                os.mkfifo(p)
+            else:
+                os.symlink(str(content["symlink"]).replace("{W}", str(W)), p)
+        elif content is None:
             p.mkdir(parents=True, exist_ok=True)
         else:
             p.parent.mkdir(parents=True, exist_ok=True)

@@ -1045,6 +1045,232 @@ def _cli_cases():
     return out
 
 
+# -- issue 21 (reliability, round 3) ------------------------------------------------------------------------
+FIFO = {"fifo": True}
+ZERO = {"symlink": "/dev/zero"}
+GONE = {"symlink": "{W}/gone"}
+#: a special file of each kind where a regular file belongs (a folder is None)
+SPECIAL = {"fifo": FIFO, "zero": ZERO, "dir": None, "dangling": GONE}
+ONE_JOINT = (
+    '<robot name="one"><link name="a"/><link name="b"/><joint name="p" type="prismatic"><parent link="a"/>'
+    '<child link="b"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+)
+
+
+def _round3_cases():
+    out = []
+    # 1. special files: every reader, API and CLI; isolated (a hang is the point), short timeouts
+    for f in SPECIAL.values():
+        for code, name in (
+            ("pkm.parse_sidecar(str(W / 'x.yaml'))", "x.yaml"),
+            ("pkm.parse_sidecar(W / 'x.yaml')", "x.yaml"),
+            ("pkm.planning.path_file.read_path(W / 'p.nc')", "p.nc"),
+            ("pkm.planning.path_file.read_path(W / 'p.yaml')", "p.yaml"),
+            ("pkm.planning.path_file.read_path(str(W / 'p.json'))", "p.json"),
+            ("pkm.load(W / 'r.urdf')", "r.urdf"),
+            ("pkm.load(W / 'm.xml')", "m.xml"),
+            ("pkm.load('assisted_pkm', closures=W / 'c.yaml')", "c.yaml"),
+        ):
+            out.append(
+                _c("special_files", "reliability", "api", "error", files={name: f}, code=code, timeout=10, isolate=True)
+            )
+        # the sidecar beside a URDF is special: a clear error, not a serial robot
+        for side in ("a.closures.yaml", "a.yaml"):
+            out.append(
+                _c(
+                    "special_files",
+                    "reliability",
+                    "load",
+                    "error",
+                    files={"a.urdf": URDF, side: f},
+                    code="pkm.load(W / 'a.urdf')",
+                    timeout=10,
+                    isolate=True,
+                )
+            )
+        for name, argv in (
+            ("p.nc", ["plan", "{W}/p.nc", "--out", "{W}/o"]),
+            ("p.yaml", ["plan", "{W}/p.yaml", "--out", "{W}/o"]),
+            ("r.urdf", ["analyze", "{W}/r.urdf", "--frame", "tool", "--quiet", "--out", "{W}/o"]),
+        ):
+            out.append(
+                _c("special_files", "reliability", "cli", "error", files={name: f}, argv=argv, timeout=10, isolate=True)
+            )
+    # 2. interrupted writes: SIGTERM/SIGHUP/SIGKILL at the commit's renames, stale leftovers
+    out.append(_c("interrupted", "reliability", "script", "error", isolate=True, timeout=120, script="killed_commits"))
+    out.append(_c("interrupted", "reliability", "script", "error", isolate=True, timeout=120, script="stale_leftovers"))
+    out.append(
+        _c("interrupted", "reliability", "script", "error", isolate=True, timeout=120, script="sigterm_reproduce")
+    )
+    # 3. sizes at load: deep sidecars, many closures, a single joint
+    for n in (33, 3000, 100_000):
+        deep = SIDECAR + "x: " + "[" * n + "]" * n + "\n"
+        out.append(
+            _c(
+                "sizes",
+                "reliability",
+                "load",
+                "error",
+                files={"a.urdf": URDF, "a.closures.yaml": deep},
+                code="pkm.load(W / 'a.urdf')",
+                timeout=20,
+                isolate=n > 3000,
+            )
+        )
+        out.append(
+            _c("sizes", "reliability", "api", "error", code=f"pkm.parse_sidecar('x: ' + '{{a: ' * {n} + '}}' * {n})")
+        )
+    for n, t in ((1001, "3d"), (3000, "3d"), (10_000, "6d")):
+        doc = f"{{'closed_loop': [['a', 'b']] * {n}, 'type': ['{t}'] * {n}, 'name_mot': []}}"
+        out.append(_c("sizes", "reliability", "api", "error", code=f"pkm.parse_sidecar({doc})", timeout=20))
+        out.append(
+            _c(
+                "sizes",
+                "reliability",
+                "load",
+                "error",
+                files={"one.urdf": ONE_JOINT},
+                code=f"pkm.load(W / 'one.urdf', closures={doc})",
+                timeout=20,
+            )
+        )
+    for t in ("3d", "6d"):
+        for mot in ("[p]", "[]"):
+            out.append(
+                _c(
+                    "sizes",
+                    "reliability",
+                    "load",
+                    "any",
+                    check="robot",
+                    files={
+                        "one.urdf": ONE_JOINT,
+                        "one.closures.yaml": f"closed_loop: [[a, b]]\ntype: [{t}]\nname_mot: {mot}\n",
+                    },
+                    code="pkm.load(W / 'one.urdf')",
+                )
+            )
+    # 4. valid tiny paths plan
+    for name, text in (
+        ("p.nc", "G1 X1 F600\n"),
+        ("q.nc", "G1 X0.5 Y0.5 F600\n"),
+        ("c.nc", "G2 X0 Y0 I0.15 J0 F600\n"),
+        ("d.yaml", "polyline: [[0, 0], [0.0008, 0]]\n"),
+        ("e.yaml", "segments:\n- circle: {center: [0, 0], radius: 0.00015}\n"),
+    ):
+        for strategy in ("fixed", "least_norm", "optimal"):
+            out.append(
+                _c(
+                    "tiny_paths",
+                    "reliability",
+                    "cli",
+                    "any",
+                    files={name: text},
+                    timeout=60,
+                    argv=["plan", f"{{W}}/{name}", "--strategy", strategy, "--no-animation", "--out", "{W}/o"],
+                )
+            )
+    for desc in ("[[0, 0], [0.001, 0]]", "{'segments': [{'circle': {'center': [0, 0], 'radius': 0.00015}}]}"):
+        out.append(
+            _c(
+                "tiny_paths",
+                "reliability",
+                "api",
+                "any",
+                check="plan",
+                timeout=60,
+                code=f"pkm.planning.planner.plan(D, pkm.planning.toolpath.from_description({desc}), 'fixed')",
+            )
+        )
+    # 5. silently changed: arcs of more than a turn keep their length, YAML 1.1 sexagesimal, non-ASCII digits
+    for end, turns in (("3 * math.pi", 1.5), ("4 * math.pi", 2.0), ("2.5 * math.pi", 1.25)):
+        out.append(
+            _c(
+                "silent_wrong",
+                "reliability",
+                "api",
+                "any",
+                check="finite",
+                code=f"(lambda math: (lambda p: p.length if abs(p.length - {turns} * 2 * math.pi * 0.01) < 1e-12 "
+                "else float('nan'))(pkm.planning.toolpath.from_description({'segments': [{'arc': "
+                f"{{'center': [0, 0], 'radius': 0.01, 'start': 0, 'end': {end}}}}}]}})))(__import__('math'))",
+            )
+        )
+    for text in ("polyline: [[0, 0], [1:30, 0]]\n", "polyline: [[0, 0], [0.01, 0]]\nfeed: 1:30\n"):
+        out.append(
+            _c(
+                "silent_wrong",
+                "reliability",
+                "api",
+                "error",
+                files={"p.yaml": text},
+                code="pkm.planning.path_file.read_path(W / 'p.yaml')",
+            )
+        )
+    for g in ("G1 X\uff11 Y0", "G1 X\u0661 Y0", "G1 X1 Y\u0663\u0660", "G\uff11 X1", "G1 X1 F\u0966\u0966"):
+        out.append(_c("silent_wrong", "reliability", "api", "error", code=f"pkm.planning.toolpath.parse_gcode({g!r})"))
+    # 6. API arguments (planning and robots)
+    for v in (
+        "(float('nan'), 0)",
+        "(float('inf'), 0)",
+        "(0, -float('inf'))",
+        "'ab'",
+        "None",
+        "(1, 2, 3)",
+        "(1j, 0)",
+        "(True, 0)",
+        "np.zeros((2, 2))",
+        "('0', 0)",
+    ):
+        out.append(
+            _c(
+                "plain_exception",
+                "reliability",
+                "api",
+                "error",
+                code=f"pkm.planning.toolpath.parse_gcode('G1 X1', start={v})",
+            )
+        )
+    for code in (
+        "pkm.planning.planner.plan(D, pkm.planning.toolpath.ToolPath('abc'))",
+        "pkm.planning.planner.plan(D, pkm.planning.toolpath.ToolPath(None))",
+        "pkm.planning.planner.plan(D, pkm.planning.toolpath.ToolPath((1, 2)))",
+        "pkm.planning.toolpath.Segment('line', (0, 0), (0.01, 0), feed_m_s=-1)",
+        "pkm.planning.toolpath.Segment('line', (0, 0), (0.01, 0), feed_m_s=float('nan'))",
+        "pkm.planning.toolpath.Segment('line', (0, 0, 0), (0.01, 0, 0))",
+        "pkm.planning.toolpath.Segment('line', ('a', 'b'), (0.01, 0))",
+        "pkm.planning.toolpath.Segment('line', 'ab', (0.01, 0))",
+        "pkm.planning.toolpath.Segment('spline', (0, 0), (0.01, 0))",
+        "pkm.planning.toolpath.Segment('arc', (0, 0), (0.01, 0))",
+        "LINE.sample(0.01, 0.01, max_samples='x')",
+        "LINE.sample(0.01, 0.01, max_samples=2.5)",
+        "LINE.sample(0.01, 0.01, max_samples=-1)",
+        "pkm.load('assisted_pkm', closures=5)",
+    ):
+        out.append(_c("plain_exception", "reliability", "api", "error", code=code))
+    for code in (
+        "(lambda r: r.forward([0.8, 0.9, 0.1]))(__import__('pickle').loads(__import__('pickle').dumps(R)))",
+        "(lambda r: r.forward([0.8, 0.9, 0.1]))(__import__('copy').deepcopy(R))",
+        "(lambda r: r.forward([0.2, 0.3]))"
+        "(__import__('pickle').loads(__import__('pickle').dumps(pkm.load('fivebar'))))",
+    ):
+        out.append(_c("plain_exception", "reliability", "api", "any", check="finite", code=code))
+    # 7. exit statuses: system errors exit 2 like the others
+    long = "n" * 300
+    for argv in (
+        ["urdf", "--out", "{W}/" + long],
+        ["mjcf", "--out", "{W}/" + long],
+        ["reproduce", "--quiet", "--out", "{W}/" + long],
+        ["plan", "{W}/" + long + ".nc", "--out", "{W}/o"],
+        ["view", "--static", "{W}/" + long + ".html", "--case", "1"],
+        ["view", "--static", "/proc/self/x.html", "--case", "1"],
+        ["urdf", "--out", "/proc/self/o"],
+        ["analyze", "orthoglide_2dof", "--frame", "tool", "--quiet", "--grid", "5", "--out", "{W}/" + long],
+    ):
+        out.append(_c("exit_status", "reliability", "cli", "error", argv=argv, timeout=60))
+    return out
+
+
 def _dedupe(cases):
     seen, out = set(), []
     for c in cases:
@@ -1066,6 +1292,7 @@ def generate() -> list[dict]:
 
     _MJCF_BASE = mjcf_text(Design())
     cases = _api_cases() + _issue_cases() + _lost_file_cases() + _fuzz_cases() + _holds_cases() + _cli_cases()
+    cases += _round3_cases()
     for c in cases:
         c.setdefault("timeout", 20)
         c.setdefault("isolate", False)

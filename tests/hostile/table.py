@@ -37,6 +37,13 @@ CATEGORIES = {
     "api_types": "public API arguments with values of the wrong type or outside their domain (None, NaN, inf, "
     "strings, complex, arrays, huge integers, booleans)",
     "cli_options": "CLI options with malformed, out-of-range or conflicting values, for every subcommand",
+    "special_files": "FIFOs, `/dev/zero`, folders and dangling links where a file is read (sidecars, G-code, path "
+    "descriptions, URDF/MJCF), also as the sidecar beside a URDF",
+    "interrupted": "writing commands ended by SIGTERM, SIGHUP or SIGKILL before each rename of their commit; "
+    "leftovers of killed runs",
+    "sizes": "sidecars nested thousands deep, thousands of closures, closures on a one-joint robot",
+    "tiny_paths": "valid paths of 1 mm or less (a single move, a 0.3 mm circle, a 0.8 mm description)",
+    "exit_status": "system errors (a name too long, an unwritable folder) must exit 2 like every other error",
     "fuzz_urdf": "seeded mutations of the bundled URDFs (assisted PKM, five-bar)",
     "fuzz_sidecar": "seeded mutations of the assisted PKM's closure sidecar",
     "fuzz_mjcf": "seeded mutations of the assisted PKM's MJCF",
