@@ -38,6 +38,7 @@ nav:
   - The model: model.md
   - Closure sidecar format: sidecar.md
   - Community-format robots: community.md
+  - Limits and exit statuses: limits.md
   - Generic analysis: analysis.md
   - Command line: cli.md
   - Examples: examples.md

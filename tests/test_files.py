@@ -91,3 +91,21 @@ def test_a_folder_with_an_unfinished_commit_is_refused(tmp_path):
         pkm.load(tmp_path / "assisted_pkm.urdf")
     (tmp_path / JOURNAL).write_text(json.dumps({"names": ["other.urdf"]}))
     assert pkm.load(tmp_path / "assisted_pkm.urdf").mobility == 3
+
+
+def test_the_limits_page_states_the_code_s_limits():
+    """docs/limits.md: every row's value is the constant it names (the page cannot go stale)."""
+    import importlib
+    import re
+
+    text = (ROOT / "docs" / "limits.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| [^|]+ \| (\d+)[^|]* \| `([\w.]+)` \|$", text, re.M)
+    assert len(rows) >= 15
+    for value, name in rows:
+        mod, attr = name.rsplit(".", 1)
+        assert getattr(importlib.import_module(mod), attr) == int(value), name
+    from pkm.cli.main import EXIT_ERROR, EXIT_INTERNAL
+
+    assert (EXIT_ERROR, EXIT_INTERNAL) == (2, 1)
+    for status in ("| 2 |", "| 130 |", "| 143 |", "| 129 |", "| 1 |"):
+        assert status in text
