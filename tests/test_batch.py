@@ -119,7 +119,14 @@ def test_singular_points_are_inf_not_nan():
     C = np.array([[-0.5, 1.0 - 1e-12]])
     ev = kappa_points(d, C)
     assert ev["inside"][0]
-    assert ev["kappa_o"][0] > 1e5 and np.isfinite(ev["kappa_op"][0]) and ev["kappa_op"][0] < 10
+    assert ev["kappa_o"][0] > 1e5
+    # kappa_op vs the generic method (Pinocchio's constraint Jacobians) at the test's own joint values:
+    # slider A at (-rho1, 0) = (-0.5, 0), B at (0, -rho2) with |C - B| = L = 1: rho2 = sqrt(0.75) - 1
+    import pkm
+
+    robot = pkm.load_design(d)
+    J = robot.jacobian(robot.forward([0.5, math.sqrt(0.75) - 1.0, 0.0]))
+    assert ev["kappa_op"][0] == pytest.approx(pkm.kappa(J), rel=1e-5)
 
 
 def test_forward_points_masks_unreachable():

@@ -1,5 +1,6 @@
 """pkm-kinematics jacobian: output, JSON keys, both methods, errors with status 2."""
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -8,6 +9,10 @@ import numpy as np
 import pytest
 
 from pkm.cli.main import Interrupted, main
+
+_NEEDS_VIEW = pytest.mark.skipif(
+    importlib.util.find_spec("meshcat") is None, reason="the view command needs the [viz] extra (meshcat)"
+)
 
 
 def run(*args):
@@ -59,9 +64,25 @@ def test_methods_agree_on_rho(capsys):
         # argparse drops a "--" given as the value and hands over []: a missing value, said so
         (["jacobian", "--rho", "1", "1", "0", "--gamma1=--"], "argument --gamma1: expected one argument"),
         (["nope"], "invalid choice"),
+        ([], "required: COMMAND"),
+        (["jacobian", "--rho", "nan", "1", "0"], "argument --rho: length must be a finite number"),
+        (["jacobian", "--case", "2", "--method", "magic"], "argument --method: invalid choice"),
+        (["jacobian", "--rho", "1", "1", "0", "--length=1e200"], "--length"),
+        (["jacobian", "--rho", "1", "1", "0", "--gamma1=nan"], "--gamma1"),
+        (["jacobian", "--rho", "1", "1", "0", "--theta1=inf"], "--theta1"),
+        (["jacobian", "--rho", "1", "1", "0", "--length=-inf"], "--length"),
+        (["reproduce", "--length", "-1", "--out", "/tmp/pkm-never"], "link length L = -1 m"),
+        (["urdf", "--gamma1", "inf", "--out", "/tmp/pkm-never"], "argument --gamma1"),
+        (["mjcf", "--rho2-limits", "2", "1", "--out", "/tmp/pkm-never"], "rho2: lower limit 2.0 m is above"),
+        (["plan", "/no/such/path.nc", "--out", "/tmp/pkm-never"], "path.nc': no such file"),
+        (["urdf"], "required: --out"),
+        pytest.param(["view", "--rho", "1.5", "1.5", "0"], "the loop cannot close", marks=_NEEDS_VIEW),
+        pytest.param(["view", "--case", "9"], "argument --case: invalid choice", marks=_NEEDS_VIEW),
     ],
 )
 def test_bad_input_exits_2_with_one_line(args, needle):
+    """Every command's bad arguments: status 2, one line naming what is wrong (the needle), nothing
+    written (the hostile corpus sweeps many more values, in-process)."""
     rc, out, err = run(*args)
     assert rc == 2
     lines = err.strip().splitlines()
@@ -131,14 +152,6 @@ def test_every_exception_is_one_line(monkeypatch, capsys, exc, status, needle):
 def test_design_options_with_a_case_are_refused(args):
     rc, out, err = run("jacobian", *args)
     assert rc == 2 and "cannot apply with --case" in err and out == ""
-
-
-@pytest.mark.parametrize(
-    "opt, value", [("--length", "1e200"), ("--gamma1", "nan"), ("--theta1", "inf"), ("--length", "-inf")]
-)
-def test_non_finite_or_huge_numbers_are_refused(opt, value):
-    rc, out, err = run("jacobian", "--rho", "1", "1", "0", f"{opt}={value}")
-    assert rc == 2 and opt in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
 def _c_world(r1: float, r2: float, length: float = 1.0) -> np.ndarray:

@@ -7,8 +7,6 @@ import pytest
 
 from pkm.paper import closed_form as cf
 
-rng = np.random.default_rng(0)
-
 
 def _from_vectors(g1, g2, g3):
     """A_op and B_op built from dot products of r1..r5 (docs/model.md section 3), solved numerically."""
@@ -23,6 +21,7 @@ def _from_vectors(g1, g2, g3):
 
 @pytest.mark.parametrize("k", range(50))
 def test_A_B_J_match_vector_construction(k):
+    rng = np.random.default_rng(k)  # one generator per case: the same angles whatever runs first
     g1 = rng.uniform(0.1, 1.4)
     g2, g3 = rng.uniform(-1.2, 1.5, size=2)
     if abs(math.sin(g2 + g3)) < 0.05:
@@ -34,30 +33,49 @@ def test_A_B_J_match_vector_construction(k):
     np.testing.assert_allclose(cf.J_o(g1, g2, g3), np.linalg.solve(A, B[:, :2]), atol=1e-12)
 
 
+def _cramer(A, B):
+    """A^-1 B by Cramer's rule, written out (no numpy solver)."""
+    (a, b), (c, d) = A
+    det = a * d - b * c
+    return (
+        np.array([[d * B[0][j] - b * B[1][j] for j in range(3)], [a * B[1][j] - c * B[0][j] for j in range(3)]]) / det
+    )
+
+
 def test_row_order_does_not_matter():
+    """J_op vs A^-1 B of the unit-vector build, by Cramer's rule, in the code's row order (AC, BC)
+    and in the paper's (BC, AC)."""
     g1, g2, g3 = 0.8, 0.4, 0.6
-    A, B = cf.A_op(g2, g3), cf.B_op(g1, g2, g3)
-    np.testing.assert_allclose(np.linalg.solve(A[::-1], B[::-1]), cf.J_op(g1, g2, g3), atol=1e-14)
+    A, B, _ = _from_vectors(g1, g2, g3)
+    np.testing.assert_allclose(_cramer(A, B), cf.J_op(g1, g2, g3), atol=1e-14)
+    np.testing.assert_allclose(_cramer(A[::-1], B[::-1]), cf.J_op(g1, g2, g3), atol=1e-14)
 
 
 def test_third_column_is_minus_r3():
+    rng = np.random.default_rng(1)
     g = rng.uniform(0.1, 1.0, size=(20, 3))
     J = cf.J_op(g[:, 0], g[:, 1], g[:, 2])
     np.testing.assert_allclose(J[:, :, 2], np.tile([0.0, -1.0], (20, 1)), atol=1e-12)
 
 
 def test_broadcasting_matches_loop():
+    rng = np.random.default_rng(2)
     g = rng.uniform(0.1, 1.0, size=(7, 3))
     J = cf.J_op(g[:, 0], g[:, 1], g[:, 2])
     for i in range(7):
         np.testing.assert_array_equal(J[i], cf.J_op(*g[i]))
 
 
-def test_kappa_against_svd_and_K():
+def test_kappa_against_the_eigenvalues_of_J_Jt_and_K():
+    """kappa of a 2 x 3 J vs sqrt(lmax / lmin) of J J^T, its eigenvalues from the 2 x 2 trace and
+    determinant written out here (no SVD, no numpy eigensolver)."""
+    rng = np.random.default_rng(3)
     for _ in range(20):
         J = rng.normal(size=(2, 3))
-        s = np.linalg.svd(J, compute_uv=False)
-        assert cf.kappa(J) == pytest.approx(s[0] / s[1], rel=1e-12)
+        a, b, d = J[0] @ J[0], J[0] @ J[1], J[1] @ J[1]
+        t, det = a + d, a * d - b * b
+        root = math.sqrt(t * t / 4 - det)
+        assert cf.kappa(J) == pytest.approx(math.sqrt((t / 2 + root) / (t / 2 - root)), rel=1e-9)
         lam = np.linalg.eigvalsh(cf.K_matrix(J))
         assert cf.kappa(J) == pytest.approx(math.sqrt(lam[1] / lam[0]), rel=1e-9)
 

@@ -112,7 +112,7 @@ def test_killed_commit_leaves_old_outputs_or_new(tmp_path, command):
             d = tmp_path / f"{signal.Signals(sig).name}-{k}"
             shutil.copytree(out, d)
             runs.append((sig, k, d, _run([*base, *new_opt, "--out", d], stop=k)))
-    for sig, k, d, p in runs:
+    for sig, k, _d, p in runs:
         where = f"{command}, {signal.Signals(sig).name} before rename {k}"
         assert _wait_stopped(p), f"{where}: never reached: {p.communicate()[1][-300:]}"
         os.kill(p.pid, sig)

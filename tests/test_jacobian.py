@@ -161,7 +161,8 @@ def test_serial_singularity_gives_infinite_kappa():
     J = robot.jacobian(q)
     assert np.abs(J[:, 0]).max() < 1e-9
     assert pkm.kappa(J[:, :2]) > 1e8
-    assert pkm.kappa(J) < 1e3
+    # kappa_op exists there: equal to the closed form of eqs. (11)-(13) at the same angles
+    assert pkm.kappa(J) == pytest.approx(pkm.kappa(J_op(d.gamma1, g2, g3)), rel=1e-6)
 
 
 def test_rotating_reference_frame_against_finite_differences():

@@ -129,6 +129,9 @@ def test_limits_respected_at_every_sample(all_plans):
 
     lims = np.array(D.rho_limits)
     assert velocity_limits(D).tolist() == [2.0, 2.0, 1.0]  # as written in the URDF
+    # the line is longer than W_o: only the fixed table fails; the test checks the other three
+    planned = sorted(k for k, p in all_plans.items() if not isinstance(p, Exception))
+    assert planned == sorted(set(all_plans) - {"fixed"}) and len(planned) == 3, planned
     for p in all_plans.values():
         if isinstance(p, Exception):
             continue

@@ -10,7 +10,6 @@ from hypothesis import strategies as st
 import pkm
 from pkm.analysis.redundancy import least_norm_rates, null_space_projector, resolve_rates
 from pkm.paper.analytic import forward_c, gammas, inverse_rho
-from pkm.paper.batch import forward_points, inverse_points
 from pkm.paper.closed_form import J_op, kappa
 
 SETTINGS = settings(
@@ -64,12 +63,14 @@ def test_fk_closes_and_ik_fk_round_trips(cfg):
 
 @SETTINGS
 @given(configurations(margin=0.1))
-def test_generic_J_op_equals_closed_form_and_finite_differences(cfg):
+def test_generic_J_op_equals_finite_differences(cfg):
+    """Generic J_op vs central finite differences of the closed-loop forward kinematics, at drawn
+    configurations (generic vs the closed form: tests/test_jacobian.py, 200 pairs; batch vs generic:
+    tests/test_batch.py, 1000 points)."""
     d, rho, C, g2, g3 = cfg
     r = _robot(d)
     q = r.forward(rho)
     J = r.jacobian(q)
-    np.testing.assert_allclose(J, J_op(d.gamma1, g2, g3), atol=1e-9)
     h = 1e-6
     for k in range(3):
         e = np.zeros(3)
@@ -89,14 +90,16 @@ def test_generic_J_op_equals_closed_form_and_finite_differences(cfg):
 def test_pseudo_inverse_identities_and_least_norm(cfg, v):
     d, rho, C, g2, g3 = cfg
     J = J_op(d.gamma1, g2, g3)
-    Jp = np.linalg.pinv(J)
-    np.testing.assert_allclose(J @ Jp, np.eye(2), atol=1e-10)
+    # independent: (J J^T)^-1 of the 2 x 2 written out; the least-norm rates J^T (J J^T)^-1 t and
+    # the null-space projector I - J^T (J J^T)^-1 J
+    a, b, dd = J[0] @ J[0], J[0] @ J[1], J[1] @ J[1]
+    inv = np.array([[dd, -b], [-b, a]]) / (a * dd - b * b)
     N = null_space_projector(J)
-    np.testing.assert_allclose(J @ N, 0.0, atol=1e-10)
+    np.testing.assert_allclose(N, np.eye(3) - J.T @ inv @ J, atol=1e-9)
     t, z = np.array(v[:2]), np.array(v[2:])
+    np.testing.assert_allclose(least_norm_rates(J, t), J.T @ inv @ t, atol=1e-9)
     r = resolve_rates(J, t, z)
-    np.testing.assert_allclose(J @ r, t, atol=1e-10)
-    assert np.linalg.norm(least_norm_rates(J, t)) <= np.linalg.norm(r) + 1e-12
+    np.testing.assert_allclose(r, J.T @ inv @ t + (np.eye(3) - J.T @ inv @ J) @ z, atol=1e-9)
 
 
 @SETTINGS
@@ -110,19 +113,3 @@ def test_kappa_at_least_one_and_invariant_under_world_rotation(cfg, phi):
     J2 = r2.jacobian(r2.forward(rho))
     np.testing.assert_allclose(J2, J, atol=1e-9)
     assert kappa(J2) == pytest.approx(kappa(J), rel=1e-9)
-
-
-@SETTINGS
-@given(configurations())
-def test_batch_and_generic_agree(cfg):
-    d, rho, C, g2, g3 = cfg
-    r = _robot(d)
-    q = r.forward(rho)
-    J = r.jacobian(q)
-    fp = forward_points(d, rho[None])
-    np.testing.assert_allclose(fp["J_op"][0], J, atol=1e-9)
-    ip = inverse_points(d, fp["c_table"], rho[2:3])
-    if ip["inside"][0]:
-        np.testing.assert_allclose(ip["kappa_op"][0], kappa(J), rtol=1e-9)
-        np.testing.assert_allclose(ip["rho"][0], rho, atol=1e-9)
-    np.testing.assert_allclose(pkm.paper.batch.generic_jacobians(r, q[None])[0], J, atol=1e-12)

@@ -16,6 +16,12 @@ from pkm.reproduction.cases import case
 rng = np.random.default_rng(6)
 
 
+def _jjt_inverse(J):
+    """(J J^T)^-1 of a 2 x 3 J, the 2 x 2 inverse written out (no numpy solver or pinv)."""
+    a, b, d = J[0] @ J[0], J[0] @ J[1], J[1] @ J[1]
+    return np.array([[d, -b], [-b, a]]) / (a * d - b * b)
+
+
 @pytest.mark.parametrize("n", [1, 2, 3])
 def test_identities(n):
     J = case(n).J_op
@@ -28,7 +34,10 @@ def test_identities(n):
         np.testing.assert_allclose(J @ r, t, atol=1e-12)
         ln = least_norm_rates(J, t)
         assert np.linalg.norm(ln) <= np.linalg.norm(r) + 1e-12
-        np.testing.assert_allclose(resolve_rates(J, t), ln, atol=1e-15)
+        # the minimum-norm solution J^T (J J^T)^-1 t, and the projector I - J^T (J J^T)^-1 J, by hand
+        np.testing.assert_allclose(ln, J.T @ _jjt_inverse(J) @ t, atol=1e-13)
+        np.testing.assert_allclose(resolve_rates(J, t), J.T @ _jjt_inverse(J) @ t, atol=1e-13)
+    np.testing.assert_allclose(P, np.eye(3) - J.T @ _jjt_inverse(J) @ J, atol=1e-13)
 
 
 def test_least_norm_is_orthogonal_to_the_null_space():

@@ -1,8 +1,6 @@
 """Bad input to every public function, near-singular accuracy, threads, and no mutation of inputs."""
 
 import math
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -156,32 +154,10 @@ def test_near_serial_singularity(wide, delta):
     Jc = J_op(WIDE.gamma1, g2, g3)
     assert np.abs(J - Jc).max() <= 1e-9
     assert kappa(J[:, :2]) > 0.1 / delta
-    assert kappa(J) < 10
-    assert kappa(J_op(WIDE.gamma1, g2, WIDE.gamma1 - math.pi / 2)[:, :2]) > 1e15  # exactly serial: rank loss
-
-
-# -- CLI ----------------------------------------------------------------------------------
-@pytest.mark.parametrize(
-    "args",
-    [
-        ["jacobian", "--rho", "nan", "1", "0"],
-        ["jacobian", "--case", "2", "--method", "magic"],
-        ["reproduce", "--length", "-1", "--out", "/tmp/pkm-never"],
-        ["urdf", "--gamma1", "inf", "--out", "/tmp/pkm-never"],
-        ["mjcf", "--rho2-limits", "2", "1", "--out", "/tmp/pkm-never"],
-        ["plan", "/no/such/path.nc", "--out", "/tmp/pkm-never"],
-        ["view", "--rho", "1.5", "1.5", "0"],
-        ["view", "--case", "9"],
-        ["urdf"],
-        [],
-    ],
-)
-def test_cli_bad_arguments_exit_2_one_line(args):
-    r = subprocess.run([sys.executable, "-m", "pkm.cli", *args], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2, (args, r.stdout, r.stderr)
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("pkm-kinematics: error:"), r.stderr
-    assert "Traceback" not in r.stderr
+    # kappa_op stays finite: sqrt(lmax / lmin) of J_c J_c^T of the closed form, eigenvalues by hand
+    a, b, d = Jc[0] @ Jc[0], Jc[0] @ Jc[1], Jc[1] @ Jc[1]
+    root = math.sqrt((a - d) ** 2 / 4 + b * b)
+    assert kappa(J) == pytest.approx(math.sqrt(((a + d) / 2 + root) / ((a + d) / 2 - root)), rel=1e-6)
 
 
 # -- threads and inputs ----------------------------------------------------------------------
