@@ -508,7 +508,7 @@ def _is_mjcf(xml: str) -> bool:
     import re
 
     m = re.match(r"\s*(?:<\?xml[^>]*\?>\s*)?(?:<!--.*?-->\s*|<!DOCTYPE[^>]*>\s*)*<\s*([A-Za-z_][\w.:-]*)", xml, re.S)
-    return bool(m) and m.group(1) == "mujoco"
+    return m is not None and m.group(1) == "mujoco"
 
 
 def _rebuild_urdf(xml: str, source: str, spec, package_dirs, cls) -> ClosedLoopRobot:

@@ -1,10 +1,11 @@
-"""Small shared helpers: all-or-nothing output folders and progress reporting, bounded reprs for messages."""
+"""Small shared helpers: all-or-nothing output folders, bounded reads of input files, progress reporting,
+bounded reprs for messages."""
 
 from __future__ import annotations
 
 import importlib
 
-__all__ = ["progress", "staging", "text"]
+__all__ = ["files", "progress", "staging", "text"]
 
 
 def __getattr__(name: str):
