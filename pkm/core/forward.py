@@ -386,6 +386,8 @@ def _attempt(
     exact = f2 > _EXACT_ABOVE
     for _, jac, cd, _, _, Jv, six in terms:
         J6 = jac(model, data, cd)
+        if J6.ndim == 1:  # eigenpy returns (rows,) when nv = 1
+            J6 = J6.reshape(-1, 1)
         Jv[...] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J6) if six and exact else J6
     it0, lam, nu, window = (0, 0.0, 2.0, f2) if start is None else start
     place_below = _PLACE_ONLY * math.sqrt(tol2)
@@ -444,6 +446,8 @@ def _attempt(
                     if placed_only:
                         calc(model, data, cd)
                     J6 = jac(model, data, cd)
+                    if J6.ndim == 1:  # eigenpy returns (rows,) when nv = 1
+                        J6 = J6.reshape(-1, 1)
                     Jv[...] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J6) if six and exact else J6
             if not lam > 1e-14 * smax2:
                 lam = 0.0
