@@ -1,6 +1,8 @@
-"""A tool-neutral description of the paper's machine (links, joints, shapes, inertias).
+"""A tool-neutral description of a machine (links, joints, shapes, inertias, closures).
 
-Built from design parameters by :func:`describe`; serialised to URDF by
+Producers: :func:`describe` (the paper's machine, from design parameters),
+:func:`pkm.describe.fivebar.describe_fivebar`, and :func:`pkm.describe.from_robot.describe_robot`
+(any loaded robot). Serialised to URDF by
 :mod:`pkm.describe.urdf_gen` and to MJCF by :mod:`pkm.describe.mjcf_gen`, so both formats carry
 the same kinematics, geometry and inertias. All frames lie in the plane z = 0;
 lengths in m, angles in rad, masses in kg, inertias in kg m^2.
@@ -26,7 +28,17 @@ from pkm.errors import DesignError
 from pkm.paper.design import Design
 from pkm.paper.frames import slider_axes_world, table_angle
 
-__all__ = ["Description", "Joint", "Link", "MATERIALS", "Shape", "describe", "default_name"]
+__all__ = [
+    "JOINT_KINDS",
+    "MATERIALS",
+    "SHAPE_KINDS",
+    "Description",
+    "Joint",
+    "Link",
+    "Shape",
+    "default_name",
+    "describe",
+]
 
 _ALU, _STEEL = 2700.0, 7850.0  # kg/m^3
 
@@ -43,33 +55,64 @@ MATERIALS = {
 }
 
 
+#: Shape kinds and what their ``dims`` hold (m; a mesh's dims are its scale factors).
+SHAPE_KINDS = {
+    "box": "full sizes x, y, z",
+    "cylinder": "radius, length (along z)",
+    "sphere": "radius",
+    "capsule": "radius, length of the cylinder part (along z)",
+    "mesh": "scale x, y, z of the file's vertices",
+}
+#: Joint kinds of a description (URDF's names; ``spherical`` is a ball joint, nq 4).
+JOINT_KINDS = ("prismatic", "revolute", "continuous", "fixed", "spherical", "floating")
+
+
 @dataclass(frozen=True)
 class Shape:
-    """A primitive: ``kind`` "box" (dims = full sizes x, y, z) or "cylinder" (radius, length, along z)."""
+    """A visual (and collision) shape in its link's frame.
+
+    Attributes:
+        kind: One of :data:`SHAPE_KINDS`: "box" (dims = full sizes x, y, z), "cylinder"
+            (radius, length, along z), "sphere" (radius), "capsule" (radius, length) or
+            "mesh" (dims = scale; the file in ``mesh``).
+        xyz, rpy: Placement in the link frame (m, rad; URDF's roll-pitch-yaw).
+        dims: Sizes (m), see ``kind``.
+        material: Name of a material of the description (``Description.materials``, default
+            :data:`MATERIALS`), or None.
+        rgba: Colour (0-1) of this shape, or None (the material's, else the viewer's default).
+        mesh: Mesh file (absolute path or URI) for kind "mesh".
+    """
 
     kind: str
     xyz: tuple
     rpy: tuple
     dims: tuple
-    material: str
+    material: str | None = None
+    rgba: tuple | None = None
+    mesh: str | None = None
 
 
 @dataclass(frozen=True)
 class Link:
-    """A rigid body: shapes (visual = collision), centre of mass, mass, principal inertias."""
+    """A rigid body: shapes (visual = collision), centre of mass (m), mass (kg), inertia
+    at the centre of mass in the link's axes (kg m^2): diagonal ``inertia`` (ixx, iyy, izz)
+    and ``products`` (ixy, ixz, iyz)."""
 
     name: str
     shapes: tuple = ()
     com: tuple = (0.0, 0.0, 0.0)
     mass: float = 0.0
     inertia: tuple = (0.0, 0.0, 0.0)
+    products: tuple = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
 class Joint:
-    """A joint: ``kind`` "prismatic", "revolute" or "fixed"; placement in the parent.
+    """A joint: ``kind`` one of :data:`JOINT_KINDS`; placement (xyz m, rpy rad) in the parent
+    link's frame, ``axis`` (unit, in the joint frame) for 1-dof joints.
 
-    Limits are (lo, hi, effort, velocity).
+    Limits are (lo, hi, effort, velocity) in m or rad, N or N m, m/s or rad/s; lo and hi
+    may be infinite (no position limit).
     """
 
     name: str
@@ -84,9 +127,17 @@ class Joint:
 
 @dataclass(frozen=True)
 class Description:
-    """Links and joints in writing order, plus the closure and the actuated joints.
+    """Links and joints in writing order (the first link is the root), the closures and
+    the actuated joints.
 
-    ``design`` is the paper's :class:`Design` the description was made from, None for any other machine.
+    Attributes:
+        design: The paper's :class:`Design` the description was made from, None for any other machine.
+        closure, closure_type: The one closure of a single-loop machine (frame pair, '3d'/'6d');
+            ``()`` for a serial robot.
+        closures: Every closure as (frame_a, frame_b, type) triples; when given it replaces
+            ``closure``/``closure_type`` (see :attr:`closure_list`).
+        materials: Material name -> RGBA of the shapes' ``material`` names (None: :data:`MATERIALS`).
+        effector: The task frame (the robot's effector), or None.
     """
 
     name: str
@@ -95,6 +146,21 @@ class Description:
     closure: tuple = ("tool", "C_BC")
     closure_type: str = "3d"
     actuated: tuple = ("rho1", "rho2", "rho3")
+    closures: tuple = ()
+    materials: dict | None = None
+    effector: str | None = None
+
+    @property
+    def closure_list(self) -> tuple:
+        """Every closure as (frame_a, frame_b, type) triples."""
+        if self.closures or not self.closure:
+            return tuple(self.closures)
+        return ((self.closure[0], self.closure[1], self.closure_type),)
+
+    @property
+    def material_colours(self) -> dict:
+        """Material name -> RGBA (:attr:`materials`, else :data:`MATERIALS`)."""
+        return dict(MATERIALS if self.materials is None else self.materials)
 
     @property
     def links(self) -> list[Link]:

@@ -6,11 +6,13 @@ designs; a test keeps them equal.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from xml.sax.saxutils import escape as xml_escape
 
 import yaml
 
-from pkm.describe.description import MATERIALS, Description, default_name, describe
+from pkm.describe.description import Description, Link, default_name, describe
 from pkm.errors import DesignError
 from pkm.paper.design import Design
 
@@ -50,53 +52,79 @@ def _v(*vals: float) -> str:
     return " ".join(fmt_float(v) for v in vals)
 
 
+def _geometry(s) -> str:
+    """The URDF ``<geometry>`` child of a shape (a capsule is written as its cylinder)."""
+    if s.kind == "box":
+        return f'<box size="{_v(*s.dims)}"/>'
+    if s.kind in ("cylinder", "capsule"):
+        return f'<cylinder radius="{fmt_float(s.dims[0])}" length="{fmt_float(s.dims[1])}"/>'
+    if s.kind == "sphere":
+        return f'<sphere radius="{fmt_float(s.dims[0])}"/>'
+    if s.kind == "mesh":
+        return f'<mesh filename="{xml_escape(str(s.mesh), {chr(34): "&quot;"})}" scale="{_v(*s.dims)}"/>'
+    raise DesignError(f"shape kind {s.kind!r} cannot be written to URDF")
+
+
+def _link_lines(e) -> list[str]:
+    w = [f'  <link name="{e.name}">']
+    if e.mass or any(e.inertia):
+        ixy, ixz, iyz = e.products
+        w += [
+            "    <inertial>",
+            f'      <origin xyz="{_v(*e.com)}" rpy="0 0 0"/>',
+            f'      <mass value="{fmt_float(e.mass)}"/>',
+            f'      <inertia ixx="{fmt_float(e.inertia[0])}" ixy="{fmt_float(ixy)}" ixz="{fmt_float(ixz)}" '
+            f'iyy="{fmt_float(e.inertia[1])}" iyz="{fmt_float(iyz)}" izz="{fmt_float(e.inertia[2])}"/>',
+            "    </inertial>",
+        ]
+    for tag in ("visual", "collision"):
+        for k, s in enumerate(e.shapes):
+            w += [
+                f"    <{tag}>",
+                f'      <origin xyz="{_v(*s.xyz)}" rpy="{_v(*s.rpy)}"/>',
+                f"      <geometry>{_geometry(s)}</geometry>",
+            ]
+            if tag == "visual" and s.rgba is not None:
+                w.append(f'      <material name="{e.name}_{k}"><color rgba="{_v(*s.rgba)}"/></material>')
+            elif tag == "visual" and s.material is not None:
+                w.append(f'      <material name="{s.material}"/>')
+            w.append(f"    </{tag}>")
+    w.append("  </link>")
+    return w
+
+
+def _joint_lines(e) -> list[str]:
+    kind = "revolute" if e.kind == "spherical" else e.kind  # a ball joint: converted by the sidecar
+    w = [
+        f'  <joint name="{e.name}" type="{kind}">',
+        f'    <parent link="{e.parent}"/>',
+        f'    <child link="{e.child}"/>',
+        f'    <origin xyz="{_v(*e.xyz)}" rpy="{_v(*e.rpy)}"/>',
+    ]
+    if e.axis is not None:
+        w.append(f'    <axis xyz="{_v(*e.axis)}"/>')
+    elif e.kind == "spherical":
+        w.append('    <axis xyz="0 0 1"/>')
+    if e.limits is not None:
+        lo, hi, eff, vel = e.limits
+        pos = (
+            f'lower="{fmt_float(lo)}" upper="{fmt_float(hi)}" '
+            if e.kind in ("revolute", "prismatic") and math.isfinite(lo) and math.isfinite(hi)
+            else ""
+        )
+        w.append(f'    <limit {pos}effort="{fmt_float(eff)}" velocity="{fmt_float(vel)}"/>')
+    elif e.kind == "spherical":
+        w.append('    <limit effort="0" velocity="0"/>')
+    w.append("  </joint>")
+    return w
+
+
 def _urdf_lines(desc: Description, header: list[str]) -> list[str]:
     w = ['<?xml version="1.0"?>', *header, f'<robot name="{desc.name}">']
-    for mat, rgba in MATERIALS.items():
+    for mat, rgba in desc.material_colours.items():
         w.append(f'  <material name="{mat}"><color rgba="{_v(*rgba)}"/></material>')
     for e in desc.elements:
-        if hasattr(e, "shapes"):
-            w.append(f'  <link name="{e.name}">')
-            w += [
-                "    <inertial>",
-                f'      <origin xyz="{_v(*e.com)}" rpy="0 0 0"/>',
-                f'      <mass value="{fmt_float(e.mass)}"/>',
-                f'      <inertia ixx="{fmt_float(e.inertia[0])}" ixy="0" ixz="0" iyy="{fmt_float(e.inertia[1])}" '
-                f'iyz="0" izz="{fmt_float(e.inertia[2])}"/>',
-                "    </inertial>",
-            ]
-            for tag in ("visual", "collision"):
-                for s in e.shapes:
-                    geo = (
-                        f'<box size="{_v(*s.dims)}"/>'
-                        if s.kind == "box"
-                        else f'<cylinder radius="{fmt_float(s.dims[0])}" length="{fmt_float(s.dims[1])}"/>'
-                    )
-                    w += [
-                        f"    <{tag}>",
-                        f'      <origin xyz="{_v(*s.xyz)}" rpy="{_v(*s.rpy)}"/>',
-                        f"      <geometry>{geo}</geometry>",
-                    ]
-                    if tag == "visual":
-                        w.append(f'      <material name="{s.material}"/>')
-                    w.append(f"    </{tag}>")
-            w.append("  </link>")
-        else:
-            w += [
-                f'  <joint name="{e.name}" type="{e.kind}">',
-                f'    <parent link="{e.parent}"/>',
-                f'    <child link="{e.child}"/>',
-                f'    <origin xyz="{_v(*e.xyz)}" rpy="{_v(*e.rpy)}"/>',
-            ]
-            if e.axis is not None:
-                w.append(f'    <axis xyz="{_v(*e.axis)}"/>')
-            if e.limits is not None:
-                lo, hi, eff, vel = e.limits
-                w.append(
-                    f'    <limit lower="{fmt_float(lo)}" upper="{fmt_float(hi)}" effort="{fmt_float(eff)}" '
-                    f'velocity="{fmt_float(vel)}"/>'
-                )
-            w.append("  </joint>")
+        w += _link_lines(e) if isinstance(e, Link) else _joint_lines(e)
     w.append("</robot>")
     return w
 
@@ -152,9 +180,10 @@ def description_urdf_text(desc: Description) -> str:
     """URDF (XML text) of any :class:`~pkm.describe.description.Description`: its open-chain tree.
 
     For robots of your own built from ``Link``/``Joint``/``Shape`` (as
-    :mod:`pkm.describe.fivebar` does); materials are those of
-    :data:`~pkm.describe.description.MATERIALS`. The closure goes in the
-    sidecar (:func:`description_sidecar_text`).
+    :mod:`pkm.describe.fivebar` does) or read from a loaded robot
+    (:func:`pkm.describe.from_robot.describe_robot`); materials are ``desc.materials``
+    (default :data:`~pkm.describe.description.MATERIALS`). The closures and the ball
+    joints' conversions go in the sidecar (:func:`description_sidecar_text`).
     """
     return "\n".join(_urdf_lines(desc, [])) + "\n"
 
@@ -162,11 +191,23 @@ def description_urdf_text(desc: Description) -> str:
 def description_sidecar_text(desc: Description) -> str:
     """Closure sidecar (YAML, community format) of any :class:`~pkm.describe.description.Description`.
 
-    Keys ``closed_loop`` ([desc.closure]), ``type`` ([desc.closure_type]) and
-    ``name_mot`` (desc.actuated).
+    Keys ``closed_loop`` and ``type`` (``desc.closure_list``), ``name_mot``
+    (``desc.actuated``), ``joint_name``/``joint_type`` (``SPHERICAL`` for the ball joints,
+    written as revolute joints in the URDF) and ``effector`` (``desc.effector``) when there are any.
     """
-    doc = {"closed_loop": [list(desc.closure)], "type": [desc.closure_type], "name_mot": list(desc.actuated)}
-    return f"# Loop closure of {desc.name}.urdf (Extended URDF community format).\n" + yaml.safe_dump(
+    closures = desc.closure_list
+    doc: dict = {
+        "closed_loop": [[a, b] for a, b, _ in closures],
+        "type": [t for _, _, t in closures],
+        "name_mot": list(desc.actuated),
+    }
+    balls = [j.name for j in desc.joints if j.kind == "spherical"]
+    if balls:
+        doc["joint_name"], doc["joint_type"] = balls, ["SPHERICAL"] * len(balls)
+    if desc.effector is not None:
+        doc["effector"] = desc.effector
+    what = "Loop closure" if len(closures) == 1 else "Loop closures"
+    return f"# {what} of {desc.name}.urdf (Extended URDF community format).\n" + yaml.safe_dump(
         doc, sort_keys=False, default_flow_style=None
     )
 
