@@ -37,7 +37,10 @@ def _f(*v: float) -> str:
 
 
 def _link(name: str, visual: str = "", mass: float = 0.1) -> str:
-    inertia = f'<inertial><mass value="{mass!r}"/><origin xyz="0 0 0"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
+    inertia = (
+        f'<inertial><mass value="{mass!r}"/><origin xyz="0 0 0"/>'
+        '<inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
     return f'  <link name="{name}">{inertia}{visual}</link>'
 
 
@@ -176,7 +179,9 @@ def rrr3(Rb: float = RRR3["Rb"], rp: float = RRR3["rp"], l: float = RRR3["l"]) -
                 _link("platform", mass=0.2),
                 _joint("c1", "revolute", "dist_1", "platform", (l, 0, 0), (0, 0, -world_dist), vel=10.0),
                 _link("effector", _cyl((0, 0, 0.06), rp, 0.02)),
-                _joint("effector_joint", "fixed", "platform", "effector", (-rp * math.cos(phi), -rp * math.sin(phi), 0)),
+                _joint(
+                    "effector_joint", "fixed", "platform", "effector", (-rp * math.cos(phi), -rp * math.sin(phi), 0)
+                ),
             ]
         else:
             u1 = np.array([math.cos(phis[0]), math.sin(phis[0])])

@@ -1,8 +1,10 @@
-"""Export a design as a URDF description package or as MJCF, all-or-nothing.
+"""Export a design, or any loaded robot, as a URDF description package or as MJCF, all-or-nothing.
 
 ``export_urdf`` writes ``<name>.urdf``, ``<name>.closures.yaml`` and a ROS
 ``package.xml`` (so the folder is a description package); ``export_mjcf``
-writes ``<name>.xml``. Files appear only when all of them were written.
+writes ``<name>.xml``. ``export_robot_urdf`` and ``export_robot_mjcf`` do the same for
+any :class:`pkm.ClosedLoopRobot` (through :func:`pkm.describe.from_robot.describe_robot`).
+Files appear only when all of them were written.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pkm.errors import PkmError
 from pkm.paper.design import Design
 from pkm.util.staging import staged_output
 
-__all__ = ["MAX_NAME", "export_mjcf", "export_urdf", "package_xml"]
+__all__ = ["MAX_NAME", "export_mjcf", "export_robot_mjcf", "export_robot_urdf", "export_urdf", "package_xml"]
 
 
 def package_xml(name: str, design: Design) -> str:
@@ -48,7 +50,10 @@ MAX_NAME = 100
 def _name(design: Design, name) -> str:
     if not isinstance(design, Design):
         raise PkmError(f"design must be a pkm Design, got {type(design).__name__}")
-    name = default_name(design) if name is None else name
+    return _checked_name(default_name(design) if name is None else name)
+
+
+def _checked_name(name) -> str:
     if (
         not isinstance(name, str)
         or not name
@@ -97,3 +102,66 @@ def export_mjcf(design: Design, out, name: str | None = None, *, force: bool = F
     with staged_output(out, [f"{name}.xml"], force=force) as stage:
         write_mjcf(design, stage, name)
     return Path(out) / f"{name}.xml"
+
+
+def _robot_name(robot, name) -> str:
+    from pkm.core.robot import ClosedLoopRobot
+
+    if not isinstance(robot, ClosedLoopRobot):
+        raise PkmError(f"robot must be a robot loaded by pkm.load, got {type(robot).__name__}")
+    if name is None:  # the robot's name made a file name ("my robot" -> "my_robot")
+        name = "".join(c if c.isascii() and (c.isalnum() or c in "_-") else "_" for c in robot.name)[:MAX_NAME]
+        name = name or "robot"
+    return _checked_name(name)
+
+
+def export_robot_mjcf(robot, out, name: str | None = None, *, force: bool = False) -> Path:
+    """Write any loaded robot as ``<name>.xml`` (MJCF) into ``out``, all or nothing.
+
+    The closures become ``<equality>`` constraints (``<connect>`` for '3d', ``<weld>`` for
+    '6d') between sites at their frames, the actuated joints get position actuators; see
+    :func:`pkm.describe.mjcf_gen.description_mjcf_text`. Meshes are referred to by their
+    absolute paths.
+
+    Args:
+        robot: A :class:`pkm.ClosedLoopRobot`.
+        out: Output folder (created when missing).
+        name: File and model name (default the robot's, made a file name).
+        force: Replace a file of the same name that pkm-kinematics did not write.
+
+    Returns:
+        The path written.
+
+    Raises:
+        PkmError: bad name, unwritable ``out``, a file of the user's in the way;
+            DesignError: a joint type the writer does not know. Nothing is written then.
+    """
+    from pkm.describe.from_robot import describe_robot
+    from pkm.describe.mjcf_gen import description_mjcf_text
+
+    name = _robot_name(robot, name)
+    text = description_mjcf_text(
+        describe_robot(robot, name),
+        header=[f"<!-- Written by pkm-kinematics (pkm.describe.mjcf_gen) from {robot.source[:200]} -->"],
+    )
+    with staged_output(out, [f"{name}.xml"], force=force) as stage:
+        (stage / f"{name}.xml").write_text(text, encoding="utf-8")
+    return Path(out) / f"{name}.xml"
+
+
+def export_robot_urdf(robot, out, name: str | None = None, *, force: bool = False) -> list[Path]:
+    """Write any loaded robot as ``<name>.urdf`` + ``<name>.closures.yaml`` into ``out``, all or nothing.
+
+    Ball joints are written as revolute joints converted back by the sidecar's
+    ``joint_name``/``joint_type: SPHERICAL``. Args, returns and errors as :func:`export_robot_mjcf`.
+    """
+    from pkm.describe.from_robot import describe_robot
+    from pkm.describe.urdf_gen import description_sidecar_text, description_urdf_text
+
+    name = _robot_name(robot, name)
+    desc = describe_robot(robot, name)
+    files = [f"{name}.urdf", f"{name}.closures.yaml"]
+    with staged_output(out, files, force=force) as stage:
+        (stage / files[0]).write_text(description_urdf_text(desc), encoding="utf-8")
+        (stage / files[1]).write_text(description_sidecar_text(desc), encoding="utf-8")
+    return [Path(out) / f for f in files]

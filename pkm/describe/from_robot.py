@@ -153,7 +153,9 @@ class _Builder:
                     if j == 0 or (pf is not None and pf.type == pin.FrameType.JOINT and pf.parentJoint == j):
                         pick = i
                         break
-            name = self.frames[pick].name if pick is not None else ("world_body" if j == 0 else f"{model.names[j]}_body")
+            name = (
+                self.frames[pick].name if pick is not None else ("world_body" if j == 0 else f"{model.names[j]}_body")
+            )
             self.main[j] = (name, pin.SE3.Identity())
             if pick is not None:
                 self.body_of[pick] = name
@@ -210,7 +212,9 @@ def _tree(b: _Builder, desc_closures: list) -> None:
                 elif 0 <= gp < len(b.frames) and b.frames[gp].type == pin.FrameType.BODY and gp in pending:
                     pending.append(i)  # its parent link comes first
                     continue
-            elif pf is not None and pf.type == pin.FrameType.BODY and pf.parentJoint == j and f.parentFrame in b.body_of:
+            elif (
+                pf is not None and pf.type == pin.FrameType.BODY and pf.parentJoint == j and f.parentFrame in b.body_of
+            ):
                 parent = b.body_of[f.parentFrame]
             b.body_of[i] = b.fixed_child(f.name, joint_name, parent, f.placement, j)
 
@@ -225,7 +229,16 @@ def _tree(b: _Builder, desc_closures: list) -> None:
         child = b.main[j][0]
         # write the joint before its child link (the URDF writer keeps this order)
         b.order.append(
-            Joint(model.names[j], kind, parent, child, _xyz(rel), _rpy(rel), _axis(model, j, kind), _limits(model, j, kind))
+            Joint(
+                model.names[j],
+                kind,
+                parent,
+                child,
+                _xyz(rel),
+                _rpy(rel),
+                _axis(model, j, kind),
+                _limits(model, j, kind),
+            )
         )
         b.add_link(child, j, pin.SE3.Identity())
         done.add(j)
@@ -242,7 +255,9 @@ def _tree(b: _Builder, desc_closures: list) -> None:
                 names.append(b.body_of[fid])
                 continue
             suffix = "ab"[side]
-            names.append(b.fixed_child(f"closure{k + 1}_{suffix}", f"closure{k + 1}_{suffix}_fixed", b.main[jid][0], M, jid))
+            names.append(
+                b.fixed_child(f"closure{k + 1}_{suffix}", f"closure{k + 1}_{suffix}_fixed", b.main[jid][0], M, jid)
+            )
         desc_closures.append((names[0], names[1], kind))
 
 
@@ -317,15 +332,15 @@ def describe_robot(robot, name: str | None = None) -> Description:
         if Y is None:
             elements.append(Link(item[1], tuple(info["shapes"])))
         else:
-            I = np.asarray(Y.inertia)
+            inertia = np.asarray(Y.inertia)
             elements.append(
                 Link(
                     item[1],
                     tuple(info["shapes"]),
                     tuple(float(v) for v in Y.lever),
                     float(Y.mass),
-                    (float(I[0, 0]), float(I[1, 1]), float(I[2, 2])),
-                    (float(I[0, 1]), float(I[0, 2]), float(I[1, 2])),
+                    (float(inertia[0, 0]), float(inertia[1, 1]), float(inertia[2, 2])),
+                    (float(inertia[0, 1]), float(inertia[0, 2]), float(inertia[1, 2])),
                 )
             )
     effector = getattr(robot, "effector", None)

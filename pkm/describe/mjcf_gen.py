@@ -24,6 +24,8 @@ from pkm.paper.design import Design
 
 __all__ = ["ACTUATOR_GAINS", "description_mjcf_text", "mjcf_text", "rpy_to_quat", "write_mjcf"]
 
+#: Stiff equality constraints (time constant 0.5 ms, impedance 0.99-0.9999).
+_SOLVER = 'solref="0.0005 1" solimp="0.99 0.9999 0.001"'
 #: Position-actuator stiffness (N/m) and damping (N s/m) of the generated MJCF.
 ACTUATOR_GAINS = (2.0e5, 4.0e3)
 
@@ -62,9 +64,7 @@ def _geom(lk, k: int, s, ind: str, desc: Description, meshes: dict) -> str:
         colour = f' rgba="{_v(*s.rgba)}"'
     elif s.material is not None and s.material in desc.material_colours:
         colour = f' material="{s.material}"'
-    return (
-        head + f'pos="{_v(*s.xyz)}" quat="{_v(*rpy_to_quat(*s.rpy))}"{colour} contype="0" conaffinity="0"/>'
-    )
+    return head + f'pos="{_v(*s.xyz)}" quat="{_v(*rpy_to_quat(*s.rpy))}"{colour} contype="0" conaffinity="0"/>'
 
 
 def _joint(joint, ind: str) -> list[str]:
@@ -178,9 +178,7 @@ def description_mjcf_text(
         w.append("  <equality>")
         for name, (a, b, t) in zip(names, closures, strict=True):
             tag = "connect" if t == "3d" else "weld"
-            w.append(
-                f'    <{tag} name="{name}" site1="{a}_site" site2="{b}_site" solref="0.0005 1" solimp="0.99 0.9999 0.001"/>'
-            )
+            w.append(f'    <{tag} name="{name}" site1="{a}_site" site2="{b}_site" {_SOLVER}/>')
         w.append("  </equality>")
     w.append("  <actuator>")
     for j in desc.joints:
@@ -188,7 +186,9 @@ def description_mjcf_text(
             rng = ""
             if j.limits is not None and all(math.isfinite(x) for x in j.limits[:2]):
                 rng = f' ctrlrange="{fmt_float(j.limits[0])} {fmt_float(j.limits[1])}"'
-            w.append(f'    <position name="act_{j.name}" joint="{j.name}" kp="{fmt_float(kp)}" kv="{fmt_float(kv)}"{rng}/>')
+            w.append(
+                f'    <position name="act_{j.name}" joint="{j.name}" kp="{fmt_float(kp)}" kv="{fmt_float(kv)}"{rng}/>'
+            )
     w += ["  </actuator>", "</mujoco>"]
     return "\n".join(w) + "\n"
 
