@@ -6,6 +6,14 @@ Install with ``pip install 'pkm-kinematics[viz]'``.
 from __future__ import annotations
 
 from .server import MeshcatServer
-from .viewer import Viewer, case_viewer, import_meshcat, kappa_colour
+from .viewer import DEFAULT_COLOURS, Viewer, case_viewer, default_task, import_meshcat, kappa_colour
 
-__all__ = ["MeshcatServer", "Viewer", "case_viewer", "import_meshcat", "kappa_colour"]
+__all__ = [
+    "DEFAULT_COLOURS",
+    "MeshcatServer",
+    "Viewer",
+    "case_viewer",
+    "default_task",
+    "import_meshcat",
+    "kappa_colour",
+]

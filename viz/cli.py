@@ -44,39 +44,90 @@ def _write_atomic(path: Path, text: str) -> None:
             os.unlink(tmp)
 
 
+def _robot_values(robot, values) -> list[float]:
+    """Actuated values of the API (m, rad) from the command line's (m, deg), or a default
+    closed configuration (0 where the limits allow it, else the middle of the limits)."""
+    import math
+
+    import numpy as np
+
+    import pkm
+
+    if values is None:
+        from .viewer import _middle
+
+        return [float(v) for v in _middle(robot)]
+    if len(values) != len(robot.actuated):
+        raise pkm.PkmError(
+            f"--values takes {len(robot.actuated)} value(s), one per actuated joint "
+            f"({', '.join(robot.actuated)}), got {len(values)}"
+        )
+    out = []
+    for name, v in zip(robot.actuated, values, strict=True):
+        jm = robot.model.joints[robot.model.getJointId(name)]
+        prismatic = jm.shortname().replace("JointModel", "").startswith("P")
+        out.append(float(v) if prismatic else math.radians(v))
+    return [float(x) for x in np.asarray(out)]
+
+
 def _cmd_view(args) -> int:
     import pkm
+    from pkm.core.task import parse_axes
     from pkm.reproduction.cases import case
 
     from .viewer import Viewer, import_meshcat
 
-    if args.rho is None:
-        extra = [f"--{n}" for n in ("gamma1", "theta1") if getattr(args, n) is not None]
-        if extra:
-            raise pkm.PkmError(f"{', '.join(extra)} cannot apply without --rho (a case fixes the design)")
+    if args.robot is not None:
+        paper = [f"--{n}" for n in ("case", "rho", "gamma1", "theta1") if getattr(args, n) is not None]
+        if paper:
+            raise pkm.PkmError(
+                f"{', '.join(paper)} describe the paper's machine; give --values for ROBOT {args.robot[:200]!r}"
+            )
+    else:
+        if args.values is not None:
+            raise pkm.PkmError("--values applies to a ROBOT (the paper's machine takes --rho or --case)")
+        if args.rho is None:
+            extra = [f"--{n}" for n in ("gamma1", "theta1") if getattr(args, n) is not None]
+            if extra:
+                raise pkm.PkmError(f"{', '.join(extra)} cannot apply without --rho (a case fixes the design)")
     if args.force and args.static is None:
         raise pkm.PkmError("--force applies only with --static")
+    if args.rows is not None:
+        parse_axes(args.rows)  # a clear error before anything starts
     target = None if args.static is None else _static_target(args.static, args.force)
     try:
         import_meshcat()
     except ImportError as exc:
         raise pkm.PkmError(str(exc)) from None
-    if args.rho is not None:
+    if args.robot is not None:
+        from pkm.describe.bundled import load
+
+        robot = load(args.robot)
+        rho = _robot_values(robot, args.values)
+    elif args.rho is not None:
         g1 = 45.0 if args.gamma1 is None else args.gamma1
         t1 = 45.0 if args.theta1 is None else args.theta1
         robot = pkm.load("assisted_pkm", gamma1_deg=g1, theta1_deg=t1)
         rho = args.rho
-        robot.forward(rho)  # a clear error before any server starts
     else:
         c = case(args.case or 1)
         robot, rho = pkm.load_design(c.design), c.rho
-    with Viewer(robot) as v:
+    from .viewer import default_task
+
+    default_task(robot, args.frame, args.reference, args.rows)  # unknown frames named before any server starts
+    robot.forward(rho)  # a clear error before any server starts
+    with Viewer(robot, frame=args.frame, reference=args.reference, rows=args.rows) as v:
         v.display(rho)
+        label = (
+            "kappa_op"
+            if getattr(robot, "design", None) is not None and args.frame is None and args.rows is None
+            else f"kappa of {v.frame} in {v.reference}, rows {v.rows}"
+        )
         if target is not None:
             _write_atomic(target, v.static_html())
-            print(f"wrote {args.static} (kappa_op = {v.kappa:.4f})")
+            print(f"wrote {args.static} ({label} = {v.kappa:.4f})")
             return 0
-        print(f"serving {v.url} (kappa_op = {v.kappa:.4f}); Ctrl-C to stop", flush=True)
+        print(f"serving {v.url} ({label} = {v.kappa:.4f}); Ctrl-C to stop", flush=True)
 
         def _stop(*_):
             raise KeyboardInterrupt
@@ -98,10 +149,29 @@ def register(sub) -> None:
 
     v = sub.add_parser(
         "view",
-        help="show a configuration in MeshCat (loopback server or static HTML)",
-        description="Show a configuration in MeshCat: a server on 127.0.0.1 until Ctrl-C, or a "
-        "self-contained HTML page. Example: pkm-kinematics view --case 3 --static case3.html",
+        help="show a configuration of any robot in MeshCat (loopback server or static HTML)",
+        description="Show a closed configuration in MeshCat: a server on 127.0.0.1 until Ctrl-C, or a "
+        "self-contained HTML page; the camera frames the whole robot, kappa is that of the task rows. "
+        "Example: pkm-kinematics view examples/biglide.urdf --values 0.05 -0.05 --static biglide.html "
+        "(or the paper's machine: pkm-kinematics view --case 3 --static case3.html)",
     )
+    v.add_argument(
+        "robot",
+        nargs="?",
+        metavar="ROBOT",
+        help="bundled robot name or a URDF/MJCF path, as pkm.load takes it (default: the paper's machine)",
+    )
+    v.add_argument(
+        "--values",
+        type=float,
+        nargs="+",
+        metavar="V",
+        help="with ROBOT: actuated joint values in sidecar order, m (prismatic) or deg (revolute); "
+        "default 0 (or the middle of the limits)",
+    )
+    v.add_argument("--frame", help="task frame (default the robot's: tool, effector, ...)")
+    v.add_argument("--reference", help="frame the task is measured in (default table or world)")
+    v.add_argument("--rows", help="task rows of kappa: xy, xyz, full or names such as x,y,rz (default the robot's)")
     src = v.add_mutually_exclusive_group()
     src.add_argument("--case", type=int, choices=(1, 2, 3), help="one of the paper's cases (default 1)")
     src.add_argument("--rho", type=LENGTH, nargs=3, metavar=("R1", "R2", "R3"), help="slider positions, m")

@@ -2,10 +2,14 @@
 
 ``display(actuated)`` solves the closed loop first (never a tree that flies
 apart); ``display_q(q)`` shows a full configuration as given. Overlays: the
-tool point (coloured by how well conditioned J_op is: green well conditioned,
-red near a singularity), its trace on the workpiece, the velocity ellipse of
-J_op at the tool in the table plane, the closure residual between paired
-frames (green closed, red open), and frame triads on demand.
+task frame's point (coloured by how well conditioned the Jacobian of the robot's task
+rows is: green well conditioned, red near a singularity), its trace in the reference
+frame, the velocity ellipse of the Jacobian's linear rows at the point, the closure
+residual between paired frames (green closed, red open), and frame triads on demand.
+
+Links whose shapes have no material get distinct colours of :data:`DEFAULT_COLOURS`
+(one per link); the first configuration shown is framed by the camera (the bounding
+box of the link geometry, :meth:`Viewer.frame_robot`).
 """
 
 from __future__ import annotations
@@ -17,11 +21,28 @@ import numpy as np
 import pinocchio as pin
 
 import pkm
+from pkm.core.task import axes_name, axis_indices
 from pkm.errors import PkmError
 
 from .server import MeshcatServer
 
-__all__ = ["Viewer", "import_meshcat", "kappa_colour"]
+__all__ = ["DEFAULT_COLOURS", "Viewer", "default_task", "import_meshcat", "kappa_colour"]
+
+#: Colours (RGBA, 0-1) of links without a material, one per link in turn (Tableau 10).
+DEFAULT_COLOURS = (
+    (0.122, 0.467, 0.706, 1.0),
+    (1.000, 0.498, 0.055, 1.0),
+    (0.173, 0.627, 0.173, 1.0),
+    (0.839, 0.153, 0.157, 1.0),
+    (0.580, 0.404, 0.741, 1.0),
+    (0.549, 0.337, 0.294, 1.0),
+    (0.890, 0.467, 0.761, 1.0),
+    (0.737, 0.741, 0.133, 1.0),
+    (0.090, 0.745, 0.812, 1.0),
+    (0.498, 0.498, 0.498, 1.0),
+)
+#: meshcat 0.3.2's default camera: vertical field of view, deg
+_FOV_DEG = 75.0
 
 _MISSING = "the viewer needs meshcat: pip install 'pkm-kinematics[viz]'"
 
@@ -79,6 +100,61 @@ def _connect(meshcat, zmq_url: str):
         ViewerWindow.connect_zmq = original
 
 
+def default_task(robot, frame: str | None = None, reference: str | None = None, rows=None):
+    """The viewer's task of a robot: (frame, reference, axes), each given or the robot's own.
+
+    The robot's task when it has one (``robot.task``); else the frame ``tool`` (or
+    ``effector``, else the last frame of the model), on ``table`` when the robot has
+    one (the paper's machine) or ``world``, with the rows the frame moves along at a
+    closed configuration, at most as many as the robot's degrees of freedom.
+    """
+    from pkm.core.task import parse_axes
+
+    task = getattr(robot, "task", None)
+    model = robot.model
+    if frame is None:
+        frame = getattr(task, "frame", None)
+    if frame is None:
+        frame = next((n for n in ("tool", "effector") if model.existFrame(n)), model.frames[-1].name)
+    robot.frame_id(frame)  # a clear error for an unknown frame
+    if reference is None:
+        reference = getattr(task, "reference", None) or ("table" if model.existFrame("table") else "world")
+    if reference != "world":
+        robot.frame_id(reference)
+    if rows is not None:
+        return frame, reference, parse_axes(rows)
+    if task is not None and getattr(task, "axes", None) and task.frame == frame:
+        return frame, reference, tuple(task.axes)
+    axes = ("x", "y")
+    if getattr(robot, "design", None) is not None:  # the paper's machine: J_op, the tool on the table plane
+        return frame, reference, axes
+    try:  # the rows along which the frame moves
+        q = robot.forward(_middle(robot))
+        J = robot.jacobian(q, frame=frame, reference=reference, rows="full")
+        moving = [a for a, n in zip(("x", "y", "z", "rx", "ry", "rz"), np.abs(J).max(axis=1), strict=True) if n > 1e-9]
+        lin = [a for a in moving if not a.startswith("r")]
+        pick = (lin + [a for a in moving if a.startswith("r")])[: max(robot.mobility, 1)]
+        if pick:
+            order = ("x", "y", "z", "rx", "ry", "rz")
+            axes = tuple(sorted(pick, key=order.index))
+    except PkmError:
+        pass
+    return frame, reference, parse_axes(axes)
+
+
+def _middle(robot) -> np.ndarray:
+    """Actuated values (m or rad) at 0 where the limits allow, else the middle of the limits."""
+    out = []
+    for lo, hi in zip(robot.lower.tolist(), robot.upper.tolist(), strict=True):
+        if lo <= 0.0 <= hi:
+            out.append(0.0)
+        elif math.isfinite(lo) and math.isfinite(hi):
+            out.append(0.5 * (lo + hi))
+        else:
+            out.append(lo if math.isfinite(lo) else hi)
+    return np.array(out, float)
+
+
 class Viewer:
     """A MeshCat scene of a closed-loop robot.
 
@@ -87,8 +163,9 @@ class Viewer:
         server: A running :class:`viz.server.MeshcatServer` to share; default a
             new loopback-only server owned (and stopped) by this viewer.
         ellipse_scale: Drawing scale of the velocity ellipse, m per (m/s).
-        frame: Tool frame (default ``tool``); reference: frame the tool moves on
-            (default ``table`` when the robot has one, else ``world``).
+        frame: Task frame; reference: frame it moves in; rows: task rows (any spelling
+            of :func:`pkm.core.task.parse_axes`), the rows of kappa. Defaults: the robot's
+            task (:func:`default_task`).
 
     Use as a context manager, or call :meth:`close`, to stop the server.
     """
@@ -98,8 +175,9 @@ class Viewer:
         robot,
         server: MeshcatServer | None = None,
         ellipse_scale: float = 0.3,
-        frame: str = "tool",
+        frame: str | None = None,
         reference: str | None = None,
+        rows=None,
     ):
         meshcat = import_meshcat()
         self._g = meshcat.geometry
@@ -111,9 +189,14 @@ class Viewer:
         self.frames_shown: set[str] = set()
         self.trace: list[np.ndarray] = []
         self.q: np.ndarray | None = None
-        self._frame, self._reference = frame, reference
-        self.set_robot(robot)
-        self.set_camera_top()
+        self._frame, self._reference, self._rows = frame, reference, rows
+        self._framed = False
+        try:
+            self.set_camera_top()
+            self.set_robot(robot)
+        except BaseException:
+            self.close()  # no server or socket left behind by a robot the viewer cannot show
+            raise
 
     # -- scene ----------------------------------------------------------------------
     @property
@@ -129,8 +212,8 @@ class Viewer:
             self.vis["pinocchio"].delete()
             self.vis["overlays"].delete()
         self.robot = robot
-        self.reference = self._reference or ("table" if robot.model.existFrame("table") else "world")
-        self.frame = self._frame if robot.model.existFrame(self._frame) else robot.model.frames[-1].name
+        self.frame, self.reference, self.axes = default_task(robot, self._frame, self._reference, self._rows)
+        self.rows = axes_name(self.axes)
         if robot.source.endswith(".xml"):
             visual = pin.buildGeomFromMJCF(robot.model, robot.source, pin.GeometryType.VISUAL)
             collision = pin.buildGeomFromMJCF(robot.model, robot.source, pin.GeometryType.COLLISION)
@@ -142,11 +225,14 @@ class Viewer:
             collision = pin.buildGeomFromUrdfString(
                 robot.model, robot.urdf_xml, pin.GeometryType.COLLISION, package_dirs=dirs
             )
+        self.default_coloured = _colour_links(visual)
+        self.visual_model = visual
         self.pviz = MeshcatVisualizer(robot.model, collision, visual)
         self.pviz.initViewer(viewer=self.vis)
         self.pviz.loadViewerModel(rootNodeName="pinocchio")
         self.trace = []
         self.q = None
+        self._framed = False
 
     def set_camera_top(self, height: float = 2.6) -> None:
         """Look down on the machine's plane (meshcat 0.3.2 has no camera calls: set the
@@ -158,28 +244,87 @@ class Viewer:
         self.vis["/Grid"].set_property("visible", False)
         self.vis["/Axes"].set_property("visible", False)
 
-    def frame_robot(self, q=None, direction=(1.0, -1.0, 0.7), margin: float = 4.0) -> None:
-        """Point the camera at the robot, from ``direction`` (world, any length), at
-        ``margin`` times the radius (m) of its body frames at q (default the shown one):
-        for robots of any size (a community five-bar is 0.3 m across, the paper's
-        machine 2 m).
-
-        meshcat 0.3.2: the camera rig ``/Cameras/default`` is translated to the centre
-        (the orbit target); the camera object sits in its rotated frame, whose axes are
-        world (x, z, -y).
-        """
+    def geometry_box(self, q=None) -> tuple[np.ndarray, np.ndarray] | None:
+        """(lower, upper) corners (m, world) of the box around the link geometry at q
+        (default the shown configuration, else the neutral one); None without geometry."""
         model = self.robot.model
         q = self.q if q is None else self.robot.check_q(q)
         q = pin.neutral(model) if q is None else q
         data = model.createData()
-        pin.framesForwardKinematics(model, data, q)
-        pts = np.array([data.oMf[i].translation for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY])
-        centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-        radius = max(float(np.linalg.norm(pts - centre, axis=1).max()), 0.05)
-        d = np.asarray(direction, float)
-        d = d / np.linalg.norm(d) * margin * radius
-        self.vis["/Cameras/default"].set_transform(self._tf.translation_matrix(centre))
+        gdata = self.visual_model.createData()
+        pin.updateGeometryPlacements(model, data, self.visual_model, gdata, q)
+        corners = []
+        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+        for obj, M in zip(self.visual_model.geometryObjects, gdata.oMg, strict=True):
+            g = obj.geometry
+            try:
+                g.computeLocalAABB()
+                box = g.aabb_local
+                lo, hi = np.array(box.min_), np.array(box.max_)
+            except (AttributeError, RuntimeError):
+                continue
+            if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+                continue
+            c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            corners.append((M.rotation @ (c + signs * h).T).T + M.translation)
+        if not corners:
+            return None
+        pts = np.vstack(corners)
+        return pts.min(axis=0), pts.max(axis=0)
+
+    def frame_robot(self, q=None, direction=None, margin: float = 1.05) -> None:
+        """Point the camera at the robot so that the whole of it is in view.
+
+        The target is the centre of the box around its link geometry at q (default the
+        shown configuration; the body frames' origins when it has no geometry), moved to the
+        origin of the scene (the robot and its overlays are shifted by minus the centre); the
+        camera looks from ``direction`` (world, any length; default from above for a
+        flat robot, else obliquely from (1, -1, 0.5)) at the distance where every corner
+        of the box is inside meshcat's 75 deg field of view (of a 4:3 window), times ``margin``.
+
+        meshcat 0.3.2: the camera looks at the world origin (its orbit target cannot be
+        set); the camera object sits in the rotated frame of ``/Cameras/default``, whose axes
+        are world (x, z, -y).
+        """
+        model = self.robot.model
+        q = self.q if q is None else self.robot.check_q(q)
+        q = pin.neutral(model) if q is None else q
+        box = self.geometry_box(q)
+        if box is None:
+            data = model.createData()
+            pin.framesForwardKinematics(model, data, q)
+            pts = np.array(
+                [data.oMf[i].translation for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY]
+            )
+            box = pts.min(axis=0), pts.max(axis=0)
+        lo, hi = box
+        centre = 0.5 * (lo + hi)
+        size = np.maximum(hi - lo, 1e-3)
+        if direction is None:
+            flat = size[2] < 0.25 * max(size[0], size[1])
+            direction = (0.0, -0.25, 1.0) if flat else (1.0, -1.0, 0.5)
+        back = np.asarray(direction, float)
+        back = back / np.linalg.norm(back)  # from the target towards the camera
+        up = np.array([0.0, 0.0, 1.0]) - back[2] * back  # meshcat's camera keeps world z up
+        up = up / np.linalg.norm(up) if np.linalg.norm(up) > 1e-9 else np.array([0.0, 1.0, 0.0])
+        right = np.cross(up, back)
+        corners = centre + 0.5 * size * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+        rel = corners - centre
+        tv = math.tan(math.radians(_FOV_DEG) / 2)
+        # the box, seen at the target, within the vertical field of view and the horizontal one
+        # of a 4:3 window (a quarter of its depth towards the camera added)
+        need = np.maximum(np.abs(rel @ up) / tv, np.abs(rel @ right) / (tv * 4 / 3)) + 0.25 * (rel @ back).max()
+        distance = margin * max(float(need.max()), 0.05)
+        d = back * distance
+        # meshcat 0.3.2 cannot move the orbit target (the camera looks at the world origin):
+        # the scene is shifted instead, the robot's box centre to the origin
+        shift = self._tf.translation_matrix(-centre)
+        for node in ("pinocchio", "overlays"):
+            self.vis[node].set_transform(shift)
+        self.vis["/Cameras/default"].set_transform(self._tf.translation_matrix([0.0, 0.0, 0.0]))
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", [float(d[0]), float(d[2]), float(-d[1])])
+        self.camera = {"target": centre, "position": centre + d}
+        self._framed = True
 
     # -- configurations ------------------------------------------------------------------
     def display(self, actuated_values, seed=None) -> np.ndarray:
@@ -199,6 +344,8 @@ class Viewer:
         self.pviz.display(q)
         self.q = q
         self._overlays(q)
+        if not self._framed:
+            self.frame_robot(q)
 
     def clear_trace(self) -> None:
         """Forget the tool's trace on the workpiece."""
@@ -221,14 +368,20 @@ class Viewer:
         pin.framesForwardKinematics(model, data, q)
         tool = data.oMf[self.robot.frame_id(self.frame)]
         ref = pin.SE3.Identity() if self.reference == "world" else data.oMf[self.robot.frame_id(self.reference)]
-        # conditioning of J at the tool
+        # conditioning of J at the task frame, on the task rows (angular rows scaled by the
+        # task's characteristic length when it has one)
+        task = getattr(self.robot, "task", None)
         try:
-            J = self.robot.jacobian(q, frame=self.frame, reference=self.reference, rows="xy")
-            k = pkm.kappa(J)
+            J = self.robot.jacobian(q, frame=self.frame, reference=self.reference, rows="full")
+            J = J[list(axis_indices(self.axes))]
+            Js = task.scale(J) if task is not None and hasattr(task, "scale") and tuple(task.axes) == self.axes else J
+            k = pkm.kappa(Js)
         except PkmError:
             J, k = None, math.inf
         self.kappa = k
-        self.vis["overlays/tool"].set_object(g.Sphere(0.03), g.MeshLambertMaterial(color=kappa_colour(k)))
+        box = self.geometry_box(q)
+        r_dot = 0.03 if box is None else float(np.clip(0.02 * np.linalg.norm(box[1] - box[0]), 0.003, 0.03))
+        self.vis["overlays/tool"].set_object(g.Sphere(r_dot), g.MeshLambertMaterial(color=kappa_colour(k)))
         self.vis["overlays/tool"].set_transform(self._tf.translation_matrix(tool.translation))
         # trace on the workpiece, drawn in the reference frame
         p_ref = ref.actInv(tool).translation
@@ -240,9 +393,11 @@ class Viewer:
                 g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0xAA00AA, linewidth=3))
             )
             self.vis["overlays/trace"].set_transform(ref.homogeneous)
-        # velocity ellipse {J u : |u| <= 1} in the reference plane, at the tool
-        if J is not None and math.isfinite(k):
-            U, s, _ = np.linalg.svd(J)
+        # velocity ellipse {J u : |u| <= 1} in the reference plane, at the tool (x, y rows)
+        lin = [i for i, a in enumerate(self.axes) if a in ("x", "y")]
+        if J is not None and math.isfinite(k) and len(lin) == 2 and J.shape[1] >= 2:
+            U, s, _ = np.linalg.svd(J[lin])
+            s = s[:2]
             a = np.linspace(0, 2 * np.pi, 73)
             pts2 = (U @ (s[:, None] * np.stack([np.cos(a), np.sin(a)]))) * self.ellipse_scale
             pts = np.vstack([pts2 + p_ref[:2, None], np.full((1, a.size), p_ref[2] + 0.01)]).astype(np.float32)
@@ -318,7 +473,7 @@ class Viewer:
                 err = target[:2] - p
                 if np.linalg.norm(err) < 1e-9:
                     break
-                J = self.robot.jacobian(q, frame=self.frame, reference=self.reference)
+                J = self.robot.jacobian(q, frame=self.frame, reference=self.reference, rows="xy")
                 t = err / dt
                 z = None if z_fn is None else z_fn(J, t, rho)
                 rho = rho + dt * resolve_rates(J, t, z)
@@ -356,6 +511,22 @@ class Viewer:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _colour_links(visual) -> dict:
+    """Give the shapes without a material (URDF visuals without ``<material>``) the colours
+    of :data:`DEFAULT_COLOURS`, one per link (parent frame) in turn; returns
+    {geometry name: RGBA} of the shapes coloured."""
+    out, per_link = {}, {}
+    for obj in visual.geometryObjects:
+        if obj.overrideMaterial:
+            continue
+        key = obj.parentFrame
+        if key not in per_link:
+            per_link[key] = DEFAULT_COLOURS[len(per_link) % len(DEFAULT_COLOURS)]
+        obj.meshColor = np.array(per_link[key])
+        out[obj.name] = per_link[key]
+    return out
 
 
 def case_viewer(number: int, server: MeshcatServer | None = None) -> Viewer:
