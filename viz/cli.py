@@ -111,7 +111,7 @@ def _cmd_view(args) -> int:
         rho = args.rho
     else:
         c = case(args.case or 1)
-        robot, rho = pkm.load_design(c.design), c.rho
+        robot, rho = pkm.load_design(c.design), list(c.rho)
     from .viewer import default_task
 
     default_task(robot, args.frame, args.reference, args.rows)  # unknown frames named before any server starts

@@ -125,7 +125,7 @@ def default_task(robot, frame: str | None = None, reference: str | None = None, 
         return frame, reference, parse_axes(rows)
     if task is not None and getattr(task, "axes", None) and task.frame == frame:
         return frame, reference, tuple(task.axes)
-    axes = ("x", "y")
+    axes: tuple[str, ...] = ("x", "y")
     if getattr(robot, "design", None) is not None:  # the paper's machine: J_op, the tool on the table plane
         return frame, reference, axes
     try:  # the rows along which the frame moves
@@ -517,7 +517,8 @@ def _colour_links(visual) -> dict:
     """Give the shapes without a material (URDF visuals without ``<material>``) the colours
     of :data:`DEFAULT_COLOURS`, one per link (parent frame) in turn; returns
     {geometry name: RGBA} of the shapes coloured."""
-    out, per_link = {}, {}
+    out: dict = {}
+    per_link: dict = {}
     for obj in visual.geometryObjects:
         if obj.overrideMaterial:
             continue
