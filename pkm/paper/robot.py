@@ -7,7 +7,10 @@ paper's pose angles.
 
 from __future__ import annotations
 
+import json
+
 from pkm.core.robot import ClosedLoopRobot
+from pkm.core.task import Task, parse_axes
 from pkm.errors import ClosureSpecError, PkmError
 from pkm.paper.design import Design
 
@@ -21,6 +24,11 @@ def design_of(spec) -> Design | None:
         ClosureSpecError: the design entry is not a valid design mapping (names the source).
     """
     raw = spec.extras.get("design") if spec is not None else None
+    if raw is None and spec is not None and "pkm_design" in spec.extras:  # MJCF: <custom><text name="pkm_design">
+        try:
+            raw = json.loads(spec.extras["pkm_design"])
+        except (TypeError, ValueError) as exc:
+            raise ClosureSpecError(f"{spec.source}: custom text pkm_design is not JSON: {exc}") from None
     if raw is None:
         return None
     if isinstance(raw, Design):
@@ -38,6 +46,9 @@ class PaperRobot(ClosedLoopRobot):
 
     Attributes:
         design: The :class:`Design` (gamma1, theta1, L, slider limits).
+        seed_function: The machine's analytic working mode
+            (:func:`pkm.paper.seed.working_mode_seed`), the seed of ``forward``
+            without a seed.
     """
 
     design: Design | None
@@ -46,6 +57,27 @@ class PaperRobot(ClosedLoopRobot):
         design = design_of(spec)
         super().__init__(model, constraint_models, spec, urdf_xml, package_dirs, source)
         self.design = design
+        if design is not None:
+            from pkm.paper.seed import working_mode_seed
+
+            self.seed_function = working_mode_seed  # this robot's, not registered globally
+
+    @property
+    def task(self) -> Task:
+        """The default task: point C in the table frame T, rows xy (J_op, eq. 13): the
+        sidecar's ``effector`` / ``reference`` (``tool`` / ``table``), else (an MJCF
+        file) ``tool`` in ``table``."""
+        if self.design is None:
+            return super().task
+        t = self.__dict__.get("_task")
+        if t is None:
+            spec = self.spec
+            frame = (spec.effector if spec is not None else None) or "tool"
+            ref = (spec.reference if spec is not None else None) or (
+                "table" if self.model.existFrame("table") else "world"
+            )
+            t = self.__dict__["_task"] = Task(frame, ref, parse_axes("xy"))
+        return t
 
     def pose_angles(self, q) -> tuple[float, float]:
         """The paper's pose angles (gamma2, gamma3), rad; see :func:`pose_angles`."""
