@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 import pkm
-from pkm.core.task import axes_name, axis_indices
+from pkm.core.task import axes_name
 from pkm.errors import PkmError
 
 from .server import MeshcatServer
@@ -101,45 +101,17 @@ def _connect(meshcat, zmq_url: str):
 
 
 def default_task(robot, frame: str | None = None, reference: str | None = None, rows=None):
-    """The viewer's task of a robot: (frame, reference, axes), each given or the robot's own.
+    """The viewer's task of a robot as (frame, reference, axes): each argument given, else
+    the robot's own (``robot.task``: its sidecar's ``effector:``/``reference:``, the
+    community's ``effector`` frame, ...; see :func:`pkm.core.inverse.resolve_task`).
 
-    The robot's task when it has one (``robot.task``); else the frame ``tool`` (or
-    ``effector``, else the last frame of the model), on ``table`` when the robot has
-    one (the paper's machine) or ``world``, with the rows the frame moves along at a
-    closed configuration, at most as many as the robot's degrees of freedom.
+    Raises:
+        PkmError: an unknown frame or bad rows (naming them).
     """
-    from pkm.core.task import parse_axes
+    from pkm.core.inverse import resolve_task
 
-    task = getattr(robot, "task", None)
-    model = robot.model
-    if frame is None:
-        frame = getattr(task, "frame", None)
-    if frame is None:
-        frame = next((n for n in ("tool", "effector") if model.existFrame(n)), model.frames[-1].name)
-    robot.frame_id(frame)  # a clear error for an unknown frame
-    if reference is None:
-        reference = getattr(task, "reference", None) or ("table" if model.existFrame("table") else "world")
-    if reference != "world":
-        robot.frame_id(reference)
-    if rows is not None:
-        return frame, reference, parse_axes(rows)
-    if task is not None and getattr(task, "axes", None) and task.frame == frame:
-        return frame, reference, tuple(task.axes)
-    axes: tuple[str, ...] = ("x", "y")
-    if getattr(robot, "design", None) is not None:  # the paper's machine: J_op, the tool on the table plane
-        return frame, reference, axes
-    try:  # the rows along which the frame moves
-        q = robot.forward(_middle(robot))
-        J = robot.jacobian(q, frame=frame, reference=reference, rows="full")
-        moving = [a for a, n in zip(("x", "y", "z", "rx", "ry", "rz"), np.abs(J).max(axis=1), strict=True) if n > 1e-9]
-        lin = [a for a in moving if not a.startswith("r")]
-        pick = (lin + [a for a in moving if a.startswith("r")])[: max(robot.mobility, 1)]
-        if pick:
-            order = ("x", "y", "z", "rx", "ry", "rz")
-            axes = tuple(sorted(pick, key=order.index))
-    except PkmError:
-        pass
-    return frame, reference, parse_axes(axes)
+    task = resolve_task(robot, frame, reference, rows)
+    return task.frame, task.reference, tuple(task.axes)
 
 
 def _middle(robot) -> np.ndarray:
@@ -370,12 +342,10 @@ class Viewer:
         ref = pin.SE3.Identity() if self.reference == "world" else data.oMf[self.robot.frame_id(self.reference)]
         # conditioning of J at the task frame, on the task rows (angular rows scaled by the
         # task's characteristic length when it has one)
-        task = getattr(self.robot, "task", None)
+        task = self.robot.task
         try:
-            J = self.robot.jacobian(q, frame=self.frame, reference=self.reference, rows="full")
-            J = J[list(axis_indices(self.axes))]
-            Js = task.scale(J) if task is not None and hasattr(task, "scale") and tuple(task.axes) == self.axes else J
-            k = pkm.kappa(Js)
+            J = self.robot.jacobian(q, frame=self.frame, reference=self.reference, rows=self.axes)
+            k = pkm.kappa(task.scale(J) if tuple(task.axes) == self.axes and task.frame == self.frame else J)
         except PkmError:
             J, k = None, math.inf
         self.kappa = k
