@@ -34,6 +34,96 @@ def _three(v, flag: str, unit: str):
     return v * 3 if len(v) == 1 else v
 
 
+_PAPER_ONLY = (
+    "strategy",
+    "rho3_start",
+    "levels",
+    "vmax",
+    "gamma1",
+    "theta1",
+    "length",
+    "rho1_limits",
+    "rho2_limits",
+    "rho3_limits",
+)
+
+
+def _read(args):
+    """The path of the command line (its PkmWarnings as notes), F words dropped with --feed."""
+    import warnings
+    from dataclasses import replace
+
+    from pkm.errors import PkmWarning
+    from pkm.planning.path_file import read_path
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PkmWarning)
+        path = read_path(args.path)
+    notes = [str(w.message) for w in caught if issubclass(w.category, PkmWarning)]
+    if args.feed is not None:
+        path = type(path)(tuple(replace(s, feed_m_s=None) for s in path.segments))
+    return path, notes
+
+
+def _cmd_plan_robot(args) -> int:
+    """``plan PATH --robot ROBOT``: any robot's task frame along the path (pkm.planning.robot_plan)."""
+    from pkm.describe.bundled import load
+    from pkm.planning.plan_output import clean_numbers
+    from pkm.planning.robot_plan import plan_robot
+    from pkm.planning.robot_plan_output import write_robot_plan
+
+    paper = [
+        "--" + d.replace("_", "-")
+        for d in _PAPER_ONLY
+        if getattr(args, d, None) is not None and not (d == "kappa_max" and args.kappa_max == 100.0)
+    ]
+    if paper:
+        raise PkmError(
+            f"{', '.join(paper)} apply to the paper's machine, not to --robot (a robot's joint "
+            "velocity limits are its URDF's)"
+        )
+    if args.dt is not None and not args.dt > 0:
+        raise PkmError(f"--dt must be > 0 s, got {args.dt:g}")
+    feed = _mm_min(args.feed, "--feed") if args.feed is not None else DEFAULT_FEED_MM_MIN / 60000.0
+    rapid = _mm_min(args.rapid, "--rapid") if args.rapid is not None else None
+    robot = load(args.robot)
+    path, notes = _read(args)
+    p = plan_robot(
+        robot,
+        path,
+        args.frame,
+        args.reference,
+        args.rows,
+        origin=args.origin,
+        feed_m_s=feed,
+        rapid_m_s=rapid,
+        dt=args.dt if args.dt is not None else 0.05,
+        amax=args.amax,
+    )
+    files = write_robot_plan(p, args.out, force=args.force)
+    m = p.summary
+    if args.json:
+        print(
+            json.dumps(
+                clean_numbers({"out": str(args.out), "files": [f.name for f in files], "plan": m, "notes": notes})
+            )
+        )
+        return 0
+    for msg in notes:
+        print(f"note: {msg}")
+    print(
+        f"{m['robot']}: {m['frame']} in {m['reference']} (rows {m['rows']}), {m['duration_s']:.2f} s, "
+        f"{m['samples']} samples, largest task error {m['path_error_max']:.2g}, max kappa {m['kappa_max']:.4f}"
+    )
+    for i, n in enumerate(m["joints"][: len(m["actuated"])]):
+        print(
+            f"  {n}: peak rate {m['peak_rate'][i]:.4g} (limit {m['vmax'][i]:g}), "
+            f"peak acceleration {m['peak_acceleration'][i]:.4g} (limit {m['amax'][i]:g})"
+        )
+    print(f"wrote {len(files)} files to {args.out}")
+    return 0
+
+
 def _cmd_plan(args) -> int:
     from dataclasses import replace
 
@@ -44,6 +134,13 @@ def _cmd_plan(args) -> int:
 
     if not args.out.strip():
         raise PkmError(f"--out must name a folder, got {args.out!r}")
+    if args.robot is not None:
+        return _cmd_plan_robot(args)
+    robot_only = [f"--{n}" for n in ("frame", "reference", "rows", "origin") if getattr(args, n) is not None]
+    if robot_only:
+        raise PkmError(f"{', '.join(robot_only)} apply with --robot only")
+    if args.strategy is None:
+        args.strategy = "optimal"
     names = STRATEGIES if args.strategy == "all" else (args.strategy,)
     if args.rho3_start is not None and "optimal" in names:
         raise PkmError(
@@ -146,9 +243,25 @@ def register(sub) -> None:
     )
     pl.add_argument("path", metavar="PATH", help="G-code file, or a .json/.yaml path description (m)")
     pl.add_argument(
+        "--robot",
+        metavar="ROBOT",
+        help="follow the path with this robot's task frame instead of the paper's machine: a bundled "
+        "name or a URDF/MJCF path, as pkm.load takes it (closed-loop inverse kinematics, the URDF's "
+        "joint velocity limits)",
+    )
+    pl.add_argument("--frame", help="with --robot: task frame (default the robot's)")
+    pl.add_argument("--reference", help="with --robot: frame whose x-y plane holds the path (default the robot's)")
+    pl.add_argument("--rows", help="with --robot: task rows, with x and y (default the robot's, e.g. xy or xyz)")
+    pl.add_argument(
+        "--origin",
+        type=float,
+        nargs="+",
+        metavar="C",
+        help="with --robot: task coordinates of the path's zero, in row order (m, rad; default those at home)",
+    )
+    pl.add_argument(
         "--strategy",
         choices=("fixed", "least_norm", "gradient", "optimal", "all"),
-        default="optimal",
         help="how the table moves: fixed (stays at --rho3-start), least_norm (least-norm rates, eq. 7), "
         "gradient (null-space steering to lower kappa_op), optimal (DP minimising the worst "
         "kappa_op, then smoothed), all (compare them); default optimal",
@@ -173,7 +286,8 @@ def register(sub) -> None:
         type=float,
         nargs="+",
         metavar="A",
-        help="actuator acceleration limits, m/s^2: one value or three (default 1)",
+        help="actuator acceleration limits, m/s^2: one value or three (default 1); with --robot one "
+        "value or one per actuator, m/s^2 or rad/s^2",
     )
     pl.add_argument(
         "--rho3-start",
