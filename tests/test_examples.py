@@ -26,6 +26,7 @@ USED = {
     "biglide.urdf": "test_biglide_*",
     "biglide.closures.yaml": "test_biglide_sidecar",
     "biglide.py": "test_biglide_script",
+    "biglide_pocket.nc": "test_biglide_pocket_plans",
     "part.nc": "test_cam_part_*",
     "path.yaml": "test_path_description_plans",
     "plan_part.py": "test_plan_part_script",
@@ -188,3 +189,31 @@ def test_path_description_plans():
     assert p.summary["kappa_op_max"] < 2.0
     r = _run("plan_part.py", str(EX / "path.yaml"), "--dt", "0.2")
     assert r.returncode == 0 and re.search(r"^optimal\s+max kappa_op", r.stdout, flags=re.M), r.stderr[-2000:]
+
+
+def test_biglide_pocket_plans(biglide):
+    """The biglide's tool along the pocket of biglide_pocket.nc (mm, zero at the tool's home point):
+    every sample's analytic apex on the square or the circle (or the rapid moves between)."""
+    from pkm.planning.path_file import read_path
+    from pkm.planning.robot_plan import plan_robot
+
+    path = read_path(EX / "biglide_pocket.nc")
+    kinds = [(s.kind, s.rapid) for s in path.segments]
+    assert kinds.count(("line", False)) == 4 and kinds.count(("arc", False)) == 1
+    p = plan_robot(biglide, path, "tool")
+    home = biglide.frame_position(biglide.home, "tool", "world")[:2]
+    rel = np.array([biglide_c(*v) for v in p.values]) - home
+    a, r = 0.015, 0.005
+    on_square = np.abs(np.maximum(np.abs(rel[:, 0]), np.abs(rel[:, 1])) - a) <= 1e-6
+    on_circle = np.abs(np.linalg.norm(rel, axis=1) - r) <= 1e-6
+
+    def on_line(p, q):
+        p, q = np.array(p), np.array(q)
+        u = np.clip((rel - p) @ (q - p) / ((q - p) @ (q - p)), 0, 1)
+        return np.linalg.norm(rel - (p + u[:, None] * (q - p)), axis=1) <= 1e-6
+
+    # the rapid moves: to the square's corner, from it to the circle, back to the zero
+    on_rapid = on_line((0, 0), (-a, -a)) | on_line((-a, -a), (r, 0)) | on_line((r, 0), (0, 0))
+    assert np.all(on_square | on_circle | on_rapid)
+    assert on_square.sum() > 50 and on_circle.sum() > 20
+    assert max(p.summary["peak_rate"][:2]) <= 0.5  # the sliders' URDF limit, m/s
