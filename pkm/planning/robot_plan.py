@@ -239,7 +239,7 @@ def plan_robot(
 
 
 def _finish(robot, task, names, cols, t, pts, T, q, vmax, amax_a, feed_m_s, nominal) -> RobotPlan:
-    import pkm
+    from pkm.analysis.conditioning import kappa_of
 
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
     m = len(robot.actuated)
@@ -250,7 +250,7 @@ def _finish(robot, task, names, cols, t, pts, T, q, vmax, amax_a, feed_m_s, nomi
     kap = []
     for qk in q:
         try:
-            kap.append(pkm.kappa(task.scale(robot.jacobian(qk, task))))
+            kap.append(float(kappa_of(task.scale(robot.jacobian(qk, task)))))
         except (PkmError, SingularityError):
             kap.append(math.inf)
     kappa = np.array(kap)
