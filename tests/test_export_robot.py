@@ -210,3 +210,27 @@ def test_bad_input_is_refused_with_one_line_and_nothing_written(tmp_path):
         export_robot_mjcf(pkm.load(BIGLIDE), out, name="bad name")
     with pytest.raises(pkm.PkmError, match="loaded by pkm.load"):
         export_robot_mjcf("biglide", out)
+
+
+def test_the_delta_with_a_translating_platform_in_mujoco_and_back(tmp_path):
+    """The Delta of tests/parallel_fixtures.py (three closures at the platform, passive slides
+    carrying it): MuJoCo holds the closures, pkm reads back the same Jacobian, which inverts the
+    derivative of the analytic inverse kinematics (central differences)."""
+    from . import parallel_fixtures as pf
+
+    robot = pf.delta_robot(tmp_path / "src")
+    path = export_robot_mjcf(robot, tmp_path / "mj")
+    back = pkm.load(path)
+    assert back.actuated == ("m1", "m2", "m3") and len(back.constraint_models) == 3
+    for p in ([0.0, 0.0, -0.5], [0.05, -0.03, -0.55], [-0.08, 0.02, -0.45]):
+        theta = pf.delta_ik(p)
+        q = robot.forward(theta)
+        np.testing.assert_allclose(robot.frame_position(q, "platform", "world"), p, atol=1e-9)
+        assert _equality_violation(path, robot, q) <= 1e-8
+        qb = back.forward(theta, seed=_q_in(robot, q, back))
+        Jb = back.jacobian(qb, frame="platform", reference="world", rows="xyz")
+        np.testing.assert_allclose(Jb, robot.jacobian(q, frame="platform", reference="world", rows="xyz"), atol=1e-8)
+        h = 1e-6
+        dtheta = np.array([(pf.delta_ik(p + h * e) - pf.delta_ik(p - h * e)) / (2 * h) for e in np.eye(3)]).T
+        np.testing.assert_allclose(Jb @ dtheta, np.eye(3), atol=1e-6)
+        _same_frames(robot, back, q)
