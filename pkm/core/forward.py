@@ -61,9 +61,10 @@ _TWO_PI = 2.0 * math.pi
 
 
 def default_seed(robot, actuated: np.ndarray) -> np.ndarray:
-    """Seed for :func:`solve_closure`: the first registered seed function's answer
-    (:func:`pkm.core.hooks.register_seed`; the paper's machine registers its working
-    mode), else the actuated values in the neutral configuration.
+    """Seed for :func:`solve_closure` without one (:func:`pkm.core.hooks.default_seed`):
+    the robot's own seed function (the paper's machine: its working mode), else a
+    registered one, else home continued to the values (home's assembly mode,
+    :mod:`pkm.core.home`), else the actuated values in the neutral configuration.
 
     Raises:
         UnreachableError: from a seed function (e.g. the paper's circles do not meet).
@@ -294,7 +295,7 @@ def _iterate2(
         if f2 <= tol2:
             break
         if k % _STALL_WINDOW == 0:
-            if f2 > (1.0 - _STALL_DECREASE) * window:
+            if k and f2 > (1.0 - _STALL_DECREASE) * window:  # k = 0: no window yet (as _attempt)
                 break  # stalled: |r|^2 decreased by less than 0.1 % over the window
             window = f2
         closed_form = False
