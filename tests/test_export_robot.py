@@ -5,6 +5,7 @@ robots' analytic models (the biglide of examples/, the Delta of tests/tool_fixtu
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -16,6 +17,7 @@ import pytest
 
 import pkm
 from pkm.describe.export import export_robot_mjcf, export_robot_urdf
+from pkm.describe.fivebar import FiveBar
 from pkm.describe.from_robot import describe_robot
 
 from . import tool_fixtures as fx
@@ -234,3 +236,19 @@ def test_the_delta_with_a_translating_platform_in_mujoco_and_back(tmp_path):
         dtheta = np.array([(pf.delta_ik(p + h * e) - pf.delta_ik(p - h * e)) / (2 * h) for e in np.eye(3)]).T
         np.testing.assert_allclose(Jb @ dtheta, np.eye(3), atol=1e-6)
         _same_frames(robot, back, q)
+
+
+def test_urdf_cli_writes_any_robot(tmp_path):
+    fb = FiveBar()
+    r = cli("urdf", "fivebar", "--out", str(tmp_path / "u"), "--json")
+    assert r.returncode == 0, r.stderr
+    files = [Path(f).name for f in json.loads(r.stdout)["files"]]
+    assert files == ["fivebar.urdf", "fivebar.closures.yaml"]
+    back = pkm.load(tmp_path / "u" / "fivebar.urdf")
+    q = back.forward([1.9, 1.2])
+    np.testing.assert_allclose(back.frame_position(q, "tool", "world")[:2], fb.forward(1.9, 1.2), atol=1e-10)
+    np.testing.assert_allclose(
+        back.jacobian(q, frame="tool", reference="world", rows="xy"),
+        fb.jacobian(1.9, 1.2, fb.forward(1.9, 1.2)),
+        atol=1e-9,
+    )
