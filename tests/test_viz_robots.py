@@ -103,7 +103,7 @@ def test_kappa_is_that_of_the_task_rows(tmp_path):
     m = re.search(r"rows xy = ([0-9.]+)", r.stdout)
     assert m and float(m[1]) == pytest.approx(np.linalg.cond(biglide.analytic_jacobian(0.05, -0.05)), abs=1e-4)
     # --rows chooses them: the Delta's x, y rows alone
-    r = view(str(urdf), "--rows", "x,y", "--static", "xy.html", cwd=tmp_path)
+    r = view(str(urdf), "--values", "0", "0", "0", "--rows", "x,y", "--static", "xy.html", cwd=tmp_path)
     m = re.search(r"rows xy = ([0-9.]+)", r.stdout)
     assert m and float(m[1]) == pytest.approx(np.linalg.cond(fx.delta_jacobian([0, 0, 0])[:2]), abs=1e-4)
 

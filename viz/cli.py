@@ -45,18 +45,21 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def _robot_values(robot, values) -> list[float]:
-    """Actuated values of the API (m, rad) from the command line's (m, deg), or a default
-    closed configuration (0 where the limits allow it, else the middle of the limits)."""
+    """Actuated values of the API (m, rad) from the command line's (m, deg), or by default those
+    of the robot's home configuration (else 0 where the limits allow it, else their middle)."""
     import math
 
     import numpy as np
 
     import pkm
 
-    if values is None:
-        from .viewer import _middle
+    if values is None:  # the robot's home (pkm.core.home), else 0 or the middle of the limits
+        try:
+            return [float(v) for v in robot.actuated_values(robot.home)]
+        except pkm.PkmError:
+            from .viewer import _middle
 
-        return [float(v) for v in _middle(robot)]
+            return [float(v) for v in _middle(robot)]
     if len(values) != len(robot.actuated):
         raise pkm.PkmError(
             f"--values takes {len(robot.actuated)} value(s), one per actuated joint "
@@ -167,7 +170,7 @@ def register(sub) -> None:
         nargs="+",
         metavar="V",
         help="with ROBOT: actuated joint values in sidecar order, m (prismatic) or deg (revolute); "
-        "default 0 (or the middle of the limits)",
+        "default the robot's home",
     )
     v.add_argument("--frame", help="task frame (default the robot's: tool, effector, ...)")
     v.add_argument("--reference", help="frame the task is measured in (default table or world)")
