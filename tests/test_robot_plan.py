@@ -181,3 +181,24 @@ def test_bad_input_one_line_nothing_written(tmp_path, args, needle):
     )
     assert r.returncode == 2 and needle in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_a_delta_follows_the_circle_in_its_horizontal_plane(tmp_path):
+    """The Delta of tests/parallel_fixtures.py (rows x, y, z): the circle at home's height, every
+    sample's analytic forward kinematics on it, the motors within their URDF limits."""
+    from . import parallel_fixtures as pf
+
+    robot = pf.delta_robot(tmp_path)
+    plan = plan_robot(robot, parse_gcode(CIRCLE), feed_m_s=0.05)
+    assert plan.summary["rows"] == "xyz"
+    p_home = pf.delta_fk(robot.actuated_values(robot.home))
+    P = np.array([pf.delta_fk(v) for v in plan.values])
+    np.testing.assert_allclose(P[:, 2], p_home[2], atol=1e-9)
+    rel = P[:, :2] - p_home[:2]
+    assert _distance_to_path("circle", rel).max() <= 1e-6
+    assert np.ptp(np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))) > 2 * math.pi - 0.05
+    dt = plan.summary["dt_s"]
+    v = np.abs(np.diff(plan.values, axis=0)) / dt
+    lim = urdf_velocity_limits(tmp_path / "delta.urdf")
+    limits = np.array([lim[n] for n in robot.actuated])
+    assert np.all(v.max(axis=0) <= limits * (1 + 1e-9))

@@ -11,8 +11,9 @@ programmed feed, the joints' velocity limits of the URDF and the acceleration li
 (:mod:`pkm.planning.feed_profile`, as for the paper's machine: slowed at corners and
 where the limits require, from rest to rest). The plan is sampled every ``dt``, each
 sample solved again by inverse kinematics (so every sample is on the path to the solver's
-tolerance), and checked: the finite-difference rates of every 1-dof joint (actuated and
-passive) within its URDF velocity limit, the actuators' accelerations within ``amax``.
+tolerance), and checked: the finite-difference rates of every 1-dof joint (actuated, and
+passive with a velocity limit) within its URDF velocity limit, the actuators' accelerations
+within ``amax``.
 
 Units: m, rad, s; rates in m/s or rad/s, accelerations in m/s^2 or rad/s^2 (per joint kind).
 """
@@ -48,7 +49,8 @@ class RobotPlan:
         values: Actuated joint values (n, m), m or rad, in the robot's actuator order.
         rates: Their rates (n, m), central differences, m/s or rad/s.
         kappa: Condition number of the task Jacobian per sample.
-        joints: Names of the checked joints (the 1-dof ones; actuated first).
+        joints: Names of the checked joints (actuated first, then the passive 1-dof joints
+            with a URDF velocity limit).
         columns: Their coordinates' indices in q.
         summary: See :func:`plan_robot`.
     """
@@ -76,7 +78,7 @@ def joint_velocity_limits(robot, names) -> np.ndarray:
         jm = robot.model.joints[robot.model.getJointId(n)]
         v = float(robot.model.velocityLimit[jm.idx_v])
         if not (math.isfinite(v) and v > 0):
-            raise PkmError(f"joint '{n}' has no velocity limit in its URDF (<limit velocity>): plan needs one")
+            raise PkmError(f"actuated joint '{n}' has no velocity limit in its URDF (<limit velocity>): plan needs one")
         out.append(v)
     return np.array(out)
 
@@ -171,8 +173,8 @@ def plan_robot(
     Raises:
         UnreachableError: a point of the path the robot cannot reach on the seed's mode
             (the point and why named), or limits allowing no motion.
-        PkmError: bad arguments (rows without x and y, a joint without a URDF velocity
-            limit, a plan over the size limits).
+        PkmError: bad arguments (rows without x and y, an actuated joint without a URDF
+            velocity limit, a plan over the size limits).
     """
     from pkm.core.robot import ClosedLoopRobot
 
@@ -184,11 +186,16 @@ def plan_robot(
     rapid_m_s = 5 * feed_m_s if rapid_m_s is None else _positive(rapid_m_s, "rapid_m_s", "m/s")
     act = tuple(robot.actuated)
     amax_a = _amax(amax, len(act))
-    # checked joints: the actuated ones, then the passive 1-dof joints
+    # checked joints: the actuated ones (each needs a velocity limit), then the passive 1-dof
+    # joints that have one (a passive joint without a limit is not held to any)
+    vel = robot.model.velocityLimit
     names = list(act) + [
         robot.model.names[j]
         for j in range(1, robot.model.njoints)
-        if robot.model.joints[j].nq == 1 and robot.model.names[j] not in act
+        if robot.model.joints[j].nq == 1
+        and robot.model.names[j] not in act
+        and math.isfinite(float(vel[robot.model.joints[j].idx_v]))
+        and float(vel[robot.model.joints[j].idx_v]) > 0
     ]
     cols = np.array([robot.model.joints[robot.model.getJointId(n)].idx_q for n in names], dtype=int)
     vmax = joint_velocity_limits(robot, names)
