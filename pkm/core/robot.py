@@ -16,10 +16,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.constraints import RANK_RTOL, ConstraintStack
+from pkm.core.constraints import RANK_RTOL, ZERO_ROW_TOL, ConstraintStack
 from pkm.core.forward import _solve
+from pkm.core.forward import forward_many as _forward_many
 from pkm.core.jacobian import _fast2 as _fast_jacobian
 from pkm.core.jacobian import closed_loop_jacobian as _closed_loop_jacobian
+from pkm.core.jacobian import closed_loop_jacobians as _closed_loop_jacobians
 from pkm.core.sidecar import ClosureSpec
 from pkm.core.task import Task, axes_name, axis_indices, parse_axes
 from pkm.errors import ClosureSpecError, JointLimitError, PkmError, UnreachableError
@@ -31,7 +33,7 @@ __all__ = ["RANK_RTOL", "Buffers", "ClosedLoopRobot"]
 #: zero by structure there, e.g. the z row of a planar point closure. Informational
 #: (``constraint_rows``) and a shortcut for the Jacobian, which checks at each q that
 #: those rows are exactly zero before it leaves them out: residuals always use every row.
-_ZERO_ROW_TOL = 1e-12
+_ZERO_ROW_TOL = ZERO_ROW_TOL
 #: Largest |q| of a sampled coordinate without finite limits (rad or m).
 _SAMPLE_SPAN = 1.0
 _F64 = np.dtype(np.float64)
@@ -54,6 +56,8 @@ class Buffers:
             None when Pinocchio hands out copies.
         fast2: What the forward solver of two-passive robots reads, unpacked once
             (``pkm.core.forward._fast_state``).
+        solver: What the general forward solver reads, unpacked once
+            (``pkm.core.forward._solver_state``).
     """
 
     data: pin.Data
@@ -65,6 +69,7 @@ class Buffers:
     J2: np.ndarray | None = None
     errors: tuple | None = None
     fast2: tuple | None = None
+    solver: tuple | None = None
 
 
 def _selector(rows: np.ndarray):
@@ -521,6 +526,17 @@ class ClosedLoopRobot:
     #: (one call less per solve); its docstring gives the arguments. Without a seed
     #: the result is on home's assembly mode (:meth:`default_seed`); ``seed=`` picks one.
     forward = _solve
+    #: Forward kinematics of many samples in one call (batch entry point of analyses):
+    #: ``robot.forward_many(actuated (N, n_actuated), seeds=None, *, base_pose=None,
+    #: tol=1e-12, max_iter=100) -> (Q (N, nq), solved (N,))``; see
+    #: ``pkm.core.forward.forward_many``.
+    forward_many = _forward_many
+
+    def jacobians(self, Q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
+        """:meth:`jacobian` at many closed configurations Q (N, nq): array (N, len(rows),
+        n_actuated), the same numbers (see :func:`pkm.core.jacobian.closed_loop_jacobians`;
+        errors name the first offending configuration)."""
+        return _closed_loop_jacobians(self, Q, frame, reference, rows)
 
     def _jacobian_key(self, frame, reference, rows) -> tuple:
         """(frame, reference, rows name for the Jacobian plan, task row selection or None)."""
