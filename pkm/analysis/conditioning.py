@@ -15,9 +15,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pkm.core.task import Task, axis_indices
 from pkm.errors import JointLimitError, PkmError, SingularityError, UnreachableError
 
-__all__ = ["Best", "Jacobians", "gci", "kappa_of", "refine_best", "task_jacobians"]
+__all__ = ["Best", "Jacobians", "core_rows", "gci", "kappa_of", "refine_best", "task_jacobian", "task_jacobians"]
+
+
+def core_rows(task: Task) -> tuple[str, list[int]]:
+    """The smallest row alias ``robot.jacobian`` takes that holds the task's rows, and where they sit in it."""
+    idx = task.indices
+    for alias in ("xy", "xyz", "full"):
+        sup = axis_indices(alias)
+        if set(idx) <= set(sup):
+            return alias, [sup.index(i) for i in idx]
+    raise PkmError(f"rows {task.rows} are not task rows")  # unreachable: "full" holds every row
+
+
+def task_jacobian(robot, q, task: Task) -> np.ndarray:
+    """``robot.jacobian`` on the task's rows (in the task's order), angular rows scaled by its length."""
+    alias, sel = core_rows(task)
+    return task.scale(robot.jacobian(q, frame=task.frame, reference=task.reference, rows=alias)[sel])
 
 
 @dataclass(frozen=True)
@@ -35,7 +52,7 @@ class Jacobians:
     evaluated: np.ndarray
 
 
-def _batch(robot, Q, frame, reference, rows):
+def _batch(robot, Q, frame, reference, rows: str):
     """The core's batch Jacobians when it offers them and no configuration is singular, else None."""
     try:
         from pkm.core.jacobian import closed_loop_jacobians
@@ -55,43 +72,34 @@ def _robot_jacobian():
     return ClosedLoopRobot.jacobian
 
 
-def task_jacobians(
-    robot, Q: np.ndarray, mask: np.ndarray, frame: str, reference: str = "world", rows: str = "xy"
-) -> Jacobians:
-    """``robot.jacobian`` at every configuration ``Q[mask]``; a parallel singularity is recorded, not raised.
+def task_jacobians(robot, Q: np.ndarray, mask: np.ndarray, task: Task) -> Jacobians:
+    """The task Jacobian (:func:`task_jacobian`) at every configuration ``Q[mask]``; a parallel
+    singularity is recorded, not raised.
 
     Uses the core's batch path (``pkm.core.jacobian.closed_loop_jacobians``, the
     same Jacobian vectorised) when no configuration is singular.
 
     Raises:
-        PkmError: unknown frame or reference, bad rows (from the core).
+        PkmError: unknown frame or reference (from the core).
     """
     idx = np.flatnonzero(mask)
     if idx.size == 0:
         raise UnreachableError(f"{robot.name}: no closed configuration to evaluate")
-    batch = _batch(robot, Q[idx], frame, reference, rows)
+    alias, sel = core_rows(task)
+    frame, reference = task.frame, task.reference
+    batch = _batch(robot, Q[idx], frame, reference, alias)
     if batch is not None:
-        J = np.full((Q.shape[0], *batch.shape[1:]), np.nan)
-        J[idx] = batch
+        J = np.full((Q.shape[0], len(sel), batch.shape[2]), np.nan)
+        J[idx] = task.scale(batch[:, sel])
         ev = np.zeros(Q.shape[0], dtype=bool)
         ev[idx] = True
         return Jacobians(J, np.zeros(Q.shape[0], dtype=bool), ev)
-    first = None
     par = np.zeros(Q.shape[0], dtype=bool)
-    for k in idx:  # the first call validates frame/reference/rows (errors propagate)
-        try:
-            first = robot.jacobian(Q[k], frame=frame, reference=reference, rows=rows)
-            break
-        except SingularityError:
-            par[k] = True
-    m = len(first) if first is not None else {"xy": 2, "xyz": 3, "full": 6}.get(rows, 2)
-    J = np.full((Q.shape[0], m, len(robot.actuated)), np.nan)
+    J = np.full((Q.shape[0], len(sel), len(robot.actuated)), np.nan)
     jac = robot.jacobian
-    for k in idx:
-        if par[k]:
-            continue
+    for k in idx:  # the first call validates frame/reference (errors propagate)
         try:
-            J[k] = jac(Q[k], frame=frame, reference=reference, rows=rows)
+            J[k] = task.scale(jac(Q[k], frame=frame, reference=reference, rows=alias)[sel])
         except SingularityError:
             par[k] = True
     ev = np.zeros(Q.shape[0], dtype=bool)
@@ -153,13 +161,12 @@ def refine_best(
     q0: np.ndarray,
     lower,
     upper,
-    frame: str,
-    reference: str = "world",
-    rows: str = "xy",
+    task: Task,
     xatol: float = 1e-10,
     maxiter: int | None = None,
 ) -> Best:
-    """Minimise kappa over the actuated values within [lower, upper] from the closed configuration q0.
+    """Minimise kappa of the task Jacobian over the actuated values within [lower, upper] from the
+    closed configuration q0.
 
     Each evaluation closes the loops with ``robot.forward`` seeded by the
     best configuration found so far (so the assembly mode of q0 is kept);
@@ -177,7 +184,7 @@ def refine_best(
     def k_at(a):
         try:
             q = robot.forward(np.clip(a, lower, upper), seed=state["q"])
-            k = float(kappa_of(robot.jacobian(q, frame=frame, reference=reference, rows=rows)))
+            k = float(kappa_of(task_jacobian(robot, q, task)))
         except (UnreachableError, SingularityError, JointLimitError):
             return np.inf, None
         return k, q

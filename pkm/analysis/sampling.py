@@ -17,7 +17,15 @@ solve back to the neighbour's configuration (another assembly mode, e.g.
 where two fronts of the fill meet after going round a branch point of the
 forward map), is a *boundary* sample; samples no solved neighbour reaches
 are *unreached*. Neither is dropped silently: both are counted and kept in
-the status array.
+the status array. Where the passive constraint Jacobian J_c,p (on the constraint
+rows) is square, a step whose det J_c,p changes sign would cross a parallel
+singularity (into another assembly mode): that sample is a boundary sample too.
+
+Finding the workspace: the first sample is searched near the seed's actuated values
+(or the grid centre); when none of those closes, over a coarse sub-grid of the
+whole grid (about :data:`SEARCH_SAMPLES` samples) from the same seed. After the fill
+stops, up to ``max_restarts`` unreached samples of that sub-grid are tried again
+from the seed, each one that closes starting the fill of another connected piece.
 """
 
 from __future__ import annotations
@@ -47,6 +55,9 @@ __all__ = [
 #: forward solve (~0.1 ms on the paper's machine, ~1 ms on a biped leg) and its rows of
 #: the result arrays, so larger grids are refused before anything is allocated.
 MAX_SAMPLES = 250_000
+
+#: Samples of the coarse sub-grid searched for a first closing sample (and restarts).
+SEARCH_SAMPLES = 256
 
 #: Sample status codes.
 UNREACHED, SOLVED, BOUNDARY = 0, 1, 2
@@ -152,12 +163,15 @@ def actuated_grid(robot, n=50, bounds=None) -> ActuatedGrid:
     hi = np.array(robot.upper, float)
     for i, name in enumerate(names):
         if name in bounds:
-            try:
-                a, b = (float(v) for v in bounds[name])
-            except (TypeError, ValueError):
-                raise PkmError(
-                    f"bounds of joint '{name}' must be two numbers (lo, hi), got {str(bounds[name])[:80]}"
-                ) from None
+            pair = bounds[name]
+            if (
+                isinstance(pair, (str, bytes))
+                or not hasattr(pair, "__len__")
+                or len(pair) != 2
+                or not all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in pair)
+            ):
+                raise PkmError(f"bounds of joint '{name}' must be two numbers (lo, hi), got {brief(pair)}")
+            a, b = float(pair[0]), float(pair[1])
             if not (math.isfinite(a) and math.isfinite(b) and a < b):
                 raise PkmError(f"bounds of joint '{name}' must be finite with lo < hi, got ({a}, {b})")
             for v in (a, b):
@@ -185,6 +199,13 @@ class Samples:
         start: Index of the sample solved from the seed.
         restarts: Samples solved from the seed after the fill stopped (other
             connected pieces of the workspace).
+        side: ``(size,)`` sign of det J_c,p at solved samples (0 where J_c,p is not
+            square or the sample is not solved).
+        search: What was done to find the workspace: ``near`` (samples tried near the
+            start), ``coarse`` (sub-grid samples tried for a first sample, 0 when one
+            near the start closed), ``subgrid`` (its shape), ``restart_tries``,
+            ``crossings`` (steps refused for crossing a parallel singularity).
+        crossed: ``(m, 2)`` the (solved, refused) sample pairs of those steps.
     """
 
     grid: ActuatedGrid
@@ -193,6 +214,9 @@ class Samples:
     status: np.ndarray
     start: int
     restarts: int
+    side: np.ndarray | None = None
+    search: dict | None = None
+    crossed: np.ndarray | None = None
 
     @property
     def solved(self) -> np.ndarray:
@@ -329,20 +353,47 @@ def continuation(
         except (UnreachableError, SingularityError, JointLimitError):
             return None
 
-    # start: the sample nearest the seed's actuated values (or the centre), then outwards
+    # J_c,p on the constraint rows: when square, the sign of its determinant tells the two sides of a
+    # parallel singularity apart
+    crows = np.asarray(getattr(robot, "constraint_rows", np.arange(robot.residual_size)), dtype=int)
+    square = bool(robot.constraint_models) and pas_v.size > 0 and crows.size == pas_v.size
+    side = np.zeros(N)
+    sides: list = [0.0] * N
+
+    def sign_of(q) -> float:
+        if not square:
+            return 0.0
+        return float(np.sign(np.linalg.det(robot.constraint_jacobian(q)[np.ix_(crows, pas_v)])))
+
+    # start: the sample nearest the seed's actuated values (or the centre), then outwards; else a coarse
+    # sub-grid of the whole grid
     target = seed_q[act_q] if seed_q is not None else (grid.lower + grid.upper) / 2
     order = np.argsort(np.sum(((A - target) / grid.steps) ** 2, axis=1), kind="stable")
     start = -1
-    for k in order[: max(8, min(64, N))]:
-        q = solve(A[k], seed_q)
-        if q is not None:
-            start = int(k)
+    near = order[: max(8, min(64, N))]
+    sub, sub_shape = _subgrid(shape)
+    coarse = np.setdiff1d(sub, near, assume_unique=False)
+    coarse = coarse[np.argsort(np.sum(((A[coarse] - target) / grid.steps) ** 2, axis=1), kind="stable")]
+    info = {"near": 0, "coarse": 0, "subgrid": sub_shape, "restart_tries": 0}
+    for what, cands in (("near", near), ("coarse", coarse)):
+        for k in cands:
+            info[what] += 1
+            q = solve(A[k], seed_q)
+            if q is not None:
+                start = int(k)
+                break
+        if start >= 0:
             break
     if start < 0:
+        sg = " x ".join(map(str, info["subgrid"]))
         raise UnreachableError(
-            f"{robot.name}: no sample near the start of the grid closes from the seed; "
-            "give a seed configuration inside the workspace"
+            f"{robot.name}: no sample of the grid closes from the {'given' if seed is not None else 'default'} "
+            f"seed: tried the {info['near']} samples nearest the "
+            f"{'seed' if seed is not None else 'grid centre'} and {info['coarse']} samples of a coarse "
+            f"{sg} sub-grid over the whole grid; widen the bounds or give a seed configuration inside the workspace"
         )
+    crossings = 0
+    crossed: list = []
     done = 0
     total = N
     restarts = 0
@@ -352,8 +403,9 @@ def continuation(
     st, par, qs, rows = status.tolist(), parent.tolist(), [None] * N, list(A)
 
     def fill(k0, q0):
-        nonlocal done
+        nonlocal done, crossings
         Q[k0], st[k0], qs[k0] = q0, SOLVED, q0
+        sides[k0] = sign_of(q0)
         done += 1
         queue: deque[int] = deque()
         for nb, _, _ in _neighbours(k0, shape, strides):
@@ -381,10 +433,18 @@ def continuation(
             done += 1
             if progress is not None and done % 256 == 0:
                 progress(done, total)
+            if q is not None and square:
+                sk = sign_of(q)
+                if sk != sides[p]:  # the step crossed a parallel singularity: not the same assembly mode
+                    crossings += 1
+                    crossed.append((p, k))
+                    q = None
             if q is None:
                 st[k] = BOUNDARY
                 continue
             Q[k], st[k], qs[k] = q, SOLVED, q
+            if square:
+                sides[k] = sk
             d = k - p
             for nb, _, _ in nbs:
                 if st[nb] == UNREACHED and par[nb] < 0:
@@ -397,19 +457,33 @@ def continuation(
         parent[:] = par
 
     fill(start, q)
-    while restarts < max_restarts:
-        left = np.flatnonzero((status == UNREACHED) & (parent < 0))
-        if left.size == 0:
-            break
-        k = int(left[left.size // 2])
-        restarts += 1
+    tries = [int(k) for k in sub]
+    ti = 0
+    while restarts < max_restarts and ti < len(tries):
+        k = tries[ti]
+        ti += 1
+        if status[k] != UNREACHED or parent[k] >= 0:
+            continue
+        info["restart_tries"] += 1
         q = solve(A[k], seed_q)
         if q is None:
             parent[k] = par[k] = k  # tried; stays unreached
             continue
+        restarts += 1
         fill(k, q)
+    side[:] = sides
+    info["crossings"] = crossings
     if progress is not None:
         progress(total, total)
     Q.setflags(write=False)
     status.setflags(write=False)
-    return Samples(grid, A, Q, status, start, restarts)
+    side.setflags(write=False)
+    return Samples(grid, A, Q, status, start, restarts, side, info, np.array(crossed, dtype=np.int64).reshape(-1, 2))
+
+
+def _subgrid(shape) -> tuple[np.ndarray, list[int]]:
+    """Flat indices of a coarse sub-grid of about SEARCH_SAMPLES samples over the whole grid, and its shape."""
+    m = max(2, int(round(SEARCH_SAMPLES ** (1.0 / len(shape)))))
+    picks = [np.unique(np.round(np.linspace(0, n - 1, min(n, m))).astype(int)) for n in shape]
+    mesh = np.meshgrid(*picks, indexing="ij")
+    return np.ravel_multi_index(tuple(g.ravel() for g in mesh), shape), [p.size for p in picks]

@@ -11,9 +11,11 @@
   J_c,p keeps its rank: some task direction cannot be produced.
 
 Distances (dimensionless, 0 at the singularity): ``parallel`` = sigma_r /
-sigma_1 of J_c,p, ``serial`` = 1/kappa of J. Loci on a grid: the midpoints of
-neighbouring solved samples between which det J changes sign (square J),
-attributed to the kind whose distance is smaller there.
+sigma_1 of J_c,p, ``serial`` = 1/kappa of J, on every sample whatever the shape
+of J. Loci on a grid (:func:`locus_pairs`): between neighbouring solved samples
+where det J changes sign (square J), at samples where a distance passes a minimum
+near zero along an axis (any shape), and at the continuation's refused steps
+across a parallel singularity (det J_c,p changed sign).
 """
 
 from __future__ import annotations
@@ -22,10 +24,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pkm.analysis.conditioning import kappa_of
+from pkm.analysis.conditioning import kappa_of, task_jacobian
+from pkm.core.task import Task
 from pkm.errors import SingularityError
 
-__all__ = ["DEFAULT_TOL", "KINDS", "SampleClasses", "classify", "classify_samples", "loci", "passive_distances"]
+__all__ = [
+    "DEFAULT_TOL",
+    "KINDS",
+    "SampleClasses",
+    "classify",
+    "classify_samples",
+    "locus_pairs",
+    "locus_points",
+    "passive_distances",
+]
 
 #: Distances at or below this are singular.
 DEFAULT_TOL = 1e-8
@@ -116,9 +128,10 @@ def classify(
     q,
     frame: str,
     reference: str = "world",
-    rows: str = "xy",
+    rows="xy",
     tol: float = DEFAULT_TOL,
     passive_rank: int | None = None,
+    length: float | None = None,
 ) -> dict:
     """Classify one closed configuration q.
 
@@ -127,11 +140,12 @@ def classify(
         q: A closed configuration (Pinocchio order).
         frame: Task frame of the Jacobian, as ``robot.jacobian`` takes it.
         reference: Frame the task is measured in (or ``"world"``).
-        rows: Task rows: ``"xy"``, ``"xyz"`` or ``"full"``.
+        rows: Task rows, as :func:`pkm.core.task.parse_axes` takes them (``"x,y,rz"``, ``"xy"``, ...).
         tol: Distances at or below this are singular.
         passive_rank: Generic rank of J_c,p; default nv minus the robot's
             mobility (the rank of the constraint Jacobian, which J_c,p has when
             the actuators lock every motion but idle ones).
+        length: Characteristic length (m) scaling the angular rows (:class:`pkm.core.task.Task`).
 
     Returns:
         ``{"kind": "none" | "serial" | "parallel", "serial_distance": float,
@@ -145,7 +159,7 @@ def classify(
     s = _passive_svals(robot, q[None], np.array([0]))
     pd = float(s[0, r - 1] / s[0, 0]) if r > 0 and s.shape[1] and s[0, 0] > 0 else (np.inf if r == 0 else 0.0)
     try:
-        J = robot.jacobian(q, frame=frame, reference=reference, rows=rows)
+        J = task_jacobian(robot, q, Task(frame, reference, rows, length))
         sd = float(1.0 / kappa_of(J))
     except SingularityError:
         pd, sd = 0.0, np.nan
@@ -153,43 +167,89 @@ def classify(
     return {"kind": kind, "serial_distance": sd, "parallel_distance": pd}
 
 
-def loci(J: np.ndarray, classes: SampleClasses, shape: tuple[int, ...], points: np.ndarray) -> dict:
-    """Singular loci on a grid: midpoints of neighbouring solved samples where det J changes sign.
-
-    Args:
-        J: (N, m, n) task Jacobians (square for loci; otherwise none found).
-        classes: From :func:`classify_samples`.
-        shape: Grid shape (N = prod(shape), C order).
-        points: (N, d) coordinates to place the loci in (actuated values or task points).
-
-    Returns:
-        ``{"serial": (k, d) array, "parallel": (k, d) array}`` of crossing midpoints.
-    """
-    out = {"serial": np.zeros((0, points.shape[1])), "parallel": np.zeros((0, points.shape[1]))}
-    if J.shape[-1] != J.shape[-2]:
-        return out
-    ok = classes.kind >= 0
-    det_flat = np.full(J.shape[0], np.nan)
-    det_flat[ok] = np.linalg.det(np.where(np.isfinite(J[ok]), J[ok], 0.0))
-    det = det_flat.reshape(shape)
-    okg = ok.reshape(shape)
-    ser = classes.serial_distance.reshape(shape)
-    par = classes.parallel_distance.reshape(shape)
-    P = points.reshape(*shape, points.shape[1])
-    found: dict[str, list[np.ndarray]] = {"serial": [], "parallel": []}
+def _axis_pairs(shape):
+    """(a, b) index slices of neighbouring samples along each axis."""
     for ax in range(len(shape)):
         a = tuple(slice(0, -1) if i == ax else slice(None) for i in range(len(shape)))
         b = tuple(slice(1, None) if i == ax else slice(None) for i in range(len(shape)))
-        cross = okg[a] & okg[b] & (np.sign(det[a]) * np.sign(det[b]) < 0)
-        if not cross.any():
+        yield a, b
+
+
+def _v_minima(dist: np.ndarray, ok: np.ndarray, shape) -> np.ndarray:
+    """Samples where a distance passes a minimum near zero along an axis: d(b) <= d(a), d(c) for its two
+    neighbours a, c and d(b) <= (d(a) + d(c)) / 4 (a distance |t - t0| crossing zero between the samples
+    gives at most a quarter of the neighbours' sum; a smooth minimum away from zero gives more)."""
+    D = np.where(ok, dist, np.nan).reshape(shape)
+    idx = np.arange(D.size).reshape(shape)
+    out = []
+    for ax in range(len(shape)):
+        if shape[ax] < 3:
             continue
-        mid = 0.5 * (P[a][cross] + P[b][cross])
-        s_min = np.minimum(ser[a][cross], ser[b][cross])
-        p_min = np.minimum(par[a][cross], par[b][cross])
-        is_par = p_min < s_min
-        found["parallel"].append(mid[is_par])
-        found["serial"].append(mid[~is_par])
+        a = tuple(slice(0, -2) if i == ax else slice(None) for i in range(len(shape)))
+        b = tuple(slice(1, -1) if i == ax else slice(None) for i in range(len(shape)))
+        c = tuple(slice(2, None) if i == ax else slice(None) for i in range(len(shape)))
+        da, db, dc = D[a], D[b], D[c]
+        with np.errstate(invalid="ignore"):
+            hit = (db <= da) & (db <= dc) & (db <= 0.25 * (da + dc)) & np.isfinite(da + db + dc)
+        out.append(idx[b][hit])
+    return np.unique(np.concatenate(out)) if out else np.zeros(0, dtype=np.int64)
+
+
+def locus_pairs(
+    J: np.ndarray, classes: SampleClasses, shape: tuple[int, ...], crossed: np.ndarray | None = None
+) -> dict:
+    """Singular loci on a grid, as pairs of sample indices the locus lies between.
+
+    - **square task J**: neighbouring solved samples between which det J changes sign,
+      attributed to the kind whose distance is smaller there;
+    - **any shape**: samples where a distance (serial: 1/kappa of J; parallel:
+      sigma_r/sigma_1 of J_c,p) passes a minimum near zero along an axis (a pair (b, b));
+    - **parallel**: the continuation's refused steps across a parallel singularity
+      (det J_c,p changed sign, ``crossed``).
+
+    Returns:
+        ``{"serial": (k, 2), "parallel": (k, 2)}`` int arrays of flat sample indices.
+    """
+    ok = classes.kind >= 0
+    found: dict[str, list[np.ndarray]] = {"serial": [], "parallel": []}
+    ids = np.arange(ok.size).reshape(shape)
+    if J.shape[-1] == J.shape[-2]:
+        det_flat = np.full(J.shape[0], np.nan)
+        det_flat[ok] = np.linalg.det(np.where(np.isfinite(J[ok]), J[ok], 0.0))
+        det = det_flat.reshape(shape)
+        okg = ok.reshape(shape)
+        ser = classes.serial_distance.reshape(shape)
+        par = classes.parallel_distance.reshape(shape)
+        for a, b in _axis_pairs(shape):
+            cross = okg[a] & okg[b] & (np.sign(det[a]) * np.sign(det[b]) < 0)
+            if not cross.any():
+                continue
+            pairs = np.stack([ids[a][cross], ids[b][cross]], -1)
+            is_par = np.minimum(par[a][cross], par[b][cross]) < np.minimum(ser[a][cross], ser[b][cross])
+            found["parallel"].append(pairs[is_par])
+            found["serial"].append(pairs[~is_par])
+    else:
+        v = _v_minima(classes.serial_distance, ok, shape)
+        found["serial"].append(np.stack([v, v], -1))
+    pd = classes.parallel_distance
+    if np.isfinite(np.where(ok, pd, np.nan)).any():
+        v = _v_minima(pd, ok & np.isfinite(pd), shape)
+        found["parallel"].append(np.stack([v, v], -1))
+    if crossed is not None and len(crossed):
+        found["parallel"].append(np.asarray(crossed, dtype=np.int64).reshape(-1, 2))
+    out = {}
     for k, v in found.items():
-        if v:
-            out[k] = np.concatenate(v)
+        pairs = np.concatenate(v) if v else np.zeros((0, 2), dtype=np.int64)
+        out[k] = np.unique(pairs.reshape(-1, 2), axis=0) if pairs.size else np.zeros((0, 2), dtype=np.int64)
+    return out
+
+
+def locus_points(pairs: dict, points: np.ndarray) -> dict:
+    """Coordinates of loci pairs: the midpoints of the pairs' points (one end's where the other is nan)."""
+    out = {}
+    for k, pr in pairs.items():
+        a, b = points[pr[:, 0]], points[pr[:, 1]]
+        a = np.where(np.isfinite(a), a, b)
+        b = np.where(np.isfinite(b), b, a)
+        out[k] = 0.5 * (a + b)
     return out
