@@ -14,7 +14,7 @@ import numpy as np
 __all__ = ["SCHEMA", "analysis_document", "joint_units", "summary_lines"]
 
 #: Version of the document layout.
-SCHEMA = "pkm-kinematics/analysis/1"
+SCHEMA = "pkm-kinematics/analysis/2"
 
 
 def joint_units(robot) -> list[str]:
@@ -54,14 +54,18 @@ def analysis_document(a, robot) -> dict:
     sing = a.classes.counts()
     sing.update({f"{k}_loci": int(v.shape[0]) for k, v in a.loci.items()})
     finite = np.isfinite(a.kappa)
-    tg = a.task_grid
+    occ = a.occupancy
     boundary_idx = np.flatnonzero(a.samples.status == 2)
+    info = a.samples.search or {}
+    d = len(a.coords)
     return {
         "schema": SCHEMA,
         "robot": a.robot,
         "frame": a.frame,
         "reference": a.reference,
         "rows": a.rows,
+        "rows_list": list(a.task.axes),
+        "length_m": _num(a.length),
         "actuated": list(g.names),
         "actuated_units": units,
         "grid": {
@@ -71,14 +75,37 @@ def analysis_document(a, robot) -> dict:
             "steps": _list(g.steps),
             "cell_volume": g.cell_volume,
         },
-        "samples": {"total": g.size, **counts, "restarts": a.samples.restarts},
-        "workspace_area_m2": _num(a.workspace_area),
-        "workspace_area_methods_m2": {
-            "jacobian_integral": _num(a.area_jacobian),
-            "task_grid": _num(tg.area) if tg is not None else None,
-            "sampling_error": _num(a.area_error),
-            "task_grid_cell_m": _num(tg.cell) if tg is not None else None,
+        "samples": {
+            "total": g.size,
+            **counts,
+            "restarts": a.samples.restarts,
+            "crossings_refused": int(info.get("crossings", 0)),
         },
+        "search": a.search,
+        "workspace_area_m2": _num(a.workspace_area),
+        "workspace_error_m2": _num(a.area_error),
+        "workspace_volume_m3": _num(a.workspace_volume),
+        "workspace_error_m3": _num(a.volume_error),
+        "workspace": {
+            "coordinates": list(a.coords),
+            "method": "task_occupancy" if occ is not None else None,
+            "cell_m": _num(occ.cell) if occ is not None else None,
+            "forward_cells": occ.forward_cells if occ is not None else None,
+            "ik_cells": occ.ik_cells if occ is not None else None,
+            "ik_tried": occ.ik_tried if occ is not None else None,
+            "ik_exhausted": occ.ik_exhausted if occ is not None else None,
+            "jacobian_integral_m2": _num(a.area_jacobian),
+        },
+        "pieces": [
+            {
+                "samples": p.samples,
+                f"measure_{'m2' if d == 2 else 'm3'}": _num(p.measure),
+                f"error_{'m2' if d == 2 else 'm3'}": _num(p.error),
+                "kappa_min": _num(p.kappa_min),
+                "kappa_min_actuated": _list(a.samples.actuated[p.best_sample]),
+            }
+            for p in a.pieces[:100]
+        ],
         "kappa_min": _num(a.best.kappa),
         "kappa_min_actuated": _list(a.best.actuated),
         "kappa_min_actuated_deg": _deg(a.best.actuated, units),
@@ -99,6 +126,10 @@ def analysis_document(a, robot) -> dict:
     }
 
 
+def _pm(v: float, e: float | None) -> str:
+    return f"{v:.6g}" + (f" +- {e:.2g}" if e is not None else "")
+
+
 def summary_lines(doc: dict) -> list[str]:
     """A short human summary of a document (for the CLI)."""
     s = doc["samples"]
@@ -106,21 +137,29 @@ def summary_lines(doc: dict) -> list[str]:
     act = ", ".join(
         f"{n}={v:.6g} {u}" for n, v, u in zip(doc["actuated"], doc["kappa_min_actuated"], units, strict=False)
     )
-    area = doc["workspace_area_m2"]
-    m = doc["workspace_area_methods_m2"]
+    L = doc.get("length_m")
+    rows = doc["rows"] + (f" (rotational rows times L = {L:.6g} m)" if L is not None else "")
     lines = [
-        f"{doc['robot']}: {doc['frame']} in {doc['reference']}, rows {doc['rows']}, grid "
+        f"{doc['robot']}: {doc['frame']} in {doc['reference']}, rows {rows}, grid "
         f"{'x'.join(map(str, doc['grid']['shape']))}: {s['solved']} of {s['total']} samples closed, "
-        f"{s['boundary']} at the workspace boundary, {s['unreached']} unreached"
+        f"{s['boundary']} at the workspace boundary, {s['unreached']} unreached",
+        f"search: {doc['search']}",
     ]
-    if area is not None:
-        both = ", ".join(
-            f"{k.replace('_', ' ')} {v:.6g}"
-            for k, v in m.items()
-            if v is not None and k in ("jacobian_integral", "task_grid")
-        )
-        err = m.get("sampling_error")
-        lines.append(f"workspace area {area:.6g} m^2" + (f" +- {err:.2g}" if err is not None else "") + f" ({both})")
+    w = doc["workspace"]
+    how = f"task-space occupancy, cells {w['cell_m']:.2g} m" if w.get("cell_m") is not None else ""
+    if w.get("jacobian_integral_m2") is not None:
+        how += f"; |det J| integral {w['jacobian_integral_m2']:.6g}"
+    if doc["workspace_area_m2"] is not None:
+        lines.append(f"workspace area {_pm(doc['workspace_area_m2'], doc['workspace_error_m2'])} m^2 ({how})")
+    elif doc["workspace_volume_m3"] is not None:
+        lines.append(f"workspace volume {_pm(doc['workspace_volume_m3'], doc['workspace_error_m3'])} m^3 ({how})")
+    if len(doc["pieces"]) > 1:
+        for i, p in enumerate(doc["pieces"][:10], start=1):
+            m = next((v for k, v in p.items() if k.startswith("measure_")), None)
+            e = next((v for k, v in p.items() if k.startswith("error_")), None)
+            meas = f", measure {_pm(m, e)}" if m is not None else ""
+            kap = f"{p['kappa_min']:.6g}" if p["kappa_min"] is not None else "none finite"
+            lines.append(f"  piece {i}: {p['samples']} samples{meas}, best kappa {kap}")
     k = doc["kappa_min"]
     lines.append(
         f"kappa_min {k:.6g} at {act}; point {', '.join(f'{v:.6g}' for v in doc['kappa_min_point'])} m"

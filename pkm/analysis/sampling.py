@@ -74,12 +74,14 @@ class ActuatedGrid:
         names: Actuated joint names, in ``robot.actuated`` order.
         lower, upper: Bounds of each axis (m or rad, the joint's unit).
         axes: Cell-centre values of each axis (tuple of 1-D arrays).
+        units: ``"m"`` (prismatic) or ``"rad"`` per axis.
     """
 
     names: tuple[str, ...]
     lower: np.ndarray
     upper: np.ndarray
     axes: tuple[np.ndarray, ...]
+    units: tuple[str, ...] = ()
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -184,7 +186,11 @@ def actuated_grid(robot, n=50, bounds=None) -> ActuatedGrid:
                 f"(bounds={{'{name}': (lo, hi)}}, CLI --bounds {name} LO HI)"
             )
     axes = tuple(a + (b - a) * (np.arange(k) + 0.5) / k for a, b, k in zip(lo, hi, shape, strict=True))
-    return ActuatedGrid(names, lo, hi, axes)
+    units = tuple(
+        "m" if robot.model.joints[robot.model.getJointId(n)].shortname().startswith("JointModelP") else "rad"
+        for n in names
+    )
+    return ActuatedGrid(names, lo, hi, axes, units)
 
 
 @dataclass(frozen=True)
@@ -370,7 +376,7 @@ def continuation(
     target = seed_q[act_q] if seed_q is not None else (grid.lower + grid.upper) / 2
     order = np.argsort(np.sum(((A - target) / grid.steps) ** 2, axis=1), kind="stable")
     start = -1
-    near = order[: max(8, min(64, N))]
+    near = order[: min(16, N)]
     sub, sub_shape = _subgrid(shape)
     coarse = np.setdiff1d(sub, near, assume_unique=False)
     coarse = coarse[np.argsort(np.sum(((A[coarse] - target) / grid.steps) ** 2, axis=1), kind="stable")]

@@ -54,8 +54,8 @@ CELLS_PER_SAMPLE = {2: 4, 3: 2}
 MIN_CELLS, MAX_CELLS = {2: 100, 3: 40}, {2: 1200, 3: 120}
 #: A face whose image is this many times wider than the median face's is under-resolved.
 STRETCH = 3.0
-#: Largest number of inverse-kinematics cell tests per piece.
-MAX_IK = 20_000
+#: Largest number of inverse-kinematics cell tests per analysis (all pieces).
+MAX_IK = 4000
 
 
 def task_points(robot, Q: np.ndarray, mask: np.ndarray, frame: str, reference: str, coords) -> np.ndarray:
@@ -368,6 +368,7 @@ def occupancy(
         big = diam > STRETCH * float(np.median(diam))
         undecided[np.unique(src[F[big]])] = True
     pattern = _simplex_pattern(d)
+    budget = MAX_IK
     out = []
     for lab in range(1, int(labels.max()) + 1):
         Fl = F[labe[F[:, 0]] == lab]
@@ -385,7 +386,8 @@ def occupancy(
         n_fwd = int(mask.sum())
         n_ik, tried, exhausted = 0, 0, False
         if reach is not None and Q is not None:
-            n_ik, tried, exhausted, untested = _grow(mask, own, Q, sides, reach, lower, cell, undecided)
+            n_ik, tried, exhausted, untested = _grow(mask, own, Q, sides, reach, lower, cell, undecided, budget)
+            budget -= tried
         else:
             untested = 0
         n_in, n_out = _band(mask)
@@ -396,7 +398,7 @@ def occupancy(
     return out
 
 
-def _grow(mask, own, Q, sides, reach, lower, cell, undecided):
+def _grow(mask, own, Q, sides, reach, lower, cell, undecided, budget: int):
     """Step 2: reach undecided cells beyond the reached ones by inverse kinematics (in place)."""
     d = mask.ndim
     gshape = np.array(mask.shape)
@@ -414,7 +416,7 @@ def _grow(mask, own, Q, sides, reach, lower, cell, undecided):
                 queue.append((nb, c))
     reached = 0
     n = 0
-    while queue and n < MAX_IK:
+    while queue and n < budget:
         c, src = queue.popleft()
         if mask[c]:
             continue

@@ -46,6 +46,7 @@ def _cmd_analyze(args) -> int:
         grid=args.grid,
         progress=not (args.quiet or args.json),
         bounds=_bounds(args.bounds),
+        length=args.length,
     )
     doc = analysis_document(a, robot)
     with staged_output(args.out, [*FIGURES, "analysis.json"], force=args.force) as stage:
@@ -78,9 +79,19 @@ def register(sub) -> None:
     r.add_argument("--reference", default="world", help="frame the task is measured in (default world)")
     r.add_argument(
         "--rows",
-        choices=("xy", "xyz", "full"),
         default="xy",
-        help="task rows: xy (two rows, areas in m^2; default), xyz, or full (with rotations)",
+        metavar="ROWS",
+        help="task rows: any ordered subset of x y z rx ry rz, comma separated (e.g. x,y,rz), or the "
+        "aliases xy (default), xyz, full; the workspace is measured on the translational rows "
+        "(two: area in m^2, three: volume in m^3)",
+    )
+    r.add_argument(
+        "--length",
+        type=float,
+        default=None,
+        metavar="L",
+        help="characteristic length in m scaling the rotational rows in kappa (mixed rows are "
+        "dimensionally inhomogeneous); stated in the report",
     )
     r.add_argument(
         "--grid",
