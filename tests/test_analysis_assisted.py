@@ -54,7 +54,7 @@ def test_kappa_op_equals_the_closed_form_at_every_sample(result):
     k_ref = kappa(J_op(DESIGN.gamma1, g2, g3))
     assert np.max(np.abs(result.kappa[ok] - k_ref) / k_ref) <= 1e-9
     assert result.gci_weighting == "actuated_volume"  # J_op is 2 x 3
-    assert result.area_jacobian is None and result.workspace_area == result.task_grid.area
+    assert result.area_jacobian is None and result.workspace_area == result.occupancy.measure
 
 
 def test_classification_matches_the_closed_form_at_every_sample(result):
@@ -140,3 +140,16 @@ def test_serial_loci_match_the_closed_form_loci():
         + np.sum(ok[:, 1:] & ok[:, :-1] & (np.sign(det[:, 1:]) != np.sign(det[:, :-1])))
     )
     assert L.shape[0] + a.loci["parallel"].shape[0] == n_ref
+
+
+def test_area_of_W_op_at_grid_30_is_within_2_percent_of_the_reproduction(assisted):
+    """The reproduction's W_op (task-space grid of the table-frame points, pkm.reproduction.workspace) is
+    6.2348 m^2 (docs/model.md section 7); 3 actuators for 2 rows: the measure is the occupancy of the
+    reached points, not a Jacobian integral."""
+    from pkm.reproduction.workspace import workspace
+
+    ref = workspace(DESIGN, 0.01).W_op.area
+    assert abs(ref - 6.2348) < 0.02
+    a = analyze(assisted, "tool", "table", grid=30, refine=False)
+    assert a.area_error is not None and a.area_error < 0.02 * ref
+    assert abs(a.workspace_area - ref) <= min(a.area_error, 0.02 * ref)

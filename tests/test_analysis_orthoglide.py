@@ -46,20 +46,18 @@ def test_grid_is_cell_centred_inside_the_slider_limits(result):
 
 def test_generic_area_equals_W_o_within_the_grid_error(result, W_o):
     err = result.area_error
-    assert 0 < err < 0.05 * W_o
-    assert result.workspace_area == result.area_jacobian
-    assert abs(result.area_jacobian - W_o) <= err
-    # the task-space grid loses the strip between the last closed samples and the boundary, which
-    # shrinks slowly (like sqrt(h)) at this parallel-singular boundary: a cross-check to 1.5 %
-    assert abs(result.task_grid.area - W_o) <= 0.015 * W_o
+    assert 0 < err < 0.02 * W_o
+    assert result.workspace_area == result.measure == result.occupancy.measure
+    assert abs(result.workspace_area - W_o) <= err
+    # the |det J| integral is a cross-check where J exists and the map is one-to-one, as here
+    assert abs(result.area_jacobian - W_o) <= 0.01 * W_o
 
 
-def test_area_converges_with_the_grid(robot, W_o):
-    coarse = analyze(robot, "tool", grid=25, refine=False)
-    fine = analyze(robot, "tool", grid=70, refine=False)
-    assert abs(coarse.area_jacobian - W_o) <= coarse.area_error
-    assert abs(fine.area_jacobian - W_o) <= fine.area_error < coarse.area_error
-    assert abs(fine.area_jacobian - W_o) < abs(coarse.area_jacobian - W_o)
+@pytest.mark.parametrize("grid", [25, 30, 70])
+def test_area_is_within_2_percent_of_W_o_and_its_error_covers_the_difference(robot, W_o, grid):
+    a = analyze(robot, "tool", grid=grid, refine=False)
+    assert abs(a.workspace_area - W_o) <= min(a.area_error, 0.02 * W_o)
+    assert a.area_error < 0.02 * W_o
 
 
 def test_task_points_and_kappa_equal_the_closed_form_at_every_sample(result):
@@ -113,7 +111,7 @@ def test_gci_is_the_area_weighted_mean_of_inverse_kappa(result):
     kp = kappa_points(DESIGN, P)
     inside = kp["inside"]
     ref = float(np.mean(1.0 / kp["kappa_o"][inside]))
-    assert result.gci_weighting == "task_area"
+    assert result.gci_weighting == "task_measure"
     assert abs(result.gci - ref) < 5e-3
 
 

@@ -125,8 +125,20 @@ def test_kappa_of_and_gci():
     [
         ({"frame": "nope"}, "unknown frame 'nope'"),
         ({"frame": "tool", "reference": "nope"}, "unknown reference 'nope'"),
-        ({"frame": "tool", "rows": "xz"}, "rows must be one of"),
+        ({"frame": "tool", "rows": "xw"}, "unknown task row"),
+        ({"frame": "tool", "rows": "x,x"}, "repeat"),
+        ({"frame": "tool", "rows": 5}, "rows must be"),
         ({"frame": "tool", "grid": 1}, "grid"),
+        ({"frame": "tool", "tol": float("nan")}, "tol must be"),
+        ({"frame": "tool", "tol": -1}, "tol must be"),
+        ({"frame": "tool", "tol": 0.0}, "tol must be"),
+        ({"frame": "tool", "tol": "x"}, "tol must be"),
+        ({"frame": "tool", "tol": True}, "tol must be"),
+        ({"frame": "tool", "length": float("nan")}, "characteristic length"),
+        ({"frame": "tool", "length": -1.0}, "characteristic length"),
+        ({"frame": "tool", "bounds": {"rho1": "01"}}, "two numbers"),
+        ({"frame": "tool", "bounds": {"rho1": ("0", "1")}}, "two numbers"),
+        ({"frame": "tool", "bounds": {"rho1": (0, 1, 2)}}, "two numbers"),
     ],
 )
 def test_analyze_argument_errors(ortho, kw, needle):
@@ -134,11 +146,18 @@ def test_analyze_argument_errors(ortho, kw, needle):
         analyze(ortho, **kw)
 
 
+@pytest.mark.parametrize("robot", [5, None, object()])
+def test_analyze_refuses_what_is_not_a_robot(robot):
+    with pytest.raises(PkmError, match="robot must be a loaded robot"):
+        analyze(robot, "tool")
+
+
 def test_analyze_accepts_a_path_and_reports_rows_xyz(ortho):
     from pkm.describe.assets import asset_path
 
     a = analyze(asset_path("orthoglide_2dof"), "tool", rows="xyz", grid=8, refine=False)
-    assert a.workspace_area is None and a.task_grid is None and a.points.shape[1] == 3
+    # two actuators reach a surface of three coordinates: no volume
+    assert a.workspace_area is None and a.workspace_volume is None and a.occupancy is None and a.points.shape[1] == 3
     # a planar machine: z never moves, and J (3 x 2) keeps rank 2 (kappa of its two singular values)
     assert np.allclose(a.points[a.samples.solved, 2], a.points[a.samples.start, 2])
     assert np.all(np.isfinite(a.kappa[a.samples.solved]))

@@ -12,10 +12,19 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
 from pkm.analysis.conditioning import Best, gci, kappa_of, refine_best, task_jacobians
 from pkm.analysis.reach import Reach
-from pkm.analysis.sampling import BOUNDARY, SOLVED, ActuatedGrid, Samples, actuated_grid, continuation
+from pkm.analysis.sampling import (
+    BOUNDARY,
+    DEFAULT_MAX_JUMP,
+    SOLVED,
+    ActuatedGrid,
+    Samples,
+    actuated_grid,
+    continuation,
+)
 from pkm.analysis.singularities import (
     DEFAULT_TOL,
     SampleClasses,
@@ -73,6 +82,8 @@ class Analysis:
         coords: Names of the point coordinates (``("x", "y")``, ...).
         classes: Singularity classification of the samples.
         loci: ``{"serial": (k, n_actuated), "parallel": ...}`` actuated-space loci.
+        locus_pairs: ``{"serial": (pairs, t), ...}``: the samples each locus lies between
+            and the fraction of the way (:func:`pkm.analysis.singularities.locus_pairs`).
         loci_points: The same loci in task coordinates (m).
         boundary: (N,) solved samples next to a sample where continuation stopped.
         area_jacobian: Integral of |det J| over the solved cells (m^2; two actuators,
@@ -101,6 +112,7 @@ class Analysis:
     coords: tuple[str, ...]
     classes: SampleClasses
     loci: dict
+    locus_pairs: dict
     loci_points: dict
     boundary: np.ndarray
     area_jacobian: float | None
@@ -324,15 +336,25 @@ def analyze(
     per_piece: list = []
     if len(coords) in (2, 3) and P.shape[1]:
         reach = Reach(robot, frame, reference, cidx, g.lower, g.upper, tol)
-        def ghost(k, a):
+        def ghost(k, a, inner):
+            qk = S.q[k]
+            seed_g = qk
+            if solved[inner] and inner != k:  # secant predictor: half a step beyond k, away from inner
+                seed_g = pin.integrate(robot.model, qk, 0.5 * pin.difference(robot.model, S.q[inner], qk))
             try:
-                q = robot.forward(a, seed=S.q[k])
+                q = robot.forward(a, seed=seed_g)
             except (UnreachableError, SingularityError, JointLimitError):
                 return None
-            sign, ratio = reach.mode(q)
-            if ratio <= tol or (S.side[k] != 0 and sign != S.side[k]):
-                return None
+            if S.side[k] != 0 and reach.mode(q)[0] != S.side[k]:
+                return None  # across a parallel singularity
+            if passive_far(q, qk):
+                return None  # another assembly mode
             return reach.position(q)
+
+        pas = np.asarray(robot.passive_idx_v, dtype=int)
+
+        def passive_far(q, qk) -> bool:
+            return bool(pas.size) and float(np.abs(pin.difference(robot.model, qk, q)[pas]).max()) > DEFAULT_MAX_JUMP
 
         res = occupancy(
             P,
@@ -347,6 +369,7 @@ def analyze(
             lower_a=g.lower,
             upper_a=g.upper,
             ghost=ghost,
+            J=jac.J[:, [task.axes.index(c) for c in coords], :],
         )
         if res:
             per_piece = res
@@ -360,7 +383,7 @@ def analyze(
         piece_list.append(
             Piece(lab, int(m.sum()), o.measure if o else None, o.error if o else None, float(kk[kb]), kb)
         )
-    pairs = locus_pairs(jac.J, classes, g.shape, S.crossed)
+    pairs = locus_pairs(jac.J, classes, g.shape, S.crossed, S.status, (SOLVED, BOUNDARY))
     lc = locus_points(pairs, S.actuated)
     lp = locus_points(pairs, P)
     if square:
@@ -395,6 +418,7 @@ def analyze(
         tuple(coords),
         classes,
         lc,
+        pairs,
         lp,
         bnd,
         A_jac,

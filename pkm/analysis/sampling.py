@@ -426,6 +426,12 @@ def continuation(
             s = predict(qp, qs[g]) if g >= 0 and k - p == p - g else qp  # collinear steps: secant
             q = solve(rows[k], s)
             nbs = _neighbours(k, shape, strides)
+            if q is not None and square:
+                sk = sign_of(q)
+                if sk != sides[p]:  # the step crossed a parallel singularity: not the same assembly mode
+                    crossings += 1
+                    crossed.append((p, k))
+                    q = None
             if q is not None and passive.size:
                 # same branch as every solved neighbour (not only the one it was seeded from): a large
                 # passive change is accepted only when solving back from q returns to that neighbour
@@ -439,12 +445,6 @@ def continuation(
             done += 1
             if progress is not None and done % 256 == 0:
                 progress(done, total)
-            if q is not None and square:
-                sk = sign_of(q)
-                if sk != sides[p]:  # the step crossed a parallel singularity: not the same assembly mode
-                    crossings += 1
-                    crossed.append((p, k))
-                    q = None
             if q is None:
                 st[k] = BOUNDARY
                 continue

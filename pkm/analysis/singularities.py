@@ -195,24 +195,70 @@ def _v_minima(dist: np.ndarray, ok: np.ndarray, shape) -> np.ndarray:
     return np.unique(np.concatenate(out)) if out else np.zeros(0, dtype=np.int64)
 
 
+def _fold_pairs(dist: np.ndarray, status: np.ndarray, shape, solved_code: int, boundary_code: int):
+    """Where the continuation stopped at a fold of the forward map (a parallel singularity bounding the
+    branch): a solved sample b next to a boundary sample c, with a solved a before b on the same line and
+    the distance falling towards c. Near a fold the squared distance is linear in the actuated values, so
+    its zero is extrapolated at t = d_b^2 / (d_a^2 - d_b^2) steps beyond b; a locus when t <= 1.
+
+    Returns:
+        ``(pairs (m, 2) of (b, c), t (m,))``.
+    """
+    idx = np.arange(status.size).reshape(shape)
+    st = status.reshape(shape)
+    D = dist.reshape(shape)
+    pairs, ts = [], []
+    for ax in range(len(shape)):
+        if shape[ax] < 3:
+            continue
+        for sign in (1, -1):
+            sl = lambda k: tuple(  # noqa: E731
+                (slice(k, shape[ax] - 2 + k) if sign > 0 else slice(2 - k, shape[ax] - k)) if i == ax else slice(None)
+                for i in range(len(shape))
+            )
+            a, b, c = sl(0), sl(1), sl(2)
+            ok = (st[a] == solved_code) & (st[b] == solved_code) & (st[c] == boundary_code)
+            da, db = D[a], D[b]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                t = db**2 / (da**2 - db**2)
+                hit = ok & np.isfinite(t) & (da > db) & (t >= 0) & (t <= 1)
+            pairs.append(np.stack([idx[b][hit], idx[c][hit]], -1))
+            ts.append(t[hit])
+    if not pairs:
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0)
+    return np.concatenate(pairs), np.concatenate(ts)
+
+
 def locus_pairs(
-    J: np.ndarray, classes: SampleClasses, shape: tuple[int, ...], crossed: np.ndarray | None = None
+    J: np.ndarray,
+    classes: SampleClasses,
+    shape: tuple[int, ...],
+    crossed: np.ndarray | None = None,
+    status: np.ndarray | None = None,
+    codes: tuple[int, int] = (1, 2),
 ) -> dict:
-    """Singular loci on a grid, as pairs of sample indices the locus lies between.
+    """Singular loci on a grid, as pairs of sample indices and the fraction of the way from the first
+    to the second where the locus lies.
 
     - **square task J**: neighbouring solved samples between which det J changes sign,
-      attributed to the kind whose distance is smaller there;
+      attributed to the kind whose distance is smaller there (midway);
     - **any shape**: samples where a distance (serial: 1/kappa of J; parallel:
       sigma_r/sigma_1 of J_c,p) passes a minimum near zero along an axis (a pair (b, b));
     - **parallel**: the continuation's refused steps across a parallel singularity
-      (det J_c,p changed sign, ``crossed``).
+      (det J_c,p changed sign, ``crossed``, midway), and the folds where it stopped
+      (``status`` given: the parallel distance falling to zero within the step, :func:`_fold_pairs`).
 
     Returns:
-        ``{"serial": (k, 2), "parallel": (k, 2)}`` int arrays of flat sample indices.
+        ``{"serial": (pairs (k, 2), t (k,)), "parallel": (pairs, t)}``.
     """
     ok = classes.kind >= 0
-    found: dict[str, list[np.ndarray]] = {"serial": [], "parallel": []}
+    found: dict[str, list] = {"serial": [], "parallel": []}
     ids = np.arange(ok.size).reshape(shape)
+
+    def add(kind, pairs, t=None):
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        found[kind].append((pairs, np.full(pairs.shape[0], 0.5) if t is None else np.asarray(t, float)))
+
     if J.shape[-1] == J.shape[-2]:
         det_flat = np.full(J.shape[0], np.nan)
         det_flat[ok] = np.linalg.det(np.where(np.isfinite(J[ok]), J[ok], 0.0))
@@ -226,30 +272,39 @@ def locus_pairs(
                 continue
             pairs = np.stack([ids[a][cross], ids[b][cross]], -1)
             is_par = np.minimum(par[a][cross], par[b][cross]) < np.minimum(ser[a][cross], ser[b][cross])
-            found["parallel"].append(pairs[is_par])
-            found["serial"].append(pairs[~is_par])
+            add("parallel", pairs[is_par])
+            add("serial", pairs[~is_par])
     else:
         v = _v_minima(classes.serial_distance, ok, shape)
-        found["serial"].append(np.stack([v, v], -1))
+        add("serial", np.stack([v, v], -1))
     pd = classes.parallel_distance
     if np.isfinite(np.where(ok, pd, np.nan)).any():
         v = _v_minima(pd, ok & np.isfinite(pd), shape)
-        found["parallel"].append(np.stack([v, v], -1))
+        add("parallel", np.stack([v, v], -1))
+        if status is not None:
+            add("parallel", *_fold_pairs(np.where(ok, pd, np.nan), status, shape, *codes))
     if crossed is not None and len(crossed):
-        found["parallel"].append(np.asarray(crossed, dtype=np.int64).reshape(-1, 2))
+        add("parallel", crossed)
     out = {}
     for k, v in found.items():
-        pairs = np.concatenate(v) if v else np.zeros((0, 2), dtype=np.int64)
-        out[k] = np.unique(pairs.reshape(-1, 2), axis=0) if pairs.size else np.zeros((0, 2), dtype=np.int64)
+        if not v:
+            out[k] = (np.zeros((0, 2), dtype=np.int64), np.zeros(0))
+            continue
+        pairs = np.concatenate([p for p, _ in v])
+        t = np.concatenate([t for _, t in v])
+        _, first = np.unique(pairs, axis=0, return_index=True) if pairs.size else (None, np.zeros(0, dtype=int))
+        first = np.sort(first)
+        out[k] = (pairs[first], t[first])
     return out
 
 
 def locus_points(pairs: dict, points: np.ndarray) -> dict:
-    """Coordinates of loci pairs: the midpoints of the pairs' points (one end's where the other is nan)."""
+    """Coordinates of loci: ``p_i + t (p_j - p_i)`` for each pair (i, j) (the end that exists where the
+    other is nan)."""
     out = {}
-    for k, pr in pairs.items():
+    for k, (pr, t) in pairs.items():
         a, b = points[pr[:, 0]], points[pr[:, 1]]
         a = np.where(np.isfinite(a), a, b)
         b = np.where(np.isfinite(b), b, a)
-        out[k] = 0.5 * (a + b)
+        out[k] = a + t[:, None] * (b - a)
     return out

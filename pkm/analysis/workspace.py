@@ -54,6 +54,9 @@ CELLS_PER_SAMPLE = {2: 4, 3: 2}
 MIN_CELLS, MAX_CELLS = {2: 100, 3: 40}, {2: 1200, 3: 120}
 #: A face whose image is this many times wider than the median face's is under-resolved.
 STRETCH = 3.0
+#: A ghost point is extrapolated (not solved) where the curvature term of the quadratic through the
+#: two samples next to it is at most this fraction of their chord.
+GHOST_CURVATURE = 0.02
 #: Largest number of inverse-kinematics cell tests per analysis (all pieces).
 MAX_IK = 4000
 
@@ -230,11 +233,12 @@ def _extend(A, lower, upper, shape):
 
     The grid is cell-centred: its outer samples lie half a step inside the sampled
     limits, so the faces between samples miss a half-cell strip along the box. A ghost
-    sample sits on the limit itself (its task point is solved there, seeded by the
-    sample next to it, ``src``).
+    sample sits on the limit itself (its task point is extrapolated where the map is
+    smooth, else solved there, seeded by the sample next to it, ``src``).
 
     Returns:
-        ``(A, src, ghost, shape)`` of the extended grid (flat, C order).
+        ``(A, src, inner, ghost, shape)`` of the extended grid (flat, C order); ``inner`` is
+        the sample one step further inside from ``src`` (a secant predictor for the ghost).
     """
     k = len(shape)
     X = A.reshape(*shape, k)
@@ -246,7 +250,12 @@ def _extend(A, lower, upper, shape):
         X = np.concatenate([lo_l, X, hi_l], axis=ax)
         I = np.concatenate([np.take(I, [0], axis=ax), I, np.take(I, [-1], axis=ax)], axis=ax)
         G = np.concatenate([np.ones_like(np.take(G, [0], axis=ax)), G, np.ones_like(np.take(G, [-1], axis=ax))], axis=ax)
-    return X.reshape(-1, k), I.ravel(), G.ravel(), tuple(n + 2 for n in shape)
+    ext = tuple(n + 2 for n in shape)
+    e = np.stack(np.unravel_index(np.arange(int(np.prod(ext))), ext), -1) - 1
+    n = np.array(shape)
+    r = np.clip(e, 0, n - 1)
+    inner = np.ravel_multi_index(tuple(np.clip(2 * r - e, 0, n - 1).T), shape)
+    return X.reshape(-1, k), I.ravel(), inner, G.ravel(), ext
 
 
 def _outer_edge(mask: np.ndarray) -> np.ndarray:
@@ -299,6 +308,7 @@ def occupancy(
     lower_a=None,
     upper_a=None,
     ghost=None,
+    J: np.ndarray | None = None,
 ) -> list[Occupancy] | None:
     """The occupancy of each piece of the workspace, on one task grid.
 
@@ -315,8 +325,11 @@ def occupancy(
         cells: Task cells across the largest extent of the points (default from the grid).
         frame_of: Reuse the grid (lower corner, cell, shape) of this occupancy.
         A: (N, k) actuated values of the samples; ``lower_a``, ``upper_a`` the box.
-        ghost: ``ghost(sample, actuated) -> point or None``: the task point at actuated
-            values on the box next to a sample (solved from it, same assembly mode).
+        ghost: ``ghost(sample, actuated, inner) -> point or None``: the task point at
+            actuated values on the box next to a sample (solved from it, same assembly
+            mode; ``inner`` the sample one step further inside).
+        J: (N, d, k) Jacobian of the task points (the task's translational rows) per
+            actuated rate, for the ghost points where the map is smooth.
 
     Returns:
         One :class:`Occupancy` per piece (index = label - 1), all on the same grid,
@@ -334,13 +347,28 @@ def occupancy(
     sd = np.zeros(N) if sides is None else np.where(np.isfinite(sides), sides, 0.0)
     if A is None or ghost is None:
         raise ValueError("occupancy needs the actuated values A and the ghost solver")
-    Ae, src, gh, eshape = _extend(A, lower_a, upper_a, shape)
+    Ae, src, inner, gh, eshape = _extend(A, lower_a, upper_a, shape)
     Pe = np.where(ok[src][:, None], P[src], np.nan)
     oke = ok[src].copy()
     labe = labels[src]
     sde = sd[src]
-    for n in np.flatnonzero(gh & oke):
-        p = ghost(int(src[n]), Ae[n])
+    # ghost points: a quadratic through P(src), its derivative J (src) and P(inner) where the map is
+    # smooth there (the curvature term small), else solved on the box
+    g_idx = np.flatnonzero(gh & oke)
+    exact = np.ones(g_idx.size, dtype=bool)
+    if J is not None and g_idx.size:
+        s0, s1 = src[g_idx], inner[g_idx]
+        usable = ok[s1] & (s1 != s0) & np.isfinite(J[s0]).all(axis=(1, 2))
+        dA = A[s1] - A[s0]
+        g = np.einsum("nij,nj->ni", np.where(np.isfinite(J[s0]), J[s0], 0.0), dA)
+        chord = P[s1] - P[s0]
+        c = chord - g
+        small = np.linalg.norm(c, axis=1) <= GHOST_CURVATURE * np.linalg.norm(chord, axis=1)
+        quad = usable & small
+        Pe[g_idx[quad]] = P[s0[quad]] - 0.5 * g[quad] + 0.25 * c[quad]
+        exact = ~quad
+    for n in g_idx[exact]:
+        p = ghost(int(src[n]), Ae[n], int(inner[n]))
         if p is None:
             oke[n] = False
         else:
