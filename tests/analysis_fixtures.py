@@ -219,7 +219,9 @@ class Delta:
         E = []
         for i, b in enumerate(self.betas()):
             u = np.array([math.cos(b), math.sin(b), 0.0])
-            E.append(self.R * u + self.la * (np.cos(th[..., i])[..., None] * u - np.sin(th[..., i])[..., None] * [0, 0, 1]))
+            E.append(
+                self.R * u + self.la * (np.cos(th[..., i])[..., None] * u - np.sin(th[..., i])[..., None] * [0, 0, 1])
+            )
         return np.stack(E, -2)
 
     def below(self, P, theta) -> np.ndarray:
@@ -252,7 +254,9 @@ class Delta:
             parts.append(
                 _joint(f"m{n}", "revolute", "base_link", f"upper_{n}", tuple(self.R * u), (0, 0, b), (0, 1, 0))
             )
-            parts.append(_joint(f"sx{n}", "revolute", f"upper_{n}", f"bx_{n}", (self.la, 0, 0), (0, pitch, yaw), (1, 0, 0)))
+            parts.append(
+                _joint(f"sx{n}", "revolute", f"upper_{n}", f"bx_{n}", (self.la, 0, 0), (0, pitch, yaw), (1, 0, 0))
+            )
             parts.append(_joint(f"sy{n}", "revolute", f"bx_{n}", f"by_{n}", axis=(0, 1, 0)))
             parts.append(_joint(f"sz{n}", "revolute", f"by_{n}", f"fore_{n}", axis=(0, 0, 1)))
             parts.append(_joint(f"tip_{n}_joint", "fixed", f"fore_{n}", f"tip_{n}", (self.lb, 0, 0)))
@@ -272,7 +276,7 @@ class FarFiveBar:
     """Five-bar, motors at (+-d/2, 0), unit links, motor limits +-6.3 rad."""
 
     d: float = 2.83
-    l: float = 1.0
+    link: float = 1.0
 
     name = "far_fivebar"
 
@@ -282,14 +286,14 @@ class FarFiveBar:
             tip = "tool" if i == 1 else "tip_2"
             parts += [_link(f"prox_{i}"), _link(f"dist_{i}"), _link(tip)]
             parts.append(_joint(f"q{i}", "revolute", "base_link", f"prox_{i}", (x, 0, 0), limits=(-6.3, 6.3)))
-            parts.append(_joint(f"p{i}", "revolute", f"prox_{i}", f"dist_{i}", (self.l, 0, 0)))
-            parts.append(_joint(f"joint_{tip}", "fixed", f"dist_{i}", tip, (self.l, 0, 0)))
+            parts.append(_joint(f"p{i}", "revolute", f"prox_{i}", f"dist_{i}", (self.link, 0, 0)))
+            parts.append(_joint(f"joint_{tip}", "fixed", f"dist_{i}", tip, (self.link, 0, 0)))
         side = {"closed_loop": [["tool", "tip_2"]], "type": ["3d"], "name_mot": ["q1", "q2"]}
         return _robot(self.name, parts), side
 
     def lens_area(self) -> float:
         """Area (m^2) of the points within 2 l of both motors (every reachable tool point)."""
-        r, d = 2 * self.l, self.d
+        r, d = 2 * self.link, self.d
         return 2 * r * r * math.acos(d / (2 * r)) - d / 2 * math.sqrt(4 * r * r - d * d)
 
 
@@ -310,7 +314,9 @@ class SliderFiveBar:
             tip = "tool" if i == 1 else "tip_2"
             parts += [_link(f"car_{i}"), _link(f"link_{i}"), _link(tip)]
             parts.append(
-                _joint(f"s{i}", "prismatic", "base_link", f"car_{i}", (0, y, 0), axis=(1, 0, 0), limits=(-self.S, self.S))
+                _joint(
+                    f"s{i}", "prismatic", "base_link", f"car_{i}", (0, y, 0), axis=(1, 0, 0), limits=(-self.S, self.S)
+                )
             )
             parts.append(_joint(f"r{i}", "revolute", f"car_{i}", f"link_{i}"))
             parts.append(_joint(f"joint_{tip}", "fixed", f"link_{i}", tip, (ln, 0, 0)))

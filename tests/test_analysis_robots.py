@@ -184,8 +184,8 @@ def test_fivebar_whose_workspace_excludes_the_grid_centre_is_analysed_without_hi
     ok = a.samples.solved
     P = a.points[ok]
     # every reached point lies within 2 l of both motors (analytic reach)
-    assert np.all(np.hypot(P[:, 0] + F.d / 2, P[:, 1]) <= 2 * F.l + 1e-9)
-    assert np.all(np.hypot(P[:, 0] - F.d / 2, P[:, 1]) <= 2 * F.l + 1e-9)
+    assert np.all(np.hypot(P[:, 0] + F.d / 2, P[:, 1]) <= 2 * F.link + 1e-9)
+    assert np.all(np.hypot(P[:, 0] - F.d / 2, P[:, 1]) <= 2 * F.link + 1e-9)
     assert "coarse" in a.search and "piece" in a.search
     assert len(a.pieces) >= 1 and sum(p.samples for p in a.pieces) == int(ok.sum())
     lens = F.lens_area()

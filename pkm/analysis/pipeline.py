@@ -301,6 +301,7 @@ def analyze(
     t = {}
     t0 = time.perf_counter()
     S = continuation(robot, g, seed, progress=on_progress, max_restarts=max_restarts)
+    assert S.side is not None and S.crossed is not None  # set by continuation
     if S.search is not None:
         S.search["seeded"] = seed is not None
     t["continuation"] = time.perf_counter() - t0
@@ -336,6 +337,9 @@ def analyze(
     per_piece: list = []
     if len(coords) in (2, 3) and P.shape[1]:
         reach = Reach(robot, frame, reference, cidx, g.lower, g.upper, tol)
+
+        side = S.side
+
         def ghost(k, a, inner):
             qk = S.q[k]
             seed_g = qk
@@ -345,7 +349,7 @@ def analyze(
                 q = robot.forward(a, seed=seed_g)
             except (UnreachableError, SingularityError, JointLimitError):
                 return None
-            if S.side[k] != 0 and reach.mode(q)[0] != S.side[k]:
+            if side[k] != 0 and reach.mode(q)[0] != side[k]:
                 return None  # across a parallel singularity
             if passive_far(q, qk):
                 return None  # another assembly mode
@@ -380,9 +384,7 @@ def analyze(
         kk = np.where(m & ok, kappa, np.inf)
         kb = int(np.argmin(kk))
         o = per_piece[lab - 1] if per_piece else None
-        piece_list.append(
-            Piece(lab, int(m.sum()), o.measure if o else None, o.error if o else None, float(kk[kb]), kb)
-        )
+        piece_list.append(Piece(lab, int(m.sum()), o.measure if o else None, o.error if o else None, float(kk[kb]), kb))
     pairs = locus_pairs(jac.J, classes, g.shape, S.crossed, S.status, (SOLVED, BOUNDARY))
     lc = locus_points(pairs, S.actuated)
     lp = locus_points(pairs, P)

@@ -170,7 +170,9 @@ def actuated_grid(robot, n=50, bounds=None) -> ActuatedGrid:
                 isinstance(pair, (str, bytes))
                 or not hasattr(pair, "__len__")
                 or len(pair) != 2
-                or not all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in pair)
+                or not all(
+                    isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in pair
+                )
             ):
                 raise PkmError(f"bounds of joint '{name}' must be two numbers (lo, hi), got {brief(pair)}")
             a, b = float(pair[0]), float(pair[1])
@@ -380,7 +382,7 @@ def continuation(
     sub, sub_shape = _subgrid(shape)
     coarse = np.setdiff1d(sub, near, assume_unique=False)
     coarse = coarse[np.argsort(np.sum(((A[coarse] - target) / grid.steps) ** 2, axis=1), kind="stable")]
-    info = {"near": 0, "coarse": 0, "subgrid": sub_shape, "restart_tries": 0}
+    info: dict = {"near": 0, "coarse": 0, "subgrid": sub_shape, "restart_tries": 0}
     for what, cands in (("near", near), ("coarse", coarse)):
         for k in cands:
             info[what] += 1

@@ -212,10 +212,11 @@ def _fold_pairs(dist: np.ndarray, status: np.ndarray, shape, solved_code: int, b
         if shape[ax] < 3:
             continue
         for sign in (1, -1):
-            sl = lambda k: tuple(  # noqa: E731
-                (slice(k, shape[ax] - 2 + k) if sign > 0 else slice(2 - k, shape[ax] - k)) if i == ax else slice(None)
-                for i in range(len(shape))
-            )
+
+            def sl(k, ax=ax, sign=sign):
+                cut = slice(k, shape[ax] - 2 + k) if sign > 0 else slice(2 - k, shape[ax] - k)
+                return tuple(cut if i == ax else slice(None) for i in range(len(shape)))
+
             a, b, c = sl(0), sl(1), sl(2)
             ok = (st[a] == solved_code) & (st[b] == solved_code) & (st[c] == boundary_code)
             da, db = D[a], D[b]
@@ -286,14 +287,13 @@ def locus_pairs(
     if crossed is not None and len(crossed):
         add("parallel", crossed)
     out = {}
-    for k, v in found.items():
-        if not v:
+    for k, got in found.items():
+        if not got:
             out[k] = (np.zeros((0, 2), dtype=np.int64), np.zeros(0))
             continue
-        pairs = np.concatenate([p for p, _ in v])
-        t = np.concatenate([t for _, t in v])
-        _, first = np.unique(pairs, axis=0, return_index=True) if pairs.size else (None, np.zeros(0, dtype=int))
-        first = np.sort(first)
+        pairs = np.concatenate([p for p, _ in got])
+        t = np.concatenate([t for _, t in got])
+        first = np.sort(np.unique(pairs, axis=0, return_index=True)[1]) if pairs.size else np.zeros(0, dtype=int)
         out[k] = (pairs[first], t[first])
     return out
 

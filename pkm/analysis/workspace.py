@@ -242,20 +242,22 @@ def _extend(A, lower, upper, shape):
     """
     k = len(shape)
     X = A.reshape(*shape, k)
-    I = np.arange(A.shape[0]).reshape(shape)
+    Ix = np.arange(A.shape[0]).reshape(shape)
     G = np.zeros(shape, dtype=bool)
     for ax in range(k):
         lo_l, hi_l = np.take(X, [0], axis=ax).copy(), np.take(X, [-1], axis=ax).copy()
         lo_l[..., ax], hi_l[..., ax] = lower[ax], upper[ax]
         X = np.concatenate([lo_l, X, hi_l], axis=ax)
-        I = np.concatenate([np.take(I, [0], axis=ax), I, np.take(I, [-1], axis=ax)], axis=ax)
-        G = np.concatenate([np.ones_like(np.take(G, [0], axis=ax)), G, np.ones_like(np.take(G, [-1], axis=ax))], axis=ax)
+        Ix = np.concatenate([np.take(Ix, [0], axis=ax), Ix, np.take(Ix, [-1], axis=ax)], axis=ax)
+        G = np.concatenate(
+            [np.ones_like(np.take(G, [0], axis=ax)), G, np.ones_like(np.take(G, [-1], axis=ax))], axis=ax
+        )
     ext = tuple(n + 2 for n in shape)
     e = np.stack(np.unravel_index(np.arange(int(np.prod(ext))), ext), -1) - 1
     n = np.array(shape)
     r = np.clip(e, 0, n - 1)
     inner = np.ravel_multi_index(tuple(np.clip(2 * r - e, 0, n - 1).T), shape)
-    return X.reshape(-1, k), I.ravel(), inner, G.ravel(), ext
+    return X.reshape(-1, k), Ix.ravel(), inner, G.ravel(), ext
 
 
 def _outer_edge(mask: np.ndarray) -> np.ndarray:
@@ -286,9 +288,8 @@ def _band(mask: np.ndarray) -> tuple[int, int]:
     # a reached cell on the grid's own edge has unreached space beyond it
     for ax in range(mask.ndim):
         for end in (0, -1):
-            s = [slice(None)] * mask.ndim
-            s[ax] = end
-            inner[tuple(s)] |= mask[tuple(s)]
+            sel = tuple(end if i == ax else slice(None) for i in range(mask.ndim))
+            inner[sel] |= mask[sel]
     return int(inner.sum()), int(outer.sum())
 
 
