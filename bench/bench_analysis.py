@@ -5,6 +5,9 @@
   (``refine=False``; the scipy refinement is timed on its own). Baseline: the closed-form batch
   path of the same grid (``pkm.paper.batch.forward_points``: analytic circle intersection,
   J_op, kappa), which knows the machine.
+- ``analyze`` of a planar 3-RRR (rows xy, 3 actuators, grid 30^3 = 27 000 samples, +-0.12 rad
+  about home) and of a Delta (rows xyz, grid 30^3, +-0.4 rad about home), the robots of
+  tests/analysis_fixtures.py [<= 20 s each on 2 cores]; one run each (they are long), with the load.
 - One leg of a community biped (``../shared/robots/cassie_like``, 5 motors, frame ``foot``,
   rows xyz, 3 samples per motor within +-0.1 rad), when it loads.
 
@@ -29,6 +32,7 @@ from common import machine  # noqa: E402
 import pkm  # noqa: E402
 from pkm.analysis import analyze  # noqa: E402
 from pkm.analysis.conditioning import refine_best  # noqa: E402
+from pkm.core.task import Task  # noqa: E402
 from pkm.paper.batch import forward_points  # noqa: E402
 from pkm.paper.design import PRESETS  # noqa: E402
 
@@ -43,6 +47,45 @@ def _median(fn, repeat: int) -> float:
         fn()
         runs.append(time.perf_counter() - t0)
     return statistics.median(runs)
+
+
+def _fixture_robots(rows: dict) -> None:
+    """The 3-RRR and the Delta of tests/analysis_fixtures.py at grid 30 (27 000 samples each), one run."""
+    import os
+    import tempfile
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from tests.analysis_fixtures import Delta, ThreeRRR, load
+
+    with tempfile.TemporaryDirectory() as tmp:
+        T = ThreeRRR()
+        r = load(Path(tmp), T.name, *T.urdf())
+        th0 = T.legs(0.0, 0.0, 0.0)[0]
+        b = {f"a{i + 1}": (float(th0[i] - 0.12), float(th0[i] + 0.12)) for i in range(3)}
+        load0 = os.getloadavg()[0]
+        t0 = time.perf_counter()
+        a = analyze(r, "tool", rows="xy", grid=30, bounds=b, seed=T.configuration(r, 0, 0, 0), refine=False)
+        t = time.perf_counter() - t0
+        rows["three_rrr_30^3_s"] = t
+        rows["three_rrr_stages_s"] = {k: round(v, 3) for k, v in a.seconds.items()}
+        print(
+            f"3-RRR, rows xy, 30^3 = 27000 samples: {t:.2f} s (load {load0:.1f}); area {a.workspace_area:.6g} "
+            f"+- {a.area_error:.2g} m^2; stages {rows['three_rrr_stages_s']}"
+        )
+        D = Delta()
+        r = load(Path(tmp), D.name, *D.urdf())
+        _, th0 = D.home()
+        b = {f"m{i + 1}": (float(th0[i] - 0.4), float(th0[i] + 0.4)) for i in range(3)}
+        load0 = os.getloadavg()[0]
+        t0 = time.perf_counter()
+        a = analyze(r, "tip_1", rows="xyz", grid=30, bounds=b, seed=D.seed(r), refine=False)
+        t = time.perf_counter() - t0
+        rows["delta_30^3_s"] = t
+        rows["delta_stages_s"] = {k: round(v, 3) for k, v in a.seconds.items()}
+        print(
+            f"Delta, rows xyz, 30^3 = 27000 samples: {t:.2f} s (load {load0:.1f}); volume "
+            f"{a.workspace_volume:.6g} +- {a.volume_error:.2g} m^3; stages {rows['delta_stages_s']}"
+        )
 
 
 def main() -> None:
@@ -69,13 +112,14 @@ def main() -> None:
     rows["stages_s"] = stages
     rows["per_sample_us"] = t_gen / rho.shape[0] * 1e6
     kb = int(np.argmin(np.where(np.isfinite(a.kappa), a.kappa, np.inf)))
-    t_ref = _median(lambda: refine_best(robot, a.samples.q[kb], a.grid.lower, a.grid.upper, "tool"), args.repeat)
+    t_ref = _median(lambda: refine_best(robot, a.samples.q[kb], a.grid.lower, a.grid.upper, Task("tool")), args.repeat)
     rows["refine_best_s"] = t_ref
     print(f"machine: {machine()}")
     print(f"analyze 100x100 (generic): {t_gen:.3f} s ({rows['per_sample_us']:.0f} us/sample; stages {stages})")
     print(f"closed-form batch, same grid: {t_cf * 1e3:.2f} ms; generic / closed form = {t_gen / t_cf:.0f}x")
     print(f"refine_best (scipy Nelder-Mead): {t_ref * 1e3:.1f} ms")
 
+    _fixture_robots(rows)
     leg = ROBOTS / "cassie_like" / "robot.urdf"
     if leg.is_file():
         try:

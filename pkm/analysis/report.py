@@ -143,8 +143,10 @@ def summary_lines(doc: dict) -> list[str]:
         f"{doc['robot']}: {doc['frame']} in {doc['reference']}, rows {rows}, grid "
         f"{'x'.join(map(str, doc['grid']['shape']))}: {s['solved']} of {s['total']} samples closed, "
         f"{s['boundary']} at the workspace boundary, {s['unreached']} unreached",
-        f"search: {doc['search']}",
     ]
+    s_info = doc["samples"]
+    if len(doc["pieces"]) > 1 or s_info.get("restarts") or s_info.get("crossings_refused") or "coarse" in doc["search"]:
+        lines.append(f"search: {doc['search']}")
     w = doc["workspace"]
     how = f"task-space occupancy, cells {w['cell_m']:.2g} m" if w.get("cell_m") is not None else ""
     if w.get("jacobian_integral_m2") is not None:

@@ -51,7 +51,7 @@ __all__ = ["Occupancy", "area_jacobian", "boundary_mask", "occupancy", "task_poi
 #: along the finest axis (d = 2) and for d = 3.
 CELLS_PER_SAMPLE = {2: 4, 3: 2}
 #: Bounds on the task cells across the largest extent.
-MIN_CELLS, MAX_CELLS = {2: 100, 3: 40}, {2: 1200, 3: 120}
+MIN_CELLS, MAX_CELLS = {2: 100, 3: 40}, {2: 240, 3: 60}
 #: A face whose image is this many times wider than the median face's is under-resolved.
 STRETCH = 3.0
 #: A ghost point is extrapolated (not solved) where the curvature term of the quadratic through the
