@@ -139,7 +139,11 @@ def test_serial_loci_match_the_closed_form_loci():
         np.sum(ok[1:] & ok[:-1] & (np.sign(det[1:]) != np.sign(det[:-1])))
         + np.sum(ok[:, 1:] & ok[:, :-1] & (np.sign(det[:, 1:]) != np.sign(det[:, :-1])))
     )
-    assert L.shape[0] + a.loci["parallel"].shape[0] == n_ref
+    # (parallel loci between two solved samples; the folds where the continuation stopped pair a solved
+    # sample with a boundary one)
+    pp, _ = a.locus_pairs["parallel"]
+    between_solved = int(np.sum(a.samples.solved[pp[:, 0]] & a.samples.solved[pp[:, 1]] & (pp[:, 0] != pp[:, 1])))
+    assert L.shape[0] + between_solved == n_ref
 
 
 def test_area_of_W_op_at_grid_30_is_within_2_percent_of_the_reproduction(assisted):
