@@ -173,6 +173,19 @@ def test_delta_volume_equals_the_analytic_reference(tmp_path):
     doc = analysis_document(a, robot)
     assert doc["workspace_volume_m3"] == a.workspace_volume and doc["workspace_error_m3"] == a.volume_error
     assert doc["workspace_area_m2"] is None and doc["workspace"]["coordinates"] == ["x", "y", "z"]
+    # a 3D workspace is drawn as three projections (x-y, x-z, y-z), units on every axis
+    from pkm.analysis.figures import FIGURES, write_figures
+
+    paths = write_figures(a, robot, tmp_path)
+    assert [p.name for p in paths] == list(FIGURES) and all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_values_in_titles_carry_their_unit_and_tiny_ones_read_zero():
+    from pkm.analysis.figures import fmt_value
+
+    assert fmt_value(-6.421e-08, "rad", 6.3) == "0 rad"
+    assert fmt_value(0.7559, "m", 1.5) == "0.7559 m"
+    assert fmt_value(-1e-3, "rad", 6.3) == "-0.001 rad"
 
 
 def test_fivebar_whose_workspace_excludes_the_grid_centre_is_analysed_without_hints(tmp_path):

@@ -38,9 +38,10 @@ def _save(fig, path) -> Path:
 
 
 def fmt_value(v: float, unit: str, scale: float = 1.0) -> str:
-    """``v`` with 4 significant digits and its unit; values below 1e-9 of ``scale`` are written 0."""
+    """``v`` with 4 significant digits and its unit; values below 1e-6 of ``scale`` (the sampled range:
+    numerical noise of the search) are written 0."""
     v = float(v)
-    if abs(v) < 1e-9 * max(abs(scale), 1.0):
+    if abs(v) < 1e-6 * max(abs(scale), 1.0):
         v = 0.0
     return f"{v:.4g} {unit}"
 
