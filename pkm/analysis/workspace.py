@@ -115,8 +115,9 @@ class Occupancy:
         forward_cells: Cells reached by forward cells (step 1).
         ik_cells: Cells reached by inverse kinematics (step 2).
         ik_tried: Cells tested by inverse kinematics.
-        ik_exhausted: True when the test budget ran out before the boundary was found
-            (the untested cells are added to the error).
+        ik_exhausted: True when the test budget ran out before the boundary was found, or
+            undecided cells were left untested (no inverse kinematics for this robot); the
+            untested cells are added to the error.
     """
 
     lower: np.ndarray
@@ -417,8 +418,11 @@ def occupancy(
         if reach is not None and Q is not None:
             n_ik, tried, exhausted, untested = _grow(mask, own, Q, sides, reach, lower, cell, undecided, budget)
             budget -= tried
-        else:
-            untested = 0
+        else:  # no inverse kinematics (a configuration space that is not a vector space): undecided cells
+            seeds = np.argwhere(mask & (own >= 0) & _outer_edge(mask))
+            seeds = seeds[undecided[own[tuple(seeds.T)]]]
+            untested = int(seeds.shape[0])
+            exhausted = untested > 0
         n_in, n_out = _band(mask)
         coarse, _ = _rasterise(simp, owner, lower, 2 * cell, tuple((n + 1) // 2 for n in gshape))
         resolution = abs(n_fwd * cell**d - float(coarse.sum()) * (2 * cell) ** d)
