@@ -16,10 +16,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.constraints import RANK_RTOL, ConstraintStack
+from pkm.core.constraints import RANK_RTOL, ZERO_ROW_TOL, ConstraintStack
 from pkm.core.forward import _solve
+from pkm.core.forward import forward_many as _forward_many
 from pkm.core.jacobian import _fast2 as _fast_jacobian
 from pkm.core.jacobian import closed_loop_jacobian as _closed_loop_jacobian
+from pkm.core.jacobian import closed_loop_jacobians as _closed_loop_jacobians
 from pkm.core.sidecar import ClosureSpec
 from pkm.core.task import Task, axes_name, axis_indices, parse_axes
 from pkm.errors import ClosureSpecError, JointLimitError, PkmError, UnreachableError
@@ -31,7 +33,7 @@ __all__ = ["RANK_RTOL", "Buffers", "ClosedLoopRobot"]
 #: zero by structure there, e.g. the z row of a planar point closure. Informational
 #: (``constraint_rows``) and a shortcut for the Jacobian, which checks at each q that
 #: those rows are exactly zero before it leaves them out: residuals always use every row.
-_ZERO_ROW_TOL = 1e-12
+_ZERO_ROW_TOL = ZERO_ROW_TOL
 #: Largest |q| of a sampled coordinate without finite limits (rad or m).
 _SAMPLE_SPAN = 1.0
 _F64 = np.dtype(np.float64)
@@ -54,6 +56,8 @@ class Buffers:
             None when Pinocchio hands out copies.
         fast2: What the forward solver of two-passive robots reads, unpacked once
             (``pkm.core.forward._fast_state``).
+        solver: What the general forward solver reads, unpacked once
+            (``pkm.core.forward._solver_state``).
     """
 
     data: pin.Data
@@ -65,6 +69,7 @@ class Buffers:
     J2: np.ndarray | None = None
     errors: tuple | None = None
     fast2: tuple | None = None
+    solver: tuple | None = None
 
 
 def _selector(rows: np.ndarray):
@@ -521,6 +526,17 @@ class ClosedLoopRobot:
     #: (one call less per solve); its docstring gives the arguments. Without a seed
     #: the result is on home's assembly mode (:meth:`default_seed`); ``seed=`` picks one.
     forward = _solve
+    #: Forward kinematics of many samples in one call (batch entry point of analyses):
+    #: ``robot.forward_many(actuated (N, n_actuated), seeds=None, *, base_pose=None,
+    #: tol=1e-12, max_iter=100) -> (Q (N, nq), solved (N,))``; see
+    #: ``pkm.core.forward.forward_many``.
+    forward_many = _forward_many
+
+    def jacobians(self, Q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
+        """:meth:`jacobian` at many closed configurations Q (N, nq): array (N, len(rows),
+        n_actuated), the same numbers (see :func:`pkm.core.jacobian.closed_loop_jacobians`;
+        errors name the first offending configuration)."""
+        return _closed_loop_jacobians(self, Q, frame, reference, rows)
 
     def _jacobian_key(self, frame, reference, rows) -> tuple:
         """(frame, reference, rows name for the Jacobian plan, task row selection or None)."""
@@ -641,8 +657,46 @@ class ClosedLoopRobot:
         M = pin.updateFramePlacement(self.model, b.data, rid)
         return M.rotation.T @ (p - M.translation)
 
+    def __reduce__(self):
+        """Pickle (and ``copy.deepcopy``) by rebuilding from the source: the URDF text, the closure
+        spec, the package folders and the source name, loaded again by
+        :func:`pkm.core.loader.build_from_urdf` into the same class (the Pinocchio model itself is
+        not picklable). An equal robot: same model, closures, actuators and design, so the same
+        ``forward`` and ``jacobian``.
+
+        Raises:
+            PkmError: a robot loaded from MJCF (MuJoCo reads it from its file, with the loader's
+                ``actuated``/``free`` arguments): rebuild it with ``pkm.load(path, ...)`` in the
+                other process instead.
+        """
+        if _is_mjcf(self.urdf_xml):
+            raise PkmError(
+                f"a robot loaded from MJCF ({brief(self.source, 120)}) cannot be pickled; "
+                "send its path and load arguments and call pkm.load(path, ...) in the other process"
+            )
+        return (_rebuild_urdf, (self.urdf_xml, self.source, self.spec, list(self.package_dirs), type(self)))
+
     def __repr__(self) -> str:
         return (
             f"ClosedLoopRobot({self.name!r}, nq={self.model.nq}, actuated={list(self.actuated)}, "
             f"closures={len(self.constraint_models)}, mobility={self.mobility})"
         )
+
+
+def _is_mjcf(xml: str) -> bool:
+    """True when ``xml``'s root element is ``<mujoco>``."""
+    import re
+
+    m = re.match(r"\s*(?:<\?xml[^>]*\?>\s*)?(?:<!--.*?-->\s*|<!DOCTYPE[^>]*>\s*)*<\s*([A-Za-z_][\w.:-]*)", xml, re.S)
+    return m is not None and m.group(1) == "mujoco"
+
+
+def _rebuild_urdf(xml: str, source: str, spec, package_dirs, cls) -> ClosedLoopRobot:
+    """The robot :meth:`ClosedLoopRobot.__reduce__` describes (warnings of the first load are not repeated)."""
+    import warnings
+
+    from pkm.core.loader import build_from_urdf
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return build_from_urdf(xml, source, spec, package_dirs or None, robot_class=cls)
