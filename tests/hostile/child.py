@@ -371,6 +371,9 @@ def run_case(case, root: Path, ns: dict) -> dict:
         for pid in left:
             with contextlib.suppress(OSError):
                 os.kill(pid, signal.SIGKILL)
+        for pid in left:  # reaped here, so that the next case of the batch does not see them
+            with contextlib.suppress(OSError):
+                os.waitpid(pid, 0)
     shutil.rmtree(W, ignore_errors=True)
     return {"id": case["id"], "ok": ok, "why": why, "seconds": round(secs, 3)}
 
