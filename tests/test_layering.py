@@ -25,12 +25,22 @@ RANK = {
     "analysis": 4,
     "reproduction": 5,
     "planning": 6,
-    "cli": 7,
+    "synthesis": 7,
+    "cli": 8,
 }
 #: top-level glue that may import any layer (lazy public API, deprecated aliases)
 GLUE = {"__init__", "_compat"}
 #: layers that must not share a rank's modules with each other
-ABOVE_CORE = ("pkm.paper", "pkm.describe", "pkm.analysis", "pkm.reproduction", "pkm.planning", "pkm.cli", "viz")
+ABOVE_CORE = (
+    "pkm.paper",
+    "pkm.describe",
+    "pkm.analysis",
+    "pkm.reproduction",
+    "pkm.planning",
+    "pkm.synthesis",
+    "pkm.cli",
+    "viz",
+)
 
 
 def _layer(parts: list[str]) -> str | None:

@@ -23,14 +23,14 @@ import os
 import sys
 import warnings
 
-from pkm.cli import analyze, export, jacobian, plan, reproduce
+from pkm.cli import analyze, export, jacobian, plan, reproduce, synthesize
 from pkm.cli.common import Parser, UsageError, short, version
 from pkm.errors import PkmError, PkmWarning
 
 __all__ = ["build_parser", "main"]
 
 #: built-in subcommand modules, each with ``register(sub)``
-COMMANDS = (jacobian, reproduce, plan, export, analyze)
+COMMANDS = (jacobian, reproduce, plan, export, analyze, synthesize)
 
 _REPORT = "please report it with the command line at https://github.com/pkm-kinematics/pkm-kinematics/issues"
 
