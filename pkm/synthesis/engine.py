@@ -59,6 +59,9 @@ class Engine:
         self.cluster = None
         self.client = None
         self.cache: dict[tuple, dict] = {}
+        #: keys in the order first asked for (not the order finished): the run's table order
+        self.order: list[tuple] = []
+        self._ordered: set[tuple] = set()
         self.on_record = on_record
         self.progress = progress
         self.evaluated = 0
@@ -83,6 +86,11 @@ class Engine:
             return
         distributed = require("distributed", "distributed evaluation")
         import dask
+        from multiprocessing import resource_tracker
+
+        #: the multiprocessing resource tracker is started by the first worker process: stop it on close
+        self._tracker = getattr(resource_tracker, "_resource_tracker", None)
+        self._tracker_was_running = getattr(self._tracker, "_pid", None) is not None
 
         with dask.config.set({"distributed.worker.daemon": False, "logging.distributed": "error"}):
             self.cluster = distributed.LocalCluster(
@@ -127,6 +135,10 @@ class Engine:
             if bar is not None:
                 bar.close()
         self.seconds += time.perf_counter() - t0
+        for k in keys:
+            if k not in self._ordered:
+                self._ordered.add(k)
+                self.order.append(k)
         return [self.cache[k] for k in keys]
 
     def _store(self, k, x, rec: dict, bar) -> None:
@@ -159,6 +171,9 @@ class Engine:
         finally:
             if cluster is not None:
                 cluster.close()
+                tracker = getattr(self, "_tracker", None)
+                if tracker is not None and not self._tracker_was_running and hasattr(tracker, "_stop"):
+                    tracker._stop()  # its process would outlive the run otherwise
 
     def __enter__(self) -> Engine:
         return self

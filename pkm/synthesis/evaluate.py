@@ -100,8 +100,9 @@ class Problem:
         return np.array([p.hi for p in self.parameters])
 
     def values(self, x) -> dict[str, float]:
-        """``{name: value}`` of a parameter vector (with the fixed values)."""
-        return {**dict(self.fixed), **{p.name: float(v) for p, v in zip(self.parameters, x, strict=True)}}
+        """``{name: value}`` of a parameter vector (with the fixed values and the builder's defaults)."""
+        searched = {p.name: float(v) for p, v in zip(self.parameters, x, strict=True)}
+        return {**self.builder.defaults(), **dict(self.fixed), **searched}  # type: ignore[attr-defined]
 
 
 def score(problem: Problem, record: dict) -> list[float]:

@@ -352,7 +352,6 @@ def synthesize(
         raise PkmError(f"--resume: no journal of an interrupted run in {out}")
     if out is not None:
         _probe(out, force)
-    order: list[tuple[list, dict]] = []
     fh = None
     if journal is not None:
         journal.parent.mkdir(parents=True, exist_ok=True)
@@ -363,7 +362,6 @@ def synthesize(
         fh.flush()
 
     def on_record(x, rec):
-        order.append((list(map(float, x)), rec))
         if fh is not None:
             fh.write(json.dumps({"x": list(map(float, x)), "record": _clean(rec)}) + "\n")
             fh.flush()
@@ -373,26 +371,19 @@ def synthesize(
         with Engine(workers, scheduler, progress, on_record) as engine:
             for x, r in earlier:
                 engine.preload(x, r)
-                order.append((list(map(float, x)), r))
             where = engine.where
             if len(problem.objectives) == 1:
                 opt = differential_evolution(problem, engine, budget, seed)
             else:
                 opt = nsga2(problem, engine, budget, seed)
             cache = dict(engine.cache)
+            asked = list(engine.order)
     finally:
         if fh is not None:
             fh.close()
     seconds = time.perf_counter() - t0
-    # every distinct design, in the order first evaluated (a resumed run: the journal's order, then the new ones)
-    seen: dict[tuple, int] = {}
-    xs, records = [], []
-    for x, r in order:
-        k = key_of(x)
-        if k not in seen:
-            seen[k] = len(records)
-            xs.append(x)
-            records.append(r)
+    # every distinct design, in the order the optimiser first asked for it (whatever the workers' order)
+    records = [cache[k] for k in asked]
     doc = _document(problem, settings, records, opt, cache, seconds, where)
     if out is not None:
         _write(problem, doc, records, Path(out), force)
