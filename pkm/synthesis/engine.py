@@ -85,8 +85,9 @@ class Engine:
         if n == 0:
             return
         distributed = require("distributed", "distributed evaluation")
-        import dask
         from multiprocessing import resource_tracker
+
+        import dask
 
         #: the multiprocessing resource tracker is started by the first worker process: stop it on close
         self._tracker = getattr(resource_tracker, "_resource_tracker", None)

@@ -6,6 +6,7 @@ several, pymoo's NSGA-II. Both seeded; each generation is one batch of the engin
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -32,8 +33,8 @@ def differential_evolution(problem: Problem, engine, budget: int = DEFAULT_BUDGE
     Returns:
         ``{"x": best vector, "score": its score, "de_evaluations", "polish_evaluations"}``.
     """
+    from scipy.optimize import Bounds, minimize
     from scipy.optimize import differential_evolution as de
-    from scipy.optimize import minimize
 
     lo, hi = problem.lower, problem.upper
     span = hi - lo
@@ -49,9 +50,13 @@ def differential_evolution(problem: Problem, engine, budget: int = DEFAULT_BUDGE
         return batch(xs)
 
     per, gens = _population(problem, budget)
+
+    def one(x) -> float:  # called by scipy only through the mapper
+        return batch([x])[0]
+
     res = de(
-        lambda x: batch([x])[0],  # called by scipy only through the mapper
-        list(zip(lo, hi, strict=True)),
+        one,
+        Bounds(lo, hi),
         seed=seed,
         popsize=per,
         maxiter=gens,
@@ -67,7 +72,7 @@ def differential_evolution(problem: Problem, engine, budget: int = DEFAULT_BUDGE
     if (
         floor < best_f < 1e5
     ):  # a feasible design not at the floor: polish it (normalised coordinates, clipped to the box)
-        state = {"x": best_x, "f": best_f}
+        state: dict[str, Any] = {"x": best_x, "f": best_f}
 
         def f(u):
             x = np.clip(lo + np.asarray(u) * span, lo, hi)
@@ -116,9 +121,9 @@ def nsga2(problem: Problem, engine, budget: int = DEFAULT_BUDGET, seed: int = 0)
         design by the run (:func:`pareto_mask`), so no evaluated design dominates it.
     """
     require("pymoo", "a multi-objective synthesis")
-    from pymoo.algorithms.moo.nsga2 import NSGA2
-    from pymoo.core.problem import Problem as PymooProblem
-    from pymoo.optimize import minimize
+    from pymoo.algorithms.moo.nsga2 import NSGA2  # type: ignore[import-untyped]
+    from pymoo.core.problem import Problem as PymooProblem  # type: ignore[import-untyped]
+    from pymoo.optimize import minimize  # type: ignore[import-untyped]
 
     n_obj = len(problem.objectives)
     pop = max(8, min(40, budget // 5))

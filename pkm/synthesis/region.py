@@ -124,7 +124,7 @@ def _read_points(path: Path) -> np.ndarray:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise PkmError(f"cannot read the region file {brief(str(path), 200)}: {exc}") from None
-    rows = []
+    rows: list[tuple[float, ...]] = []
     for i, line in enumerate(text.splitlines(), 1):
         line = line.split("#", 1)[0].replace(",", " ").strip()
         if not line:

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pkm.core.task import Task
+from pkm.core.task import Task, parse_axes
 from pkm.errors import PkmError
 from pkm.synthesis.engine import Engine, key_of
 from pkm.synthesis.evaluate import DEFAULT_GRID, Problem, score
@@ -322,7 +322,7 @@ def synthesize(
 
     builder = builder_for(robot, closures)
     paper = isinstance(builder, PaperMachine)
-    task = Task(frame or "tool", reference or ("table" if paper else "world"), rows)
+    task = Task(frame or "tool", reference or ("table" if paper else "world"), parse_axes(rows))
     if isinstance(budget, bool) or not isinstance(budget, int) or not 1 <= budget <= _MAX_BUDGET:
         raise PkmError(f"--budget must be an integer in [1, {_MAX_BUDGET}] evaluations, got {budget!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
