@@ -296,3 +296,78 @@ def test_cli_synthesize(tmp_path, capsys):
     assert {"best.urdf", "best.closures.yaml", "convergence.png", "report.md"} <= set(doc["files"])
     rc = main(["synthesize", "paper", "--param", "nope", "0", "1", "--workers", "0", "--out", str(tmp_path / "x")])
     assert rc == 2 and "unknown parameter" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+# --- a five-bar of the tests' own under kappa_max over a disk -----------------------------------------
+
+FIVEBAR = """<?xml version="1.0"?>
+<robot name="fivebar_x" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:arg name="d" default="0.5"/>
+  <xacro:arg name="l1" default="0.6"/>
+  <xacro:arg name="l2" default="0.8"/>
+  <xacro:property name="d" value="$(arg d)"/>
+  <xacro:property name="l1" value="$(arg l1)"/>
+  <xacro:property name="l2" value="$(arg l2)"/>
+  <link name="base"/>
+  <xacro:macro name="leg" params="i x tip">
+    <link name="prox_${i}"/><link name="dist_${i}"/><link name="${tip}"/>
+    <joint name="q${i}" type="revolute"><parent link="base"/><child link="prox_${i}"/><origin xyz="${x} 0 0"/>
+      <axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" effort="1" velocity="1"/></joint>
+    <joint name="p${i}" type="revolute"><parent link="prox_${i}"/><child link="dist_${i}"/><origin xyz="${l1} 0 0"/>
+      <axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" effort="1" velocity="1"/></joint>
+    <joint name="fix_${i}" type="fixed"><parent link="dist_${i}"/><child link="${tip}"/><origin xyz="${l2} 0 0"/></joint>
+  </xacro:macro>
+  <xacro:leg i="1" x="${-d/2}" tip="tool"/>
+  <xacro:leg i="2" x="${d/2}" tip="tip_2"/>
+</robot>
+"""
+#: home with both elbows out (leg 1 left of the line O1 P, leg 2 right of O2 P), tool above the base
+FIVEBAR_SIDECAR = "closed_loop: [[tool, tip_2]]\ntype: [3d]\nname_mot: [q1, q2]\neffector: tool\nhome: [2.0, 1.1]\n"
+DISK = (0.0, 0.9, 0.15)
+
+
+def fivebar_kappa_max(l1: float, l2: float, d: float = 0.5, n: int = 25) -> float:
+    """kappa_max over the disk of the five-bar with both elbows out, from its own analytic model (inf where a
+    point is out of reach or singular): q1 = phi1 + alpha1, q2 = phi2 - alpha2 (law of cosines), elbows
+    E_i = O_i + l1 (cos q_i, sin q_i), and |P - E_i| = l2 differentiated: [P - E_i]^T dP = (P - E_i) . dE_i/dq_i dq_i."""
+    x, y, r = DISK
+    rr, aa = np.meshgrid(np.linspace(0, r, n), np.linspace(0, 2 * np.pi, 4 * n, endpoint=False))
+    P = np.stack([x + rr.ravel() * np.cos(aa.ravel()), y + rr.ravel() * np.sin(aa.ravel())], -1)
+    rows, cols = [], []
+    for O, sgn in ((np.array([-d / 2, 0.0]), 1.0), (np.array([d / 2, 0.0]), -1.0)):
+        v = P - O
+        dist = np.linalg.norm(v, axis=1)
+        c = (l1**2 + dist**2 - l2**2) / (2 * l1 * dist)
+        if np.any(np.abs(c) >= 1):
+            return math.inf
+        q = np.arctan2(v[:, 1], v[:, 0]) + sgn * np.arccos(c)
+        E = O + l1 * np.stack([np.cos(q), np.sin(q)], -1)
+        dE = l1 * np.stack([-np.sin(q), np.cos(q)], -1)
+        rows.append(P - E)
+        cols.append(np.einsum("ij,ij->i", P - E, dE))
+    A = np.stack(rows, 1)
+    B = np.zeros((len(P), 2, 2))
+    B[:, 0, 0], B[:, 1, 1] = cols
+    s = np.linalg.svd(np.linalg.solve(A, B), compute_uv=False)
+    return float(np.max(s[:, 0] / s[:, 1]))
+
+
+def test_fivebar_kappa_max_over_a_disk_beats_100_random_designs(tmp_path):
+    (tmp_path / "fivebar.urdf.xacro").write_text(FIVEBAR)
+    (tmp_path / "fivebar.closures.yaml").write_text(FIVEBAR_SIDECAR)
+    region = parse_region(["disk", *map(str, DISK)], 0.05)
+    box = [("l1", 0.4, 0.8), ("l2", 0.6, 1.2)]
+    r = synthesize(
+        tmp_path / "fivebar.urdf.xacro", box, objectives=["kappa_max"], region=region, budget=40, workers=0
+    )
+    best = r["best"]
+    l1, l2 = best["params"]["l1"], best["params"]["l2"]
+    mine = fivebar_kappa_max(l1, l2)
+    assert math.isfinite(mine)  # every disk point reached (both legs) and no singularity: analytic check
+    assert best["objectives"]["kappa_max"] == pytest.approx(mine, rel=2e-3)  # the generic value, checked
+    rng = np.random.default_rng(7)
+    others = [fivebar_kappa_max(rng.uniform(0.4, 0.8), rng.uniform(0.6, 1.2)) for _ in range(100)]
+    assert sum(math.isfinite(k) for k in others) >= 30  # enough feasible designs to compare with
+    assert mine <= min(others) * (1 + 1e-3), (mine, min(others))
+    rec = [x for x in r.records if x["params"] == best["params"]][0]
+    assert rec["region_reached"] == len(region.points) and rec["mode"] is not None

@@ -161,9 +161,12 @@ def _signature(robot, q, task: Task) -> tuple[int, ...]:
 
 def _home(robot):
     """The robot's home configuration (``robot.home``), or None."""
-    h = getattr(robot, "home", None)
-    if callable(h):
-        h = h()
+    try:
+        h = getattr(robot, "home", None)
+        if callable(h):
+            h = h()
+    except PkmError:
+        return None
     return None if h is None else np.asarray(h, float)
 
 

@@ -92,6 +92,10 @@ def sidecar_yaml(spec) -> str:
     if spec.joint_names:
         doc["joint_name"] = list(spec.joint_names)
         doc["joint_type"] = list(spec.joint_types)
+    for k in ("effector", "reference", "home"):
+        v = getattr(spec, k, None)
+        if v is not None:
+            doc[k] = list(v) if k == "home" else v
     for k, v in spec.extras.items():
         doc[k] = dict(v) if isinstance(v, Mapping) else v
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
