@@ -315,7 +315,8 @@ FIVEBAR = """<?xml version="1.0"?>
       <axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" effort="1" velocity="1"/></joint>
     <joint name="p${i}" type="revolute"><parent link="prox_${i}"/><child link="dist_${i}"/><origin xyz="${l1} 0 0"/>
       <axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" effort="1" velocity="1"/></joint>
-    <joint name="fix_${i}" type="fixed"><parent link="dist_${i}"/><child link="${tip}"/><origin xyz="${l2} 0 0"/></joint>
+    <joint name="fix_${i}" type="fixed"><parent link="dist_${i}"/><child link="${tip}"/>
+      <origin xyz="${l2} 0 0"/></joint>
   </xacro:macro>
   <xacro:leg i="1" x="${-d/2}" tip="tool"/>
   <xacro:leg i="2" x="${d/2}" tip="tip_2"/>
@@ -329,19 +330,20 @@ DISK = (0.0, 0.9, 0.15)
 def fivebar_kappa_max(l1: float, l2: float, d: float = 0.5, n: int = 25) -> float:
     """kappa_max over the disk of the five-bar with both elbows out, from its own analytic model (inf where a
     point is out of reach or singular): q1 = phi1 + alpha1, q2 = phi2 - alpha2 (law of cosines), elbows
-    E_i = O_i + l1 (cos q_i, sin q_i), and |P - E_i| = l2 differentiated: [P - E_i]^T dP = (P - E_i) . dE_i/dq_i dq_i."""
+    E_i = O_i + l1 (cos q_i, sin q_i), and |P - E_i| = l2 differentiated:
+    [P - E_i]^T dP = (P - E_i) . dE_i/dq_i dq_i."""
     x, y, r = DISK
     rr, aa = np.meshgrid(np.linspace(0, r, n), np.linspace(0, 2 * np.pi, 4 * n, endpoint=False))
     P = np.stack([x + rr.ravel() * np.cos(aa.ravel()), y + rr.ravel() * np.sin(aa.ravel())], -1)
     rows, cols = [], []
-    for O, sgn in ((np.array([-d / 2, 0.0]), 1.0), (np.array([d / 2, 0.0]), -1.0)):
-        v = P - O
+    for base, sgn in ((np.array([-d / 2, 0.0]), 1.0), (np.array([d / 2, 0.0]), -1.0)):
+        v = P - base
         dist = np.linalg.norm(v, axis=1)
         c = (l1**2 + dist**2 - l2**2) / (2 * l1 * dist)
         if np.any(np.abs(c) >= 1):
             return math.inf
         q = np.arctan2(v[:, 1], v[:, 0]) + sgn * np.arccos(c)
-        E = O + l1 * np.stack([np.cos(q), np.sin(q)], -1)
+        E = base + l1 * np.stack([np.cos(q), np.sin(q)], -1)
         dE = l1 * np.stack([-np.sin(q), np.cos(q)], -1)
         rows.append(P - E)
         cols.append(np.einsum("ij,ij->i", P - E, dE))
@@ -355,11 +357,9 @@ def fivebar_kappa_max(l1: float, l2: float, d: float = 0.5, n: int = 25) -> floa
 def test_fivebar_kappa_max_over_a_disk_beats_100_random_designs(tmp_path):
     (tmp_path / "fivebar.urdf.xacro").write_text(FIVEBAR)
     (tmp_path / "fivebar.closures.yaml").write_text(FIVEBAR_SIDECAR)
-    region = parse_region(["disk", *map(str, DISK)], 0.05)
+    region = parse_region(["disk", *map(str, DISK)], 0.075)
     box = [("l1", 0.4, 0.8), ("l2", 0.6, 1.2)]
-    r = synthesize(
-        tmp_path / "fivebar.urdf.xacro", box, objectives=["kappa_max"], region=region, budget=40, workers=0
-    )
+    r = synthesize(tmp_path / "fivebar.urdf.xacro", box, objectives=["kappa_max"], region=region, budget=30, workers=0)
     best = r["best"]
     l1, l2 = best["params"]["l1"], best["params"]["l2"]
     mine = fivebar_kappa_max(l1, l2)

@@ -285,7 +285,7 @@ def _refine_worst(robot, problem: Problem, R: dict) -> tuple[float, list[float]]
 
     h = region.resolution or 0.01
     simplex = [P[w]] + [P[w] + h * np.eye(d)[i] for i in range(d)]
-    minimize(f, P[w], method="Nelder-Mead", options={"initial_simplex": np.array(simplex), "maxfev": 60 * d})
+    minimize(f, P[w], method="Nelder-Mead", options={"initial_simplex": np.array(simplex), "maxfev": 20 * d})
     return best[0], best[1]
 
 

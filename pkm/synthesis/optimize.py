@@ -15,7 +15,7 @@ from pkm.synthesis.parametric import require
 
 __all__ = ["DEFAULT_BUDGET", "differential_evolution", "nsga2", "pareto_mask"]
 
-#: Evaluations of a run by default (the polish adds at most a fifth more).
+#: Evaluations of a run by default (the polish adds at most half as many again).
 DEFAULT_BUDGET = 200
 
 
@@ -68,7 +68,7 @@ def differential_evolution(problem: Problem, engine, budget: int = DEFAULT_BUDGE
         init="latinhypercube",
     )
     best_x, best_f = np.array(res.x, float), float(res.fun)
-    floor = 1.0 + 1e-12 if problem.objectives[0] in ("isotropy", "kappa_max") else -math.inf  # kappa >= 1
+    floor = 1.0 + 1e-9 if problem.objectives[0] in ("isotropy", "kappa_max") else -math.inf  # kappa >= 1
     if (
         floor < best_f < 1e5
     ):  # a feasible design not at the floor: polish it (normalised coordinates, clipped to the box)
@@ -96,7 +96,7 @@ def differential_evolution(problem: Problem, engine, budget: int = DEFAULT_BUDGE
                 "initial_simplex": np.array(simplex),
                 "xatol": 1e-9,
                 "fatol": 1e-12,
-                "maxfev": max(40, math.ceil(budget / 5)),
+                "maxfev": max(30, math.ceil(budget / 2)),
             },
         )
         best_x, best_f = state["x"], state["f"]

@@ -298,7 +298,7 @@ def synthesize(
         max_kappa: Largest kappa allowed over the region.
         modes: ``"home"`` or ``"any"`` (the best mode of each design at the region).
         out: Output folder, or None to write nothing.
-        budget: About how many designs to evaluate (the polish adds up to a fifth).
+        budget: About how many designs to evaluate (the polish adds up to half as many again).
         seed: Seed of the optimiser (same inputs and seed: same designs).
         workers: Local Dask worker processes (default the CPU count; 0: this process).
         scheduler: Address of an existing Dask scheduler instead.
@@ -478,7 +478,8 @@ def _best_figures(problem: Problem, params: dict, stage: Path, doc: dict) -> lis
     t = problem.task
     try:
         robot = problem.builder.build({**dict(problem.fixed), **params})  # type: ignore[attr-defined]
-        a = analyze(robot, t.frame, t.reference, t.rows, grid=max(problem.grid, 30), bounds=problem.bounds)
+        n = max(problem.grid, int(4000 ** (1 / max(1, len(robot.actuated)))))  # about 4000 samples
+        a = analyze(robot, t.frame, t.reference, t.rows, grid=n, bounds=problem.bounds)
         write_figures(a, robot, stage)
     except Exception as exc:  # noqa: BLE001 - the figures are extras: say why, keep the results
         doc["best_figures_error"] = f"{type(exc).__name__}: {str(exc)[:200]}"
