@@ -371,3 +371,21 @@ def test_fivebar_kappa_max_over_a_disk_beats_100_random_designs(tmp_path):
     assert mine <= min(others) * (1 + 1e-3), (mine, min(others))
     rec = [x for x in r.records if x["params"] == best["params"]][0]
     assert rec["region_reached"] == len(region.points) and rec["mode"] is not None
+
+
+def test_local_cluster_listens_on_loopback_only():
+    from pkm.synthesis.engine import Engine
+
+    from .procs import listening
+
+    before = set(children(os.getpid()))
+    with Engine(workers=1) as e:
+        pids = [os.getpid(), *(set(children(os.getpid())) - before)]
+        socks = [s for p in pids for s in listening(p)]
+        assert socks and all(addr == "0100007F" for addr, _ in socks), socks  # 127.0.0.1 in /proc/net/tcp
+        assert 8787 not in {port for _, port in socks}  # no dashboard on the default port
+        assert e.map(evaluate_design, None, []) == []
+    deadline = time.time() + 10
+    while set(children(os.getpid())) - before and time.time() < deadline:
+        time.sleep(0.1)
+    assert not set(children(os.getpid())) - before
