@@ -39,6 +39,7 @@ nav:
   - Closure sidecar format: sidecar.md
   - Community-format robots: community.md
   - Generic analysis: analysis.md
+  - Dimensional synthesis: synthesis.md
   - Command line: cli.md
   - Examples: examples.md
   - Changelog: changelog.md

@@ -39,8 +39,8 @@ def executed(tmp_path_factory):
     return run
 
 
-def test_there_are_three_notebooks():
-    assert len(NOTEBOOKS) == 3
+def test_there_are_four_notebooks():
+    assert len(NOTEBOOKS) == 4
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
@@ -61,6 +61,7 @@ def test_stored_as_the_generator_writes_them():
         "01_reproduce_the_paper.ipynb": make_notebooks.PAPER,
         "02_poses_in_meshcat.ipynb": make_notebooks.POSES,
         "03_your_own_closed_loop_robot.ipynb": make_notebooks.OWN,
+        "04_designing_a_fivebar.ipynb": make_notebooks.DESIGN,
     }
     for name, cells in books.items():
         stored = nbformat.read(ROOT / "notebooks" / name, as_version=4)

@@ -283,6 +283,102 @@ OWN = [
     ),
 ]
 
+FIVEBAR_XACRO = (
+    '<?xml version="1.0"?>\n'
+    '<robot name="fivebar" xmlns:xacro="http://www.ros.org/wiki/xacro">\n'
+    '  <xacro:arg name="d" default="0.5"/>\n'
+    '  <xacro:arg name="l1" default="0.6"/>\n'
+    '  <xacro:arg name="l2" default="0.8"/>\n'
+    '  <xacro:property name="d" value="$(arg d)"/>\n'
+    '  <xacro:property name="l1" value="$(arg l1)"/>\n'
+    '  <xacro:property name="l2" value="$(arg l2)"/>\n'
+    '  <link name="base"/>\n'
+    '  <xacro:macro name="leg" params="i x tip">\n'
+    '    <link name="prox_${i}"/><link name="dist_${i}"/><link name="${tip}"/>\n'
+    '    <joint name="q${i}" type="revolute"><parent link="base"/><child link="prox_${i}"/>\n'
+    '      <origin xyz="${x} 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" effort="1" '
+    'velocity="1"/></joint>\n'
+    '    <joint name="p${i}" type="revolute"><parent link="prox_${i}"/><child link="dist_${i}"/>\n'
+    '      <origin xyz="${l1} 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" effort="1" '
+    'velocity="1"/></joint>\n'
+    '    <joint name="fix_${i}" type="fixed"><parent link="dist_${i}"/><child link="${tip}"/>\n'
+    '      <origin xyz="${l2} 0 0"/></joint>\n'
+    "  </xacro:macro>\n"
+    '  <xacro:leg i="1" x="${-d/2}" tip="tool"/>\n'
+    '  <xacro:leg i="2" x="${d/2}" tip="tip_2"/>\n'
+    "</robot>\n"
+)
+
+DESIGN = [
+    (
+        "md:# 4. Designing a five-bar\n\n"
+        "Dimensional synthesis with `pkm.synthesis`: a parametric five-bar (a xacro file whose `<xacro:arg>`s are "
+        "its link lengths), a task region it must reach in one assembly and working mode, and the proximal and "
+        "distal lengths that make its Jacobian best conditioned there (the smallest κ_max over the region)."
+    ),
+    (
+        "import tempfile\n"
+        "from pathlib import Path\n"
+        "\n"
+        "import numpy as np\n"
+        "from IPython.display import Image, Markdown, display\n"
+        "\n"
+        "import pkm\n"
+        "from pkm.synthesis import synthesize\n"
+        "from pkm.synthesis.parametric import XacroRobot\n"
+        "from pkm.synthesis.region import parse_region"
+    ),
+    (
+        "md:## The parametric robot\n\n"
+        "Motors `q1`, `q2` at x = ∓d/2, proximal links `l1`, distal links `l2` (m). The closure sidecar beside "
+        "`fivebar.urdf.xacro` is `fivebar.closures.yaml`; its `home` (motor angles, rad) picks the mode: both "
+        "elbows out, the tool above the base."
+    ),
+    (
+        f"xacro_text = {FIVEBAR_XACRO!r}\n"
+        "folder = Path(tempfile.mkdtemp())\n"
+        "(folder / 'fivebar.urdf.xacro').write_text(xacro_text)\n"
+        "(folder / 'fivebar.closures.yaml').write_text(\n"
+        "    'closed_loop: [[tool, tip_2]]\\ntype: [3d]\\nname_mot: [q1, q2]\\neffector: tool\\nhome: [2.0, 1.1]\\n')\n"
+        "builder = XacroRobot.from_file(folder / 'fivebar.urdf.xacro')\n"
+        "print('design parameters and defaults (m):', builder.defaults(), '| sidecar:', builder.closures.name)\n"
+        "robot = builder.build({'l1': 0.6, 'l2': 0.8})\n"
+        "print(robot, 'home tool position (m):', robot.frame_position(robot.home, 'tool')[:2].round(4))"
+    ),
+    (
+        "md:## The synthesis\n\n"
+        "The region is a disk of radius 0.15 m centred 0.9 m above the base, checked every 0.075 m (rim "
+        "included) and its worst point refined. One objective: differential evolution then a polish, seeded. "
+        "`workers=0` evaluates here; `workers=2` (the default: the CPU count) runs a Dask LocalCluster on "
+        "127.0.0.1, with the same result."
+    ),
+    (
+        "out = folder / 'synthesis'\n"
+        "region = parse_region(['disk', '0', '0.9', '0.15'], 0.075)\n"
+        "result = synthesize(folder / 'fivebar.urdf.xacro', [('l1', 0.4, 0.8), ('l2', 0.6, 1.2)],\n"
+        "                    objectives=['kappa_max'], region=region, budget=16, workers=0, out=out)\n"
+        "print(result['counts'])\n"
+        "print('best:', result['best']['params'], result['best']['objectives'])"
+    ),
+    "display(Image(filename=str(out / 'convergence.png'), width=480))",
+    "display(Markdown((out / 'report.md').read_text()))",
+    (
+        "md:## The best design, loaded back\n\n"
+        "`best.urdf` and `best.closures.yaml` load like any robot; κ over the region from its own inverse "
+        "kinematics:"
+    ),
+    (
+        "best = pkm.load(out / 'best.urdf')\n"
+        "q = best.home\n"
+        "kappas = []\n"
+        "for p in region.points:\n"
+        "    q = best.inverse(p, frame='tool', reference='world', rows='xy', seed=q)\n"
+        "    kappas.append(pkm.kappa(best.jacobian(q, frame='tool', reference='world')))\n"
+        "print(f'{len(kappas)} region points reached, kappa from {min(kappas):.4f} to {max(kappas):.4f}')\n"
+        "display(Image(filename=str(out / 'kappa_map.png'), width=480))"
+    ),
+]
+
 
 def main():
     ROOT.mkdir(exist_ok=True)
@@ -290,6 +386,7 @@ def main():
         ("01_reproduce_the_paper.ipynb", PAPER),
         ("02_poses_in_meshcat.ipynb", POSES),
         ("03_your_own_closed_loop_robot.ipynb", OWN),
+        ("04_designing_a_fivebar.ipynb", DESIGN),
     ):
         nbf.write(nb(cells), ROOT / fname)
         print(ROOT / fname)
