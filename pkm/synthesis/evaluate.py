@@ -171,14 +171,19 @@ def _home(robot):
 
 
 def _seeds(robot, problem: Problem) -> list[np.ndarray | None]:
+    """Home, and with ``modes="any"`` home with each subset of its passive coordinates mirrored (q -> -q:
+    the other elbow of each leg, at most 16 seeds), each closed by the inverse kinematics it seeds."""
     home = _home(robot)
     seeds: list[np.ndarray | None] = [home]
-    if problem.modes == "any":
-        modes = getattr(robot, "modes", None)  # configurations of every branch the solver knows, if any
-        if callable(modes):
-            seeds += [np.asarray(q, float) for q in modes(home)]
-        else:  # the home with every passive joint mirrored, and sampled configurations
-            seeds += list(robot._sample_configurations(6))
+    if problem.modes == "any" and home is not None:
+        import itertools
+
+        pas = [int(i) for i in robot.passive_idx_v if robot.euclidean][:4]
+        for k in range(1, len(pas) + 1):
+            for sub in itertools.combinations(pas, k):
+                q = home.copy()
+                q[list(sub)] = -q[list(sub)]
+                seeds.append(q)
     return seeds
 
 
