@@ -29,6 +29,11 @@ from pkm.util.text import brief
 __all__ = ["Engine", "key_of"]
 
 
+#: local clusters of this process not yet closed (ids of their engines)
+_LIVE: set[int] = set()
+_STATE: dict[str, bool] = {}
+
+
 def key_of(x) -> tuple[float, ...]:
     """The cache key of a parameter vector (exact floats)."""
     return tuple(float(v) for v in x)
@@ -89,9 +94,11 @@ class Engine:
 
         import dask
 
-        #: the multiprocessing resource tracker is started by the first worker process: stop it on close
-        self._tracker = getattr(resource_tracker, "_resource_tracker", None)
-        self._tracker_was_running = getattr(self._tracker, "_pid", None) is not None
+        # the multiprocessing resource tracker is started by the first worker process: the last local
+        # cluster of this process to close stops it, if none was running before the first started
+        tracker = getattr(resource_tracker, "_resource_tracker", None)
+        if not _LIVE and tracker is not None:
+            _STATE["stop_tracker"] = getattr(tracker, "_pid", None) is None
 
         with dask.config.set({"distributed.worker.daemon": False, "logging.distributed": "error"}):
             self.cluster = distributed.LocalCluster(
@@ -105,11 +112,11 @@ class Engine:
                 scheduler_port=0,
                 silence_logs=50,
             )
+        _LIVE.add(id(self))
         try:
             self.client = distributed.Client(self.cluster)
         except BaseException:
-            self.cluster.close()
-            self.cluster = None
+            self.close()
             raise
 
     # -- evaluation ----------------------------------------------------------------
@@ -166,17 +173,30 @@ class Engine:
     # -- lifetime --------------------------------------------------------------------
     def close(self) -> None:
         """Close the client, and the local cluster with its worker processes (idempotent)."""
+        import logging
+
         client, cluster = self.client, self.cluster
         self.client = self.cluster = None
+        log = logging.getLogger("distributed")
+        level = log.level
+        log.setLevel(logging.ERROR)  # closing is routine: no INFO lines (another cluster may have reset them)
         try:
             if client is not None:
                 client.close()
         finally:
-            if cluster is not None:
-                cluster.close()
-                tracker = getattr(self, "_tracker", None)
-                if tracker is not None and not self._tracker_was_running and hasattr(tracker, "_stop"):
-                    tracker._stop()  # its process would outlive the run otherwise
+            try:
+                if cluster is not None:
+                    cluster.close()
+            finally:
+                if cluster is not None:
+                    _LIVE.discard(id(self))
+                    if not _LIVE and _STATE.pop("stop_tracker", False):
+                        from multiprocessing import resource_tracker
+
+                        tracker = getattr(resource_tracker, "_resource_tracker", None)
+                        if hasattr(tracker, "_stop"):
+                            tracker._stop()  # type: ignore[union-attr]  # its process would outlive the run
+                log.setLevel(level)
 
     def __enter__(self) -> Engine:
         return self
