@@ -97,9 +97,10 @@ def main() -> None:
     res: dict = {n: {1: [], 2: []} for n in cases}
     engines = {n: Engine(workers=n) for n in (1, 2)}
     try:
-        for e in engines.values():  # warm-up: workers import pkm and build a robot once
-            for p, X in cases.values():
-                e.map(evaluate_design, p, X.tolist()[:2])
+        for n, e in engines.items():  # warm-up: workers import pkm and build a robot once
+            for name, (p, X) in cases.items():
+                recs = e.map(evaluate_design, p, X.tolist()[:2])
+                print(f"warm-up, {n} worker(s), {name}: {[r['status'] for r in recs]}", flush=True)
         for _ in range(args.repeat):
             for name, (p, X) in cases.items():
                 for n, e in engines.items():
