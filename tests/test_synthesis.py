@@ -228,6 +228,9 @@ def test_bad_input_is_a_clear_error(arm, tmp_path):
         synthesize(arm, [("l2", 0.2, 1.5)], frame="tip", objectives=["speed"], workers=0)
     with pytest.raises(PkmError, match="--workers"):
         synthesize(arm, [("l2", 0.2, 1.5)], frame="tip", workers=-1)
+    with pytest.raises(PkmError, match="--scheduler"):
+        synthesize(arm, [("l2", 0.2, 1.5)], frame="tip", scheduler="nope", out=tmp_path / "s")
+    assert not (tmp_path / "s").exists()
     with pytest.raises(PkmError, match="no xacro file"):
         XacroRobot.from_file(tmp_path / "missing.urdf.xacro")
     (tmp_path / "mine").mkdir()

@@ -1,11 +1,12 @@
 """Evaluations on Dask (``dask.distributed``), or in this process.
 
-:class:`Engine` evaluates batches of designs and returns their records in the
-order asked, whatever order they finish in, so a run does not depend on the
-number of workers. It keeps every record it has seen by parameter vector: a
-design asked for again (a resumed run replaying its optimiser) is not evaluated
-again. Each record is handed to ``on_record`` as it arrives (the run appends it
-to its journal) and counted on a tqdm bar with the rate in designs/s.
+:class:`Engine` evaluates batches of designs (several designs per Dask task,
+about four tasks per worker) and returns their records in the order asked,
+whatever order they finish in, so a run does not depend on the number of
+workers. It keeps every record it has seen by parameter vector: a design asked
+for again (a resumed run replaying its optimiser) is not evaluated again. Each
+record is handed to ``on_record`` as it arrives (the run appends it to its
+journal) and counted on a tqdm bar with the rate in designs/s.
 
 - ``Engine(workers=N)``: a ``LocalCluster`` of N worker processes (one thread
   each) on 127.0.0.1, no dashboard, started here and closed by :meth:`close`;
@@ -32,6 +33,15 @@ __all__ = ["Engine", "key_of"]
 #: local clusters of this process not yet closed (ids of their engines)
 _LIVE: set[int] = set()
 _STATE: dict[str, bool] = {}
+
+
+#: most designs in one Dask task
+CHUNK_MAX = 16
+
+
+def _run_chunk(fn: Callable, problem, xs: list) -> list[dict]:
+    """``fn(problem, x)`` for each x of a chunk (one Dask task)."""
+    return [fn(problem, x) for x in xs]
 
 
 def key_of(x) -> tuple[float, ...]:
@@ -137,10 +147,18 @@ class Engine:
                 from distributed import as_completed
 
                 assert self.client is not None
-                futs = {self.client.submit(fn, problem, list(xs[i]), pure=False): k for k, i in todo.items()}
+                items = list(todo.items())
+                # chunks of several designs per task (about 4 tasks per worker): the scheduler's cost per
+                # task is shared by the chunk, and the workers stay balanced
+                size = max(1, min(CHUNK_MAX, len(items) // (4 * max(1, self.workers))))
+                chunks = [items[a : a + size] for a in range(0, len(items), size)]
+                futs = {
+                    self.client.submit(_run_chunk, fn, problem, [list(xs[i]) for _, i in c], pure=False): c
+                    for c in chunks
+                }
                 for fut in as_completed(list(futs)):
-                    k = futs[fut]
-                    self._store(k, xs[todo[k]], fut.result(), bar)
+                    for (k, i), rec in zip(futs[fut], fut.result(), strict=True):
+                        self._store(k, xs[i], rec, bar)
         finally:
             if bar is not None:
                 bar.close()

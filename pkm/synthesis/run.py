@@ -352,23 +352,26 @@ def synthesize(
         raise PkmError(f"--resume: no journal of an interrupted run in {out}")
     if out is not None:
         _probe(out, force)
-    fh = None
-    if journal is not None:
-        journal.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(journal, "w", encoding="utf-8")  # noqa: SIM115 - closed in finally
-        fh.write(json.dumps({"settings": _clean(settings)}) + "\n")
-        for x, r in earlier:
-            fh.write(json.dumps({"x": x, "record": _clean(r)}) + "\n")
-        fh.flush()
+    state: dict = {"fh": None, "new": 0}
+    created = out is not None and not Path(out).exists()
 
     def on_record(x, rec):
+        fh = state["fh"]
         if fh is not None:
             fh.write(json.dumps({"x": list(map(float, x)), "record": _clean(rec)}) + "\n")
             fh.flush()
+            state["new"] += 1
 
     t0 = time.perf_counter()
     try:
         with Engine(workers, scheduler, progress, on_record) as engine:
+            if journal is not None:  # opened once the engine runs: a cluster that fails leaves nothing
+                journal.parent.mkdir(parents=True, exist_ok=True)
+                fh = state["fh"] = open(journal, "w", encoding="utf-8")  # noqa: SIM115 - closed in finally
+                fh.write(json.dumps({"settings": _clean(settings)}) + "\n")
+                for x, r in earlier:
+                    fh.write(json.dumps({"x": x, "record": _clean(r)}) + "\n")
+                fh.flush()
             for x, r in earlier:
                 engine.preload(x, r)
             where = engine.where
@@ -378,9 +381,21 @@ def synthesize(
                 opt = nsga2(problem, engine, budget, seed)
             cache = dict(engine.cache)
             asked = list(engine.order)
+    except BaseException:
+        if state["fh"] is not None:
+            state["fh"].close()
+            state["fh"] = None
+            if journal is not None and not earlier and not state["new"]:  # nothing done: nothing kept
+                journal.unlink(missing_ok=True)
+                if created:
+                    try:
+                        Path(out).rmdir()
+                    except OSError:
+                        pass
+        raise
     finally:
-        if fh is not None:
-            fh.close()
+        if state["fh"] is not None:
+            state["fh"].close()
     seconds = time.perf_counter() - t0
     # every distinct design, in the order the optimiser first asked for it (whatever the workers' order)
     records = [cache[k] for k in asked]
