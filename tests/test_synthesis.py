@@ -392,3 +392,21 @@ def test_local_cluster_listens_on_loopback_only():
     while set(children(os.getpid())) - before and time.time() < deadline:
         time.sleep(0.1)
     assert not set(children(os.getpid())) - before
+
+
+def test_region_requirements_make_infeasible_records(tmp_path):
+    (tmp_path / "fivebar.urdf.xacro").write_text(FIVEBAR)
+    (tmp_path / "fivebar.closures.yaml").write_text(FIVEBAR_SIDECAR)
+    b = XacroRobot.from_file(tmp_path / "fivebar.urdf.xacro")
+    box = (Parameter("l1", 0.4, 0.8), Parameter("l2", 0.6, 1.2))
+    disk = parse_region(["disk", *map(str, DISK)], 0.075)
+    ok = evaluate_design(Problem(b, box, Task("tool"), ("kappa_max", "gci"), region=disk), [0.6, 0.8])
+    assert ok["status"] == "ok" and ok["region_reached"] == len(disk.points)
+    assert ok["objectives"]["kappa_max"] == pytest.approx(fivebar_kappa_max(0.6, 0.8), rel=2e-3)
+    assert 0 < ok["objectives"]["gci"] <= 1 / min(1.0, ok["objectives"]["kappa_max"]) + 1e-12
+    tight = Problem(b, box, Task("tool"), ("kappa_max",), region=disk, max_kappa=1.2)
+    rec = evaluate_design(tight, [0.6, 0.8])
+    assert rec["status"] == "infeasible" and "max-kappa" in rec["reason"] and rec["margins"]["max_kappa"] < 0
+    far = parse_region(["point", "0", "3"])
+    rec = evaluate_design(Problem(b, box, Task("tool"), ("kappa_max",), region=far), [0.6, 0.8])
+    assert rec["status"] == "infeasible" and "not reached" in rec["reason"] and rec["violation"] == 1.0
