@@ -25,6 +25,7 @@ import csv
 import io
 import json
 import math
+import re
 import time
 from collections import Counter
 from collections.abc import Sequence
@@ -233,7 +234,7 @@ def _report(doc: dict, files: list[str]) -> str:
         "",
     ]
     if doc["reasons"]:
-        lines += ["| reason (first words) | designs |", "|---|---|"]
+        lines += ["| reason (numbers left out) | designs |", "|---|---|"]
         lines += [f"| {k} | {v} |" for k, v in doc["reasons"].items()]
         lines.append("")
     best = doc.get("best")
@@ -409,9 +410,16 @@ def synthesize(
     return res
 
 
+def _kind(reason: str) -> str:
+    """A reason without its numbers (``kappa # over the region exceeds --max-kappa #``): groups alike failures."""
+    text = re.sub(r"\[[^\]]*\]", "[...]", str(reason))
+    text = re.sub(r"(?<![\w-])[-+]?\d[\d.eE+-]*", "#", text)
+    return " ".join(text.split()[:10])
+
+
 def _document(problem, settings, records, opt, cache, seconds, where) -> dict:
     st = Counter(r["status"] for r in records)
-    reasons = Counter(" ".join(str(r["reason"]).split()[:6]) for r in records if r["status"] != "ok" and r["reason"])
+    reasons = Counter(_kind(r["reason"]) for r in records if r["status"] != "ok" and r["reason"])
     doc: dict = {
         "schema": SCHEMA,
         "settings": _clean(settings),
