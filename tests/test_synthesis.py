@@ -410,3 +410,22 @@ def test_region_requirements_make_infeasible_records(tmp_path):
     far = parse_region(["point", "0", "3"])
     rec = evaluate_design(Problem(b, box, Task("tool"), ("kappa_max",), region=far), [0.6, 0.8])
     assert rec["status"] == "infeasible" and "not reached" in rec["reason"] and rec["violation"] == 1.0
+
+
+def test_modes_any_takes_the_best_mode_and_saves_it(tmp_path):
+    """With l1 = 0.6, l2 = 0.8 the disk is reached with both elbows out (home's mode) and in other working
+    modes; ``any`` keeps the best, which is home's: its kappa_max equals the analytic elbows-out value."""
+    (tmp_path / "fivebar.urdf.xacro").write_text(FIVEBAR)
+    (tmp_path / "fivebar.closures.yaml").write_text(FIVEBAR_SIDECAR)
+    b = XacroRobot.from_file(tmp_path / "fivebar.urdf.xacro")
+    box = (Parameter("l1", 0.4, 0.8), Parameter("l2", 0.6, 1.2))
+    disk = parse_region(["disk", *map(str, DISK)], 0.075)
+    from pkm.synthesis.evaluate import _reach, _seeds
+
+    p = Problem(b, box, Task("tool"), ("kappa_max",), region=disk, modes="any")
+    robot = b.build({"l1": 0.6, "l2": 0.8})
+    modes = {_reach(robot, p, s).get("mode") for s in _seeds(robot, p)} - {None}
+    assert len(modes) >= 2  # other modes are found
+    rec = evaluate_design(p, [0.6, 0.8])
+    assert rec["status"] == "ok" and tuple(rec["mode"]) in modes
+    assert rec["objectives"]["kappa_max"] == pytest.approx(fivebar_kappa_max(0.6, 0.8), rel=2e-3)

@@ -32,6 +32,8 @@ PENALTY = 1e6
 MODES = ("home", "any")
 #: kappa above which a region point counts as singular
 SINGULAR_KAPPA = 1e8
+#: configurations tried besides home with ``modes="any"``
+ANY_SEEDS = 8
 #: samples per actuated joint of the workspace analysis by default
 DEFAULT_GRID = 15
 
@@ -171,19 +173,28 @@ def _home(robot):
 
 
 def _seeds(robot, problem: Problem) -> list[np.ndarray | None]:
-    """Home, and with ``modes="any"`` home with each subset of its passive coordinates mirrored (q -> -q:
-    the other elbow of each leg, at most 16 seeds), each closed by the inverse kinematics it seeds."""
+    """Home, and with ``modes="any"`` closed configurations of other modes: forward kinematics at
+    actuated values drawn within the limits from random passive seeds (a fixed random stream: the
+    same seeds for every run), at most :data:`ANY_SEEDS` of them."""
     home = _home(robot)
     seeds: list[np.ndarray | None] = [home]
-    if problem.modes == "any" and home is not None:
-        import itertools
+    if problem.modes != "any":
+        return seeds
+    import pinocchio as pin
 
-        pas = [int(i) for i in robot.passive_idx_v if robot.euclidean][:4]
-        for k in range(1, len(pas) + 1):
-            for sub in itertools.combinations(pas, k):
-                q = home.copy()
-                q[list(sub)] = -q[list(sub)]
-                seeds.append(q)
+    rng = np.random.default_rng(20111)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    for _ in range(4 * ANY_SEEDS):
+        if len(seeds) > ANY_SEEDS:
+            break
+        q0 = pin.neutral(robot.model)
+        if robot.euclidean:
+            q0 = rng.uniform(-np.pi, np.pi, robot.model.nq)
+        try:
+            seeds.append(robot.forward(rng.uniform(lo, hi), seed=q0))
+        except PkmError:
+            continue
     return seeds
 
 
