@@ -40,7 +40,6 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.constraints import RANK_RTOL
 from pkm.core.task import Task, parse_axes
 from pkm.errors import ClosureSpecError, PkmError, UnreachableError
 
@@ -49,7 +48,6 @@ __all__ = ["branch_seed", "default_task", "home_configuration", "home_values"]
 _NEWTON_ITER = 12
 _MIN_FRACTION = 1.0 / 4096
 _CONTRACTION = 0.5
-_MAX_STEP = 0.5  # rad or m per Newton step and passive coordinate
 _TOL = 1e-12
 
 
@@ -132,15 +130,10 @@ def _function_seed(robot, a: np.ndarray) -> np.ndarray | None:
 
 
 def home_configuration(robot) -> np.ndarray | None:
-    """Home, closed (see the module docstring), or None when it does not close.
-
-    Raises:
-        ClosureSpecError: sidecar home values outside the limits.
-    """
+    """Home, closed (see the module docstring), or None when it does not close."""
     from pkm.core.forward import solve_closure
 
     a = home_values(robot)
-    explicit = robot.spec is not None and getattr(robot.spec, "home", None) is not None
     seeds = []
     try:
         s = _function_seed(robot, a)
@@ -154,11 +147,7 @@ def home_configuration(robot) -> np.ndarray | None:
             return solve_closure(robot, a, seed=s)
         except PkmError:
             continue
-    if explicit:
-        raise ClosureSpecError(
-            f"{robot.spec.source}: the loop does not close at the home values {a.tolist()} (m or rad)"
-        )
-    return None
+    return None  # robot.home says so; forward without a seed starts from the neutral configuration
 
 
 # -- forward kinematics on home's assembly mode ------------------------------------
@@ -181,14 +170,9 @@ def _evaluate(robot, b, q):
 
 
 def _step(J: np.ndarray, r: np.ndarray, pas) -> np.ndarray:
-    Jp = J[:, pas]
-    U, s, Vt = np.linalg.svd(Jp, full_matrices=False)
-    if not s.size or s[0] == 0.0:
-        return np.zeros(pas.size)
-    k = int(np.sum(s > RANK_RTOL * s[0]))
-    dq = -(Vt[:k].T @ ((U[:, :k].T @ r) / s[:k]))
-    big = float(np.abs(dq).max()) if dq.size else 0.0
-    return dq * (_MAX_STEP / big) if big > _MAX_STEP else dq
+    from pkm.core.inverse import gauss_newton_step
+
+    return gauss_newton_step(J[:, pas], r)
 
 
 def _move(robot, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
