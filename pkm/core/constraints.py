@@ -22,18 +22,168 @@ is not accepted here).
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 
 from pkm.errors import ClosureSpecError
 
-__all__ = ["RANK_RTOL", "ConstraintStack"]
+__all__ = [
+    "RANK_RTOL",
+    "ZERO_ROW_TOL",
+    "ConstraintStack",
+    "PassivePlan",
+    "gram_solve",
+    "passive_plan",
+    "zero_rows_vanish",
+]
 
 #: Relative singular-value threshold of every rank decision (mobility, idle motions,
 #: singularities, pseudo-inverses): singular values <= RANK_RTOL * sigma_max count as 0.
 RANK_RTOL = 1e-8
 
 _KINDS = {"PointAnchorConstraintModel": "3d", "FrameAnchorConstraintModel": "6d"}
+_RANK2 = RANK_RTOL * RANK_RTOL
+_CONSISTENT = 1e-12  # largest |J_p X - B|^2 / |B|^2 of an accepted minimum-norm solve
+try:  # LU solves without the Python wrapper of np.linalg.solve (5 us less per call on 12 x 12)
+    from numpy.linalg import _umath_linalg
+
+    _solve_m: Any = _umath_linalg.solve
+    _solve_v: Any = _umath_linalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - another numpy layout
+    _solve_m = _solve_v = np.linalg.solve
+
+
+def _selector(idx: np.ndarray):
+    """A slice for contiguous indices (a view when indexing), else the index array."""
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + int(idx.size))
+    return idx
+
+
+class PassivePlan:
+    """Per robot: the index plan of the passive block J_p of the constraint Jacobian
+    (immutable, shared by threads; :func:`passive_plan`).
+
+    Attributes:
+        cols: The passive columns (a slice when contiguous).
+        n: Their number.
+        rows, zero: The constraint rows not structurally zero and the others (both None
+            when every row is used): callers use ``rows`` only where the ``zero`` rows
+            of J are zero at the configuration at hand (:func:`zero_rows_vanish`:
+            checked, never assumed).
+        m: The number of rows used.
+        dual: m <= n: the Gram matrix is J_p J_p^T (the minimum-norm solution of an
+            under-determined system) rather than J_p^T J_p.
+        gram: J_p has full rank on its smaller side at sampled configurations, so the
+            Gram matrix is invertible away from singularities; otherwise (redundant
+            rows) callers take the SVD.
+    """
+
+    __slots__ = ("cols", "n", "rows", "zero", "m", "dual", "gram")
+
+    def __init__(self, robot):
+        self.cols = _selector(robot.passive_idx_v)
+        self.n = int(robot.passive_idx_v.size)
+        self.zero = robot._zero_sel
+        self.rows = robot._row_sel if self.zero is not None else None
+        self.m = int(robot.constraint_rows.size if self.zero is not None else robot.residual_size)
+        self.dual = self.m <= self.n
+        rank = 0
+        if self.n and self.m:
+            for q in robot._sample_configurations():
+                J = robot.constraint_jacobian(q)
+                Jp = (J[self.rows] if self.rows is not None else J)[:, self.cols]
+                s = np.linalg.svd(Jp, compute_uv=False)
+                if s.size and s[0] > 0:
+                    rank = max(rank, int(np.sum(s > RANK_RTOL * s[0])))
+        self.gram = rank > 0 and rank == min(self.m, self.n)
+
+
+#: Entries of the structurally zero rows below this (m or rad per rad) count as zero in a
+#: passive solve: the SVD would cut them anyway (4e-16 on the planar '6d' loops of the
+#: community 5-bar and Delta). The load uses the same threshold to classify the rows.
+ZERO_ROW_TOL = 1e-12
+
+
+def zero_rows_vanish(plan: PassivePlan, J: np.ndarray) -> bool:
+    """Whether the structurally zero rows of J (``plan.zero``) are zero here, to
+    :data:`ZERO_ROW_TOL` (so the passive solve may use ``plan.rows`` only). NaN: False."""
+    Z = J[plan.zero]
+    return not Z.any() or bool(np.abs(Z).max() <= ZERO_ROW_TOL)
+
+
+def passive_plan(robot) -> PassivePlan:
+    """The robot's :class:`PassivePlan` (made on first use, then kept on the robot)."""
+    plan = robot.__dict__.get("_passive_plan")
+    if plan is None:
+        robot.__dict__["_passive_plan"] = plan = PassivePlan(robot)
+    return plan
+
+
+def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.0, check: bool = True):
+    """X = J_p^+ B through one factorisation (LU) of the Gram matrix of the smaller side
+    of J_p, damped by lam: ``J_p^T (J_p J_p^T + lam I)^-1 B`` when ``plan.dual`` (the
+    minimum-norm solution), else ``(J_p^T J_p + lam I)^-1 J_p^T B``; the one
+    implementation of the passive solve (forward steps and Jacobian passive maps). A
+    square J_p without damping is solved directly (one LU of J_p, no Gram matrix).
+
+    Args:
+        plan: The robot's passive plan (``plan.gram`` true).
+        Jp: The passive block (m x n), rows as in ``plan``.
+        B: Right-hand side (m,) or (m, k).
+        lam: Damping (>= 0).
+        check: Test J_p X = B for the minimum-norm solve (below); forward steps, whose
+            decrease of the residual is tested anyway, leave it out.
+
+    Returns:
+        (X or None, |J_p|_F^2). None where the solve is not finite or, without damping,
+        where |X|_F exceeds ``|B|_F sqrt(k) / (RANK_RTOL |J_p|_F)`` (k = min(m, n)): the
+        bound of |J_p^+ B| while sigma_min > RANK_RTOL sigma_max, so a larger X is a
+        (near) singular solve; and, for the minimum-norm solve, where
+        |J_p X - B| > 1e-6 |B| (rows dependent at this configuration: a singular
+        J_p J_p^T whose wrong solve J_p^T filters). The caller then takes the SVD
+        with the RANK_RTOL cut.
+    """
+    m, n = Jp.shape
+    vec = B.ndim == 1
+    solve = _solve_v if vec else _solve_m
+    square = lam == 0.0 and m == n
+    if square:  # one LU of J_p itself (the unique solution; no Gram matrix)
+        jf = Jp.ravel() if Jp.flags.c_contiguous else Jp.reshape(-1)
+        scale = float(jf.dot(jf))
+        if scale == 0.0:
+            return None, 0.0
+        with np.errstate(all="ignore"):  # a singular J_p gives nan or inf here
+            X = solve(Jp, B)
+    else:
+        Jt = Jp.T
+        G = Jp.dot(Jt) if plan.dual else Jt.dot(Jp)
+        scale = float(G.trace())
+        if scale == 0.0:
+            return None, 0.0
+        if lam > 0.0:
+            G.flat[:: G.shape[0] + 1] += lam
+        with np.errstate(all="ignore"):  # a singular G gives nan or inf here
+            X = Jt.dot(solve(G, B)) if plan.dual else solve(G, Jt.dot(B))
+    x = X if vec else X.ravel()
+    x2 = float(x.dot(x))
+    if not math.isfinite(x2):
+        return None, scale
+    if lam == 0.0:
+        b = B if vec else B.ravel()
+        b2 = float(b.dot(b))
+        if x2 * _RANK2 * scale > b2 * min(m, n):
+            return None, scale
+        if check and plan.dual and not square:  # dependent rows: J_p^T filters a wrong solve, J_p X = B shows it
+            E = Jp.dot(X)
+            E -= B
+            e = E if vec else E.ravel()
+            if float(e.dot(e)) > _CONSISTENT * b2:
+                return None, scale
+    return X, scale
 
 
 class ConstraintStack:
@@ -112,7 +262,8 @@ class ConstraintStack:
         for (cm, sl), cd in zip(self._pairs, cdatas, strict=False):
             cm.calc(model, data, cd)
             r[sl] = cd.constraint_position_error
-            J[sl] = cm.jacobian(model, data, cd)  # = pin.getConstraintJacobian, bit for bit, cheaper
+            Jc = cm.jacobian(model, data, cd)  # = pin.getConstraintJacobian, bit for bit, cheaper
+            J[sl] = Jc if Jc.ndim == 2 else Jc.reshape(-1, model.nv)  # eigenpy returns (rows,) when nv = 1
         if exact:
             for i in self._six:
                 M = cdatas[i].c1Mc2

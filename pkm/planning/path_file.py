@@ -10,6 +10,7 @@ otherwise expand to gigabytes). Files larger than :data:`MAX_BYTES` are refused.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import yaml
 
 from pkm.errors import PkmError
 from pkm.planning.toolpath import ToolPath, from_description, parse_gcode, short
+from pkm.util.files import read_text_bounded
 
 __all__ = ["DESCRIPTION_SUFFIXES", "MAX_ALIASES", "MAX_BYTES", "MAX_DEPTH", "MAX_NODES", "load_yaml", "read_path"]
 
@@ -33,13 +35,24 @@ DESCRIPTION_SUFFIXES = (".json", ".yaml", ".yml")
 
 
 class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 floats (``1e-2``, ``1E5``, ``.5e3``)."""
+    """SafeLoader with the YAML 1.2 core schema's numbers: ``1e-2`` is a float, and YAML 1.1's
+    sexagesimal ``1:30`` (90) is not a number (a string, refused where a number belongs)."""
 
 
-_Loader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag not in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:int",
+    re.compile(r"^(?:[-+]?(?:0|[1-9][0-9]*)|0o[0-7]+|0x[0-9a-fA-F]+)$"),
+    list("-+0123456789"),
+)
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+$"),
+    re.compile(
+        r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"
+    ),
     list("-+0123456789."),
 )
 
@@ -101,16 +114,10 @@ def read_path(path) -> ToolPath:
         PkmError: unreadable, too large or malformed (naming the file, and the
             entry or line).
     """
+    if path is None or isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
+        raise PkmError(f"tool path must be a file path, got {type(path).__name__}")
     p = Path(path)
-    try:
-        size = p.stat().st_size
-        if size > MAX_BYTES:
-            raise PkmError(f"tool path '{short(str(p), 80)}' has {size} bytes, more than the limit {MAX_BYTES}")
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PkmError(
-            f"cannot read tool path '{short(str(p), 80)}': {getattr(exc, 'strerror', None) or exc}"
-        ) from None
+    text = read_text_bounded(p, MAX_BYTES, "tool path")
     label = short(str(p), 80)
     try:
         if p.suffix.lower() in DESCRIPTION_SUFFIXES:
