@@ -40,6 +40,7 @@ nav:
   - Community-format robots: community.md
   - Limits and exit statuses: limits.md
   - Generic analysis: analysis.md
+  - Dimensional synthesis: synthesis.md
   - Command line: cli.md
   - Examples: examples.md
   - Changelog: changelog.md

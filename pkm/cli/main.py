@@ -31,7 +31,7 @@ import sys
 import threading
 import warnings
 
-from pkm.cli import analyze, export, jacobian, plan, reproduce
+from pkm.cli import analyze, export, jacobian, plan, reproduce, synthesize
 from pkm.cli.common import Parser, UsageError, short, version
 from pkm.errors import PkmError, PkmWarning
 
@@ -77,7 +77,7 @@ def _signals_as_interrupts():
 
 
 #: built-in subcommand modules, each with ``register(sub)``
-COMMANDS = (jacobian, reproduce, plan, export, analyze)
+COMMANDS = (jacobian, reproduce, plan, export, analyze, synthesize)
 
 _REPORT = "please report it with the command line at https://github.com/pkm-kinematics/pkm-kinematics/issues"
 
