@@ -38,9 +38,11 @@ class Reach:
 
     Args:
         robot: A loaded robot.
-        frame, reference: The task frames (``"world"`` for the world frame).
+        frame: The task frame.
+        reference: The frame it is measured in (``"world"`` for the world frame).
         coords: Indices (0, 1, 2 = x, y, z) of the translational task rows.
-        lower, upper: Actuated bounds (m or rad).
+        lower: Lower actuated bounds (m or rad).
+        upper: Upper actuated bounds (m or rad).
         tol: Singularity threshold (sigma ratio of J_c,p).
     """
 

@@ -648,7 +648,8 @@ def forward_many(
         seeds: None (each sample from ``robot.default_seed``), one configuration (nq,)
             for all samples, or one per sample (N, nq).
         base_pose: A floating base's pose for all samples (see ``robot.forward``).
-        tol, max_iter: As ``robot.forward``.
+        tol: Closure tolerance, as ``robot.forward``.
+        max_iter: Iteration limit, as ``robot.forward``.
 
     Returns:
         (Q, solved): Q (N, nq) the closed configurations (nan rows where not solved),

@@ -152,8 +152,10 @@ def plan_robot(
     Args:
         robot: A :class:`pkm.ClosedLoopRobot`.
         path: The tool path (m), in the x-y plane of the task's reference frame.
-        frame, reference, rows: The task (default ``robot.task``; a Task as ``frame``);
-            its rows must include x and y.
+        frame: The task frame (default ``robot.task``), or a Task (then ``reference``
+            and ``rows`` stay None).
+        reference: The frame the path is given in (default the task's).
+        rows: The task rows (default the task's); they must include x and y.
         origin: Task coordinates (in row order, m and rad) of the path's zero; default
             the task coordinates at the seed.
         seed: Configuration choosing the working and assembly mode (default ``robot.home``).
