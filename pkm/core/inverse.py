@@ -47,11 +47,14 @@ solution, and reports where and why it stopped without discarding what it solved
 from __future__ import annotations
 
 import math
+from operator import mul
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgetrf as _getrf
+from scipy.linalg.lapack import dgetrs as _getrs
 
 from pkm.core.constraints import RANK_RTOL
 from pkm.core.task import Task
@@ -135,6 +138,8 @@ class _Problem:
         self.n = len(self.order)
         self.target_R: np.ndarray | None = None
         self.target = np.zeros(self.n)
+        self.target_list = [0.0] * self.n
+        self._fast: _Fast | None | bool = False  # built on first use (fast_ops)
         self.simple = robot.euclidean and not robot.floating  # q = v coordinates: integrate is a sum
         mask = np.zeros(m.nv, dtype=bool)
         mask[self.all_free] = True
@@ -157,10 +162,33 @@ class _Problem:
         """Hold the coordinate of velocity index iv (a joint at its limit)."""
         self.free = np.array([k for k in self.free.tolist() if k != iv], dtype=int)
         self._signs_for(self.free)
+        if self._fast:
+            self._fast.plan()  # type: ignore[union-attr]
 
     def release(self) -> None:
         self.free = self.all_free
         self._signs_for(self.free)
+        if self._fast:
+            self._fast.plan()  # type: ignore[union-attr]
+
+    def fast_ops(self, b):
+        """The :class:`_Fast` path of this problem, or None where it does not apply
+        (or is switched off: ``_FAST``)."""
+        if not _FAST:
+            return None
+        f = self._fast
+        if f is False:
+            robot = self.robot
+            ok = (
+                self.simple
+                and not self.ang
+                and self.rid is None
+                and self.nc > 0
+                and all(k == "3d" for k in robot.constraints.kinds)
+                and b.errors is not None
+            )
+            f = self._fast = _Fast(self, b) if ok else None
+        return f
 
     def signs(self, G: np.ndarray) -> tuple:
         """Signs of the determinants of the square systems at G: the passive closure
@@ -221,6 +249,7 @@ class _Problem:
                         phi[i - 3] = t[k]
                 R = pin.exp3(phi)
         self.target, self.target_R = t, R
+        self.target_list = t.tolist()
 
     def error(self, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Task error (task order) at placement (p, R), and the matrix mapping the
@@ -388,6 +417,9 @@ def _continue(prob: _Problem, q: np.ndarray, b, tol: float, first=None) -> np.nd
     Raises:
         UnreachableError, SingularityError: no step of the segment works.
     """
+    fast = prob.fast_ops(b)
+    if fast is not None:
+        return _continue_fast(fast, q, tol, first)
     F, G = first if first is not None else prob.evaluate(q, b)
     e0 = F[prob.nc :].copy()
     sig = prob.signs(G)
@@ -405,30 +437,328 @@ def _continue(prob: _Problem, q: np.ndarray, b, tol: float, first=None) -> np.nd
             continue
         h *= 0.25
         if h < _MIN_FRACTION:
-            s = np.linalg.svd(G, compute_uv=False)
-            ratio = float(s[-1] / s[0]) if s.size and s[0] > 0 else 0.0
-            where = f"{100 * done:.3g} % of the way from the seed"
-            if ok and len(sig) and prob.signs(Gn) != sig:
-                raise SingularityError(
-                    "parallel",
-                    f"the target is reached only across a singularity from the seed's mode (stopped {where}); "
-                    "give a seed on the target's side",
-                    distance=ratio,
-                )
-            info = prob.robot.mobility_info
-            dof = info.mobility - info.idle
-            more = (
-                f"; the task has {prob.n} rows but the robot {dof} degree(s) of freedom: reachable targets lie "
-                "on a lower-dimensional set (choose fewer rows)"
-                if prob.n > dof
-                else ""
-            )
-            raise UnreachableError(
-                f"the target {brief(prob.target.tolist())} ({prob.task.rows} of {prob.task.frame!r} in "
-                f"{prob.task.reference!r}) is not reached from the seed on its mode: stopped {where}, task error "
-                f"{float(np.linalg.norm((1.0 - done) * e0)):.3g}{more}"
-            )
+            _stop(prob, done, e0, G, ok and len(sig) > 0 and prob.signs(Gn) != sig)
     return q
+
+
+def _continue_fast(fast: _Fast, q: np.ndarray, tol: float, first=None) -> np.ndarray:
+    """:func:`_continue` on the :class:`_Fast` path (the same steps and decisions)."""
+    F, G = first if first is not None else fast.evaluate(q)
+    e0 = fast.task_error(F)
+    sig = fast.signs(G)
+    done, h = 0.0, 1.0
+    start: tuple | None = (F, G)
+    while done < 1.0:
+        h = min(h, 1.0 - done)
+        lam = done + h
+        qn, ok, Gn = fast.newton(q, fast.scaled(e0, 1.0 - lam), tol, start)
+        start = None
+        if ok and fast.signs(Gn) == sig:
+            q, done, G = qn, lam, Gn
+            h *= 2.0
+            continue
+        h *= 0.25
+        if h < _MIN_FRACTION:
+            _stop(fast.prob, done, np.array(e0), fast.matrix(G), ok and len(sig) > 0 and fast.signs(Gn) != sig)
+    return q
+
+
+def _stop(prob: _Problem, done: float, e0: np.ndarray, G: np.ndarray, crossed: bool) -> None:
+    """Raise what stopped the continuation ``done`` of the way (G: the last accepted system).
+
+    Raises:
+        SingularityError: Newton converged, but across a sign change of a mode determinant.
+        UnreachableError: otherwise.
+    """
+    s = np.linalg.svd(G, compute_uv=False)
+    ratio = float(s[-1] / s[0]) if s.size and s[0] > 0 else 0.0
+    where = f"{100 * done:.3g} % of the way from the seed"
+    if crossed:
+        raise SingularityError(
+            "parallel",
+            f"the target is reached only across a singularity from the seed's mode (stopped {where}); "
+            "give a seed on the target's side",
+            distance=ratio,
+        )
+    info = prob.robot.mobility_info
+    dof = info.mobility - info.idle
+    more = (
+        f"; the task has {prob.n} rows but the robot {dof} degree(s) of freedom: reachable targets lie "
+        "on a lower-dimensional set (choose fewer rows)"
+        if prob.n > dof
+        else ""
+    )
+    raise UnreachableError(
+        f"the target {brief(prob.target.tolist())} ({prob.task.rows} of {prob.task.frame!r} in "
+        f"{prob.task.reference!r}) is not reached from the seed on its mode: stopped {where}, task error "
+        f"{float(np.linalg.norm((1.0 - done) * e0)):.3g}{more}"
+    )
+
+
+# -- the fast path -------------------------------------------------------------------
+#: Use the fast path where it applies (tests switch it off to compare with the general one).
+_FAST = True
+#: Largest system (rows and free coordinates) solved on Python floats; larger ones by LAPACK.
+_PY_MAX = 6
+
+
+def _lu_solve_py(A: list, b: list):
+    """Gaussian elimination with partial pivoting on Python floats (A, b are not
+    modified): (x, sign of det A), or None when a pivot is zero or not finite."""
+    n = len(b)
+    A = [row[:] for row in A]
+    b = b[:]
+    sign = 1.0
+    rng = range(n)
+    for k in rng:
+        col = [abs(A[i][k]) for i in range(k, n)]
+        big = max(col)
+        if not (0.0 < big < math.inf):
+            return None
+        p = k + col.index(big)
+        if p != k:
+            A[k], A[p] = A[p], A[k]
+            b[k], b[p] = b[p], b[k]
+            sign = -sign
+        rk = A[k]
+        piv = rk[k]
+        if piv < 0.0:
+            sign = -sign
+        bk = b[k]
+        tail = rk[k + 1 :]
+        for i in range(k + 1, n):
+            ri = A[i]
+            f = ri[k] / piv
+            if f:
+                ri[k + 1 :] = [u - f * v for u, v in zip(ri[k + 1 :], tail)]
+                b[i] -= f * bk
+    x = [0.0] * n
+    for k in range(n - 1, -1, -1):
+        rk = A[k]
+        x[k] = (b[k] - sum(map(mul, rk[k + 1 :], x[k + 1 :]))) / rk[k]
+    return x, sign
+
+
+def _det_sign_py(A: list) -> float:
+    """Sign of det A (A a square list of rows of floats): +-1, 0 when singular."""
+    n = len(A)
+    if n == 1:
+        return float(np.sign(A[0][0]))
+    if n == 2:
+        d = A[0][0] * A[1][1] - A[0][1] * A[1][0]
+        return 1.0 if d > 0 else (-1.0 if d < 0 else 0.0)
+    out = _lu_solve_py(A, [0.0] * n)
+    return 0.0 if out is None else out[1]
+
+
+def _det_sign_np(A: np.ndarray) -> float:
+    """Sign of det A by LAPACK's LU (one factorisation)."""
+    lu, piv, info = _getrf(A)
+    if info != 0:
+        return 0.0
+    neg = int(np.count_nonzero(np.diagonal(lu) < 0.0)) + int(np.count_nonzero(piv != np.arange(piv.size)))
+    return -1.0 if neg % 2 else 1.0
+
+
+class _Fast:
+    """The same Newton iteration as the general path (same steps and decisions) for a
+    problem whose coordinates are q = v (no floating base), whose task rows are
+    translational in the world and whose closures are all '3d': the closure rows and
+    Jacobians read straight from the constraint datas, the systems assembled by
+    precomputed index plans, and the steps solved on Python floats (up to
+    ``_PY_MAX`` rows and unknowns) or by one LAPACK LU factorisation (``getrf`` /
+    ``getrs``) instead of numpy's linalg wrappers. Any case it cannot decide the way
+    the general path does (a rank-deficient or ill-conditioned system) falls back to
+    :func:`gauss_newton_step`."""
+
+    def __init__(self, prob: _Problem, b):
+        robot = prob.robot
+        self.prob = prob
+        m = robot.model
+        self.head = (m, b.data, pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian, prob.fid)
+        cms = robot.constraints.models
+        self.cons = tuple(
+            (cm.calc, cm.jacobian, cd, err, sl)
+            for cm, cd, err, sl in zip(cms, b.constraint_datas, b.errors, robot.constraints.slices, strict=True)
+        )
+        self.nc, self.n = prob.nc, prob.n
+        self.order = list(prob.order)
+        self.J = np.zeros((prob.nc, m.nv))
+        self.plan()
+
+    def plan(self) -> None:
+        """Index plans of the current free coordinates (after a hold or release)."""
+        prob = self.prob
+        free = prob.free.tolist()
+        self.free = free
+        self.nf = len(free)
+        self.all_cols = free == list(range(self.prob.robot.model.nv))
+        self.py = prob.robot.constraint_rows.size + self.n <= _PY_MAX and self.nf <= _PY_MAX
+        self.cols = np.array(free, dtype=int)
+        self.task_rows = np.array(self.order, dtype=int)
+        ncr = prob.robot.constraint_rows.size
+        self.sign_rows = prob.sign_rows.tolist()
+        self.pas_rows = self.sign_rows[:ncr]
+        self.pas_cols = prob.sign_pas.tolist()
+        self.square_pas, self.square_all = prob.square_pas, prob.square_all
+        self.pas_ix = prob.sign_block
+
+    # -- evaluation ----------------------------------------------------------------
+    def evaluate(self, q: np.ndarray):
+        """(F, G) at q: lists (Python floats) or arrays, as the size of the system says."""
+        m, data, cjj, ufp, gfj, fid = self.head
+        cjj(m, data, q)
+        prob = self.prob
+        t = prob.target
+        if self.py:
+            F: list = []
+            G: list = []
+            free = self.free
+            for calc, jac, cd, err, _ in self.cons:
+                calc(m, data, cd)
+                F += err.tolist()
+                G += [[row[j] for j in free] for row in jac(m, data, cd).tolist()]
+            p = ufp(m, data, fid).translation.tolist()
+            Jf = gfj(m, data, fid, _LWA).tolist()
+            tl = prob.target_list
+            for k, i in enumerate(self.order):
+                F.append(p[i] - tl[k])
+                row = Jf[i]
+                G.append([row[j] for j in free])
+            return F, G
+        J = self.J
+        Fa = np.empty(self.nc + self.n)
+        for calc, jac, cd, err, sl in self.cons:
+            calc(m, data, cd)
+            Fa[sl] = err
+            J[sl] = jac(m, data, cd)
+        p = ufp(m, data, fid).translation
+        Jf = gfj(m, data, fid, _LWA)
+        Fa[self.nc :] = p[self.task_rows] - t
+        Ga = np.empty((self.nc + self.n, self.nf))
+        if self.all_cols:
+            Ga[: self.nc] = J
+            Ga[self.nc :] = Jf[self.task_rows]
+        else:
+            Ga[: self.nc] = J[:, self.cols]
+            Ga[self.nc :] = Jf[np.ix_(self.task_rows, self.cols)]
+        return Fa, Ga
+
+    # -- Newton --------------------------------------------------------------------
+    def step(self, G, F):
+        """:func:`gauss_newton_step` (same step; the same fallback where it takes the SVD)."""
+        if self.py:
+            live = [k for k, row in enumerate(G) if any(row)]
+            Gs = G if len(live) == len(G) else [G[k] for k in live]
+            Fs = F if len(live) == len(G) else [F[k] for k in live]
+            m, n = len(Gs), self.nf
+            dq = None
+            if 0 < m <= n:
+                if m == n:
+                    out = _lu_solve_py(Gs, Fs)
+                    if out is not None:
+                        dq = [-v for v in out[0]]
+                else:
+                    A = [[sum(map(mul, ri, rj)) for rj in Gs] for ri in Gs]
+                    out = _lu_solve_py(A, Fs)
+                    if out is not None:
+                        y = out[0]
+                        dq = [-sum(Gs[i][j] * y[i] for i in range(m)) for j in range(n)]
+                if dq is not None:
+                    fs = max(max(map(abs, Fs)), 1e-300)
+                    res = max([abs(sum(map(mul, row, dq)) + f) for row, f in zip(Gs, Fs)])
+                    if not (math.isfinite(sum(dq)) and res <= 1e-6 * fs):
+                        dq = None
+            if dq is None:
+                return gauss_newton_step(np.array(G), np.array(F)).tolist()
+            big = max(map(abs, dq)) if dq else 0.0
+            return [v * (_MAX_STEP / big) for v in dq] if big > _MAX_STEP else dq
+        live = np.abs(G).max(axis=1) > 0.0
+        Gs, Fs = (G, F) if live.all() else (G[live], F[live])
+        m, n = Gs.shape
+        dq = None
+        if 0 < m <= n:
+            A = Gs if m == n else Gs @ Gs.T
+            lu, piv, info = _getrf(A)
+            if info == 0:
+                y, info = _getrs(lu, piv, Fs)
+                if info == 0:
+                    dq = -y if m == n else -(Gs.T @ y)
+                    if not (
+                        np.isfinite(dq).all()
+                        and float(np.abs(Gs @ dq + Fs).max()) <= 1e-6 * max(float(np.abs(Fs).max()), 1e-300)
+                    ):
+                        dq = None
+        if dq is None:
+            return gauss_newton_step(G, F)
+        big = float(np.abs(dq).max()) if dq.size else 0.0
+        return dq * (_MAX_STEP / big) if big > _MAX_STEP else dq
+
+    def signs(self, G) -> tuple:
+        """:meth:`_Problem.signs` (the same determinants, their signs by one LU each)."""
+        out = []
+        if self.py:
+            if self.square_pas:
+                out.append(_det_sign_py([[G[i][j] for j in self.pas_cols] for i in self.pas_rows]))
+            if self.square_all:
+                out.append(_det_sign_py([G[i] for i in self.sign_rows]))
+            return tuple(out)
+        if self.square_pas:
+            out.append(_det_sign_np(G[self.pas_ix]))
+        if self.square_all:
+            out.append(_det_sign_np(G[self.prob.sign_rows]))
+        return tuple(out)
+
+    def integrate(self, q: np.ndarray, dq) -> np.ndarray:
+        out = q.copy()
+        if self.py:
+            for j, v in zip(self.free, dq, strict=True):
+                out[j] += v
+        else:
+            out[self.cols] += dq
+        return out
+
+    def newton(self, q: np.ndarray, scale, tol: float, first=None):
+        """:func:`_newton` (same iteration and decisions)."""
+        F, G = first if first is not None else self.evaluate(q)
+        nc = self.nc
+        prev = math.inf
+        py = self.py
+        for _ in range(_NEWTON_ITER):
+            if py:
+                F[nc:] = [f - s for f, s in zip(F[nc:], scale)]  # F: a new list of evaluate
+                big = max(map(abs, F))
+            else:
+                F[nc:] -= scale  # F: a new array of evaluate (or the caller's, as in _newton)
+                big = float(np.abs(F).max())
+            if big <= tol:
+                return q, True, G
+            dq = self.step(G, F)
+            n = max(map(abs, dq)) if py else float(np.abs(dq).max())
+            if n > _CONTRACTION * prev and n > 1e3 * tol:
+                return q, False, G
+            prev = n
+            q = self.integrate(q, dq)
+            F, G = self.evaluate(q)
+        if py:
+            F[nc:] = [f - s for f, s in zip(F[nc:], scale)]
+            big = max(map(abs, F))
+        else:
+            F[nc:] -= scale
+            big = float(np.abs(F).max())
+        return q, bool(big <= tol), G
+
+    def task_error(self, F):
+        return F[self.nc :] if self.py else F[self.nc :].copy()
+
+    def scaled(self, e0, c: float):
+        return [c * v for v in e0] if self.py else c * e0
+
+    def closure_max(self, F) -> float:
+        return max((abs(v) for v in F[: self.nc]), default=0.0) if self.py else float(np.abs(F[: self.nc]).max())
+
+    def matrix(self, G) -> np.ndarray:
+        return np.array(G, dtype=float) if self.py else G
 
 
 def _seed(robot, seed) -> np.ndarray:
@@ -492,11 +822,17 @@ def _solve(prob: _Problem, q0: np.ndarray, tol: float) -> np.ndarray:
     """Solve from q0 (closed first when it is not), holding joints that end beyond their limits."""
     robot = prob.robot
     b = robot.buffers()
-    first = prob.evaluate(q0, b)
-    if prob.nc and float(np.abs(first[0][: prob.nc]).max()) > ACCEPT_TOL:
+    fast = prob.fast_ops(b)
+    if fast is not None:
+        first = fast.evaluate(q0)
+        unclosed = fast.closure_max(first[0]) > ACCEPT_TOL
+    else:
+        first = prob.evaluate(q0, b)
+        unclosed = bool(prob.nc) and float(np.abs(first[0][: prob.nc]).max()) > ACCEPT_TOL
+    if unclosed:
         base = robot.base_idx_q
         q0 = robot.forward(robot.actuated_values(q0), seed=q0, base_pose=q0[base] if base.size else None)
-        first = prob.evaluate(q0, b)
+        first = fast.evaluate(q0) if fast is not None else prob.evaluate(q0, b)
     q = _continue(prob, q0, b, tol, first)
     bad = _fit(prob.limits, q) if prob.limits else None
     if bad is None:
