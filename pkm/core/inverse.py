@@ -47,7 +47,6 @@ solution, and reports where and why it stopped without discarding what it solved
 from __future__ import annotations
 
 import math
-from operator import mul
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -187,7 +186,15 @@ class _Problem:
                 and all(k == "3d" for k in robot.constraints.kinds)
                 and b.errors is not None
             )
-            f = self._fast = _Fast(self, b) if ok else None
+            small = (
+                ok
+                and robot._fast2
+                and self.n == 2
+                and robot.actuated_idx_v.size == 2
+                and robot.model.nv == 4
+                and len(robot._zero_list) == 1
+            )
+            f = self._fast = (_Fast22 if small else _Fast)(self, b) if ok else None
         return f
 
     def signs(self, G: np.ndarray) -> tuple:
@@ -498,61 +505,13 @@ def _stop(prob: _Problem, done: float, e0: np.ndarray, G: np.ndarray, crossed: b
 # -- the fast path -------------------------------------------------------------------
 #: Use the fast path where it applies (tests switch it off to compare with the general one).
 _FAST = True
-#: Largest system (rows and free coordinates) solved on Python floats; larger ones by LAPACK.
-_PY_MAX = 6
-
-
-def _lu_solve_py(A: list, b: list):
-    """Gaussian elimination with partial pivoting on Python floats (A, b are not
-    modified): (x, sign of det A), or None when a pivot is zero or not finite."""
-    n = len(b)
-    A = [row[:] for row in A]
-    b = b[:]
-    sign = 1.0
-    rng = range(n)
-    for k in rng:
-        col = [abs(A[i][k]) for i in range(k, n)]
-        big = max(col)
-        if not (0.0 < big < math.inf):
-            return None
-        p = k + col.index(big)
-        if p != k:
-            A[k], A[p] = A[p], A[k]
-            b[k], b[p] = b[p], b[k]
-            sign = -sign
-        rk = A[k]
-        piv = rk[k]
-        if piv < 0.0:
-            sign = -sign
-        bk = b[k]
-        tail = rk[k + 1 :]
-        for i in range(k + 1, n):
-            ri = A[i]
-            f = ri[k] / piv
-            if f:
-                ri[k + 1 :] = [u - f * v for u, v in zip(ri[k + 1 :], tail)]
-                b[i] -= f * bk
-    x = [0.0] * n
-    for k in range(n - 1, -1, -1):
-        rk = A[k]
-        x[k] = (b[k] - sum(map(mul, rk[k + 1 :], x[k + 1 :]))) / rk[k]
-    return x, sign
-
-
-def _det_sign_py(A: list) -> float:
-    """Sign of det A (A a square list of rows of floats): +-1, 0 when singular."""
-    n = len(A)
-    if n == 1:
-        return float(np.sign(A[0][0]))
-    if n == 2:
-        d = A[0][0] * A[1][1] - A[0][1] * A[1][0]
-        return 1.0 if d > 0 else (-1.0 if d < 0 else 0.0)
-    out = _lu_solve_py(A, [0.0] * n)
-    return 0.0 if out is None else out[1]
+#: A 2 x 2 block is solved in closed form when |det| > this times its squared Frobenius
+#: norm (else the general step decides, with its checks and its SVD).
+_BLOCK_RTOL = 1e-6
 
 
 def _det_sign_np(A: np.ndarray) -> float:
-    """Sign of det A by LAPACK's LU (one factorisation)."""
+    """Sign of det A by one LAPACK LU factorisation (0.0 when exactly singular)."""
     lu, piv, info = _getrf(A)
     if info != 0:
         return 0.0
@@ -561,204 +520,327 @@ def _det_sign_np(A: np.ndarray) -> float:
 
 
 class _Fast:
-    """The same Newton iteration as the general path (same steps and decisions) for a
-    problem whose coordinates are q = v (no floating base), whose task rows are
-    translational in the world and whose closures are all '3d': the closure rows and
-    Jacobians read straight from the constraint datas, the systems assembled by
-    precomputed index plans, and the steps solved on Python floats (up to
-    ``_PY_MAX`` rows and unknowns) or by one LAPACK LU factorisation (``getrf`` /
-    ``getrs``) instead of numpy's linalg wrappers. Any case it cannot decide the way
-    the general path does (a rank-deficient or ill-conditioned system) falls back to
-    :func:`gauss_newton_step`."""
+    """The iteration of the general path (same steps, same decisions, the same numbers
+    up to rounding) for a problem whose coordinates are q = v (no floating base), whose
+    task rows are translational in the world and whose closures are all '3d': closure
+    rows and Jacobians read straight from the constraint datas into a system laid out
+    as [closure rows not structurally zero; task rows; the structurally zero rows] by
+    precomputed index plans, each step by one LAPACK LU factorisation (``getrf`` /
+    ``getrs``, the same LU solve as ``numpy.linalg.solve`` without its wrapper), and the
+    determinant signs from one LU each. A system the LU cannot solve accurately (the
+    check of :func:`gauss_newton_step`) or whose zero rows are not exactly zero goes
+    to :func:`gauss_newton_step` itself."""
 
     def __init__(self, prob: _Problem, b):
         robot = prob.robot
         self.prob = prob
         m = robot.model
-        self.head = (m, b.data, pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian, prob.fid)
-        cms = robot.constraints.models
+        self.m, self.data = m, b.data
+        self.fid = prob.fid
         self.cons = tuple(
-            (cm.calc, cm.jacobian, cd, err, sl)
-            for cm, cd, err, sl in zip(cms, b.constraint_datas, b.errors, robot.constraints.slices, strict=True)
+            (cm.calc, cm.jacobian, cd, sl)
+            for cm, cd, sl in zip(robot.constraints.models, b.constraint_datas, robot.constraints.slices, strict=True)
         )
         self.nc, self.n = prob.nc, prob.n
-        self.order = list(prob.order)
-        self.J = np.zeros((prob.nc, m.nv))
+        rows = robot.constraint_rows
+        self.ncl = int(rows.size)
+        zero = np.setdiff1d(np.arange(self.nc), rows)
+        self.rows, self.zero = rows, zero
+        self.rows_all = self.ncl == self.nc
+        self.task_rows = np.array(prob.order, dtype=int)
+        self.task_sel = slice(0, 3) if prob.order == [0, 1, 2] else self.task_rows
+        self.r = np.zeros(self.nc)
+        self.J = np.zeros((self.nc, m.nv))
+        self.tail = slice(self.ncl, self.ncl + self.n)  # the task rows of F and G
         self.plan()
 
     def plan(self) -> None:
         """Index plans of the current free coordinates (after a hold or release)."""
         prob = self.prob
-        free = prob.free.tolist()
-        self.free = free
-        self.nf = len(free)
-        self.all_cols = free == list(range(self.prob.robot.model.nv))
-        self.py = prob.robot.constraint_rows.size + self.n <= _PY_MAX and self.nf <= _PY_MAX
-        self.cols = np.array(free, dtype=int)
-        self.task_rows = np.array(self.order, dtype=int)
-        ncr = prob.robot.constraint_rows.size
-        self.sign_rows = prob.sign_rows.tolist()
-        self.pas_rows = self.sign_rows[:ncr]
-        self.pas_cols = prob.sign_pas.tolist()
+        self.free = prob.free
+        self.nf = int(prob.free.size)
+        self.all_cols = self.nf == self.prob.robot.model.nv
+        self.pas_ix = np.ix_(np.arange(self.ncl), prob.sign_pas)
         self.square_pas, self.square_all = prob.square_pas, prob.square_all
-        self.pas_ix = prob.sign_block
+        self.live = self.ncl + self.n
 
-    # -- evaluation ----------------------------------------------------------------
     def evaluate(self, q: np.ndarray):
-        """(F, G) at q: lists (Python floats) or arrays, as the size of the system says."""
-        m, data, cjj, ufp, gfj, fid = self.head
-        cjj(m, data, q)
-        prob = self.prob
-        t = prob.target
-        if self.py:
-            F: list = []
-            G: list = []
-            free = self.free
-            for calc, jac, cd, err, _ in self.cons:
-                calc(m, data, cd)
-                F += err.tolist()
-                G += [[row[j] for j in free] for row in jac(m, data, cd).tolist()]
-            p = ufp(m, data, fid).translation.tolist()
-            Jf = gfj(m, data, fid, _LWA).tolist()
-            tl = prob.target_list
-            for k, i in enumerate(self.order):
-                F.append(p[i] - tl[k])
-                row = Jf[i]
-                G.append([row[j] for j in free])
-            return F, G
-        J = self.J
-        Fa = np.empty(self.nc + self.n)
-        for calc, jac, cd, err, sl in self.cons:
+        """(F, G) at q, rows laid out as in the class docstring."""
+        m, data = self.m, self.data
+        pin.computeJointJacobians(m, data, q)
+        r, J = self.r, self.J
+        for calc, jac, cd, sl in self.cons:
             calc(m, data, cd)
-            Fa[sl] = err
+            r[sl] = cd.constraint_position_error
             J[sl] = jac(m, data, cd)
-        p = ufp(m, data, fid).translation
-        Jf = gfj(m, data, fid, _LWA)
-        Fa[self.nc :] = p[self.task_rows] - t
-        Ga = np.empty((self.nc + self.n, self.nf))
-        if self.all_cols:
-            Ga[: self.nc] = J
-            Ga[self.nc :] = Jf[self.task_rows]
+        fid = self.fid
+        p = pin.updateFramePlacement(m, data, fid).translation
+        Jf = pin.getFrameJacobian(m, data, fid, _LWA)
+        F = np.empty(self.nc + self.n)
+        G = np.empty((self.nc + self.n, self.nf))
+        ncl, tail, ts = self.ncl, self.tail, self.task_sel
+        F[tail] = p[ts]
+        F[tail] -= self.prob.target
+        if self.rows_all:
+            F[:ncl] = r
+            G[:ncl] = J if self.all_cols else J[:, self.free]
         else:
-            Ga[: self.nc] = J[:, self.cols]
-            Ga[self.nc :] = Jf[np.ix_(self.task_rows, self.cols)]
-        return Fa, Ga
+            F[:ncl] = r[self.rows]
+            F[self.live :] = r[self.zero]
+            Jc = J if self.all_cols else J[:, self.free]
+            G[:ncl] = Jc[self.rows]
+            G[self.live :] = Jc[self.zero]
+        G[tail] = Jf[ts] if self.all_cols else Jf[ts][:, self.free]
+        return F, G
 
-    # -- Newton --------------------------------------------------------------------
     def step(self, G, F):
-        """:func:`gauss_newton_step` (same step; the same fallback where it takes the SVD)."""
-        if self.py:
-            live = [k for k, row in enumerate(G) if any(row)]
-            Gs = G if len(live) == len(G) else [G[k] for k in live]
-            Fs = F if len(live) == len(G) else [F[k] for k in live]
-            m, n = len(Gs), self.nf
-            dq = None
-            if 0 < m <= n:
-                if m == n:
-                    out = _lu_solve_py(Gs, Fs)
-                    if out is not None:
-                        dq = [-v for v in out[0]]
-                else:
-                    A = [[sum(map(mul, ri, rj)) for rj in Gs] for ri in Gs]
-                    out = _lu_solve_py(A, Fs)
-                    if out is not None:
-                        y = out[0]
-                        dq = [-sum(Gs[i][j] * y[i] for i in range(m)) for j in range(n)]
-                if dq is not None:
-                    fs = max(max(map(abs, Fs)), 1e-300)
-                    res = max([abs(sum(map(mul, row, dq)) + f) for row, f in zip(Gs, Fs)])
-                    if not (math.isfinite(sum(dq)) and res <= 1e-6 * fs):
-                        dq = None
-            if dq is None:
-                return gauss_newton_step(np.array(G), np.array(F)).tolist()
-            big = max(map(abs, dq)) if dq else 0.0
-            return [v * (_MAX_STEP / big) for v in dq] if big > _MAX_STEP else dq
-        live = np.abs(G).max(axis=1) > 0.0
-        Gs, Fs = (G, F) if live.all() else (G[live], F[live])
-        m, n = Gs.shape
+        """:func:`gauss_newton_step` of the system (same step)."""
+        live = self.live
+        if live < G.shape[0] and G[live:].any():
+            return gauss_newton_step(G, F)
+        Gs, Fs = G[:live], F[:live]
         dq = None
-        if 0 < m <= n:
-            A = Gs if m == n else Gs @ Gs.T
+        if 0 < live <= self.nf:
+            A = Gs if live == self.nf else Gs @ Gs.T
             lu, piv, info = _getrf(A)
             if info == 0:
                 y, info = _getrs(lu, piv, Fs)
                 if info == 0:
-                    dq = -y if m == n else -(Gs.T @ y)
-                    if not (
-                        np.isfinite(dq).all()
-                        and float(np.abs(Gs @ dq + Fs).max()) <= 1e-6 * max(float(np.abs(Fs).max()), 1e-300)
-                    ):
-                        dq = None
+                    dq = -y if live == self.nf else -(Gs.T @ y)
+                    res = Gs @ dq
+                    res += Fs
+                    if not float(np.abs(res).max()) <= 1e-6 * max(float(np.abs(Fs).max()), 1e-300):
+                        dq = None  # NaN included
         if dq is None:
             return gauss_newton_step(G, F)
         big = float(np.abs(dq).max()) if dq.size else 0.0
         return dq * (_MAX_STEP / big) if big > _MAX_STEP else dq
 
     def signs(self, G) -> tuple:
-        """:meth:`_Problem.signs` (the same determinants, their signs by one LU each)."""
+        """:meth:`_Problem.signs` (the same determinants)."""
         out = []
-        if self.py:
-            if self.square_pas:
-                out.append(_det_sign_py([[G[i][j] for j in self.pas_cols] for i in self.pas_rows]))
-            if self.square_all:
-                out.append(_det_sign_py([G[i] for i in self.sign_rows]))
-            return tuple(out)
         if self.square_pas:
             out.append(_det_sign_np(G[self.pas_ix]))
         if self.square_all:
-            out.append(_det_sign_np(G[self.prob.sign_rows]))
+            out.append(_det_sign_np(G[: self.live]))
         return tuple(out)
 
     def integrate(self, q: np.ndarray, dq) -> np.ndarray:
+        if self.all_cols:
+            return q + dq
         out = q.copy()
-        if self.py:
-            for j, v in zip(self.free, dq, strict=True):
-                out[j] += v
-        else:
-            out[self.cols] += dq
+        out[self.free] += dq
         return out
+
+    def maxabs(self, v) -> float:
+        return float(np.abs(v).max())
 
     def newton(self, q: np.ndarray, scale, tol: float, first=None):
         """:func:`_newton` (same iteration and decisions)."""
         F, G = first if first is not None else self.evaluate(q)
-        nc = self.nc
+        tail = self.tail
         prev = math.inf
-        py = self.py
+        maxabs = self.maxabs
         for _ in range(_NEWTON_ITER):
-            if py:
-                F[nc:] = [f - s for f, s in zip(F[nc:], scale)]  # F: a new list of evaluate
-                big = max(map(abs, F))
-            else:
-                F[nc:] -= scale  # F: a new array of evaluate (or the caller's, as in _newton)
-                big = float(np.abs(F).max())
-            if big <= tol:
+            self.shift(F, tail, scale)
+            if maxabs(F) <= tol:
                 return q, True, G
             dq = self.step(G, F)
-            n = max(map(abs, dq)) if py else float(np.abs(dq).max())
+            n = maxabs(dq)
             if n > _CONTRACTION * prev and n > 1e3 * tol:
                 return q, False, G
             prev = n
             q = self.integrate(q, dq)
             F, G = self.evaluate(q)
-        if py:
-            F[nc:] = [f - s for f, s in zip(F[nc:], scale)]
-            big = max(map(abs, F))
-        else:
-            F[nc:] -= scale
-            big = float(np.abs(F).max())
-        return q, bool(big <= tol), G
+        self.shift(F, tail, scale)
+        return q, bool(maxabs(F) <= tol), G
+
+    @staticmethod
+    def shift(F, tail, scale) -> None:
+        F[tail] -= scale  # F: a new array of evaluate (or the caller's, as in _newton)
 
     def task_error(self, F):
-        return F[self.nc :] if self.py else F[self.nc :].copy()
+        return F[self.tail].copy()
 
     def scaled(self, e0, c: float):
-        return [c * v for v in e0] if self.py else c * e0
+        return c * e0
 
     def closure_max(self, F) -> float:
-        return max((abs(v) for v in F[: self.nc]), default=0.0) if self.py else float(np.abs(F[: self.nc]).max())
+        nc, ncl = self.nc, self.ncl
+        return max(float(np.abs(F[:ncl]).max()) if ncl else 0.0, float(np.abs(F[self.live :]).max()) if nc > ncl else 0.0)
 
     def matrix(self, G) -> np.ndarray:
-        return np.array(G, dtype=float) if self.py else G
+        return np.asarray(G, dtype=float)
+
+
+class _Fast22(_Fast):
+    """:class:`_Fast` for robots with two actuated and two passive coordinates, one '3d'
+    closure whose third row is structurally zero, and two task rows (the five-bar, the
+    biglide): the 4 x 4 system [[C_p, C_a], [T_p, T_a]] (closure rows, task rows;
+    passive, actuated columns) solved on Python floats by its two 2 x 2 blocks,
+    C_p and the Schur complement S = T_a - T_p C_p^-1 C_a (det G = +-det C_p det S:
+    the determinant signs come with the step). Where either block has
+    |det| <= ``_BLOCK_RTOL`` |block|_F^2, the zero row is not exactly zero, or a joint is
+    held, the numbers go to :class:`_Fast` (the general step and determinants)."""
+
+    def __init__(self, prob: _Problem, b):
+        super().__init__(prob, b)
+        robot = prob.robot
+        self.calc, self.jac, self.cd, _ = self.cons[0]
+        self.err = b.errors[0]
+        self.p0, self.p1 = robot._passive_list
+        self.a0, self.a1 = robot._actuated_list
+        (self.z,) = robot._zero_list
+        self.i0, self.i1 = robot._row_list
+        self.t0, self.t1 = prob.order
+        cols = [self.p0, self.p1, self.a0, self.a1]
+        # det of G (free = every coordinate, in index order) = sign of the column permutation x det [[Cp, Ca], [Tp, Ta]]
+        inv = sum(1 for i in range(4) for j in range(i + 1, 4) if cols[i] > cols[j])
+        self.perm = -1.0 if inv % 2 else 1.0
+        self.zrow = [0.0] * robot.model.nv
+        self.ev = self._make_evaluate()
+
+    def plan(self) -> None:
+        super().plan()
+        self.blocks_ok = self.all_cols  # a held joint: the general numbers
+
+    def evaluate(self, q: np.ndarray):
+        if not self.blocks_ok:
+            return super().evaluate(q)
+        return self.ev(q)
+
+    def _make_evaluate(self):
+        """evaluate(q) with every name it reads bound as a local (no attribute lookups)."""
+        m, data, cd, err, fid, prob = self.m, self.data, self.cd, self.err, self.fid, self.prob
+        calc, jac, cjj = self.calc, self.jac, pin.computeJointJacobians
+        ufp, gfj, lwa = pin.updateFramePlacement, pin.getFrameJacobian, _LWA
+        i0, i1, z, t0, t1 = self.i0, self.i1, self.z, self.t0, self.t1
+
+        def ev(q):
+            cjj(m, data, q)
+            calc(m, data, cd)
+            e = err.tolist()
+            p = ufp(m, data, fid).translation.tolist()
+            t = prob.target_list
+            return [e[i0], e[i1], p[t0] - t[0], p[t1] - t[1], e[z]], (jac(m, data, cd).tolist(), gfj(m, data, fid, lwa).tolist())
+
+        return ev
+
+    def newton(self, q: np.ndarray, scale, tol: float, first=None):
+        """:func:`_newton` on Python floats (same iteration and decisions)."""
+        if not self.blocks_ok or type(scale) is not list:
+            return super().newton(q, scale, tol, first)
+        F, G = first if first is not None else self.ev(q)
+        s0, s1 = scale
+        prev = math.inf
+        ev, step = self.ev, self._step
+        for _ in range(_NEWTON_ITER):
+            F[2] -= s0
+            F[3] -= s1
+            f0, f1, f2, f3, f4 = F
+            if abs(f0) <= tol and abs(f1) <= tol and abs(f2) <= tol and abs(f3) <= tol and abs(f4) <= tol:
+                return q, True, G
+            dq = step(G, F)
+            n = max(map(abs, dq))
+            if n > _CONTRACTION * prev and n > 1e3 * tol:
+                return q, False, G
+            prev = n
+            q = q + np.array(dq)
+            F, G = ev(q)
+        F[2] -= s0
+        F[3] -= s1
+        return q, bool(max(map(abs, F)) <= tol), G
+
+    def matrix(self, G) -> np.ndarray:
+        """The system of the general layout of :class:`_Fast` (rows: closure rows, task rows, zero row)."""
+        if not isinstance(G, tuple):
+            return G
+        Jl, Jf = G
+        return np.array([Jl[self.i0], Jl[self.i1], Jf[self.t0], Jf[self.t1], Jl[self.z]], dtype=float)
+
+    def _blocks(self, G):
+        """(det C_p, det S, C_p^-1 entries, X = C_p^-1 C_a, S) or None (the general numbers decide)."""
+        Jl, Jf = G
+        if Jl[self.z] != self.zrow:
+            return None
+        p0, p1, a0, a1 = self.p0, self.p1, self.a0, self.a1
+        r0, r1, u0, u1 = Jl[self.i0], Jl[self.i1], Jf[self.t0], Jf[self.t1]
+        a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
+        dp = a * d - bb * c
+        if not abs(dp) > _BLOCK_RTOL * (a * a + bb * bb + c * c + d * d):
+            return None
+        ia, ib, ic, idd = d / dp, -bb / dp, -c / dp, a / dp
+        ca00, ca01, ca10, ca11 = r0[a0], r0[a1], r1[a0], r1[a1]
+        x00, x01 = ia * ca00 + ib * ca10, ia * ca01 + ib * ca11
+        x10, x11 = ic * ca00 + idd * ca10, ic * ca01 + idd * ca11
+        tp00, tp01, tp10, tp11 = u0[p0], u0[p1], u1[p0], u1[p1]
+        s00 = u0[a0] - (tp00 * x00 + tp01 * x10)
+        s01 = u0[a1] - (tp00 * x01 + tp01 * x11)
+        s10 = u1[a0] - (tp10 * x00 + tp11 * x10)
+        s11 = u1[a1] - (tp10 * x01 + tp11 * x11)
+        ds = s00 * s11 - s01 * s10
+        if not abs(ds) > _BLOCK_RTOL * (s00 * s00 + s01 * s01 + s10 * s10 + s11 * s11):
+            return None
+        return dp, ds, (ia, ib, ic, idd), (x00, x01, x10, x11), (s00, s01, s10, s11), (tp00, tp01, tp10, tp11)
+
+    def step(self, G, F):
+        if not isinstance(G, tuple):
+            return super().step(G, F)
+        return self._step(G, F)
+
+    def _step(self, G, F) -> list:
+        blk = self._blocks(G)
+        if blk is None:
+            return super().step(self.matrix(G), np.array(F)).tolist()
+        dp, ds, (ia, ib, ic, idd), (x00, x01, x10, x11), (s00, s01, s10, s11), (tp00, tp01, tp10, tp11) = blk
+        r0, r1, e0, e1, _ = F
+        y0, y1 = ia * r0 + ib * r1, ic * r0 + idd * r1  # C_p^-1 r
+        g0, g1 = e0 - (tp00 * y0 + tp01 * y1), e1 - (tp10 * y0 + tp11 * y1)
+        da0, da1 = -(s11 * g0 - s01 * g1) / ds, -(s00 * g1 - s10 * g0) / ds  # S da = -g
+        dp0, dp1 = -y0 - (x00 * da0 + x01 * da1), -y1 - (x10 * da0 + x11 * da1)
+        dq = [0.0] * 4
+        dq[self.p0], dq[self.p1], dq[self.a0], dq[self.a1] = dp0, dp1, da0, da1
+        big = max(abs(dp0), abs(dp1), abs(da0), abs(da1))
+        if not big < math.inf:
+            return super().step(self.matrix(G), np.array(F)).tolist()
+        return [v * (_MAX_STEP / big) for v in dq] if big > _MAX_STEP else dq
+
+    def signs(self, G) -> tuple:
+        if not isinstance(G, tuple):
+            return super().signs(G)
+        blk = self._blocks(G)
+        if blk is None:
+            return super().signs(self.matrix(G))
+        dp, ds = blk[0], blk[1]
+        sp = 1.0 if dp > 0 else -1.0
+        return (sp, self.perm * sp * (1.0 if ds > 0 else -1.0))
+
+    def integrate(self, q: np.ndarray, dq) -> np.ndarray:
+        if type(dq) is not list:
+            return super().integrate(q, dq)
+        return q + np.array(dq)
+
+    def maxabs(self, v) -> float:
+        return max(map(abs, v)) if type(v) is list else float(np.abs(v).max())
+
+    @staticmethod
+    def shift(F, tail, scale) -> None:
+        if type(F) is list:
+            F[2] -= scale[0]
+            F[3] -= scale[1]
+        else:
+            F[tail] -= scale
+
+    def task_error(self, F):
+        return F[2:4] if type(F) is list else F[self.tail].copy()
+
+    def scaled(self, e0, c: float):
+        return [c * e0[0], c * e0[1]] if type(e0) is list else c * e0
+
+    def closure_max(self, F) -> float:
+        if type(F) is list:
+            return max(abs(F[0]), abs(F[1]), abs(F[4]))
+        return super().closure_max(F)
 
 
 def _seed(robot, seed) -> np.ndarray:
