@@ -35,6 +35,7 @@ home (``xy`` for a planar robot in the xy plane, ``xyz`` for a Delta).
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -160,6 +161,10 @@ def _rows(robot):
 def _sign(J: np.ndarray, robot, rows, square) -> float:
     if not square:
         return 0.0
+    if _FAST:
+        from pkm.core.inverse import _det_sign_np
+
+        return _det_sign_np(J[np.ix_(rows, robot.passive_idx_v)])
     return float(np.sign(np.linalg.det(J[np.ix_(rows, robot.passive_idx_v)])))
 
 
@@ -216,6 +221,8 @@ def follow(robot, q0: np.ndarray, a: np.ndarray) -> np.ndarray:
         UnreachableError: the branch of q0 ends before ``a``.
     """
     b = robot.buffers()
+    if _FAST and robot._fast2 and b.errors is not None:
+        return _follow2(robot, b, q0, a)
     a0 = q0[robot.actuated_idx_q].copy()
     rows, square = _rows(robot)
     q = q0.copy()
@@ -235,6 +242,93 @@ def follow(robot, q0: np.ndarray, a: np.ndarray) -> np.ndarray:
         h *= 0.25
         if h < _MIN_FRACTION:
             here = a0 + done * (a - a0)
+            raise UnreachableError(
+                f"the loop cannot close for {_values_text(robot, a)} on home's assembly mode: its branch ends "
+                f"near {_values_text(robot, here)} (a parallel singularity or the edge of the reachable set); "
+                "pass seed= to choose another mode"
+            )
+    return q
+
+
+#: Use the Python-float continuation of :func:`_follow2` where it applies (tests switch
+#: it off to compare with the general one).
+_FAST = True
+
+
+def _follow2(robot, b, q0: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """:func:`follow` for robots with ``_fast2`` (one '3d' closure, two passive
+    coordinates, two rows not structurally zero, q = v): the same continuation, Newton
+    iterations and decisions on Python floats, the 2 x 2 passive block solved in closed
+    form (where its third row is exactly zero and |det| > 1e-10 |block|_F^2; else the
+    general step, :func:`_step`) and its determinant's sign taken from the same numbers."""
+    model, data = robot.model, b.data
+    cm, cd = robot.constraints.models[0], b.constraint_datas[0]
+    calc, jac, cjj, err = cm.calc, cm.jacobian, pin.computeJointJacobians, b.errors[0]
+    p0, p1 = robot._passive_list
+    (z,) = robot._zero_list
+    i0, i1 = robot._row_list
+    act = robot._actuated_list if robot.euclidean else robot.actuated_idx_q.tolist()
+    pas = robot.passive_idx_v
+    tol2 = _TOL * _TOL
+
+    def evaluate(q):
+        cjj(model, data, q)
+        calc(model, data, cd)
+        return err.tolist(), jac(model, data, cd).tolist()
+
+    def sign(Jl) -> float:
+        r0, r1 = Jl[i0], Jl[i1]
+        d = r0[p0] * r1[p1] - r0[p1] * r1[p0]
+        return 1.0 if d > 0 else (-1.0 if d < 0 else 0.0)
+
+    def newton(q):
+        e, Jl = evaluate(q)
+        prev = None
+        for _ in range(_NEWTON_ITER):
+            e0, e1, e2 = e
+            if e0 * e0 + e1 * e1 + e2 * e2 <= tol2:
+                return q, True, Jl
+            rz, r0, r1 = Jl[z], Jl[i0], Jl[i1]
+            a_, b_, c_, d_ = r0[p0], r0[p1], r1[p0], r1[p1]
+            det = a_ * d_ - b_ * c_
+            if rz[p0] == 0.0 and rz[p1] == 0.0 and abs(det) > 1e-10 * (a_ * a_ + b_ * b_ + c_ * c_ + d_ * d_):
+                f0, f1 = e[i0], e[i1]
+                s0, s1 = (b_ * f1 - d_ * f0) / det, (c_ * f0 - a_ * f1) / det
+                big = max(abs(s0), abs(s1))
+                if big > 0.5:  # the cap of gauss_newton_step
+                    s0, s1 = s0 * (0.5 / big), s1 * (0.5 / big)
+            else:
+                s0, s1 = _step(np.array(Jl), np.array(e), pas).tolist()
+            n = math.sqrt(s0 * s0 + s1 * s1)
+            if prev is not None and n > _CONTRACTION * prev and n > 1e-9:
+                return q, False, Jl
+            prev = n
+            q = q.copy()
+            q[p0] += s0
+            q[p1] += s1
+            e, Jl = evaluate(q)
+        e0, e1, e2 = e
+        return q, bool(e0 * e0 + e1 * e1 + e2 * e2 <= tol2), Jl
+
+    a0 = [float(v) for v in q0[robot.actuated_idx_q].tolist()]
+    al = a.tolist()
+    q = q0.copy()
+    sg = sign(evaluate(q)[1])
+    done, h = 0.0, 1.0
+    while done < 1.0:
+        h = min(h, 1.0 - done)
+        lam = done + h
+        trial = q.copy()
+        for i, u, v in zip(act, a0, al, strict=True):
+            trial[i] = u + lam * (v - u) if lam < 1.0 else v
+        qn, ok, Jn = newton(trial)
+        if ok and sign(Jn) == sg:
+            q, done = qn, lam
+            h *= 2.0
+            continue
+        h *= 0.25
+        if h < _MIN_FRACTION:
+            here = np.array(a0) + done * (a - np.array(a0))
             raise UnreachableError(
                 f"the loop cannot close for {_values_text(robot, a)} on home's assembly mode: its branch ends "
                 f"near {_values_text(robot, here)} (a parallel singularity or the edge of the reachable set); "

@@ -49,6 +49,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -333,7 +334,17 @@ def gauss_newton_step(G: np.ndarray, F: np.ndarray) -> np.ndarray:
     Gs, Fs = (G, F) if live.all() else (G[live], F[live])
     m, n = Gs.shape
     dq = None
-    if 0 < m <= n:
+    if 0 < m <= n and _FAST:  # the same LU solve by LAPACK's getrf / getrs, without numpy.linalg's wrapper
+        lu, piv, info = _getrf(Gs if m == n else Gs @ Gs.T)
+        if info == 0:
+            y, info = _getrs(lu, piv, Fs)
+            if info == 0:
+                dq = -y if m == n else -(Gs.T @ y)
+                res = Gs @ dq
+                res += Fs
+                if not float(np.abs(res).max()) <= 1e-6 * max(float(np.abs(Fs).max()), 1e-300):
+                    dq = None  # NaN included
+    elif 0 < m <= n:
         try:
             dq = -np.linalg.solve(Gs, Fs) if m == n else -(Gs.T @ np.linalg.solve(Gs @ Gs.T, Fs))
             if not (
@@ -699,6 +710,8 @@ class _Fast22(_Fast):
         self.perm = -1.0 if inv % 2 else 1.0
         self.zrow = [0.0] * robot.model.nv
         self.ev = self._make_evaluate()
+        self._bG: tuple | None = None
+        self._bblk: tuple | None = None
 
     def plan(self) -> None:
         super().plan()
@@ -727,25 +740,53 @@ class _Fast22(_Fast):
         return ev
 
     def newton(self, q: np.ndarray, scale, tol: float, first=None):
-        """:func:`_newton` on Python floats (same iteration and decisions)."""
+        """:func:`_newton` on Python floats (same iteration, steps and decisions); q is
+        not modified."""
         if not self.blocks_ok or type(scale) is not list:
             return super().newton(q, scale, tol, first)
         F, G = first if first is not None else self.ev(q)
         s0, s1 = scale
         prev = math.inf
-        ev, step = self.ev, self._step
+        ev, blocks = self.ev, self._blocks
+        p0, p1, a0, a1 = self.p0, self.p1, self.a0, self.a1
+        max_step = _MAX_STEP
+        q = q.copy()
+        qm: Any = memoryview(q)  # type: ignore[arg-type]
+        x = q.tolist()
         for _ in range(_NEWTON_ITER):
             F[2] -= s0
             F[3] -= s1
-            f0, f1, f2, f3, f4 = F
-            if abs(f0) <= tol and abs(f1) <= tol and abs(f2) <= tol and abs(f3) <= tol and abs(f4) <= tol:
+            r0, r1, e0, e1, rz = F
+            if abs(r0) <= tol and abs(r1) <= tol and abs(e0) <= tol and abs(e1) <= tol and abs(rz) <= tol:
                 return q, True, G
-            dq = step(G, F)
-            n = max(map(abs, dq))
+            blk = blocks(G)
+            if blk is None:
+                dq = _Fast.step(self, self.matrix(G), np.array(F)).tolist()
+                d0, d1, d2, d3 = dq
+                n = max(abs(d0), abs(d1), abs(d2), abs(d3))
+            else:  # the step of _step, inline
+                _, ds, (ia, ib, ic, idd), (x00, x01, x10, x11), (s00, s01, s10, s11), (t00, t01, t10, t11) = blk
+                y0, y1 = ia * r0 + ib * r1, ic * r0 + idd * r1
+                g0, g1 = e0 - (t00 * y0 + t01 * y1), e1 - (t10 * y0 + t11 * y1)
+                da0, da1 = -(s11 * g0 - s01 * g1) / ds, -(s00 * g1 - s10 * g0) / ds
+                dp0, dp1 = -y0 - (x00 * da0 + x01 * da1), -y1 - (x10 * da0 + x11 * da1)
+                n = max(abs(dp0), abs(dp1), abs(da0), abs(da1))
+                if not n < math.inf:
+                    dq = _Fast.step(self, self.matrix(G), np.array(F)).tolist()
+                    d0, d1, d2, d3 = dq
+                    n = max(abs(d0), abs(d1), abs(d2), abs(d3))
+                else:
+                    if n > max_step:
+                        c = max_step / n
+                        dp0, dp1, da0, da1 = dp0 * c, dp1 * c, da0 * c, da1 * c
+                        n = max(abs(dp0), abs(dp1), abs(da0), abs(da1))
+                    dq = [0.0] * 4
+                    dq[p0], dq[p1], dq[a0], dq[a1] = dp0, dp1, da0, da1
             if n > _CONTRACTION * prev and n > 1e3 * tol:
                 return q, False, G
             prev = n
-            q = q + np.array(dq)
+            for i in range(4):
+                qm[i] = x[i] = x[i] + dq[i]
             F, G = ev(q)
         F[2] -= s0
         F[3] -= s1
@@ -759,7 +800,15 @@ class _Fast22(_Fast):
         return np.array([Jl[self.i0], Jl[self.i1], Jf[self.t0], Jf[self.t1], Jl[self.z]], dtype=float)
 
     def _blocks(self, G):
-        """(det C_p, det S, C_p^-1 entries, X = C_p^-1 C_a, S) or None (the general numbers decide)."""
+        """(det C_p, det S, C_p^-1 entries, X = C_p^-1 C_a, S, T_p) or None (the general
+        numbers decide); kept for the last G (the signs and the step of one point)."""
+        if G is self._bG:
+            return self._bblk
+        blk = self._blocks_of(G)
+        self._bG, self._bblk = G, blk
+        return blk
+
+    def _blocks_of(self, G):
         Jl, Jf = G
         if Jl[self.z] != self.zrow:
             return None
