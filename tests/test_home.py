@@ -263,3 +263,39 @@ def test_a_home_that_does_not_close():
     q = robot.forward([0.3, 1.2])  # without a home: from the neutral configuration, as before
     assert np.abs(robot.constraint_residual(q)).max() <= 1e-10
     assert robot.task == Task("tool", "world", "xyz")  # no home to tell the rows the tool moves along
+
+
+@pytest.mark.parametrize("which", ["fivebar", "biglide", "rrr3", "delta"])
+def test_fast_continuation_gives_the_general_configurations(which, rrr3, delta, monkeypatch):
+    """forward without a seed: the Python-float / LAPACK continuation
+    (pkm.core.home._follow2, LU signs) and the general one (``_FAST`` off) reach the
+    same q to 1e-12, along sweeps from home."""
+    import pkm.core.home as home_mod
+    import pkm.core.inverse as inv
+
+    robot = {
+        "fivebar": lambda: pkm.load("fivebar"),
+        "biglide": lambda: pkm.load(ROOT / "examples" / "biglide.urdf"),
+        "rrr3": lambda: rrr3,
+        "delta": lambda: delta,
+    }[which]()
+    assert robot._fast2 == (which in ("fivebar", "biglide"))  # which fast path is compared
+    a0 = robot.actuated_values(robot.home)
+    rng = np.random.default_rng(4)
+    span = {"fivebar": 0.5, "biglide": 0.05, "rrr3": 0.3, "delta": 0.8}[which]
+    for _ in range(6):
+        a = np.clip(a0 + rng.uniform(-span, span, a0.size), robot.lower, robot.upper)
+        try:
+            q_fast = robot.forward(a)
+        except UnreachableError:
+            with monkeypatch.context() as m:
+                m.setattr(inv, "_FAST", False)
+                m.setattr(home_mod, "_FAST", False)
+                with pytest.raises(UnreachableError):
+                    robot.forward(a)
+            continue
+        with monkeypatch.context() as m:
+            m.setattr(inv, "_FAST", False)
+            m.setattr(home_mod, "_FAST", False)
+            q_gen = robot.forward(a)
+        np.testing.assert_allclose(q_fast, q_gen, rtol=0, atol=1e-12)

@@ -244,3 +244,61 @@ def test_a_seed_that_is_not_closed_is_closed_first(fivebar):
     np.testing.assert_allclose(q, fivebar.inverse(p), atol=1e-9)
     with pytest.raises(PkmError, match="configuration"):
         fivebar.inverse(p, seed=[0.0, 1.0])
+
+
+def _general_and_fast(monkeypatch, robot, solve):
+    """solve() on the fast path and on the general one (``_FAST`` off: numpy's linalg,
+    the generic evaluation), in that order."""
+    import pkm.core.home as home_mod
+    import pkm.core.inverse as inv
+
+    fast = solve()
+    with monkeypatch.context() as m:
+        m.setattr(inv, "_FAST", False)
+        m.setattr(home_mod, "_FAST", False)
+        general = solve()
+    return fast, general
+
+
+@pytest.mark.parametrize("which", ["fivebar", "biglide", "rrr3", "delta"])
+def test_fast_path_gives_the_general_paths_configurations(which, request, monkeypatch):
+    """The fast path (Python floats / LAPACK, pkm.core.inverse._Fast) and the general one
+    reach the same q to 1e-12: warm (a seed 1-10 mm away), from home, along a path."""
+    import pkm.core.inverse as inv
+
+    robot = request.getfixturevalue(which)
+    rows = "xy" if which in ("fivebar", "biglide", "rrr3") else "xyz"
+    kind = {"fivebar": inv._Fast22, "biglide": inv._Fast22, "rrr3": inv._Fast, "delta": inv._Fast}[which]
+    prob = inv._problem(robot, inv.resolve_task(robot, "tool" if which == "biglide" else None, None, rows))
+    assert type(prob.fast_ops(robot.buffers())) is kind  # the comparison below is not vacuous
+    frame = "tool" if which == "biglide" else None
+    x0 = robot.task_coordinates(robot.home, frame, None, rows)
+    rng = np.random.default_rng(11)
+    for _ in range(6):
+        x = x0 + rng.uniform(-0.04, 0.04, x0.size)
+        q_fast, q_gen = _general_and_fast(monkeypatch, robot, lambda x=x: robot.inverse(x, frame, None, rows))
+        np.testing.assert_allclose(q_fast, q_gen, rtol=0, atol=1e-12)
+        x2 = x + rng.uniform(-0.01, 0.01, x.size)
+        w_fast, w_gen = _general_and_fast(
+            monkeypatch, robot, lambda x2=x2, q=q_fast: robot.inverse(x2, frame, None, rows, seed=q)
+        )
+        np.testing.assert_allclose(w_fast, w_gen, rtol=0, atol=1e-12)
+        _closed(robot, w_fast)
+        np.testing.assert_allclose(robot.task_coordinates(w_fast, frame, None, rows), x2, atol=1e-10)
+    t = np.linspace(0.0, 1.0, 8)[:, None]
+    path = x0 + t * rng.uniform(-0.05, 0.05, x0.size)
+    p_fast, p_gen = _general_and_fast(monkeypatch, robot, lambda: robot.inverse_path(path, frame, None, rows))
+    assert p_fast.complete and p_gen.complete
+    np.testing.assert_allclose(p_fast.configurations, p_gen.configurations, rtol=0, atol=1e-12)
+
+
+def test_fast_path_keeps_the_errors(fivebar, delta, monkeypatch):
+    """Unreachable targets raise the same errors on both paths."""
+    for robot, x in ((fivebar, [3.0, 3.0]), (delta, [0.0, 0.0, -3.0])):
+        for flag in (True, False):
+            with monkeypatch.context() as m:
+                import pkm.core.inverse as inv
+
+                m.setattr(inv, "_FAST", flag)
+                with pytest.raises(UnreachableError, match="not reached"):
+                    robot.inverse(x)
