@@ -1,7 +1,8 @@
 """Benchmark of closed-loop inverse kinematics (issue 19) and seed-less forward kinematics (issue 17).
 
-Rows (medians of repeated runs, interleaved in one process; the ratio is to the warm
-``robot.forward`` of the same robot, seed 0.01 away in every passive coordinate):
+Rows (medians of repeated runs, interleaved in one process, in wall time and in CPU time
+of the process; the ratio is to the warm ``robot.forward`` of the same robot, seed 0.01
+away in every passive coordinate):
 
 - warm ``robot.inverse`` (seed: the closed configuration of a target 1 mm away) of the
   bundled five-bar and of the Delta of tests/parallel_fixtures.py [target <= 2x the warm forward];
@@ -26,7 +27,7 @@ import pinocchio as pin
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(ROOT))
-from common import machine, median_time  # noqa: E402
+from common import cpu_time, machine, median_time  # noqa: E402
 
 import pkm  # noqa: E402
 from pkm.errors import PkmWarning  # noqa: E402
@@ -50,18 +51,27 @@ def _rows(name, robot, rng, number):
         warm_fk.append((robot.actuated_values(q), pin.integrate(robot.model, q, v)))
     seedless = [robot.actuated_values(q) for q in qs]
     it_ik, it_fk, it_cold, it_free = _cycle(warm_ik), _cycle(warm_fk), _cycle(targets), _cycle(seedless)
-    t_fk, t_ik, t_cold, t_free = [], [], [], []
+    calls = {
+        "fk": lambda: robot.forward(*next(it_fk)),
+        "ik": lambda: (lambda x, s: robot.inverse(x, seed=s))(*next(it_ik)),
+        "cold": lambda: robot.inverse(next(it_cold)),
+        "free": lambda: robot.forward(next(it_free)),
+    }
+    wall: dict = {k: [] for k in calls}
+    cpu: dict = {k: [] for k in calls}
     for _ in range(3):  # interleaved
-        t_fk.append(median_time(lambda: robot.forward(*next(it_fk)), number))
-        t_ik.append(median_time(lambda: (lambda x, s: robot.inverse(x, seed=s))(*next(it_ik)), number))
-        t_cold.append(median_time(lambda: robot.inverse(next(it_cold)), number // 5))
-        t_free.append(median_time(lambda: robot.forward(next(it_free)), number // 5))
-    fk = float(np.median(t_fk))
-    out = [(f"{name}: warm robot.forward (the reference)", fk, 1.0, "")]
-    out.append((f"{name}: warm robot.inverse", float(np.median(t_ik)), float(np.median(t_ik)) / fk, "<= 2x"))
-    out.append((f"{name}: robot.inverse from home", float(np.median(t_cold)), float(np.median(t_cold)) / fk, ""))
-    out.append((f"{name}: robot.forward without seed", float(np.median(t_free)), float(np.median(t_free)) / fk, ""))
-    return out
+        for k, fn in calls.items():
+            wall[k].append(median_time(fn, number))
+            cpu[k].append(cpu_time(fn, number))
+    w = {k: float(np.median(v)) for k, v in wall.items()}
+    c = {k: float(np.median(v)) for k, v in cpu.items()}
+    labels = {
+        "fk": ("warm robot.forward (the reference)", ""),
+        "ik": ("warm robot.inverse", "<= 2x"),
+        "cold": ("robot.inverse from home", ""),
+        "free": ("robot.forward without seed", ""),
+    }
+    return [(f"{name}: {labels[k][0]}", w[k], w[k] / w["fk"], c[k], c[k] / c["fk"], labels[k][1]) for k in calls]
 
 
 def main() -> None:
@@ -77,15 +87,19 @@ def main() -> None:
         warnings.simplefilter("ignore", PkmWarning)
         rows += _rows("delta", delta_robot(d), rng, args.number)
     print(f"machine: {machine()}")
-    print(f"{'what':52s} {'median us':>10s} {'ratio':>8s}  target")
-    for name, t, ratio, target in rows:
-        print(f"{name:52s} {t * 1e6:10.1f} {ratio:7.1f}x  {target}")
+    print(f"machine load (1/5/15 min): {Path('/proc/loadavg').read_text().split()[:3]}")
+    print(f"{'what':46s} {'wall us':>9s} {'ratio':>7s} {'CPU us':>9s} {'ratio':>7s}  target")
+    for name, t, ratio, tc, rc, target in rows:
+        print(f"{name:46s} {t * 1e6:9.1f} {ratio:6.2f}x {tc * 1e6:9.1f} {rc:6.2f}x  {target}")
     if args.json:
         Path(args.json).write_text(
             json.dumps(
                 {
                     "machine": machine(),
-                    "rows": [{"name": n, "median_s": t, "ratio": r, "target": g} for n, t, r, g in rows],
+                    "rows": [
+                        {"name": n, "median_s": t, "ratio": r, "cpu_median_s": tc, "cpu_ratio": rc, "target": g}
+                        for n, t, r, tc, rc, g in rows
+                    ],
                 },
                 indent=2,
             )
