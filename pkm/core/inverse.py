@@ -896,6 +896,9 @@ def _seed(robot, seed) -> np.ndarray:
     """The seed configuration: ``robot.home`` by default, else a validated copy."""
     if seed is None:
         return robot.home
+    if type(seed) is np.ndarray and seed.dtype == np.float64 and seed.shape == robot._shape_q:
+        if math.isfinite(sum(seed.tolist())):
+            return seed.copy()
     return robot.check_q(seed)
 
 
@@ -942,11 +945,20 @@ def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, 
             workspace, a passive joint beyond its limits: the joint is named).
         SingularityError: only across a singularity from the seed's mode.
     """
-    task = resolve_task(robot, frame, reference, rows)
-    tol = _options(tol)
-    prob = _problem(robot, task)
+    b = getattr(robot._local, "buffers", None)
+    prob = b.plans.get(_DEFAULT) if b is not None and frame is None and reference is None and rows is None else None
+    if prob is None:
+        task = resolve_task(robot, frame, reference, rows)
+        prob = _problem(robot, task)
+        if frame is None and reference is None and rows is None:
+            robot.buffers().plans[_DEFAULT] = prob  # the robot's default task: found without hashing a Task
+    tol = min(tol, ACCEPT_TOL) if type(tol) is float and 0.0 < tol < math.inf else _options(tol)
     prob.set_target(target)
     return _solve(prob, _seed(robot, seed), tol)
+
+
+#: Key of the default task's problem in a thread's buffers.
+_DEFAULT = ("inverse", "default task")
 
 
 def _solve(prob: _Problem, q0: np.ndarray, tol: float) -> np.ndarray:
