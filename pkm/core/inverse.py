@@ -526,7 +526,8 @@ def _det_sign_np(A: np.ndarray) -> float:
     lu, piv, info = _getrf(A)
     if info != 0:
         return 0.0
-    neg = int(np.count_nonzero(np.diagonal(lu) < 0.0)) + int(np.count_nonzero(piv != np.arange(piv.size)))
+    neg = sum(1 for v in lu.diagonal().tolist() if v < 0.0)
+    neg += sum(1 for i, p in enumerate(piv.tolist()) if p != i)  # row swaps (getrf's 0-based pivots)
     return -1.0 if neg % 2 else 1.0
 
 
@@ -678,7 +679,9 @@ class _Fast:
 
     def closure_max(self, F) -> float:
         nc, ncl = self.nc, self.ncl
-        return max(float(np.abs(F[:ncl]).max()) if ncl else 0.0, float(np.abs(F[self.live :]).max()) if nc > ncl else 0.0)
+        return max(
+            float(np.abs(F[:ncl]).max()) if ncl else 0.0, float(np.abs(F[self.live :]).max()) if nc > ncl else 0.0
+        )
 
     def matrix(self, G) -> np.ndarray:
         return np.asarray(G, dtype=float)
@@ -735,7 +738,10 @@ class _Fast22(_Fast):
             e = err.tolist()
             p = ufp(m, data, fid).translation.tolist()
             t = prob.target_list
-            return [e[i0], e[i1], p[t0] - t[0], p[t1] - t[1], e[z]], (jac(m, data, cd).tolist(), gfj(m, data, fid, lwa).tolist())
+            return [e[i0], e[i1], p[t0] - t[0], p[t1] - t[1], e[z]], (
+                jac(m, data, cd).tolist(),
+                gfj(m, data, fid, lwa).tolist(),
+            )
 
         return ev
 
