@@ -184,6 +184,7 @@ class _Problem:
                 and not self.ang
                 and self.rid is None
                 and self.nc > 0
+                and robot.model.nv > 1  # eigenpy hands back a (rows,) constraint Jacobian when nv = 1
                 and all(k == "3d" for k in robot.constraints.kinds)
                 and b.errors is not None
             )
