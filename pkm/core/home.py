@@ -24,7 +24,9 @@ kinematics raises :class:`pkm.errors.UnreachableError` naming where the branch e
 seed function (given by the layer above, e.g. the paper's analytic working mode) starts
 from that function's answer instead; a robot without a home (it closes nowhere near its
 home values) starts from the neutral configuration, as a seed-less solve always did.
-``seed=`` chooses the mode explicitly and costs what it always did.
+``seed=`` chooses the mode explicitly and costs what it always did. Robots with two
+passive joints and one '3d' closure (the five-bar, the biglide) run the same continuation
+on Python floats (:func:`_follow2`).
 
 **Default task** (:func:`default_task`, ``robot.task``): the frame is the sidecar's
 ``effector:``, else a frame named ``effector`` (the community's robots), else the last

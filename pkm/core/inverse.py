@@ -42,6 +42,13 @@ is repeated (a redundant robot finds another solution); when none exists,
 
 :func:`inverse_path` follows a sequence of targets, each solve seeded by the previous
 solution, and reports where and why it stopped without discarding what it solved.
+
+**Speed.** Robots with q = v coordinates (no floating base), '3d' closures and a
+translational task in the world (the five-bar, the biglide, a Delta, a 3-RRR's xy) take
+a fast path (:class:`_Fast`: index plans, one LAPACK LU per step and per determinant;
+:class:`_Fast22`: two actuators and two passive joints, the whole iteration on Python
+floats by 2 x 2 blocks): the same iteration, steps and decisions as the general path,
+the same configurations up to rounding (tests compare them to 1e-12).
 """
 
 from __future__ import annotations
