@@ -42,6 +42,13 @@ is repeated (a redundant robot finds another solution); when none exists,
 
 :func:`inverse_path` follows a sequence of targets, each solve seeded by the previous
 solution, and reports where and why it stopped without discarding what it solved.
+
+**Speed.** Robots with q = v coordinates (no floating base), '3d' closures and a
+translational task in the world (the five-bar, the biglide, a Delta, a 3-RRR's xy) take
+a fast path (:class:`_Fast`: index plans, one LAPACK LU per step and per determinant;
+:class:`_Fast22`: two actuators and two passive joints, the whole iteration on Python
+floats by 2 x 2 blocks): the same iteration, steps and decisions as the general path,
+the same configurations up to rounding (tests compare them to 1e-12).
 """
 
 from __future__ import annotations
@@ -49,9 +56,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgetrf as _getrf
+from scipy.linalg.lapack import dgetrs as _getrs
 
 from pkm.core.constraints import RANK_RTOL
 from pkm.core.task import Task
@@ -135,6 +145,8 @@ class _Problem:
         self.n = len(self.order)
         self.target_R: np.ndarray | None = None
         self.target = np.zeros(self.n)
+        self.target_list = [0.0] * self.n
+        self._fast: _Fast | None | bool = False  # built on first use (fast_ops)
         self.simple = robot.euclidean and not robot.floating  # q = v coordinates: integrate is a sum
         mask = np.zeros(m.nv, dtype=bool)
         mask[self.all_free] = True
@@ -157,10 +169,42 @@ class _Problem:
         """Hold the coordinate of velocity index iv (a joint at its limit)."""
         self.free = np.array([k for k in self.free.tolist() if k != iv], dtype=int)
         self._signs_for(self.free)
+        if self._fast:
+            self._fast.plan()  # type: ignore[union-attr]
 
     def release(self) -> None:
         self.free = self.all_free
         self._signs_for(self.free)
+        if self._fast:
+            self._fast.plan()  # type: ignore[union-attr]
+
+    def fast_ops(self, b):
+        """The :class:`_Fast` path of this problem, or None where it does not apply
+        (or is switched off: ``_FAST``)."""
+        if not _FAST:
+            return None
+        f = self._fast
+        if f is False:
+            robot = self.robot
+            ok = (
+                self.simple
+                and not self.ang
+                and self.rid is None
+                and self.nc > 0
+                and robot.model.nv > 1  # eigenpy hands back a (rows,) constraint Jacobian when nv = 1
+                and all(k == "3d" for k in robot.constraints.kinds)
+                and b.errors is not None
+            )
+            small = (
+                ok
+                and robot._fast2
+                and self.n == 2
+                and robot.actuated_idx_v.size == 2
+                and robot.model.nv == 4
+                and len(robot._zero_list) == 1
+            )
+            f = self._fast = (_Fast22 if small else _Fast)(self, b) if ok else None
+        return f
 
     def signs(self, G: np.ndarray) -> tuple:
         """Signs of the determinants of the square systems at G: the passive closure
@@ -221,6 +265,7 @@ class _Problem:
                         phi[i - 3] = t[k]
                 R = pin.exp3(phi)
         self.target, self.target_R = t, R
+        self.target_list = t.tolist()
 
     def error(self, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Task error (task order) at placement (p, R), and the matrix mapping the
@@ -297,7 +342,17 @@ def gauss_newton_step(G: np.ndarray, F: np.ndarray) -> np.ndarray:
     Gs, Fs = (G, F) if live.all() else (G[live], F[live])
     m, n = Gs.shape
     dq = None
-    if 0 < m <= n:
+    if 0 < m <= n and _FAST:  # the same LU solve by LAPACK's getrf / getrs, without numpy.linalg's wrapper
+        lu, piv, info = _getrf(Gs if m == n else Gs @ Gs.T)
+        if info == 0:
+            y, info = _getrs(lu, piv, Fs)
+            if info == 0:
+                dq = -y if m == n else -(Gs.T @ y)
+                res = Gs @ dq
+                res += Fs
+                if not float(np.abs(res).max()) <= 1e-6 * max(float(np.abs(Fs).max()), 1e-300):
+                    dq = None  # NaN included
+    elif 0 < m <= n:
         try:
             dq = -np.linalg.solve(Gs, Fs) if m == n else -(Gs.T @ np.linalg.solve(Gs @ Gs.T, Fs))
             if not (
@@ -388,6 +443,9 @@ def _continue(prob: _Problem, q: np.ndarray, b, tol: float, first=None) -> np.nd
     Raises:
         UnreachableError, SingularityError: no step of the segment works.
     """
+    fast = prob.fast_ops(b)
+    if fast is not None:
+        return _continue_fast(fast, q, tol, first)
     F, G = first if first is not None else prob.evaluate(q, b)
     e0 = F[prob.nc :].copy()
     sig = prob.signs(G)
@@ -405,36 +463,456 @@ def _continue(prob: _Problem, q: np.ndarray, b, tol: float, first=None) -> np.nd
             continue
         h *= 0.25
         if h < _MIN_FRACTION:
-            s = np.linalg.svd(G, compute_uv=False)
-            ratio = float(s[-1] / s[0]) if s.size and s[0] > 0 else 0.0
-            where = f"{100 * done:.3g} % of the way from the seed"
-            if ok and len(sig) and prob.signs(Gn) != sig:
-                raise SingularityError(
-                    "parallel",
-                    f"the target is reached only across a singularity from the seed's mode (stopped {where}); "
-                    "give a seed on the target's side",
-                    distance=ratio,
-                )
-            info = prob.robot.mobility_info
-            dof = info.mobility - info.idle
-            more = (
-                f"; the task has {prob.n} rows but the robot {dof} degree(s) of freedom: reachable targets lie "
-                "on a lower-dimensional set (choose fewer rows)"
-                if prob.n > dof
-                else ""
-            )
-            raise UnreachableError(
-                f"the target {brief(prob.target.tolist())} ({prob.task.rows} of {prob.task.frame!r} in "
-                f"{prob.task.reference!r}) is not reached from the seed on its mode: stopped {where}, task error "
-                f"{float(np.linalg.norm((1.0 - done) * e0)):.3g}{more}"
-            )
+            _stop(prob, done, e0, G, ok and len(sig) > 0 and prob.signs(Gn) != sig)
     return q
+
+
+def _continue_fast(fast: _Fast, q: np.ndarray, tol: float, first=None) -> np.ndarray:
+    """:func:`_continue` on the :class:`_Fast` path (the same steps and decisions)."""
+    F, G = first if first is not None else fast.evaluate(q)
+    e0 = fast.task_error(F)
+    sig = fast.signs(G)
+    done, h = 0.0, 1.0
+    start: tuple | None = (F, G)
+    while done < 1.0:
+        h = min(h, 1.0 - done)
+        lam = done + h
+        qn, ok, Gn = fast.newton(q, fast.scaled(e0, 1.0 - lam), tol, start)
+        start = None
+        if ok and fast.signs(Gn) == sig:
+            q, done, G = qn, lam, Gn
+            h *= 2.0
+            continue
+        h *= 0.25
+        if h < _MIN_FRACTION:
+            _stop(fast.prob, done, np.array(e0), fast.matrix(G), ok and len(sig) > 0 and fast.signs(Gn) != sig)
+    return q
+
+
+def _stop(prob: _Problem, done: float, e0: np.ndarray, G: np.ndarray, crossed: bool) -> None:
+    """Raise what stopped the continuation ``done`` of the way (G: the last accepted system).
+
+    Raises:
+        SingularityError: Newton converged, but across a sign change of a mode determinant.
+        UnreachableError: otherwise.
+    """
+    s = np.linalg.svd(G, compute_uv=False)
+    ratio = float(s[-1] / s[0]) if s.size and s[0] > 0 else 0.0
+    where = f"{100 * done:.3g} % of the way from the seed"
+    if crossed:
+        raise SingularityError(
+            "parallel",
+            f"the target is reached only across a singularity from the seed's mode (stopped {where}); "
+            "give a seed on the target's side",
+            distance=ratio,
+        )
+    info = prob.robot.mobility_info
+    dof = info.mobility - info.idle
+    more = (
+        f"; the task has {prob.n} rows but the robot {dof} degree(s) of freedom: reachable targets lie "
+        "on a lower-dimensional set (choose fewer rows)"
+        if prob.n > dof
+        else ""
+    )
+    raise UnreachableError(
+        f"the target {brief(prob.target.tolist())} ({prob.task.rows} of {prob.task.frame!r} in "
+        f"{prob.task.reference!r}) is not reached from the seed on its mode: stopped {where}, task error "
+        f"{float(np.linalg.norm((1.0 - done) * e0)):.3g}{more}"
+    )
+
+
+# -- the fast path -------------------------------------------------------------------
+#: Use the fast path where it applies (tests switch it off to compare with the general one).
+_FAST = True
+#: A 2 x 2 block is solved in closed form when |det| > this times its squared Frobenius
+#: norm (else the general step decides, with its checks and its SVD).
+_BLOCK_RTOL = 1e-6
+
+
+def _det_sign_np(A: np.ndarray) -> float:
+    """Sign of det A by one LAPACK LU factorisation (0.0 when exactly singular)."""
+    lu, piv, info = _getrf(A)
+    if info != 0:
+        return 0.0
+    neg = sum(1 for v in lu.diagonal().tolist() if v < 0.0)
+    neg += sum(1 for i, p in enumerate(piv.tolist()) if p != i)  # row swaps (getrf's 0-based pivots)
+    return -1.0 if neg % 2 else 1.0
+
+
+class _Fast:
+    """The iteration of the general path (same steps, same decisions, the same numbers
+    up to rounding) for a problem whose coordinates are q = v (no floating base), whose
+    task rows are translational in the world and whose closures are all '3d': closure
+    rows and Jacobians read straight from the constraint datas into a system laid out
+    as [closure rows not structurally zero; task rows; the structurally zero rows] by
+    precomputed index plans, each step by one LAPACK LU factorisation (``getrf`` /
+    ``getrs``, the same LU solve as ``numpy.linalg.solve`` without its wrapper), and the
+    determinant signs from one LU each. A system the LU cannot solve accurately (the
+    check of :func:`gauss_newton_step`) or whose zero rows are not exactly zero goes
+    to :func:`gauss_newton_step` itself."""
+
+    def __init__(self, prob: _Problem, b):
+        robot = prob.robot
+        self.prob = prob
+        m = robot.model
+        self.m, self.data = m, b.data
+        self.fid = prob.fid
+        self.cons = tuple(
+            (cm.calc, cm.jacobian, cd, sl)
+            for cm, cd, sl in zip(robot.constraints.models, b.constraint_datas, robot.constraints.slices, strict=True)
+        )
+        self.nc, self.n = prob.nc, prob.n
+        rows = robot.constraint_rows
+        self.ncl = int(rows.size)
+        zero = np.setdiff1d(np.arange(self.nc), rows)
+        self.rows, self.zero = rows, zero
+        self.rows_all = self.ncl == self.nc
+        self.task_rows = np.array(prob.order, dtype=int)
+        self.task_sel = slice(0, 3) if prob.order == [0, 1, 2] else self.task_rows
+        self.r = np.zeros(self.nc)
+        self.J = np.zeros((self.nc, m.nv))
+        self.tail = slice(self.ncl, self.ncl + self.n)  # the task rows of F and G
+        self.plan()
+
+    def plan(self) -> None:
+        """Index plans of the current free coordinates (after a hold or release)."""
+        prob = self.prob
+        self.free = prob.free
+        self.nf = int(prob.free.size)
+        self.all_cols = self.nf == self.prob.robot.model.nv
+        self.pas_ix = np.ix_(np.arange(self.ncl), prob.sign_pas)
+        self.square_pas, self.square_all = prob.square_pas, prob.square_all
+        self.live = self.ncl + self.n
+
+    def evaluate(self, q: np.ndarray):
+        """(F, G) at q, rows laid out as in the class docstring."""
+        m, data = self.m, self.data
+        pin.computeJointJacobians(m, data, q)
+        r, J = self.r, self.J
+        for calc, jac, cd, sl in self.cons:
+            calc(m, data, cd)
+            r[sl] = cd.constraint_position_error
+            J[sl] = jac(m, data, cd)
+        fid = self.fid
+        p = pin.updateFramePlacement(m, data, fid).translation
+        Jf = pin.getFrameJacobian(m, data, fid, _LWA)
+        F = np.empty(self.nc + self.n)
+        G = np.empty((self.nc + self.n, self.nf))
+        ncl, tail, ts = self.ncl, self.tail, self.task_sel
+        F[tail] = p[ts]
+        F[tail] -= self.prob.target
+        if self.rows_all:
+            F[:ncl] = r
+            G[:ncl] = J if self.all_cols else J[:, self.free]
+        else:
+            F[:ncl] = r[self.rows]
+            F[self.live :] = r[self.zero]
+            Jc = J if self.all_cols else J[:, self.free]
+            G[:ncl] = Jc[self.rows]
+            G[self.live :] = Jc[self.zero]
+        G[tail] = Jf[ts] if self.all_cols else Jf[ts][:, self.free]
+        return F, G
+
+    def step(self, G, F):
+        """:func:`gauss_newton_step` of the system (same step)."""
+        live = self.live
+        if live < G.shape[0] and G[live:].any():
+            return gauss_newton_step(G, F)
+        Gs, Fs = G[:live], F[:live]
+        dq = None
+        if 0 < live <= self.nf:
+            A = Gs if live == self.nf else Gs @ Gs.T
+            lu, piv, info = _getrf(A)
+            if info == 0:
+                y, info = _getrs(lu, piv, Fs)
+                if info == 0:
+                    dq = -y if live == self.nf else -(Gs.T @ y)
+                    res = Gs @ dq
+                    res += Fs
+                    if not float(np.abs(res).max()) <= 1e-6 * max(float(np.abs(Fs).max()), 1e-300):
+                        dq = None  # NaN included
+        if dq is None:
+            return gauss_newton_step(G, F)
+        big = float(np.abs(dq).max()) if dq.size else 0.0
+        return dq * (_MAX_STEP / big) if big > _MAX_STEP else dq
+
+    def signs(self, G) -> tuple:
+        """:meth:`_Problem.signs` (the same determinants)."""
+        out = []
+        if self.square_pas:
+            out.append(_det_sign_np(G[self.pas_ix]))
+        if self.square_all:
+            out.append(_det_sign_np(G[: self.live]))
+        return tuple(out)
+
+    def integrate(self, q: np.ndarray, dq) -> np.ndarray:
+        if self.all_cols:
+            return q + dq
+        out = q.copy()
+        out[self.free] += dq
+        return out
+
+    def maxabs(self, v) -> float:
+        return float(np.abs(v).max())
+
+    def newton(self, q: np.ndarray, scale, tol: float, first=None):
+        """:func:`_newton` (same iteration and decisions)."""
+        F, G = first if first is not None else self.evaluate(q)
+        tail = self.tail
+        prev = math.inf
+        maxabs = self.maxabs
+        for _ in range(_NEWTON_ITER):
+            self.shift(F, tail, scale)
+            if maxabs(F) <= tol:
+                return q, True, G
+            dq = self.step(G, F)
+            n = maxabs(dq)
+            if n > _CONTRACTION * prev and n > 1e3 * tol:
+                return q, False, G
+            prev = n
+            q = self.integrate(q, dq)
+            F, G = self.evaluate(q)
+        self.shift(F, tail, scale)
+        return q, bool(maxabs(F) <= tol), G
+
+    @staticmethod
+    def shift(F, tail, scale) -> None:
+        F[tail] -= scale  # F: a new array of evaluate (or the caller's, as in _newton)
+
+    def task_error(self, F):
+        return F[self.tail].copy()
+
+    def scaled(self, e0, c: float):
+        return c * e0
+
+    def closure_max(self, F) -> float:
+        nc, ncl = self.nc, self.ncl
+        return max(
+            float(np.abs(F[:ncl]).max()) if ncl else 0.0, float(np.abs(F[self.live :]).max()) if nc > ncl else 0.0
+        )
+
+    def matrix(self, G) -> np.ndarray:
+        return np.asarray(G, dtype=float)
+
+
+class _Fast22(_Fast):
+    """:class:`_Fast` for robots with two actuated and two passive coordinates, one '3d'
+    closure whose third row is structurally zero, and two task rows (the five-bar, the
+    biglide): the 4 x 4 system [[C_p, C_a], [T_p, T_a]] (closure rows, task rows;
+    passive, actuated columns) solved on Python floats by its two 2 x 2 blocks,
+    C_p and the Schur complement S = T_a - T_p C_p^-1 C_a (det G = +-det C_p det S:
+    the determinant signs come with the step). Where either block has
+    |det| <= ``_BLOCK_RTOL`` |block|_F^2, the zero row is not exactly zero, or a joint is
+    held, the numbers go to :class:`_Fast` (the general step and determinants)."""
+
+    def __init__(self, prob: _Problem, b):
+        super().__init__(prob, b)
+        robot = prob.robot
+        self.calc, self.jac, self.cd, _ = self.cons[0]
+        self.err = b.errors[0]
+        self.p0, self.p1 = robot._passive_list
+        self.a0, self.a1 = robot._actuated_list
+        (self.z,) = robot._zero_list
+        self.i0, self.i1 = robot._row_list
+        self.t0, self.t1 = prob.order
+        cols = [self.p0, self.p1, self.a0, self.a1]
+        # det of G (free = every coordinate, in index order) = sign of the column permutation x det [[Cp, Ca], [Tp, Ta]]
+        inv = sum(1 for i in range(4) for j in range(i + 1, 4) if cols[i] > cols[j])
+        self.perm = -1.0 if inv % 2 else 1.0
+        self.zrow = [0.0] * robot.model.nv
+        self.ev = self._make_evaluate()
+        self._bG: tuple | None = None
+        self._bblk: tuple | None = None
+
+    def plan(self) -> None:
+        super().plan()
+        self.blocks_ok = self.all_cols  # a held joint: the general numbers
+
+    def evaluate(self, q: np.ndarray):
+        if not self.blocks_ok:
+            return super().evaluate(q)
+        return self.ev(q)
+
+    def _make_evaluate(self):
+        """evaluate(q) with every name it reads bound as a local (no attribute lookups)."""
+        m, data, cd, err, fid, prob = self.m, self.data, self.cd, self.err, self.fid, self.prob
+        calc, jac, cjj = self.calc, self.jac, pin.computeJointJacobians
+        ufp, gfj, lwa = pin.updateFramePlacement, pin.getFrameJacobian, _LWA
+        i0, i1, z, t0, t1 = self.i0, self.i1, self.z, self.t0, self.t1
+
+        def ev(q):
+            cjj(m, data, q)
+            calc(m, data, cd)
+            e = err.tolist()
+            p = ufp(m, data, fid).translation.tolist()
+            t = prob.target_list
+            return [e[i0], e[i1], p[t0] - t[0], p[t1] - t[1], e[z]], (
+                jac(m, data, cd).tolist(),
+                gfj(m, data, fid, lwa).tolist(),
+            )
+
+        return ev
+
+    def newton(self, q: np.ndarray, scale, tol: float, first=None):
+        """:func:`_newton` on Python floats (same iteration, steps and decisions); q is
+        not modified."""
+        if not self.blocks_ok or type(scale) is not list:
+            return super().newton(q, scale, tol, first)
+        F, G = first if first is not None else self.ev(q)
+        s0, s1 = scale
+        prev = math.inf
+        ev, blocks = self.ev, self._blocks
+        p0, p1, a0, a1 = self.p0, self.p1, self.a0, self.a1
+        max_step = _MAX_STEP
+        q = q.copy()
+        qm: Any = memoryview(q)  # type: ignore[arg-type]
+        x = q.tolist()
+        for _ in range(_NEWTON_ITER):
+            F[2] -= s0
+            F[3] -= s1
+            r0, r1, e0, e1, rz = F
+            if abs(r0) <= tol and abs(r1) <= tol and abs(e0) <= tol and abs(e1) <= tol and abs(rz) <= tol:
+                return q, True, G
+            blk = blocks(G)
+            if blk is None:
+                dq = _Fast.step(self, self.matrix(G), np.array(F)).tolist()
+                d0, d1, d2, d3 = dq
+                n = max(abs(d0), abs(d1), abs(d2), abs(d3))
+            else:  # the step of _step, inline
+                _, ds, (ia, ib, ic, idd), (x00, x01, x10, x11), (s00, s01, s10, s11), (t00, t01, t10, t11) = blk
+                y0, y1 = ia * r0 + ib * r1, ic * r0 + idd * r1
+                g0, g1 = e0 - (t00 * y0 + t01 * y1), e1 - (t10 * y0 + t11 * y1)
+                da0, da1 = -(s11 * g0 - s01 * g1) / ds, -(s00 * g1 - s10 * g0) / ds
+                dp0, dp1 = -y0 - (x00 * da0 + x01 * da1), -y1 - (x10 * da0 + x11 * da1)
+                n = max(abs(dp0), abs(dp1), abs(da0), abs(da1))
+                if not n < math.inf:
+                    dq = _Fast.step(self, self.matrix(G), np.array(F)).tolist()
+                    d0, d1, d2, d3 = dq
+                    n = max(abs(d0), abs(d1), abs(d2), abs(d3))
+                else:
+                    if n > max_step:
+                        c = max_step / n
+                        dp0, dp1, da0, da1 = dp0 * c, dp1 * c, da0 * c, da1 * c
+                        n = max(abs(dp0), abs(dp1), abs(da0), abs(da1))
+                    dq = [0.0] * 4
+                    dq[p0], dq[p1], dq[a0], dq[a1] = dp0, dp1, da0, da1
+            if n > _CONTRACTION * prev and n > 1e3 * tol:
+                return q, False, G
+            prev = n
+            for i in range(4):
+                qm[i] = x[i] = x[i] + dq[i]
+            F, G = ev(q)
+        F[2] -= s0
+        F[3] -= s1
+        return q, bool(max(map(abs, F)) <= tol), G
+
+    def matrix(self, G) -> np.ndarray:
+        """The system of the general layout of :class:`_Fast` (rows: closure rows, task rows, zero row)."""
+        if not isinstance(G, tuple):
+            return G
+        Jl, Jf = G
+        return np.array([Jl[self.i0], Jl[self.i1], Jf[self.t0], Jf[self.t1], Jl[self.z]], dtype=float)
+
+    def _blocks(self, G):
+        """(det C_p, det S, C_p^-1 entries, X = C_p^-1 C_a, S, T_p) or None (the general
+        numbers decide); kept for the last G (the signs and the step of one point)."""
+        if G is self._bG:
+            return self._bblk
+        blk = self._blocks_of(G)
+        self._bG, self._bblk = G, blk
+        return blk
+
+    def _blocks_of(self, G):
+        Jl, Jf = G
+        if Jl[self.z] != self.zrow:
+            return None
+        p0, p1, a0, a1 = self.p0, self.p1, self.a0, self.a1
+        r0, r1, u0, u1 = Jl[self.i0], Jl[self.i1], Jf[self.t0], Jf[self.t1]
+        a, bb, c, d = r0[p0], r0[p1], r1[p0], r1[p1]
+        dp = a * d - bb * c
+        if not abs(dp) > _BLOCK_RTOL * (a * a + bb * bb + c * c + d * d):
+            return None
+        ia, ib, ic, idd = d / dp, -bb / dp, -c / dp, a / dp
+        ca00, ca01, ca10, ca11 = r0[a0], r0[a1], r1[a0], r1[a1]
+        x00, x01 = ia * ca00 + ib * ca10, ia * ca01 + ib * ca11
+        x10, x11 = ic * ca00 + idd * ca10, ic * ca01 + idd * ca11
+        tp00, tp01, tp10, tp11 = u0[p0], u0[p1], u1[p0], u1[p1]
+        s00 = u0[a0] - (tp00 * x00 + tp01 * x10)
+        s01 = u0[a1] - (tp00 * x01 + tp01 * x11)
+        s10 = u1[a0] - (tp10 * x00 + tp11 * x10)
+        s11 = u1[a1] - (tp10 * x01 + tp11 * x11)
+        ds = s00 * s11 - s01 * s10
+        if not abs(ds) > _BLOCK_RTOL * (s00 * s00 + s01 * s01 + s10 * s10 + s11 * s11):
+            return None
+        return dp, ds, (ia, ib, ic, idd), (x00, x01, x10, x11), (s00, s01, s10, s11), (tp00, tp01, tp10, tp11)
+
+    def step(self, G, F):
+        if not isinstance(G, tuple):
+            return super().step(G, F)
+        return self._step(G, F)
+
+    def _step(self, G, F) -> list:
+        blk = self._blocks(G)
+        if blk is None:
+            return super().step(self.matrix(G), np.array(F)).tolist()
+        dp, ds, (ia, ib, ic, idd), (x00, x01, x10, x11), (s00, s01, s10, s11), (tp00, tp01, tp10, tp11) = blk
+        r0, r1, e0, e1, _ = F
+        y0, y1 = ia * r0 + ib * r1, ic * r0 + idd * r1  # C_p^-1 r
+        g0, g1 = e0 - (tp00 * y0 + tp01 * y1), e1 - (tp10 * y0 + tp11 * y1)
+        da0, da1 = -(s11 * g0 - s01 * g1) / ds, -(s00 * g1 - s10 * g0) / ds  # S da = -g
+        dp0, dp1 = -y0 - (x00 * da0 + x01 * da1), -y1 - (x10 * da0 + x11 * da1)
+        dq = [0.0] * 4
+        dq[self.p0], dq[self.p1], dq[self.a0], dq[self.a1] = dp0, dp1, da0, da1
+        big = max(abs(dp0), abs(dp1), abs(da0), abs(da1))
+        if not big < math.inf:
+            return super().step(self.matrix(G), np.array(F)).tolist()
+        return [v * (_MAX_STEP / big) for v in dq] if big > _MAX_STEP else dq
+
+    def signs(self, G) -> tuple:
+        if not isinstance(G, tuple):
+            return super().signs(G)
+        blk = self._blocks(G)
+        if blk is None:
+            return super().signs(self.matrix(G))
+        dp, ds = blk[0], blk[1]
+        sp = 1.0 if dp > 0 else -1.0
+        return (sp, self.perm * sp * (1.0 if ds > 0 else -1.0))
+
+    def integrate(self, q: np.ndarray, dq) -> np.ndarray:
+        if type(dq) is not list:
+            return super().integrate(q, dq)
+        return q + np.array(dq)
+
+    def maxabs(self, v) -> float:
+        return max(map(abs, v)) if type(v) is list else float(np.abs(v).max())
+
+    @staticmethod
+    def shift(F, tail, scale) -> None:
+        if type(F) is list:
+            F[2] -= scale[0]
+            F[3] -= scale[1]
+        else:
+            F[tail] -= scale
+
+    def task_error(self, F):
+        return F[2:4] if type(F) is list else F[self.tail].copy()
+
+    def scaled(self, e0, c: float):
+        return [c * e0[0], c * e0[1]] if type(e0) is list else c * e0
+
+    def closure_max(self, F) -> float:
+        if type(F) is list:
+            return max(abs(F[0]), abs(F[1]), abs(F[4]))
+        return super().closure_max(F)
 
 
 def _seed(robot, seed) -> np.ndarray:
     """The seed configuration: ``robot.home`` by default, else a validated copy."""
     if seed is None:
         return robot.home
+    if type(seed) is np.ndarray and seed.dtype == np.float64 and seed.shape == robot._shape_q:
+        if math.isfinite(sum(seed.tolist())):
+            return seed.copy()
     return robot.check_q(seed)
 
 
@@ -481,22 +959,37 @@ def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, 
             workspace, a passive joint beyond its limits: the joint is named).
         SingularityError: only across a singularity from the seed's mode.
     """
-    task = resolve_task(robot, frame, reference, rows)
-    tol = _options(tol)
-    prob = _problem(robot, task)
+    b = getattr(robot._local, "buffers", None)
+    prob = b.plans.get(_DEFAULT) if b is not None and frame is None and reference is None and rows is None else None
+    if prob is None:
+        task = resolve_task(robot, frame, reference, rows)
+        prob = _problem(robot, task)
+        if frame is None and reference is None and rows is None:
+            robot.buffers().plans[_DEFAULT] = prob  # the robot's default task: found without hashing a Task
+    tol = min(tol, ACCEPT_TOL) if type(tol) is float and 0.0 < tol < math.inf else _options(tol)
     prob.set_target(target)
     return _solve(prob, _seed(robot, seed), tol)
+
+
+#: Key of the default task's problem in a thread's buffers.
+_DEFAULT = ("inverse", "default task")
 
 
 def _solve(prob: _Problem, q0: np.ndarray, tol: float) -> np.ndarray:
     """Solve from q0 (closed first when it is not), holding joints that end beyond their limits."""
     robot = prob.robot
     b = robot.buffers()
-    first = prob.evaluate(q0, b)
-    if prob.nc and float(np.abs(first[0][: prob.nc]).max()) > ACCEPT_TOL:
+    fast = prob.fast_ops(b)
+    if fast is not None:
+        first = fast.evaluate(q0)
+        unclosed = fast.closure_max(first[0]) > ACCEPT_TOL
+    else:
+        first = prob.evaluate(q0, b)
+        unclosed = bool(prob.nc) and float(np.abs(first[0][: prob.nc]).max()) > ACCEPT_TOL
+    if unclosed:
         base = robot.base_idx_q
         q0 = robot.forward(robot.actuated_values(q0), seed=q0, base_pose=q0[base] if base.size else None)
-        first = prob.evaluate(q0, b)
+        first = fast.evaluate(q0) if fast is not None else prob.evaluate(q0, b)
     q = _continue(prob, q0, b, tol, first)
     bad = _fit(prob.limits, q) if prob.limits else None
     if bad is None:
