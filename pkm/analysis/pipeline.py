@@ -472,4 +472,6 @@ def _union(parts: list[Occupancy]) -> Occupancy:
         sum(o.ik_cells for o in parts),
         sum(o.ik_tried for o in parts),
         any(o.ik_exhausted for o in parts),
+        sum(o.correction for o in parts),
+        sum(o.chord for o in parts),
     )

@@ -59,6 +59,14 @@ STRETCH = 3.0
 GHOST_CURVATURE = 0.02
 #: Largest number of inverse-kinematics cell tests per analysis (all pieces).
 MAX_IK = 4000
+#: The actuated-grid discretisation error of A(h) as a fraction of |A(h) - A(2h)|: 1/3 where the
+#: chord error falls as h^2 exactly; at coarse grids the ratio A - A(2h) : A - A(h) falls below 4
+#: (3.83 for a circle of 12 chords), hence 1/2.
+CHORD_FRACTION = 0.5
+#: Report the Richardson-extrapolated measure A(h) + (A(h) - A(2h)) / 3 (error |A(h) - A(2h)| / 3)
+#: rather than A(h): measured on the test robots, it is not better everywhere (rasterisation noise
+#: dominates A(h) - A(2h) on fine grids: +0.29 % on the arm at grid 48 where A(h) is -0.07 %).
+RICHARDSON = False
 
 
 def task_points(robot, Q: np.ndarray, mask: np.ndarray, frame: str, reference: str, coords) -> np.ndarray:
@@ -118,6 +126,9 @@ class Occupancy:
         ik_exhausted: True when the test budget ran out before the boundary was found, or
             undecided cells were left untested (no inverse kinematics for this robot); the
             untested cells are added to the error.
+        correction: Richardson extrapolation of the actuated-grid discretisation (m^d):
+            (A(h) - A(2h)) / 3, A(2h) the same measure from every other actuated sample.
+        chord: |A(h) - A(2h)| / 3 (m^d), the discretisation error estimate (in :attr:`error`).
     """
 
     lower: np.ndarray
@@ -128,6 +139,8 @@ class Occupancy:
     ik_cells: int
     ik_tried: int
     ik_exhausted: bool = False
+    correction: float = 0.0
+    chord: float = 0.0
 
     @property
     def dim(self) -> int:
@@ -136,8 +149,8 @@ class Occupancy:
 
     @property
     def measure(self) -> float:
-        """Reached cells times the cell measure (m^2 or m^3)."""
-        return float(self.mask.sum()) * self.cell**self.dim
+        """Reached cells times the cell measure, plus :attr:`correction` (m^2 or m^3)."""
+        return float(self.mask.sum()) * self.cell**self.dim + self.correction
 
     def centres(self, axis: int) -> np.ndarray:
         """Cell centres along one task axis (m)."""
@@ -180,6 +193,23 @@ def _faces(valid: np.ndarray, same: np.ndarray | None, shape, d: int):
             ok &= (same[C] == same[C[:, :1]]).all(axis=1)
         out.append(C[ok])
     return np.concatenate(out) if out else np.zeros((0, 1 << d), dtype=np.int64)
+
+
+def _coarse_faces(valid: np.ndarray, same: np.ndarray, eshape, d: int) -> np.ndarray:
+    """The valid d-faces of the extended actuated grid taken at every other sample (A(2h)).
+
+    Along each axis the ghost layers and every other real sample (the first, third, ...)
+    are kept; returns flat indices of the extended grid, as :func:`_faces`.
+    """
+    keep = []
+    for n in eshape:
+        idx = list(range(1, n - 1, 2))
+        keep.append(np.array([0, *idx, n - 1]) if n > 2 else np.arange(n))
+    sub = np.arange(int(np.prod(eshape))).reshape(eshape)[np.ix_(*keep)]
+    cshape = sub.shape
+    flat = sub.ravel()
+    Fl = _faces(valid[flat], same[flat], cshape, d)
+    return flat[Fl]
 
 
 def _rasterise(simp: np.ndarray, owner: np.ndarray, lower, cell: float, shape) -> tuple[np.ndarray, np.ndarray]:
@@ -398,6 +428,7 @@ def occupancy(
         big = diam > STRETCH * float(np.median(diam))
         undecided[np.unique(src[F[big]])] = True
     pattern = _simplex_pattern(d)
+    Fc = _coarse_faces(oke, same, eshape, d)
     budget = MAX_IK
     out = []
     for lab in range(1, int(labels.max()) + 1):
@@ -414,6 +445,7 @@ def occupancy(
         mask[tgt] = True
         own[tgt] = lone[inb][fresh]
         n_fwd = int(mask.sum())
+        fwd = mask.copy()
         n_ik, tried, exhausted = 0, 0, False
         if reach is not None and Q is not None:
             n_ik, tried, exhausted, untested = _grow(mask, own, Q, sides, reach, lower, cell, undecided, budget)
@@ -426,8 +458,24 @@ def occupancy(
         n_in, n_out = _band(mask)
         coarse, _ = _rasterise(simp, owner, lower, 2 * cell, tuple((n + 1) // 2 for n in gshape))
         resolution = abs(n_fwd * cell**d - float(coarse.sum()) * (2 * cell) ** d)
-        err = resolution + (3.0 * math.sqrt((n_in + n_out) / 12.0) + untested) * cell**d
-        out.append(Occupancy(np.asarray(lower, float), float(cell), mask, float(err), n_fwd, n_ik, tried, exhausted))
+        # the actuated grid's own discretisation (faces are straight chords of a curved image): the same
+        # measure from every other actuated sample, A(2h); the chord error falls as h^2, so
+        # A(h) - A(2h) ~ 3 (A - A(h)) (Richardson)
+        Flc = Fc[labe[Fc[:, 0]] == lab] if Fc.size else Fc
+        simc = np.concatenate([Pe[Flc[:, list(s)]] for s in pattern]) if Flc.size else np.zeros((0, d + 1, d))
+        ownc = np.zeros(simc.shape[0], dtype=np.int64)
+        maskc, _ = _rasterise(simc, ownc, lower, cell, gshape)
+        maskc[tgt] = True
+        maskc |= mask & ~fwd  # the cells inverse kinematics reached (decided by it, not by the faces)
+        diff = (float(mask.sum()) - float(maskc.sum())) * cell**d
+        chord = abs(diff) * (1.0 / 3.0 if RICHARDSON else CHORD_FRACTION)
+        corr = diff / 3.0 if RICHARDSON else 0.0
+        err = resolution + chord + (3.0 * math.sqrt((n_in + n_out) / 12.0) + untested) * cell**d
+        out.append(
+            Occupancy(
+                np.asarray(lower, float), float(cell), mask, float(err), n_fwd, n_ik, tried, exhausted, corr, chord
+            )
+        )
     return out
 
 
