@@ -11,6 +11,9 @@ lower/upper have no limits; the analysis is given sampling bounds). Numbers in m
   analytic inverse kinematics per leg.
 - ``FarFiveBar``: a five-bar whose motors sit 2.83 m apart with unit links and limits
   +-6.3 rad: the grid centre (both arms along +x) does not close.
+- ``Arm2R``: an open 2R arm (no closure), q1 a full turn, q2 in [m, pi - m]: its tip
+  sweeps an annulus of exact area 2 pi l1 l2 2 cos(m) (one elbow mode, one-to-one), whose
+  curved edges the actuated grid's faces cut by straight chords.
 - ``SliderFiveBar``: two sliders on parallel rails (y = 0 and y = H) carrying links l1,
   l2 that meet at the tool; a parallel singularity (links collinear) inside the +-3 m
   slider box; its exact area by a one-dimensional integral over y of unions of intervals.
@@ -26,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-__all__ = ["Delta", "FarFiveBar", "SliderFiveBar", "ThreeRRR", "load"]
+__all__ = ["Arm2R", "Delta", "FarFiveBar", "SliderFiveBar", "ThreeRRR", "load"]
 
 
 def _link(name: str) -> str:
@@ -382,3 +385,33 @@ class SliderFiveBar:
                 end = b
             total += length
         return total * (hi - lo) / n
+
+
+@dataclass(frozen=True)
+class Arm2R:
+    """Open 2R arm in the xy plane: q1 in [-pi, pi], q2 in [margin, pi - margin], links l1, l2 (m)."""
+
+    l1: float = 1.0
+    l2: float = 0.5
+    margin: float = 0.2
+
+    name = "arm2r"
+
+    def urdf(self) -> str:
+        parts = [_link("base"), _link("a"), _link("b"), _link("tip")]
+        parts.append(_joint("q1", "revolute", "base", "a", limits=(-math.pi, math.pi)))
+        parts.append(_joint("q2", "revolute", "a", "b", (self.l1, 0, 0), limits=(self.margin, math.pi - self.margin)))
+        parts.append(_joint("fix", "fixed", "b", "tip", (self.l2, 0, 0)))
+        return _robot(self.name, parts)
+
+    def load(self, folder: Path):
+        """Write the URDF (no sidecar: an open chain, both joints actuated) and load it."""
+        import pkm
+
+        p = Path(folder) / f"{self.name}.urdf"
+        p.write_text(self.urdf(), encoding="utf-8")
+        return pkm.load(p)
+
+    def area(self) -> float:
+        """Exact area (m^2) of the annulus swept by the tip: pi (r_max^2 - r_min^2), r^2 = l1^2 + l2^2 + 2 l1 l2 cos q2."""
+        return 2 * math.pi * self.l1 * self.l2 * 2 * math.cos(self.margin)

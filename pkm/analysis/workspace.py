@@ -467,6 +467,8 @@ def occupancy(
         maskc, _ = _rasterise(simc, ownc, lower, cell, gshape)
         maskc[tgt] = True
         maskc |= mask & ~fwd  # the cells inverse kinematics reached (decided by it, not by the faces)
+        if reach is not None and Q is not None:  # and those it decides: owned by an undecided sample
+            maskc |= mask & (own >= 0) & undecided[np.maximum(own, 0)]
         diff = (float(mask.sum()) - float(maskc.sum())) * cell**d
         chord = abs(diff) * (1.0 / 3.0 if RICHARDSON else CHORD_FRACTION)
         corr = diff / 3.0 if RICHARDSON else 0.0
