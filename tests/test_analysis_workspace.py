@@ -8,9 +8,9 @@ turn: 4.5 % of the area lost), which the error must cover.
 from __future__ import annotations
 
 import pytest
-from analysis_fixtures import Arm2R
 
 from pkm.analysis import analyze
+from tests.analysis_fixtures import Arm2R
 
 #: Largest error / measure allowed per grid (the chord error is about 10 %, 4.5 %, 1 % of the area).
 RELATIVE = {8: 0.15, 12: 0.08, 24: 0.03}
