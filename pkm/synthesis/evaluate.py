@@ -130,7 +130,8 @@ def _analysis(robot, problem: Problem):
     )
 
 
-def _workspace(a, robot) -> float:
+def _workspace(a, robot) -> tuple[float, float]:
+    """(workspace measure, its error): m^2 for rows xy, else m^3."""
     from pkm.analysis.report import analysis_document
 
     doc = analysis_document(a, robot)
@@ -138,7 +139,8 @@ def _workspace(a, robot) -> float:
     v = doc.get(key)
     if v is None:
         raise PkmError(f"the analysis gives no {key} for rows {a.rows}")
-    return float(v)
+    e = doc.get(key.replace("area", "error").replace("volume", "error"))
+    return float(v), float(e) if e is not None else math.inf
 
 
 def _kappa(robot, q, task: Task) -> float:
@@ -337,7 +339,8 @@ def evaluate_design(problem: Problem, x) -> dict:
     Returns:
         ``{"params", "status", "reason", "objectives", "margins", "violation",
         "mode", "region_reached", "seconds"}``; objectives and margins hold None
-        where not computed.
+        where not computed; ``margins["workspace_error"]`` is the workspace objective's
+        error estimate (same unit) when that objective is computed.
     """
     t0 = time.perf_counter()
     values = problem.values(x)
@@ -386,7 +389,7 @@ def evaluate_design(problem: Problem, x) -> dict:
                 assert a is not None
                 obj["gci"] = float(a.gci)
         if "workspace" in obj:
-            obj["workspace"] = _workspace(a, robot)
+            obj["workspace"], rec["margins"]["workspace_error"] = _workspace(a, robot)
         if "size" in obj:
             obj["size"] = size_expr(problem.size_expr, values) if problem.size_expr else link_lengths(robot)
         bad = [k for k, v in obj.items() if v is None or not math.isfinite(v)]
