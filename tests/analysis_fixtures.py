@@ -413,5 +413,6 @@ class Arm2R:
         return pkm.load(p)
 
     def area(self) -> float:
-        """Exact area (m^2) of the annulus swept by the tip: pi (r_max^2 - r_min^2), r^2 = l1^2 + l2^2 + 2 l1 l2 cos q2."""
+        """Exact area (m^2) of the annulus swept by the tip: pi (r_max^2 - r_min^2), with
+        r^2 = l1^2 + l2^2 + 2 l1 l2 cos(q2) at q2 = margin and pi - margin."""
         return 2 * math.pi * self.l1 * self.l2 * 2 * math.cos(self.margin)

@@ -170,3 +170,16 @@ def test_grids_over_the_sample_limit_are_refused_before_allocating(ortho, n):
     with pytest.raises(PkmError, match=f"limit {MAX_SAMPLES}|in \\[2, {MAX_SAMPLES}\\]"):
         actuated_grid(ortho, n)
     assert actuated_grid(ortho, 500).axes[0].size == 500  # 500 x 500 = MAX_SAMPLES: allowed
+
+
+def test_forward_restarts_keyword_is_checked_and_zero_keeps_a_warm_solution():
+    """The continuation solves neighbour-seeded samples with ``restarts=0`` (no random restarts)."""
+    robot = pkm.load("orthoglide_2dof")
+    q0 = robot.forward([0.5, 0.5])
+    q = robot.forward([0.52, 0.5], seed=q0, restarts=0)
+    assert np.allclose(q, robot.forward([0.52, 0.5], seed=q0), atol=1e-12)
+    for bad in (-1, 1.5, "2"):
+        with pytest.raises(PkmError, match="restarts"):
+            robot.forward([0.52, 0.5], seed=q0, restarts=bad)
+    Q, ok = robot.forward_many([[0.52, 0.5]], seeds=q0, restarts=0)
+    assert ok.all() and np.allclose(Q[0], q, atol=1e-12)

@@ -346,7 +346,7 @@ def analyze(
             if solved[inner] and inner != k:  # secant predictor: half a step beyond k, away from inner
                 seed_g = pin.integrate(robot.model, qk, 0.5 * pin.difference(robot.model, S.q[inner], qk))
             try:
-                q = robot.forward(a, seed=seed_g)
+                q = robot.forward(a, seed=seed_g, restarts=0)
             except (UnreachableError, SingularityError, JointLimitError):
                 return None
             if side[k] != 0 and reach.mode(q)[0] != side[k]:

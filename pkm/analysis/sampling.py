@@ -355,9 +355,9 @@ def continuation(
             return np.array(out)
         return pin.integrate(model, qp, pin.difference(model, qg, qp))
 
-    def solve(a, s):
+    def solve(a, s, restarts=None):
         try:
-            return robot.forward(a, seed=s)
+            return robot.forward(a, seed=s, restarts=restarts)
         except (UnreachableError, SingularityError, JointLimitError):
             return None
 
@@ -426,7 +426,7 @@ def continuation(
             qp = qs[p]
             g = par[p]
             s = predict(qp, qs[g]) if g >= 0 and k - p == p - g else qp  # collinear steps: secant
-            q = solve(rows[k], s)
+            q = solve(rows[k], s, 0)  # seeded by a solved neighbour: no random restarts (another mode, or none)
             nbs = _neighbours(k, shape, strides)
             if q is not None and square:
                 sk = sign_of(q)
@@ -439,7 +439,7 @@ def continuation(
                 # passive change is accepted only when solving back from q returns to that neighbour
                 for nb, _, _ in nbs:
                     if st[nb] == SOLVED and far(q, qs[nb]):
-                        back = solve(rows[nb], q)
+                        back = solve(rows[nb], q, 0)
                         gap = None if back is None else float(np.abs(idle_free(delta(back, qs[nb]), qs[nb])).max())
                         if gap is None or gap > 0.1 * max_jump:
                             q = None

@@ -465,7 +465,15 @@ def _attempt(
 
 
 def solve_closure(
-    robot, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100, _analyze: bool = True
+    robot,
+    actuated_values,
+    seed=None,
+    *,
+    base_pose=None,
+    tol: float = 1e-12,
+    max_iter: int = 100,
+    restarts: int | None = None,
+    _analyze: bool = True,
 ) -> np.ndarray:
     """Full configuration q closing every loop for the given actuated values.
 
@@ -495,7 +503,15 @@ def solve_closure(
 
 
 def _solve(
-    robot, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100, _analyze: bool = True
+    robot,
+    actuated_values,
+    seed=None,
+    *,
+    base_pose=None,
+    tol: float = 1e-12,
+    max_iter: int = 100,
+    restarts: int | None = None,
+    _analyze: bool = True,
 ) -> np.ndarray:
     """Closed-loop forward kinematics (globally convergent damped least squares): the
     method ``ClosedLoopRobot.forward`` (this function, bound as the method) and
@@ -519,6 +535,9 @@ def _solve(
             identity by default. Only for robots with a free-flyer root.
         tol: Residual norm to reach, m (<= 1e-10 is guaranteed).
         max_iter: Iterations per attempt (int >= 1); see :func:`solve_closure`.
+        restarts: Random restarts after the attempt from the seed (int >= 0; default
+            :data:`RESTARTS`). ``restarts=0`` fails fast where the seed does not close
+            (a continuation seeded by a neighbour).
         _analyze: Measure the mobility at the first closure of a robot that did not
             close at load (internal: False while loading).
 
@@ -530,6 +549,8 @@ def _solve(
         UnreachableError: the loop does not close from the seed.
         PkmError: malformed values, seed, base pose, tol or max_iter.
     """
+    if restarts is not None and (type(restarts) is not int or restarts < 0):
+        _restarts(restarts)  # raises, before the fast path can return
     first = None
     fast = robot._forward_inputs if base_pose is None else None
     if fast is False:
@@ -575,16 +596,28 @@ def _solve(
                     return q
                 first = q, f2
     tol2 = _options(tol, max_iter) ** 2
+    n_restarts = _restarts(restarts)
     a = robot.check_actuated(actuated_values)
     base = None if base_pose is None and not robot.floating else base_configuration(robot, base_pose)
     q = default_seed(robot, a) if seed is None else robot.check_q(seed)
     q[robot.actuated_idx_q] = a
     if base is not None:
         q[robot.base_idx_q] = base
-    return _close(robot, a, q, tol2, max_iter, first, _analyze)
+    return _close(robot, a, q, tol2, max_iter, first, _analyze, n_restarts)
 
 
-def _close(robot, a: np.ndarray, q: np.ndarray, tol2: float, max_iter: int, first, _analyze: bool) -> np.ndarray:
+def _restarts(restarts) -> int:
+    """The number of random restarts asked (``None``: :data:`RESTARTS`)."""
+    if restarts is None:
+        return RESTARTS
+    if type(restarts) is not int or restarts < 0:
+        raise PkmError(f"restarts must be an int >= 0, got {restarts!r}")
+    return restarts
+
+
+def _close(
+    robot, a: np.ndarray, q: np.ndarray, tol2: float, max_iter: int, first, _analyze: bool, restarts: int = RESTARTS
+) -> np.ndarray:
     """The attempts of :func:`_solve` from a checked seed q (actuated values and base set):
     the first from q (or ``first``, its result when already run), then restarts."""
     if not robot.constraint_models or robot.model.nv == 0:
@@ -595,7 +628,7 @@ def _close(robot, a: np.ndarray, q: np.ndarray, tol2: float, max_iter: int, firs
     best = math.inf
     violation = None
     ends: list[float] = []
-    for attempt in range(RESTARTS + 1):
+    for attempt in range(restarts + 1):
         if attempt:
             rng = np.random.default_rng(attempt)
             v = np.zeros(robot.model.nv)
@@ -635,7 +668,7 @@ _F64 = np.dtype(np.float64)
 
 
 def forward_many(
-    robot, actuated, seeds=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100
+    robot, actuated, seeds=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100, restarts: int | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """:meth:`ClosedLoopRobot.forward` for many actuated samples in one call (the batch
     entry point of analyses): the inputs checked once for all, this thread's buffers
@@ -650,6 +683,8 @@ def forward_many(
         base_pose: A floating base's pose for all samples (see ``robot.forward``).
         tol: Closure tolerance, as ``robot.forward``.
         max_iter: Iteration limit, as ``robot.forward``.
+        restarts: Random restarts per sample, as ``robot.forward`` (default
+            :data:`RESTARTS`; 0 for samples seeded by a solved neighbour).
 
     Returns:
         (Q, solved): Q (N, nq) the closed configurations (nan rows where not solved),
@@ -661,6 +696,7 @@ def forward_many(
         PkmError: wrong shapes, non-finite values, bad seeds, base pose or options.
     """
     tol2 = _options(tol, max_iter) ** 2
+    n_restarts = _restarts(restarts)
     A = robot._floats(actuated, "actuated values")
     na = len(robot.actuated)
     if A.ndim != 2 or A.shape[1] != na:
@@ -692,7 +728,7 @@ def forward_many(
             q[act_q] = a
             if base is not None:
                 q[robot.base_idx_q] = base
-            Q[k] = _close(robot, a, q, tol2, max_iter, None, True)
+            Q[k] = _close(robot, a, q, tol2, max_iter, None, True, n_restarts)
         except UnreachableError:
             continue
         solved[k] = True
