@@ -464,12 +464,18 @@ def occupancy(
         Flc = Fc[labe[Fc[:, 0]] == lab] if Fc.size else Fc
         simc = np.concatenate([Pe[Flc[:, list(s)]] for s in pattern]) if Flc.size else np.zeros((0, d + 1, d))
         ownc = np.zeros(simc.shape[0], dtype=np.int64)
-        maskc, _ = _rasterise(simc, ownc, lower, cell, gshape)
-        maskc[tgt] = True
-        maskc |= mask & ~fwd  # the cells inverse kinematics reached (decided by it, not by the faces)
+        same_cells = np.zeros_like(mask)  # counted alike in A(h) and A(2h)
+        same_cells[tgt] = True  # isolated samples
+        same_cells |= mask & ~fwd  # the cells inverse kinematics reached (decided by it, not by the faces)
         if reach is not None and Q is not None:  # and those it decides: owned by an undecided sample
-            maskc |= mask & (own >= 0) & undecided[np.maximum(own, 0)]
-        diff = (float(mask.sum()) - float(maskc.sum())) * cell**d
+            same_cells |= mask & (own >= 0) & undecided[np.maximum(own, 0)]
+        if d == 3:  # on the task grid twice as coarse (1/8 of the cells: overlapping faces of k > 3 actuators)
+            fine_c = coarse | _down(same_cells)
+            maskc, _ = _rasterise(simc, ownc, lower, 2 * cell, coarse.shape)
+            diff = (float(fine_c.sum()) - float((maskc | _down(same_cells)).sum())) * (2 * cell) ** d
+        else:
+            maskc, _ = _rasterise(simc, ownc, lower, cell, gshape)
+            diff = (float(mask.sum()) - float((maskc | same_cells).sum())) * cell**d
         chord = abs(diff) * (1.0 / 3.0 if RICHARDSON else CHORD_FRACTION)
         corr = diff / 3.0 if RICHARDSON else 0.0
         err = resolution + chord + (3.0 * math.sqrt((n_in + n_out) / 12.0) + untested) * cell**d
@@ -479,6 +485,14 @@ def occupancy(
             )
         )
     return out
+
+
+def _down(mask: np.ndarray) -> np.ndarray:
+    """A mask on the grid of cells twice as large (a cell set where any of its children is)."""
+    pad = [(0, n % 2) for n in mask.shape]
+    m = np.pad(mask, pad)
+    shape = [x for n in m.shape for x in (n // 2, 2)]
+    return m.reshape(shape).any(axis=tuple(range(1, 2 * mask.ndim, 2)))
 
 
 def _grow(mask, own, Q, sides, reach, lower, cell, undecided, budget: int):
