@@ -19,10 +19,16 @@ computed by **occupancy of a task-space grid** of cubic cells (side ``cell``, m)
    image is :data:`STRETCH` times wider than the median face's (the map is stretched
    there, next to a parallel singularity) -- the cells beyond the reached ones are
    settled one by one by inverse position kinematics from a reached neighbour
-   (:class:`pkm.analysis.reach.Reach`, confirmed by ``robot.forward``, same assembly
-   mode), growing outwards until no new cell is reached.
+   (:class:`pkm.analysis.reach.Reach`: the same assembly
+   mode, the core's ``robot.inverse`` seeded by the neighbour), growing outwards until no
+   new cell is reached.
 
-The error estimate adds (a) the change of the forward cells' measure between this
+The error estimate adds (o) the actuated grid's own discretisation: faces are flat
+simplices, straight chords of a curved image, so the same measure is taken again from
+every other actuated sample, A(2h) (cells decided by inverse kinematics, and isolated
+samples, counted alike in both; for a volume on the task grid twice as coarse), and
+:data:`CHORD_FRACTION` |A(h) - A(2h)| is added (the chord error falls as h^2); (a) the
+change of the forward cells' measure between this
 grid and one of cells twice as large (the resolution of the boundary), (b) three
 standard deviations of the cell-centre rule on the band of cells on either side of
 the found boundary (reached cells with an unreached neighbour and unreached cells
@@ -128,7 +134,8 @@ class Occupancy:
             untested cells are added to the error.
         correction: Richardson extrapolation of the actuated-grid discretisation (m^d):
             (A(h) - A(2h)) / 3, A(2h) the same measure from every other actuated sample.
-        chord: |A(h) - A(2h)| / 3 (m^d), the discretisation error estimate (in :attr:`error`).
+        chord: The actuated-grid discretisation error estimate, :data:`CHORD_FRACTION`
+            |A(h) - A(2h)| (m^d), part of :attr:`error`.
     """
 
     lower: np.ndarray
@@ -492,7 +499,7 @@ def _down(mask: np.ndarray) -> np.ndarray:
     pad = [(0, n % 2) for n in mask.shape]
     m = np.pad(mask, pad)
     shape = [x for n in m.shape for x in (n // 2, 2)]
-    return m.reshape(shape).any(axis=tuple(range(1, 2 * mask.ndim, 2)))
+    return np.asarray(m.reshape(shape).any(axis=tuple(range(1, 2 * mask.ndim, 2))))
 
 
 def _grow(mask, own, Q, sides, reach, lower, cell, undecided, budget: int):
