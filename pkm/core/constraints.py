@@ -34,6 +34,7 @@ __all__ = [
     "RANK_RTOL",
     "ZERO_ROW_TOL",
     "ConstraintStack",
+    "GramWork",
     "PassivePlan",
     "gram_solve",
     "passive_plan",
@@ -123,12 +124,55 @@ def passive_plan(robot) -> PassivePlan:
     return plan
 
 
-def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.0, check: bool = True):
-    """X = J_p^+ B through one factorisation (LU) of the Gram matrix of the smaller side
-    of J_p, damped by lam: ``J_p^T (J_p J_p^T + lam I)^-1 B`` when ``plan.dual`` (the
-    minimum-norm solution), else ``(J_p^T J_p + lam I)^-1 J_p^T B``; the one
-    implementation of the passive solve (forward steps and Jacobian passive maps). A
-    square J_p without damping is solved directly (one LU of J_p, no Gram matrix).
+class GramWork:
+    """Per-thread work arrays of :func:`gram_solve` for one passive plan (the Gram matrix
+    and a view of its diagonal), so that a forward step allocates no Gram matrix.
+
+    Attributes:
+        G: The Gram matrix buffer, k x k (k = min(m, n)).
+        diag: A view of its diagonal.
+        ones: k ones (``diag.dot(ones)`` is the trace, one call).
+    """
+
+    __slots__ = ("G", "diag", "ones")
+
+    def __init__(self, plan: PassivePlan):
+        k = min(plan.m, plan.n)
+        self.G = np.empty((k, k))
+        self.diag = self.G.reshape(-1)[:: k + 1]
+        self.ones = np.ones(k)
+
+
+def _cholesky_solver():
+    """LAPACK's dposv (Cholesky factorisation and solve of a symmetric positive definite
+    system, ``info`` > 0 when it is not), imported on first use (scipy.linalg takes
+    ~0.15 s CPU to import: only robots that need a Gram solve pay it)."""
+    global _dposv
+    if _dposv is None:
+        from scipy.linalg.lapack import dposv
+
+        _dposv = dposv
+    return _dposv
+
+
+_dposv: Any = None
+
+
+def gram_solve(
+    plan: PassivePlan,
+    Jp: np.ndarray,
+    B: np.ndarray,
+    lam: float = 0.0,
+    check: bool = True,
+    work: GramWork | None = None,
+    b2: float | None = None,
+):
+    """X = J_p^+ B through one factorisation of the Gram matrix of the smaller side of
+    J_p (Cholesky, LAPACK dposv), damped by lam: ``J_p^T (J_p J_p^T + lam I)^-1 B`` when
+    ``plan.dual`` (the minimum-norm solution), else ``(J_p^T J_p + lam I)^-1 J_p^T B``;
+    the one implementation of the passive solve (forward steps and Jacobian passive
+    maps). A square J_p without damping is solved directly (one LU of J_p, no Gram
+    matrix).
 
     Args:
         plan: The robot's passive plan (``plan.gram`` true).
@@ -137,19 +181,21 @@ def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.
         lam: Damping (>= 0).
         check: Test J_p X = B for the minimum-norm solve (below); forward steps, whose
             decrease of the residual is tested anyway, leave it out.
+        work: This thread's :class:`GramWork` for ``plan`` (the Gram matrix is written
+            there), or None (allocated).
+        b2: |B|_F^2 when the caller has it (computed otherwise).
 
     Returns:
-        (X or None, |J_p|_F^2). None where the solve is not finite or, without damping,
-        where |X|_F exceeds ``|B|_F sqrt(k) / (RANK_RTOL |J_p|_F)`` (k = min(m, n)): the
-        bound of |J_p^+ B| while sigma_min > RANK_RTOL sigma_max, so a larger X is a
-        (near) singular solve; and, for the minimum-norm solve, where
-        |J_p X - B| > 1e-6 |B| (rows dependent at this configuration: a singular
-        J_p J_p^T whose wrong solve J_p^T filters). The caller then takes the SVD
-        with the RANK_RTOL cut.
+        (X or None, |J_p|_F^2). None where the Gram matrix is not positive definite or
+        the solve is not finite or, without damping, where |X|_F exceeds
+        ``|B|_F sqrt(k) / (RANK_RTOL |J_p|_F)`` (k = min(m, n)): the bound of |J_p^+ B|
+        while sigma_min > RANK_RTOL sigma_max, so a larger X is a (near) singular solve;
+        and, for the minimum-norm solve, where |J_p X - B| > 1e-6 |B| (rows dependent at
+        this configuration: a singular J_p J_p^T whose wrong solve J_p^T filters). The
+        caller then takes the SVD with the RANK_RTOL cut.
     """
     m, n = Jp.shape
     vec = B.ndim == 1
-    solve = _solve_v if vec else _solve_m
     square = lam == 0.0 and m == n
     if square:  # one LU of J_p itself (the unique solution; no Gram matrix)
         jf = Jp.ravel() if Jp.flags.c_contiguous else Jp.reshape(-1)
@@ -157,24 +203,35 @@ def gram_solve(plan: PassivePlan, Jp: np.ndarray, B: np.ndarray, lam: float = 0.
         if scale == 0.0:
             return None, 0.0
         with np.errstate(all="ignore"):  # a singular J_p gives nan or inf here
-            X = solve(Jp, B)
+            X = (_solve_v if vec else _solve_m)(Jp, B)
     else:
+        if work is None:
+            work = GramWork(plan)
         Jt = Jp.T
-        G = Jp.dot(Jt) if plan.dual else Jt.dot(Jp)
-        scale = float(G.trace())
+        G = Jp.dot(Jt, out=work.G) if plan.dual else Jt.dot(Jp, out=work.G)
+        scale = float(work.diag.dot(work.ones))
         if scale == 0.0:
             return None, 0.0
         if lam > 0.0:
-            G.flat[:: G.shape[0] + 1] += lam
-        with np.errstate(all="ignore"):  # a singular G gives nan or inf here
-            X = Jt.dot(solve(G, B)) if plan.dual else solve(G, Jt.dot(B))
+            work.diag += lam
+        # G is symmetric: its transpose is the Fortran-ordered array LAPACK factorises in place
+        _, Y, info = (_dposv or _cholesky_solver())(G.T, B if plan.dual else Jt.dot(B), overwrite_a=1)
+        if info:  # not positive definite: singular (or nan)
+            return None, scale
+        # the pivots of the Cholesky factor R (now on the diagonal) bound the smallest
+        # eigenvalue of G from above: sigma_min^2 <= min R_ii^2, so a pivot^2 <= RANK_RTOL^2
+        # |J_p|_F^2 is a (near) singular block
+        if lam == 0.0 and float(work.diag.min()) ** 2 <= _RANK2 * scale:
+            return None, scale
+        X = Jt.dot(Y) if plan.dual else Y
     x = X if vec else X.ravel()
     x2 = float(x.dot(x))
     if not math.isfinite(x2):
         return None, scale
     if lam == 0.0:
-        b = B if vec else B.ravel()
-        b2 = float(b.dot(b))
+        if b2 is None:
+            b = B if vec else B.ravel()
+            b2 = float(b.dot(b))
         if x2 * _RANK2 * scale > b2 * min(m, n):
             return None, scale
         if check and plan.dual and not square:  # dependent rows: J_p^T filters a wrong solve, J_p X = B shows it

@@ -41,7 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.core import hooks
-from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan, zero_rows_vanish
+from pkm.core.constraints import RANK_RTOL, GramWork, gram_solve, passive_plan, zero_rows_vanish
 from pkm.errors import PkmError, UnreachableError
 from pkm.util.text import brief
 
@@ -184,20 +184,31 @@ def _gn2(a: float, b: float, c: float, d: float, e0: float, e1: float) -> tuple[
     return None
 
 
-def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray | list[float], float]:
+def _step(
+    robot, J: np.ndarray, r: np.ndarray, lam: float, f2: float, work: tuple | None = None
+) -> tuple[np.ndarray | list[float], float]:
     """The damped least-squares step on the passive coordinates, and the scale of
     lambda: |J_p|_F^2 (the trace of the Gram matrix, the sum of the squared singular
     values). The step is a list of two floats when the 2 x 2 closed form applies.
 
     One factorisation: the Gram matrix of the smaller side of J_p (J_p J_p^T when J_p
     has no more rows than columns, then dq = -J_p^T (J_p J_p^T + lambda I)^-1 r, the
-    minimum-norm step; else dq = -(J_p^T J_p + lambda I)^-1 J_p^T r) solved by LU
-    (``np.linalg.solve``). Where J_p has no generic full rank on its smaller side
-    (redundant rows), or the solve fails or is not finite, the SVD step: lambda = 0 cuts
-    singular values <= ``RANK_RTOL * s_max`` (the minimum-norm least-squares step),
-    lambda > 0 gives V diag(s / (s^2 + lambda)) U^T r. Rows of J that are zero at this
-    configuration (structurally zero rows, checked exactly) are left out: they move
-    nothing."""
+    minimum-norm step; else dq = -(J_p^T J_p + lambda I)^-1 J_p^T r) solved by
+    Cholesky (:func:`pkm.core.constraints.gram_solve`). Where J_p has no generic full
+    rank on its smaller side (redundant rows), or the solve fails or is not finite, the
+    SVD step: lambda = 0 cuts singular values <= ``RANK_RTOL * s_max`` (the minimum-norm
+    least-squares step), lambda > 0 gives V diag(s / (s^2 + lambda)) U^T r. Rows of J
+    that are zero at this configuration (structurally zero rows, checked exactly) are
+    left out: they move nothing.
+
+    Args:
+        J: The constraint Jacobian (rows x nv), or, with ``work[0]`` True, its passive
+            block J_p itself (what :func:`_attempt` fills where no row is structurally
+            zero and there is no 2 x 2 closed form).
+        f2: |r|^2.
+        work: (J is J_p, the J_p buffer, the plan's :class:`GramWork`) from
+            :func:`_solver_state`, or None.
+    """
     if lam == 0.0 and robot._square2:
         blk = robot._block2(J.tolist())
         if blk is not None:  # two passive joints, two rows that are not zero here: 2 x 2 closed form
@@ -207,14 +218,20 @@ def _step(robot, J: np.ndarray, r: np.ndarray, lam: float) -> tuple[np.ndarray |
                 return [gn[0], gn[1]], gn[2]
     sh = robot.__dict__.get("_passive_plan") or passive_plan(robot)
     gram = sh.gram
-    if sh.rows is not None:
-        if zero_rows_vanish(sh, J):
-            J, r = J[sh.rows], r[sh.rows]
-        else:  # rows zero by structure are not zero here: every row, by the SVD
-            gram = False
-    Jp = J[:, sh.cols]
+    direct, Jpb, gw = work if work is not None else (False, None, None)
+    if direct:
+        Jp = J
+    else:
+        if sh.rows is not None:
+            if zero_rows_vanish(sh, J):
+                J, r = J[sh.rows], r[sh.rows]
+                f2 = float(r.dot(r))
+            else:  # rows zero by structure are not zero here: every row, by the SVD
+                gram = False
+        cols = sh.cols
+        Jp = J[:, cols] if Jpb is None or type(cols) is slice or J.shape[0] != Jpb.shape[0] else J.take(cols, 1, Jpb)
     if gram:
-        dq, scale = gram_solve(sh, Jp, r, lam, check=False)
+        dq, scale = gram_solve(sh, Jp, r, lam, False, gw, f2)
         if scale == 0.0:
             return np.zeros(sh.n), 0.0
         if dq is not None:
@@ -341,15 +358,51 @@ def _norm2(r: np.ndarray) -> float:
 
 def _solver_state(robot, b) -> tuple:
     """What :func:`_attempt` reads, per thread (kept in ``b.solver``): the model, data,
-    Pinocchio functions, and per closure (calc, jacobian, data, residual view or None,
-    row slice of r, row view of J, '6d')."""
+    Pinocchio functions, per closure (calc, jacobian, data, residual view or None, row
+    slice of r, the rows its Jacobian is written into, the passive columns taken from it
+    or None, '6d'), the array the step reads (J, or J_p when ``direct``), and the work
+    of :func:`_step`: (direct, a J_p buffer, :class:`pkm.core.constraints.GramWork`).
+
+    ``direct`` (only the passive columns kept, written straight into J_p: one copy per
+    closure and step less) where no row is structurally zero, there is no 2 x 2 closed
+    form and the passive columns are not contiguous."""
+    sh = robot.__dict__.get("_passive_plan") or passive_plan(robot)
+    cols = sh.cols
+    direct = sh.rows is None and not robot._square2 and type(cols) is not slice and sh.n > 0
+    Jpb = np.zeros((sh.m, sh.n))
+    gw = GramWork(sh) if sh.gram and sh.n and sh.m else None
     terms = []
-    J = b.J
+    J = Jpb if direct else b.J
     for i, ((cm, sl), cd) in enumerate(zip(robot.constraints._pairs, b.constraint_datas, strict=True)):
         err = b.errors[i] if b.errors is not None else None
-        terms.append((cm.calc, cm.jacobian, cd, err, sl, J[sl], robot.constraints.kinds[i] == "6d"))
-    b.solver = st = (robot.model, b.data, pin.computeJointJacobians, pin.forwardKinematics, tuple(terms), J)
+        six = robot.constraints.kinds[i] == "6d"
+        terms.append((cm.calc, cm.jacobian, cd, err, sl, J[sl], cols if direct else None, six))
+    b.solver = st = (
+        robot.model,
+        b.data,
+        pin.computeJointJacobians,
+        pin.forwardKinematics,
+        tuple(terms),
+        J,
+        (direct, Jpb, gw),
+    )
     return st
+
+
+def _fill(terms, model, data, exact: bool) -> None:
+    """Write each closure's constraint Jacobian (its exact '6d' rows where ``exact``) into
+    its rows of the array of :func:`_solver_state` (only the passive columns there when it
+    is J_p)."""
+    for _, jac, cd, _, _, Jv, cols, six in terms:
+        J6 = jac(model, data, cd)
+        if J6.ndim == 1:  # eigenpy returns (rows,) when nv = 1
+            J6 = J6.reshape(-1, 1)
+        if six and exact:
+            J6 = pin.Jlog6(cd.c1Mc2.inverse()).dot(J6)
+        if cols is None:
+            Jv[...] = J6
+        else:
+            J6.take(cols, 1, Jv)
 
 
 def _attempt(
@@ -373,22 +426,18 @@ def _attempt(
         start: (iteration, lambda, nu, |r|^2 at the start of the stall window) to go on
             from (:func:`_iterate2` hands over there); None for a fresh attempt.
     """
-    model, data, cjj, fk, terms, J = b.solver or _solver_state(robot, b)
+    model, data, cjj, fk, terms, J, work = b.solver or _solver_state(robot, b)
     euclid = robot.euclidean
     passive = robot.passive_idx_v
     r, rn = b.r, b.r2
     q = q.copy()
     cjj(model, data, q)
-    for calc, _, cd, err, sl, _, _ in terms:
+    for calc, _, cd, err, sl, _, _, _ in terms:
         calc(model, data, cd)
         r[sl] = cd.constraint_position_error if err is None else err
     f2 = _norm2(r)
-    exact = f2 > _EXACT_ABOVE
-    for _, jac, cd, _, _, Jv, six in terms:
-        J6 = jac(model, data, cd)
-        if J6.ndim == 1:  # eigenpy returns (rows,) when nv = 1
-            J6 = J6.reshape(-1, 1)
-        Jv[...] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J6) if six and exact else J6
+    _fill(terms, model, data, f2 > _EXACT_ABOVE)
+    Jp = J if work[0] else None  # J is J_p itself (the damped model's prediction reads it)
     it0, lam, nu, window = (0, 0.0, 2.0, f2) if start is None else start
     place_below = _PLACE_ONLY * math.sqrt(tol2)
     dv = np.zeros(0 if euclid else model.nv)  # used only when not euclid
@@ -399,12 +448,12 @@ def _attempt(
             if it and f2 > (1.0 - _STALL_DECREASE) * window:
                 break  # stalled: |r|^2 decreased by less than 0.1 % over the window
             window = f2
-        step, smax2 = _step(robot, J, r, lam)
+        step, smax2 = _step(robot, J, r, lam, f2, work)
         if smax2 == 0.0:
             break
         if it == 0 and lam == 0.0 and not isinstance(step, list) and max(map(abs, step.tolist())) > _MAX_STEP:
             lam = _LAM_START * smax2  # a first Gauss-Newton step beyond the cap: not trusted, damped
-            step, smax2 = _step(robot, J, r, lam)
+            step, smax2 = _step(robot, J, r, lam, f2, work)
         if isinstance(step, list):  # the 2 x 2 closed form, on Python floats
             big = max(abs(step[0]), abs(step[1]))
             if big > _MAX_STEP:
@@ -426,12 +475,12 @@ def _attempt(
                 qn[passive] += step  # nq = nv, q_dot = v: integrate is a sum
         pred = 0.0  # the decrease of |r|^2 the linear model predicts for a damped step
         if lam > 0.0 and type(step) is not list:
-            m = J[:, passive].dot(step)
+            m = (J[:, passive] if Jp is None else Jp).dot(step)
             m += r
             pred = f2 - float(m.dot(m))
         placed_only = f2 <= place_below
         (fk if placed_only else cjj)(model, data, qn)
-        for calc, _, cd, err, sl, _, _ in terms:
+        for calc, _, cd, err, sl, _, _, _ in terms:
             calc(model, data, cd)
             rn[sl] = cd.constraint_position_error if err is None else err
         fn = _norm2(rn)
@@ -441,14 +490,9 @@ def _attempt(
             if fn > tol2:
                 if placed_only:  # expected to converge, and did not: the joint Jacobians after all
                     cjj(model, data, q)
-                exact = fn > _EXACT_ABOVE
-                for calc, jac, cd, _, _, Jv, six in terms:
-                    if placed_only:
+                    for calc, _, cd, _, _, _, _, _ in terms:
                         calc(model, data, cd)
-                    J6 = jac(model, data, cd)
-                    if J6.ndim == 1:  # eigenpy returns (rows,) when nv = 1
-                        J6 = J6.reshape(-1, 1)
-                    Jv[...] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J6) if six and exact else J6
+                _fill(terms, model, data, fn > _EXACT_ABOVE)
             if not lam > 1e-14 * smax2:
                 lam = 0.0
             elif pred > 0.0:  # Nielsen's update by the gain ratio rho (/3 at rho = 1, kept at rho = 1/2)
