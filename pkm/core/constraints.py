@@ -48,13 +48,6 @@ RANK_RTOL = 1e-8
 _KINDS = {"PointAnchorConstraintModel": "3d", "FrameAnchorConstraintModel": "6d"}
 _RANK2 = RANK_RTOL * RANK_RTOL
 _CONSISTENT = 1e-12  # largest |J_p X - B|^2 / |B|^2 of an accepted minimum-norm solve
-try:  # LU solves without the Python wrapper of np.linalg.solve (5 us less per call on 12 x 12)
-    from numpy.linalg import _umath_linalg
-
-    _solve_m: Any = _umath_linalg.solve
-    _solve_v: Any = _umath_linalg.solve1
-except (ImportError, AttributeError):  # pragma: no cover - another numpy layout
-    _solve_m = _solve_v = np.linalg.solve
 
 
 def _selector(idx: np.ndarray):
@@ -158,6 +151,19 @@ def _cholesky_solver():
 _dposv: Any = None
 
 
+def _lu_solver():
+    """LAPACK's (dgetrf, dgetrs), imported on first use (see :func:`_cholesky_solver`)."""
+    global _lapack_lu
+    if _lapack_lu is None:
+        from scipy.linalg.lapack import dgetrf, dgetrs
+
+        _lapack_lu = dgetrf, dgetrs
+    return _lapack_lu
+
+
+_lapack_lu: Any = None
+
+
 def gram_solve(
     plan: PassivePlan,
     Jp: np.ndarray,
@@ -171,8 +177,8 @@ def gram_solve(
     J_p (Cholesky, LAPACK dposv), damped by lam: ``J_p^T (J_p J_p^T + lam I)^-1 B`` when
     ``plan.dual`` (the minimum-norm solution), else ``(J_p^T J_p + lam I)^-1 J_p^T B``;
     the one implementation of the passive solve (forward steps and Jacobian passive
-    maps). A square J_p without damping is solved directly (one LU of J_p, no Gram
-    matrix).
+    maps). A square J_p without damping is solved directly (one LU of J_p, LAPACK
+    dgetrf / dgetrs, no Gram matrix).
 
     Args:
         plan: The robot's passive plan (``plan.gram`` true).
@@ -202,8 +208,13 @@ def gram_solve(
         scale = float(jf.dot(jf))
         if scale == 0.0:
             return None, 0.0
-        with np.errstate(all="ignore"):  # a singular J_p gives nan or inf here
-            X = (_solve_v if vec else _solve_m)(Jp, B)
+        # LU of J_p^T (the Fortran-ordered view of a C-ordered J_p: no transposed copy),
+        # then J_p X = B by the transposed solve (LAPACK dgetrf / dgetrs)
+        getrf, getrs = _lapack_lu or _lu_solver()
+        lu, piv, info = getrf(Jp.T)
+        if info:  # a zero pivot: exactly singular (or nan)
+            return None, scale
+        X = getrs(lu, piv, B, trans=1)[0]
     else:
         if work is None:
             work = GramWork(plan)
@@ -221,7 +232,7 @@ def gram_solve(
         # the pivots of the Cholesky factor R (now on the diagonal) bound the smallest
         # eigenvalue of G from above: sigma_min^2 <= min R_ii^2, so a pivot^2 <= RANK_RTOL^2
         # |J_p|_F^2 is a (near) singular block
-        if lam == 0.0 and float(work.diag.min()) ** 2 <= _RANK2 * scale:
+        if lam == 0.0 and min(work.diag.tolist()) ** 2 <= _RANK2 * scale:
             return None, scale
         X = Jt.dot(Y) if plan.dual else Y
     x = X if vec else X.ravel()

@@ -229,7 +229,7 @@ def _step(
             else:  # rows zero by structure are not zero here: every row, by the SVD
                 gram = False
         cols = sh.cols
-        Jp = J[:, cols] if Jpb is None or type(cols) is slice or J.shape[0] != Jpb.shape[0] else J.take(cols, 1, Jpb)
+        Jp = J[:, cols] if Jpb is None or type(cols) is slice or J.shape[0] != Jpb.shape[0] else J.take(cols, 1, Jpb, "clip")
     if gram:
         dq, scale = gram_solve(sh, Jp, r, lam, False, gw, f2)
         if scale == 0.0:
@@ -402,7 +402,7 @@ def _fill(terms, model, data, exact: bool) -> None:
         if cols is None:
             Jv[...] = J6
         else:
-            J6.take(cols, 1, Jv)
+            J6.take(cols, 1, Jv, "clip")  # indices valid by construction: no bounds buffering
 
 
 def _attempt(
