@@ -48,6 +48,13 @@ RANK_RTOL = 1e-8
 _KINDS = {"PointAnchorConstraintModel": "3d", "FrameAnchorConstraintModel": "6d"}
 _RANK2 = RANK_RTOL * RANK_RTOL
 _CONSISTENT = 1e-12  # largest |J_p X - B|^2 / |B|^2 of an accepted minimum-norm solve
+try:  # LU solves without the Python wrapper of np.linalg.solve (5 us less per call on 12 x 12)
+    from numpy.linalg import _umath_linalg
+
+    _solve_m: Any = _umath_linalg.solve
+    _solve_v: Any = _umath_linalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - another numpy layout
+    _solve_m = _solve_v = np.linalg.solve
 
 
 def _selector(idx: np.ndarray):
@@ -136,34 +143,6 @@ class GramWork:
         self.ones = np.ones(k)
 
 
-def _cholesky_solver():
-    """LAPACK's dposv (Cholesky factorisation and solve of a symmetric positive definite
-    system, ``info`` > 0 when it is not), imported on first use (scipy.linalg takes
-    ~0.15 s CPU to import: only robots that need a Gram solve pay it)."""
-    global _dposv
-    if _dposv is None:
-        from scipy.linalg.lapack import dposv
-
-        _dposv = dposv
-    return _dposv
-
-
-_dposv: Any = None
-
-
-def _lu_solver():
-    """LAPACK's (dgetrf, dgetrs), imported on first use (see :func:`_cholesky_solver`)."""
-    global _lapack_lu
-    if _lapack_lu is None:
-        from scipy.linalg.lapack import dgetrf, dgetrs
-
-        _lapack_lu = dgetrf, dgetrs
-    return _lapack_lu
-
-
-_lapack_lu: Any = None
-
-
 def gram_solve(
     plan: PassivePlan,
     Jp: np.ndarray,
@@ -172,13 +151,14 @@ def gram_solve(
     check: bool = True,
     work: GramWork | None = None,
     b2: float | None = None,
+    quiet: bool = False,
 ):
     """X = J_p^+ B through one factorisation of the Gram matrix of the smaller side of
-    J_p (Cholesky, LAPACK dposv), damped by lam: ``J_p^T (J_p J_p^T + lam I)^-1 B`` when
+    J_p (LU), damped by lam: ``J_p^T (J_p J_p^T + lam I)^-1 B`` when
     ``plan.dual`` (the minimum-norm solution), else ``(J_p^T J_p + lam I)^-1 J_p^T B``;
     the one implementation of the passive solve (forward steps and Jacobian passive
-    maps). A square J_p without damping is solved directly (one LU of J_p, LAPACK
-    dgetrf / dgetrs, no Gram matrix).
+    maps). A square J_p without damping is solved directly (one LU of J_p, no Gram
+    matrix).
 
     Args:
         plan: The robot's passive plan (``plan.gram`` true).
@@ -190,10 +170,12 @@ def gram_solve(
         work: This thread's :class:`GramWork` for ``plan`` (the Gram matrix is written
             there), or None (allocated).
         b2: |B|_F^2 when the caller has it (computed otherwise).
+        quiet: The caller runs this inside ``np.errstate(all="ignore")`` already (a
+            singular solve gives nan or inf, refused below), so no errstate is entered
+            here (2 us a call).
 
     Returns:
-        (X or None, |J_p|_F^2). None where the Gram matrix is not positive definite or
-        the solve is not finite or, without damping, where |X|_F exceeds
+        (X or None, |J_p|_F^2). None where the solve is not finite or, without damping, where |X|_F exceeds
         ``|B|_F sqrt(k) / (RANK_RTOL |J_p|_F)`` (k = min(m, n)): the bound of |J_p^+ B|
         while sigma_min > RANK_RTOL sigma_max, so a larger X is a (near) singular solve;
         and, for the minimum-norm solve, where |J_p X - B| > 1e-6 |B| (rows dependent at
@@ -208,13 +190,11 @@ def gram_solve(
         scale = float(jf.dot(jf))
         if scale == 0.0:
             return None, 0.0
-        # LU of J_p^T (the Fortran-ordered view of a C-ordered J_p: no transposed copy),
-        # then J_p X = B by the transposed solve (LAPACK dgetrf / dgetrs)
-        getrf, getrs = _lapack_lu or _lu_solver()
-        lu, piv, info = getrf(Jp.T)
-        if info:  # a zero pivot: exactly singular (or nan)
-            return None, scale
-        X = getrs(lu, piv, B, trans=1)[0]
+        if quiet:
+            X = (_solve_v if vec else _solve_m)(Jp, B)
+        else:
+            with np.errstate(all="ignore"):  # a singular J_p gives nan or inf here
+                X = (_solve_v if vec else _solve_m)(Jp, B)
     else:
         if work is None:
             work = GramWork(plan)
@@ -225,16 +205,12 @@ def gram_solve(
             return None, 0.0
         if lam > 0.0:
             work.diag += lam
-        # G is symmetric: its transpose is the Fortran-ordered array LAPACK factorises in place
-        _, Y, info = (_dposv or _cholesky_solver())(G.T, B if plan.dual else Jt.dot(B), overwrite_a=1)
-        if info:  # not positive definite: singular (or nan)
-            return None, scale
-        # the pivots of the Cholesky factor R (now on the diagonal) bound the smallest
-        # eigenvalue of G from above: sigma_min^2 <= min R_ii^2, so a pivot^2 <= RANK_RTOL^2
-        # |J_p|_F^2 is a (near) singular block
-        if lam == 0.0 and min(work.diag.tolist()) ** 2 <= _RANK2 * scale:
-            return None, scale
-        X = Jt.dot(Y) if plan.dual else Y
+        solve = _solve_v if vec else _solve_m
+        if quiet:
+            X = Jt.dot(solve(G, B)) if plan.dual else solve(G, Jt.dot(B))
+        else:
+            with np.errstate(all="ignore"):  # a singular G gives nan or inf here
+                X = Jt.dot(solve(G, B)) if plan.dual else solve(G, Jt.dot(B))
     x = X if vec else X.ravel()
     x2 = float(x.dot(x))
     if not math.isfinite(x2):

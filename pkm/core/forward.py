@@ -229,9 +229,13 @@ def _step(
             else:  # rows zero by structure are not zero here: every row, by the SVD
                 gram = False
         cols = sh.cols
-        Jp = J[:, cols] if Jpb is None or type(cols) is slice or J.shape[0] != Jpb.shape[0] else J.take(cols, 1, Jpb, "clip")
+        Jp = (
+            J[:, cols]
+            if Jpb is None or type(cols) is slice or J.shape[0] != Jpb.shape[0]
+            else J.take(cols, 1, Jpb, "clip")
+        )
     if gram:
-        dq, scale = gram_solve(sh, Jp, r, lam, False, gw, f2)
+        dq, scale = gram_solve(sh, Jp, r, lam, False, gw, f2, quiet=True)
         if scale == 0.0:
             return np.zeros(sh.n), 0.0
         if dq is not None:
@@ -441,70 +445,73 @@ def _attempt(
     it0, lam, nu, window = (0, 0.0, 2.0, f2) if start is None else start
     place_below = _PLACE_ONLY * math.sqrt(tol2)
     dv = np.zeros(0 if euclid else model.nv)  # used only when not euclid
-    for it in range(it0, max_iter):
-        if f2 <= tol2:
-            break
-        if it % _STALL_WINDOW == 0:
-            if it and f2 > (1.0 - _STALL_DECREASE) * window:
-                break  # stalled: |r|^2 decreased by less than 0.1 % over the window
-            window = f2
-        step, smax2 = _step(robot, J, r, lam, f2, work)
-        if smax2 == 0.0:
-            break
-        if it == 0 and lam == 0.0 and not isinstance(step, list) and max(map(abs, step.tolist())) > _MAX_STEP:
-            lam = _LAM_START * smax2  # a first Gauss-Newton step beyond the cap: not trusted, damped
+    # every solve below is tested for finiteness (gram_solve, the decrease of |r|^2): one
+    # errstate for the attempt instead of one per step (2 us each)
+    with np.errstate(all="ignore"):
+        for it in range(it0, max_iter):
+            if f2 <= tol2:
+                break
+            if it % _STALL_WINDOW == 0:
+                if it and f2 > (1.0 - _STALL_DECREASE) * window:
+                    break  # stalled: |r|^2 decreased by less than 0.1 % over the window
+                window = f2
             step, smax2 = _step(robot, J, r, lam, f2, work)
-        if isinstance(step, list):  # the 2 x 2 closed form, on Python floats
-            big = max(abs(step[0]), abs(step[1]))
-            if big > _MAX_STEP:
-                step = [step[0] * (_MAX_STEP / big), step[1] * (_MAX_STEP / big)]
-        else:
-            big = max(map(abs, step.tolist()))  # |step|_inf (on floats: cheaper than numpy here)
-            if big > _MAX_STEP:
-                step *= _MAX_STEP / big
-        if not euclid:
-            dv[passive] = step
-            qn = pin.integrate(model, q, dv)
-        else:
-            qn = q.copy()
-            if type(step) is list:
-                p0, p1 = robot._passive_list
-                qn[p0] += step[0]
-                qn[p1] += step[1]
+            if smax2 == 0.0:
+                break
+            if it == 0 and lam == 0.0 and not isinstance(step, list) and max(map(abs, step.tolist())) > _MAX_STEP:
+                lam = _LAM_START * smax2  # a first Gauss-Newton step beyond the cap: not trusted, damped
+                step, smax2 = _step(robot, J, r, lam, f2, work)
+            if isinstance(step, list):  # the 2 x 2 closed form, on Python floats
+                big = max(abs(step[0]), abs(step[1]))
+                if big > _MAX_STEP:
+                    step = [step[0] * (_MAX_STEP / big), step[1] * (_MAX_STEP / big)]
             else:
-                qn[passive] += step  # nq = nv, q_dot = v: integrate is a sum
-        pred = 0.0  # the decrease of |r|^2 the linear model predicts for a damped step
-        if lam > 0.0 and type(step) is not list:
-            m = (J[:, passive] if Jp is None else Jp).dot(step)
-            m += r
-            pred = f2 - float(m.dot(m))
-        placed_only = f2 <= place_below
-        (fk if placed_only else cjj)(model, data, qn)
-        for calc, _, cd, err, sl, _, _, _ in terms:
-            calc(model, data, cd)
-            rn[sl] = cd.constraint_position_error if err is None else err
-        fn = _norm2(rn)
-        if fn < f2:
-            f2_prev = f2
-            q, f2, r, rn = qn, fn, rn, r
-            if fn > tol2:
-                if placed_only:  # expected to converge, and did not: the joint Jacobians after all
-                    cjj(model, data, q)
-                    for calc, _, cd, _, _, _, _, _ in terms:
-                        calc(model, data, cd)
-                _fill(terms, model, data, fn > _EXACT_ABOVE)
-            if not lam > 1e-14 * smax2:
-                lam = 0.0
-            elif pred > 0.0:  # Nielsen's update by the gain ratio rho (/3 at rho = 1, kept at rho = 1/2)
-                lam *= max(1.0 / 3.0, 1.0 - (2.0 * (f2_prev - fn) / pred - 1.0) ** 3)
+                big = max(map(abs, step.tolist()))  # |step|_inf (on floats: cheaper than numpy here)
+                if big > _MAX_STEP:
+                    step *= _MAX_STEP / big
+            if not euclid:
+                dv[passive] = step
+                qn = pin.integrate(model, q, dv)
             else:
-                lam /= 3.0
-            nu = 2.0
-        else:
-            lam = max(lam * nu, 1e-6 * smax2)
-            nu *= 2.0
-            if lam > 1e12 * smax2:
-                break  # stalled: a local minimum of |r|^2
+                qn = q.copy()
+                if type(step) is list:
+                    p0, p1 = robot._passive_list
+                    qn[p0] += step[0]
+                    qn[p1] += step[1]
+                else:
+                    qn[passive] += step  # nq = nv, q_dot = v: integrate is a sum
+            pred = 0.0  # the decrease of |r|^2 the linear model predicts for a damped step
+            if lam > 0.0 and type(step) is not list:
+                m = (J[:, passive] if Jp is None else Jp).dot(step)
+                m += r
+                pred = f2 - float(m.dot(m))
+            placed_only = f2 <= place_below
+            (fk if placed_only else cjj)(model, data, qn)
+            for calc, _, cd, err, sl, _, _, _ in terms:
+                calc(model, data, cd)
+                rn[sl] = cd.constraint_position_error if err is None else err
+            fn = _norm2(rn)
+            if fn < f2:
+                f2_prev = f2
+                q, f2, r, rn = qn, fn, rn, r
+                if fn > tol2:
+                    if placed_only:  # expected to converge, and did not: the joint Jacobians after all
+                        cjj(model, data, q)
+                        for calc, _, cd, _, _, _, _, _ in terms:
+                            calc(model, data, cd)
+                    _fill(terms, model, data, fn > _EXACT_ABOVE)
+                if not lam > 1e-14 * smax2:
+                    lam = 0.0
+                elif pred > 0.0:  # Nielsen's update by the gain ratio rho (/3 at rho = 1, kept at rho = 1/2)
+                    lam *= max(1.0 / 3.0, 1.0 - (2.0 * (f2_prev - fn) / pred - 1.0) ** 3)
+                else:
+                    lam /= 3.0
+                nu = 2.0
+            else:
+                lam = max(lam * nu, 1e-6 * smax2)
+                nu *= 2.0
+                if lam > 1e12 * smax2:
+                    break  # stalled: a local minimum of |r|^2
     return q, f2
 
 
