@@ -35,7 +35,7 @@ from typing import cast
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.constraints import RANK_RTOL, gram_solve, passive_plan, zero_rows_vanish
+from pkm.core.constraints import RANK_RTOL, GramWork, gram_solve, passive_plan, zero_rows_vanish
 from pkm.core.task import axis_indices
 from pkm.errors import PkmError, SingularityError, UnreachableError
 from pkm.util.text import brief
@@ -136,6 +136,7 @@ class _Plan:
         "fast",
         "KT",
         "S_aug",
+        "work",
     )
 
     def __init__(self, robot, frame, reference, rows):
@@ -172,6 +173,7 @@ class _Plan:
         # K = Rt_sel J_f[:3] written into KT (its transpose, (nv + n) x n, the last n rows
         # -I) and S_aug = [S; Jr_rel S] (Jr_rel S is constant: set by _fast_args)
         self.KT = self.S_aug = None
+        self.work: GramWork | None = None  # this thread's Gram buffers (made by _passive_rows)
 
 
 def _fast_args(robot, b, plan: _Plan) -> tuple | None:
@@ -240,7 +242,7 @@ def _relative(robot, b, plan: _Plan) -> np.ndarray:
     model, data = robot.model, b.data
     Jf = _frame_jacobian(model, data, plan.fid, plan.one)
     if plan.rid is None:
-        return Jf[plan.sel]
+        return Jf[: plan.n] if plan.prefix else Jf[plan.sel]
     if plan.translational:
         return plan.Rt_sel @ Jf[:3] - plan.Jr_rel
     Jr = _frame_jacobian(model, data, plan.rid, plan.one)
@@ -323,13 +325,14 @@ def _fast2(robot, b, plan: _Plan, q: np.ndarray) -> np.ndarray:
     return KA.dot(S_aug)  # [K, -I] [S; Jr_rel S] = (Rt_sel Jf[:3] - Jr_rel) S
 
 
-def _passive_rows(robot, J: np.ndarray) -> np.ndarray | list | None:
+def _passive_rows(robot, J: np.ndarray, plan: _Plan | None = None) -> np.ndarray | list | None:
     """The passive rows of S = dq/dq_a from the constraint Jacobian J at a closed
     configuration where this needs no singularity decision, else None (then
     :func:`_general` decides): the 2 x 2 closed form (robots with ``_square2``), or
     -J_p^+ J_a by one factorisation of the Gram matrix (:func:`pkm.core.constraints.gram_solve`)
     where J_p has full rank on its smaller side and its null space holds no more than
-    the idle and undriven motions (left at rate 0: the minimum-norm solution)."""
+    the idle and undriven motions (left at rate 0: the minimum-norm solution). ``plan``
+    (per thread) keeps the Gram buffers."""
     if robot._square2:
         Jl = J.tolist()
         blk = robot._block2(Jl)
@@ -343,7 +346,14 @@ def _passive_rows(robot, J: np.ndarray) -> np.ndarray | list | None:
         if not zero_rows_vanish(sh, J):  # rows zero by structure are not zero here: the SVD decides
             return None
         J = J[sh.rows]
-    X, _ = gram_solve(sh, J[:, sh.cols], J[:, robot.actuated_idx_v])
+    work = None
+    if plan is not None and not (sh.m == sh.n):
+        work = plan.work
+        if work is None:
+            plan.work = work = GramWork(sh)
+    cols, act = sh.cols, robot.actuated_idx_v
+    Jp = J[:, cols] if type(cols) is slice else J.take(cols, 1, None, "clip")  # indices valid by construction
+    X, _ = gram_solve(sh, Jp, J.take(act, 1, None, "clip"), 0.0, True, work)
     return None if X is None else -X
 
 
@@ -355,10 +365,10 @@ def _core(robot, b, plan: _Plan, q: np.ndarray, k: int | None = None) -> np.ndar
     if stack.size:
         r, J = b.r, b.J
         stack.residual_jacobian(model, data, b.constraint_datas, q, r, J, exact=False)
-        if not float(r @ r) <= CLOSURE_TOL * CLOSURE_TOL:
+        if not float(r.dot(r)) <= CLOSURE_TOL * CLOSURE_TOL:
             _check_closed(r, k)
         if robot.passive_idx_v.size:
-            rows = _passive_rows(robot, J)
+            rows = _passive_rows(robot, J, plan)
             if rows is None:
                 return _general(robot, b, plan, J, k)
             if type(rows) is tuple:  # the 2 x 2 closed form: two lists
