@@ -440,7 +440,8 @@ def _attempt(
         calc(model, data, cd)
         r[sl] = cd.constraint_position_error if err is None else err
     f2 = _norm2(r)
-    _fill(terms, model, data, f2 > _EXACT_ABOVE)
+    if f2 > tol2:  # else no step: closed at the start (a seed at the solution)
+        _fill(terms, model, data, f2 > _EXACT_ABOVE)
     Jp = J if work[0] else None  # J is J_p itself (the damped model's prediction reads it)
     it0, lam, nu, window = (0, 0.0, 2.0, f2) if start is None else start
     place_below = _PLACE_ONLY * math.sqrt(tol2)
