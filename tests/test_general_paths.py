@@ -174,3 +174,72 @@ def test_forward_many_and_jacobians_are_the_single_calls(tmp_path):
         robot.forward_many([[0.8, 0.9, 0.0], [0.8, np.nan, 0.0]])
     with pytest.raises(PkmError, match="seeds"):
         robot.forward_many([[0.8, 0.9, 0.0]], seeds=np.zeros(3))
+
+
+def _warm_cases(robot, draws):
+    import pinocchio as pin
+
+    n = len(robot.actuated)
+    rng = np.random.default_rng(n + 1)
+    out = []
+    for a in [np.zeros(n)] + [rng.uniform(-0.1, 0.1, n) for _ in range(draws)]:
+        q = robot.forward(a)
+        v = np.zeros(robot.model.nv)
+        v[robot.passive_idx_v] = 0.01 * rng.choice([-1.0, 1.0], robot.passive_idx_v.size)
+        out.append((a, pin.integrate(robot.model, q, v)))
+    return out
+
+
+def _direct_and_stacked(robot, draws):
+    """Forward solves (warm and from neutral) with J_p written straight from Pinocchio's
+    constraint Jacobians (the default where it applies) and with the stacked Jacobian
+    whose passive columns the step takes (the general layout): the same configurations
+    to 1e-12. Returns whether the direct layout applied."""
+    from pkm.core import forward as fw
+
+    b = robot.buffers()
+    cases = _warm_cases(robot, draws)
+    b.solver = fw._solver_state(robot, b)
+    direct = bool(b.solver[6][0])
+    fast = [robot.forward(a, seed=s) for a, s in cases] + [robot.forward(a) for a, _ in cases]
+    b.solver = fw._solver_state(robot, b, direct=False)
+    try:
+        slow = [robot.forward(a, seed=s) for a, s in cases] + [robot.forward(a) for a, _ in cases]
+    finally:
+        b.solver = None
+    for qa, qb in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(qa, qb, rtol=0, atol=1e-12)
+        assert np.linalg.norm(robot.constraint_residual(qa)) <= 1e-10
+    return direct
+
+
+def test_direct_passive_block_is_the_stacked_path_on_the_fixtures(tmp_path):
+    used = [_direct_and_stacked(robot, 3) for robot, _, _ in _robots(tmp_path)]
+    assert any(used) and not all(used)  # both layouts are exercised by the fixtures
+
+
+@pytest.mark.skipif(not ROBOTS.is_dir(), reason=f"community robots not found at {ROBOTS}")
+@pytest.mark.parametrize("name", ["cassie_like", "digit_like_2legs_6D"])
+def test_direct_passive_block_is_the_stacked_path_on_the_community_robots(name):
+    assert _direct_and_stacked(_community(name), 2)
+
+
+def test_gram_solve_with_reused_work_is_the_fresh_solve():
+    """The per-thread Gram buffers (GramWork) give the numbers of a fresh solve, call after
+    call, damped or not, on both sides (no state is carried from one call to the next)."""
+    from pkm.core.constraints import GramWork
+
+    rng = np.random.default_rng(3)
+    for m, n in ((5, 8), (8, 5)):
+        plan = _Plan(m, n)
+        work = GramWork(plan)
+        for lam in (0.0, 0.7, 0.0, 1e-3):
+            Jp = rng.normal(size=(m, n))
+            B = rng.normal(size=m)
+            X, s = gram_solve(plan, Jp, B, lam, work=work, b2=float(B @ B))
+            Y, t = gram_solve(plan, Jp, B, lam)
+            np.testing.assert_array_equal(X, Y)
+            assert s == t
+            with np.errstate(all="ignore"):
+                Z, _ = gram_solve(plan, Jp, B, lam, work=work, quiet=True)
+            np.testing.assert_array_equal(Z, Y)

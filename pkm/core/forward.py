@@ -360,7 +360,7 @@ def _norm2(r: np.ndarray) -> float:
     return s
 
 
-def _solver_state(robot, b) -> tuple:
+def _solver_state(robot, b, direct: bool | None = None) -> tuple:
     """What :func:`_attempt` reads, per thread (kept in ``b.solver``): the model, data,
     Pinocchio functions, per closure (calc, jacobian, data, residual view or None, row
     slice of r, the rows its Jacobian is written into, the passive columns taken from it
@@ -369,10 +369,12 @@ def _solver_state(robot, b) -> tuple:
 
     ``direct`` (only the passive columns kept, written straight into J_p: one copy per
     closure and step less) where no row is structurally zero, there is no 2 x 2 closed
-    form and the passive columns are not contiguous."""
+    form and the passive columns are not contiguous (``direct`` None; False: J kept whole,
+    the general layout, which tests compare with)."""
     sh = robot.__dict__.get("_passive_plan") or passive_plan(robot)
     cols = sh.cols
-    direct = sh.rows is None and not robot._square2 and type(cols) is not slice and sh.n > 0
+    can = sh.rows is None and not robot._square2 and type(cols) is not slice and sh.n > 0
+    direct = can if direct is None else direct and can
     Jpb = np.zeros((sh.m, sh.n))
     gw = GramWork(sh) if sh.gram and sh.n and sh.m else None
     terms = []
