@@ -13,7 +13,11 @@ round; medians over the rounds), so that both see the same load. Rows:
 - the paper's assisted PKM: warm forward [<= 15 us], Jacobian [<= 7 us] against the same
   baselines;
 - ``pkm.paper.batch.kappa_map(resolution=1000)`` [<= 30 ms] against the previous
-  implementation (:func:`previous_kappa_map`, kept here as it was).
+  implementation (:func:`previous_kappa_map`, kept here as it was);
+- the warm forward rows again at the closure tolerance 1e-10 of the issue's placo
+  comparison (both solvers);
+- ``pkm.analysis.analyze`` on the fixtures' 3-motor Delta at grid 30 [<= 5 s] (no baseline;
+  ``--no-delta`` skips it).
 
 Run: ``python bench/bench_general.py [--rounds N] [--json FILE]``.
 """
@@ -216,6 +220,14 @@ def bench_robot(robot, frame, rng, rounds, n_cold=50, warm_number=20):
         warm_number,
     )
     rows.append(("warm forward (seed 0.01 away)", *w))
+    w10 = _interleaved(  # the closure tolerance of the issue's comparison with placo (1e-10 m)
+        warm,
+        lambda c: robot.forward(c[0], seed=c[2], tol=1e-10) is not None,
+        lambda c: gn.solve(c[0], c[2], tol=1e-10) is not None,
+        rounds,
+        warm_number,
+    )
+    rows.append(("warm forward, tol 1e-10", *w10))
     neutral = pin.neutral(robot.model)
 
     def seed_of(a):
@@ -282,11 +294,33 @@ def previous_kappa_map_1000(_=None):
     return previous_kappa_map(1000)
 
 
+def bench_delta(repeats=2):
+    """CPU time (s) of ``pkm.analysis.analyze`` on the 3-motor Delta of the test fixtures
+    (``tests/parallel_fixtures.py``: ``delta_robot``) at grid 30 (27 000 samples, rows xyz,
+    no refinement), the best of ``repeats`` runs, and the samples with a kappa (solved)."""
+    import tempfile
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from pkm.analysis import analyze
+    from tests.parallel_fixtures import delta_robot
+
+    with tempfile.TemporaryDirectory() as tmp:
+        robot = delta_robot(Path(tmp))
+        times = []
+        for _ in range(repeats):
+            t0 = CLOCK["timer"]()
+            res = analyze(robot, robot.task.frame, robot.task.reference, "xyz", grid=30, refine=False)
+            times.append(CLOCK["timer"]() - t0)
+    kappa = getattr(res, "kappa", None)  # nan where not solved
+    return min(times), (int(np.sum(~np.isnan(kappa))) if kappa is not None else None)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--json", metavar="FILE")
     ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu")
+    ap.add_argument("--no-delta", action="store_true", help="skip the Delta analysis (grid 30, ~5 s)")
     args = ap.parse_args(argv)
     CLOCK["timer"] = time.process_time if args.clock == "cpu" else time.perf_counter
     rng = np.random.default_rng(0)
@@ -301,6 +335,7 @@ def main(argv=None):
             table += [(f"{name}: " + n, *v) for n, *v in bench_robot(robot, "foot", rng, args.rounds)]
     else:
         print(f"(community robots not found at {ROBOTS}: their rows are skipped)")
+    delta = None if args.no_delta else bench_delta()
     with open("/proc/loadavg") if os.path.exists("/proc/loadavg") else open(os.devnull) as f:
         load_after = f.read().strip()
     print(f"machine: {machine()}; /proc/loadavg before: {load_before}, after: {load_after}; clock: {args.clock}")
@@ -308,6 +343,8 @@ def main(argv=None):
     for name, ta, tb, fa, fb in table:
         unit, k = ("ms", 1e3) if max(ta, tb) > 2e-3 else ("us", 1e6)
         print(f"{name:58s} {ta * k:8.1f}{unit} {tb * k:8.1f}{unit} {tb / ta:6.2f}x {fa:5d}/{fb:<5d}")
+    if delta is not None:
+        print(f"{'delta (fixture): analyze grid 30, xyz, no refine':58s} {delta[0]:8.2f}s  (solved: {delta[1]})")
     if args.json:
         Path(args.json).write_text(
             json.dumps(
@@ -315,6 +352,7 @@ def main(argv=None):
                     "machine": machine(),
                     "loadavg": [load_before, load_after],
                     "clock": args.clock,
+                    "delta_analyze_grid30_s": None if delta is None else delta[0],
                     "rows": [
                         {"name": n, "pkm_s": a, "baseline_s": b, "ratio": b / a, "fails_pkm": fa, "fails_baseline": fb}
                         for n, a, b, fa, fb in table
