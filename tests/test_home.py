@@ -263,3 +263,14 @@ def test_a_home_that_does_not_close():
     q = robot.forward([0.3, 1.2])  # without a home: from the neutral configuration, as before
     assert np.abs(robot.constraint_residual(q)).max() <= 1e-10
     assert robot.task == Task("tool", "world", "xyz")  # no home to tell the rows the tool moves along
+
+
+def test_an_effector_world_or_equal_to_the_reference_is_refused(tmp_path):
+    urdf, side = rrr3_texts()
+    for k, bad in enumerate(({"effector": "world"}, {"effector": "platform", "reference": "platform"})):
+        d = tmp_path / str(k)
+        d.mkdir()
+        (d / "r.urdf").write_text(urdf)
+        (d / "r.closures.yaml").write_text(yaml.safe_dump({**side, **bad}))
+        with pytest.raises(ClosureSpecError, match="unknown frame 'world'" if k == 0 else "the same frame 'platform'"):
+            pkm.load(d / "r.urdf")

@@ -244,3 +244,16 @@ def test_a_seed_that_is_not_closed_is_closed_first(fivebar):
     np.testing.assert_allclose(q, fivebar.inverse(p), atol=1e-9)
     with pytest.raises(PkmError, match="configuration"):
         fivebar.inverse(p, seed=[0.0, 1.0])
+
+
+def test_a_task_measured_in_its_own_frame_is_refused():
+    robot = pkm.load("fivebar")
+    for call in (robot.inverse, robot.inverse_path):
+        with pytest.raises(PkmError, match="same frame 'tool'"):
+            call([[0.0, 0.0]] if call is robot.inverse_path else [0.0, 0.0], frame="tool", reference="tool")
+
+
+def test_se3_targets_of_a_task_without_six_rows_are_refused_before_solving():
+    robot = pkm.load("fivebar")
+    with pytest.raises(PkmError, match="six rows"):
+        robot.inverse_path([pin.SE3.Identity(), pin.SE3.Identity()])

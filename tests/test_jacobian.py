@@ -433,3 +433,14 @@ def test_rows_take_every_spelling_of_the_task_vocabulary(assisted, rows):
         np.testing.assert_allclose(
             generic_jacobians(assisted, [q], reference=reference, rows=rows)[0], full[sel], atol=1e-14
         )
+
+
+@pytest.mark.parametrize("name", ["fivebar", "assisted_pkm"])
+def test_jacobians_default_to_the_robots_task_as_jacobian_does(name):
+    robot = pkm.load(name)
+    a = 0.5 * (robot.lower + robot.upper)
+    Q = np.array([robot.forward(a), robot.forward(a + 0.05 * (robot.upper - robot.lower))])
+    J = robot.jacobians(Q)
+    assert J.shape == (2, len(robot.task.axes), len(robot.actuated))
+    for k in range(2):
+        np.testing.assert_array_equal(J[k], robot.jacobian(Q[k]))

@@ -331,3 +331,73 @@ def test_missing_mesh_files_do_not_stop_the_kinematics(tmp_path):
         r = _load(p)
     ref = _load(MF.write(tmp_path, "static_root"))
     np.testing.assert_allclose(r.forward([0.1]), ref.forward([0.1]), atol=1e-12)
+
+
+_KEY_I = '<inertial pos="0 0 0" mass="0.1" diaginertia="1e-3 1e-3 1e-3"/>'
+
+
+def _keyed_fourbar(before: str = "", head: str = "", key: str = "") -> str:
+    """A four-bar with a keyframe (qpos in MuJoCo's order: the bodies of ``before`` first)."""
+    return f"""<mujoco model="keyed">{head}<worldbody>{before}<body name="base">{_KEY_I}
+      <body name="crank"><joint name="j_crank" type="hinge" axis="0 0 1" range="-60 60"/>{_KEY_I}
+        <body name="coupler" pos="0.2 0 0"><joint name="j_coupler" type="hinge" axis="0 0 1"/>{_KEY_I}</body>
+      </body>
+      <body name="rocker" pos="0.6 0 0"><joint name="j_rocker" type="hinge" axis="0 0 1"/>{_KEY_I}</body>
+    </body></worldbody>
+    <equality><connect body1="coupler" body2="rocker" anchor="0.3 0.4 0"/></equality>
+    <actuator><motor joint="j_crank"/></actuator>{key}</mujoco>"""
+
+
+@pytest.mark.parametrize(
+    "xml, parts",
+    [
+        # a key shorter than qpos: MuJoCo fills the rest with qpos0
+        (_keyed_fourbar(key='<keyframe><key name="home" qpos="0.3"/></keyframe>'), None),
+        # the key in an included file
+        (
+            _keyed_fourbar(key='<include file="keys.xml"/>'),
+            '<mujoco><keyframe><key name="home" qpos="0.3 0 0"/></keyframe></mujoco>',
+        ),
+        # a ball joint (4 qpos entries) whose type comes from a default class, before the crank
+        (
+            _keyed_fourbar(
+                before=f'<body name="ball" pos="0 0 -1"><joint name="b" class="ball"/>{_KEY_I}</body>',
+                head='<default><default class="ball"><joint type="ball"/></default></default>',
+                key='<keyframe><key name="home" qpos="1 0 0 0 0.3 0 0"/></keyframe>',
+            ),
+            None,
+        ),
+    ],
+)
+def test_the_home_keyframe_is_read_as_mujoco_compiles_it(tmp_path, xml, parts):
+    p = tmp_path / "m.xml"
+    p.write_text(xml)
+    if parts:
+        (tmp_path / "keys.xml").write_text(parts)
+    m = mujoco.MjModel.from_xml_path(str(p))  # the reference: MuJoCo's own key_qpos
+    want = m.key_qpos[0, m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "j_crank")]]
+    assert want == 0.3
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*under-actuated", category=PkmWarning)  # the ball joint
+        robot = _load(p)
+    assert robot.actuated_values(robot.home) == pytest.approx([want], abs=1e-15)
+    assert np.abs(robot.constraint_residual(robot.home)).max() <= 1e-10
+
+
+@pytest.mark.parametrize("value", ["9", "nan"])
+def test_a_home_keyframe_outside_the_limits_is_ignored_with_a_warning(tmp_path, value):
+    p = tmp_path / "m.xml"
+    p.write_text(_keyed_fourbar(key=f'<keyframe><key name="home" qpos="{value} 0 0"/></keyframe>'))
+    with pytest.warns(PkmWarning, match="keyframe 'home' ignored"):
+        robot = core.load(p)
+    assert robot.actuated_values(robot.home) == pytest.approx([0.0], abs=1e-15)  # the loader's midpoint
+
+
+def test_a_sidecars_effector_reference_and_home_apply_to_an_mjcf(tmp_path):
+    p = tmp_path / "m.xml"
+    p.write_text(_keyed_fourbar().replace('<actuator><motor joint="j_crank"/></actuator>', ""))
+    side = {"closed_loop": [], "type": [], "name_mot": ["j_crank"], "effector": "coupler", "reference": "base"}
+    side["home"] = [0.3]
+    robot = _load(p, closures=side)
+    assert (robot.task.frame, robot.task.reference) == ("coupler", "base")
+    assert robot.actuated_values(robot.home) == pytest.approx([0.3], abs=1e-15)

@@ -53,3 +53,19 @@ def test_an_mjcf_robot_refuses_saying_how_to_rebuild(tmp_path):
     r = pkm.load(p)
     with pytest.raises(PkmError, match="pkm.load"):
         pickle.dumps(r)
+
+
+def test_the_sidecars_home_and_effector_survive_a_round_trip(tmp_path):
+    import shutil
+
+    from pkm.describe.assets import asset_path
+
+    src = asset_path("fivebar")
+    shutil.copy(src, tmp_path / "f.urdf")
+    side = src.with_name("fivebar.closures.yaml").read_text() + "home: [0.2, 0.3]\neffector: tip_2\n"
+    (tmp_path / "f.closures.yaml").write_text(side)
+    r = pkm.load(tmp_path / "f.urdf")
+    for r2 in (pickle.loads(pickle.dumps(r)), copy.deepcopy(r)):
+        assert r2.task == r.task and r2.task.frame == "tip_2"
+        np.testing.assert_array_equal(r2.home, r.home)
+        np.testing.assert_array_equal(r2.actuated_values(r2.home), [0.2, 0.3])

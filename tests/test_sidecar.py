@@ -221,3 +221,17 @@ def test_a_closure_on_a_single_joint_robot_is_clean(tmp_path, kind, mot):
     assert r.mobility == 0
     q = r.forward([])
     assert abs(float(q[0])) < 1e-9  # the only closed configuration
+
+
+def test_a_spec_pickles_with_its_default_task_and_home():
+    import pickle
+
+    s = parse_sidecar({**GOOD, "effector": "tool", "reference": "table", "home": [0.1, 0.2, 0.3]})
+    s2 = pickle.loads(pickle.dumps(s))
+    assert (s2.effector, s2.reference, s2.home) == ("tool", "table", (0.1, 0.2, 0.3))
+    assert s2 == s
+
+
+def test_a_home_value_beyond_float_range_is_refused():
+    with pytest.raises(ClosureSpecError, match=r"home\[0\] must be a finite number"):
+        parse_sidecar({**GOOD, "home": [10**400, 0.0, 0.0]})

@@ -438,6 +438,20 @@ def _seed(robot, seed) -> np.ndarray:
     return robot.check_q(seed)
 
 
+def _invertible(task: Task) -> Task:
+    """The task of an inverse solve: its frame moves relative to its reference.
+
+    Raises:
+        PkmError: frame and reference are the same frame (its coordinates are always zero).
+    """
+    if task.frame == task.reference:
+        raise PkmError(
+            f"the task frame and its reference are the same frame {task.frame!r}: its coordinates are always "
+            "zero; give another reference (e.g. 'world')"
+        )
+    return task
+
+
 def _options(tol) -> float:
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):
         raise PkmError(f"tol must be a positive number (m, rad), got {brief(tol)}")
@@ -481,7 +495,7 @@ def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, 
             workspace, a passive joint beyond its limits: the joint is named).
         SingularityError: only across a singularity from the seed's mode.
     """
-    task = resolve_task(robot, frame, reference, rows)
+    task = _invertible(resolve_task(robot, frame, reference, rows))
     tol = _options(tol)
     prob = _problem(robot, task)
     prob.set_target(target)
@@ -584,10 +598,12 @@ def inverse_path(robot, targets, frame=None, reference=None, rows=None, seed=Non
     Raises:
         PkmError: a malformed task, seed or target array (before anything is solved).
     """
-    task = resolve_task(robot, frame, reference, rows)
+    task = _invertible(resolve_task(robot, frame, reference, rows))
     tol = _options(tol)
     prob = _problem(robot, task)
     if isinstance(targets, Sequence) and targets and all(isinstance(t, pin.SE3) for t in targets):
+        if prob.n != 6:
+            raise PkmError(f"pin.SE3 targets need a task of all six rows, got rows {task.rows}")
         items: list = list(targets)
     else:
         T = robot._floats(targets, "targets")

@@ -416,7 +416,19 @@ def load_mjcf(
     _validate_model(model, source)
     extras = dict(built.texts)  # custom texts, unparsed (the paper layer reads its pkm_design there)
     pairs, types = (side.pairs, side.types) if side is not None else ((), ())
-    spec = ClosureSpec(pairs, types, act, extras=MappingProxyType(extras), source=source)
+    home = side.home if side is not None else None
+    if home is None:
+        home = _keyframe_home(compiled, built, model, act, source)
+    spec = ClosureSpec(
+        pairs,
+        types,
+        act,
+        extras=MappingProxyType(extras),
+        source=source,
+        effector=side.effector if side is not None else None,
+        reference=side.reference if side is not None else None,
+        home=home,
+    )
     if pairs:
         cms += list(build_constraint_models(model, spec))
     try:
@@ -438,6 +450,29 @@ def load_mjcf(
             f"{exc}; {len(built.springs)} spring joint(s) of this file are held at their springref: "
             f"{held or ', '.join(built.springs)} (free=[...] / --free leaves them free)"
         ) from None
+
+
+def _keyframe_home(compiled, built, model: pin.Model, act, source: str) -> tuple | None:
+    """The actuator values of the MJCF's compiled keyframe ``home`` (MuJoCo's reading of it),
+    or None; a key with values that are not finite or outside the joint limits is ignored,
+    with a warning saying so."""
+    from pkm.core import mjcf
+
+    values = mjcf.keyframe_home(compiled, built, act)
+    if values is None:
+        return None
+    for name, v in zip(act, values.tolist(), strict=True):
+        i = model.joints[model.getJointId(name)].idx_q
+        lo, hi = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if not (np.isfinite(v) and lo - 1e-12 <= v <= hi + 1e-12):
+            warnings.warn(
+                f"{source}: keyframe 'home' ignored: its value {v:.6g} of '{name}' is not finite or outside "
+                f"[{lo:.6g}, {hi:.6g}]",
+                PkmWarning,
+                stacklevel=4,
+            )
+            return None
+    return tuple(values.tolist())
 
 
 def load(

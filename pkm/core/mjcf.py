@@ -33,7 +33,7 @@ import pinocchio as pin
 from pkm.errors import ClosureSpecError, PkmError, PkmWarning
 from pkm.util.text import brief
 
-__all__ = ["MjcfModel", "build_model", "compile_mjcf", "q_from_qpos", "qpos_from_q"]
+__all__ = ["MjcfModel", "build_model", "compile_mjcf", "keyframe_home", "q_from_qpos", "qpos_from_q"]
 
 #: Mass (kg) and inertia (kg m^2) given to massless moving bodies (MuJoCo refuses them).
 _BOUND_MASS, _BOUND_INERTIA = 1e-9, 1e-12
@@ -349,6 +349,26 @@ def build_model(m, source: str, *, actuated=None, free=()) -> MjcfModel:
             adr, size = int(m.text_adr[i]), int(m.text_size[i])
             texts[n] = bytes(m.text_data[adr : adr + size]).split(b"\0", 1)[0].decode("utf-8", "replace")
     return MjcfModel(model, cms, cnames, act, springs, texts, jnames, bnames)
+
+
+def keyframe_home(m, built: MjcfModel, names) -> np.ndarray | None:
+    """The ``qpos`` of the joints ``names`` in the compiled model's keyframe named ``home``
+    (MuJoCo's: keys of ``<include>``d files, joint sizes from default classes, entries
+    the key leaves out filled with ``qpos0``), or None without such a key or where a name
+    is not a 1-coordinate joint of the file (m or rad)."""
+    mujoco = _mujoco()
+    k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+    if k < 0:
+        return None
+    out = []
+    for n in names:
+        if n not in built.joint_names:
+            return None
+        j = built.joint_names.index(n)
+        if int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            return None
+        out.append(float(m.key_qpos[k, int(m.jnt_qposadr[j])]))
+    return np.array(out)
 
 
 def qpos_from_q(m, model: pin.Model, q: np.ndarray, qpos_locked=None) -> np.ndarray:

@@ -195,8 +195,13 @@ class ClosedLoopRobot:
         if spec is not None:
             for key in ("effector", "reference"):
                 name = getattr(spec, key, None)
-                if name is not None and name != "world" and not model.existFrame(name):
+                if name is not None and (name != "world" or key == "effector") and not model.existFrame(name):
                     raise ClosureSpecError(f"{spec.source}: {key} names unknown frame {brief(name)}")
+            if spec.effector is not None and spec.effector == spec.reference:
+                raise ClosureSpecError(
+                    f"{spec.source}: effector and reference name the same frame {brief(spec.effector)} (its task "
+                    "coordinates would always be zero)"
+                )
             if spec.home is not None:
                 if len(spec.home) != len(self.actuated):
                     raise ClosureSpecError(f"{spec.source}: 'home' must list {len(self.actuated)} actuator values")
@@ -532,10 +537,11 @@ class ClosedLoopRobot:
     #: ``pkm.core.forward.forward_many``.
     forward_many = _forward_many
 
-    def jacobians(self, Q, frame: str = "tool", reference: str = "table", rows: str = "xy") -> np.ndarray:
+    def jacobians(self, Q, frame=None, reference=None, rows=None) -> np.ndarray:
         """:meth:`jacobian` at many closed configurations Q (N, nq): array (N, len(rows),
-        n_actuated), the same numbers (see :func:`pkm.core.jacobian.closed_loop_jacobians`;
-        errors name the first offending configuration)."""
+        n_actuated), the same numbers, with the same defaults (``robot.task``; see
+        :func:`pkm.core.jacobian.closed_loop_jacobians`; errors name the first offending
+        configuration)."""
         return _closed_loop_jacobians(self, Q, frame, reference, rows)
 
     def _jacobian_key(self, frame, reference, rows) -> tuple:

@@ -112,7 +112,18 @@ class ClosureSpec:
         """Picklable (``extras`` is a read-only mapping view, which pickle refuses)."""
         return (
             _spec,
-            (self.pairs, self.types, self.actuated, self.joint_names, self.joint_types, dict(self.extras), self.source),
+            (
+                self.pairs,
+                self.types,
+                self.actuated,
+                self.joint_names,
+                self.joint_types,
+                dict(self.extras),
+                self.source,
+                self.effector,
+                self.reference,
+                self.home,
+            ),
         )
 
     @property
@@ -121,9 +132,13 @@ class ClosureSpec:
         return dict(zip(self.joint_names, self.joint_types, strict=True))
 
 
-def _spec(pairs, types, actuated, joint_names, joint_types, extras, source) -> ClosureSpec:
-    """The :class:`ClosureSpec` of :meth:`ClosureSpec.__reduce__`."""
-    return ClosureSpec(pairs, types, actuated, joint_names, joint_types, MappingProxyType(extras), source)
+def _spec(
+    pairs, types, actuated, joint_names, joint_types, extras, source, effector=None, reference=None, home=None
+) -> ClosureSpec:
+    """The :class:`ClosureSpec` of :meth:`ClosureSpec.__reduce__` (every field: the default task and home too)."""
+    return ClosureSpec(
+        pairs, types, actuated, joint_names, joint_types, MappingProxyType(extras), source, effector, reference, home
+    )
 
 
 def sidecar_for(urdf_path) -> Path | None:
@@ -278,9 +293,13 @@ def _home_values(value, n: int, source: str) -> tuple[float, ...] | None:
         raise ClosureSpecError(f"{source}: 'home' must list {n} actuator value(s) (m or rad), got {brief(value)}")
     out = []
     for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        try:
+            x = float(v) if not isinstance(v, bool) and isinstance(v, (int, float)) else math.nan
+        except OverflowError:  # an integer beyond float range
+            x = math.nan
+        if not math.isfinite(x):
             raise ClosureSpecError(f"{source}: home[{i}] must be a finite number (m or rad), got {brief(v)}")
-        out.append(float(v))
+        out.append(x)
     return tuple(out)
 
 
