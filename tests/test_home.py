@@ -274,3 +274,11 @@ def test_an_effector_world_or_equal_to_the_reference_is_refused(tmp_path):
         (d / "r.closures.yaml").write_text(yaml.safe_dump({**side, **bad}))
         with pytest.raises(ClosureSpecError, match="unknown frame 'world'" if k == 0 else "the same frame 'platform'"):
             pkm.load(d / "r.urdf")
+
+
+def test_a_reference_that_is_the_default_effector_is_refused():
+    src = ROOT / "urdf" / "fivebar.urdf"
+    side = yaml.safe_load(src.with_name("fivebar.closures.yaml").read_text())
+    robot = pkm.load(src, closures={**side, "reference": "tool"})  # the effector by default: 'tool'
+    with pytest.raises(ClosureSpecError, match="reference names the effector frame 'tool'"):
+        _ = robot.task

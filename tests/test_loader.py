@@ -675,3 +675,16 @@ def test_a_joint_name_typo_names_the_joint_and_the_closest_ones(tmp_path):
     side = LOOP_YAML + "joint_name: [bb]\njoint_type: [SPHERICAL]\n"
     with pytest.raises(ClosureSpecError, match=r"joint_name\[0\] names unknown joint 'bb' \(closest joints: 'b'"):
         core.load(_loop_urdf(), closures=side)
+
+
+@pytest.mark.parametrize("kw", [{"actuated": 5}, {"free": None}, {"free": 5}, {"actuated": [1]}, {"free": b"j"}])
+def test_actuated_and_free_of_the_wrong_kind_are_refused(tmp_path, kw):
+    from tests.mjcf_fixtures import write
+
+    pytest.importorskip("mujoco")
+    with pytest.raises(PkmError, match="must be a list of joint names"):
+        pkm.load(write(tmp_path, "defaults"), **kw)
+    with pytest.raises(PkmError, match="must be a list of joint names|apply to MJCF files only"):
+        pkm.load(asset_path("fivebar"), **kw)
+    with pytest.raises(PkmError):
+        pkm.load("fivebar", **kw)

@@ -327,6 +327,11 @@ def default_task(robot) -> Task:
     if frame is None:
         frame = "effector" if robot.model.existFrame("effector") else _deepest_frame(robot)
     reference = reference or "world"
+    if frame == reference and reference != "world":
+        raise ClosureSpecError(
+            f"{getattr(spec, 'source', robot.source)}: reference names the effector frame '{frame}' (its task "
+            "coordinates would always be zero)"
+        )
     axes: tuple[str, ...] = ("x", "y", "z")
     home = robot._home_or_none()
     if home is not None and robot.model.nv:

@@ -178,9 +178,23 @@ def _build(robot_class, free, *args) -> ClosedLoopRobot:
     return robot
 
 
+def _names(value, what: str) -> tuple:
+    """A sequence of joint names (``actuated=``, ``free=``) as a tuple.
+
+    Raises:
+        PkmError: a string, a non-iterable (None, a number) or entries that are not strings.
+    """
+    try:
+        items = tuple(value) if not isinstance(value, (str, bytes)) else None
+    except TypeError:
+        items = None
+    if items is None or not all(isinstance(a, str) for a in items):
+        raise PkmError(f"{what} must be a list of joint names, got {brief(value)}")
+    return items
+
+
 def _check_free(model: pin.Model, spec: ClosureSpec | None, free, source: str) -> tuple:
-    if isinstance(free, str) or not all(isinstance(a, str) for a in free):
-        raise PkmError("free must be a list of joint names")
+    free = _names(free, "free")
     act = set(spec.actuated) if spec is not None else set()
     for n in free:
         if not model.existJointName(n) or n == "universe":
@@ -314,8 +328,7 @@ def build_from_urdf(
 ) -> ClosedLoopRobot:
     """The robot of URDF text and a parsed spec (see :func:`load_urdf`)."""
     if actuated is not None:
-        if isinstance(actuated, str) or not all(isinstance(a, str) for a in actuated):
-            raise PkmError("actuated must be a list of joint names")
+        actuated = _names(actuated, "actuated")
         if len(set(actuated)) != len(actuated):
             raise PkmError(f"actuated lists joint {brief(next(a for a in actuated if actuated.count(a) > 1))} twice")
         spec = (
@@ -384,10 +397,9 @@ def load_mjcf(
     dirs = package_dirs_list(package_dirs) or [str(path.resolve().parent)]
     root = parse_xml(xml, source)
     check_mjcf(root, source)
-    if actuated is not None and (isinstance(actuated, str) or not all(isinstance(a, str) for a in actuated)):
-        raise PkmError("actuated must be a list of joint names")
-    if isinstance(free, str) or not all(isinstance(a, str) for a in free):
-        raise PkmError("free must be a list of joint names")
+    if actuated is not None:
+        actuated = _names(actuated, "actuated")
+    free = _names(free, "free")
     side = _spec_of(closures, None) if closures is not None else None
     compiled = mjcf.compile_mjcf(path, source)
     if compiled.njnt > MAX_NV or compiled.nv > MAX_NV:

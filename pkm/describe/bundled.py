@@ -92,7 +92,11 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, 
         shown = brief(sorted(unknown), 200)
         raise PkmError(f"unknown design option(s) {shown}; allowed: {', '.join(DESIGN_KEYS)}")
     src = name_or_urdf_path
-    if isinstance(src, str) and src in (*ASSET_NAMES, FIVEBAR_NAME) and (actuated is not None or tuple(free)):
+    if (
+        isinstance(src, str)
+        and src in (*ASSET_NAMES, FIVEBAR_NAME)
+        and (actuated is not None or not (isinstance(free, (tuple, list)) and len(free) == 0))
+    ):
         raise PkmError("actuated= and free= apply to MJCF files only")
     if isinstance(src, str) and src == FIVEBAR_NAME:
         if design:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from tests.procs import children
 
+ROOT = Path(__file__).resolve().parents[2]
 MEM_LIMIT = 4 << 30  # bytes of address space for this process
 MAX_MESSAGE = 2000  # longest error message accepted (no unbounded repr of user input)
 
@@ -144,6 +145,228 @@ def _mujoco_agrees(robot, path) -> None:
             assert np.allclose(got, want, rtol=0, atol=1e-12), f"joint {name}: limits {got}, MuJoCo's {want}"
 
 
+# -- round 4: helpers the new surfaces' cases call (inverse, batch, home and task, pickling, threads) ----------
+def _placement(robot, q, task):
+    """(p, R) of the task frame in its reference, by Pinocchio's own frame placements."""
+    import numpy as np
+    import pinocchio as pin
+
+    m = robot.model
+    d = m.createData()
+    pin.framesForwardKinematics(m, d, np.asarray(q, dtype=float))
+    Mf = d.oMf[robot.frame_id(task.frame)]
+    M = Mf if task.reference == "world" else d.oMf[robot.frame_id(task.reference)].actInv(Mf)
+    return M.translation.copy(), M.rotation.copy()
+
+
+def _hits(robot, q, target, task) -> None:
+    """q closes (every loop, through Pinocchio), lies in the limits and puts the task frame on target."""
+    import numpy as np
+    import pinocchio as pin
+
+    _closes(robot, q)
+    p, Rm = _placement(robot, q, task)
+    order = list(task.indices)
+    if isinstance(target, pin.SE3):
+        err = max(np.abs(p - target.translation).max(), np.linalg.norm(pin.log3(target.rotation.T @ Rm)))
+    else:
+        t = np.asarray(target, dtype=float).reshape(-1)
+        lin = [k for k, i in enumerate(order) if i < 3]
+        ang = [k for k, i in enumerate(order) if i >= 3]
+        err = np.abs(p[[order[k] for k in lin]] - t[lin]).max() if lin else 0.0
+        if len(ang) == 3:
+            phi = np.zeros(3)
+            for k in ang:
+                phi[order[k] - 3] = t[k]
+            err = max(err, np.linalg.norm(pin.log3(pin.exp3(phi).T @ Rm)))
+        elif ang:
+            phi = pin.log3(Rm)
+            d = np.array([phi[order[k] - 3] - t[k] for k in ang])
+            err = max(err, np.abs((d + math.pi) % (2 * math.pi) - math.pi).max())
+    assert err <= 1e-8, f"the task frame is {err:.3g} from the target"
+
+
+def _state(robot):
+    import numpy as np
+
+    m = robot.model
+    h = robot._home_or_none()
+    return (
+        None if h is None else h.tobytes(),
+        robot.task,
+        robot.actuated,
+        m.lowerPositionLimit.tobytes(),
+        m.upperPositionLimit.tobytes(),
+        np.asarray(robot.lower).tobytes(),
+        len(robot.constraint_models),
+    )
+
+
+def guard(robot, call, *arrays):
+    """call(): the robot (home, task, limits, closures) and the input arrays must be unchanged after it,
+    whatever it returns or raises."""
+    import numpy as np
+
+    before = _state(robot)
+    copies = [np.array(a, copy=True) for a in arrays]
+    try:
+        return call()
+    finally:
+        for a, c in zip(arrays, copies, strict=True):
+            if not np.array_equal(np.asarray(a), c, equal_nan=c.dtype.kind in "fc"):
+                raise AssertionError("an input array was modified")
+        if _state(robot) != before:
+            raise AssertionError("the robot was modified")
+
+
+def ik(robot, target, *args, **kw):
+    """robot.inverse under :func:`guard`; the result carries what the 'ik' check needs."""
+    from pkm.core.inverse import resolve_task
+
+    arrays = [a for a in (target, kw.get("seed")) if hasattr(a, "__array__") and not hasattr(a, "translation")]
+    q = guard(robot, lambda: robot.inverse(target, *args, **kw), *arrays)
+    names = ("frame", "reference", "rows")
+    given = dict(zip(names, args, strict=False)) | {k: v for k, v in kw.items() if k in names}
+    return ("ik", robot, q, target, resolve_task(robot, given.get("frame"), given.get("reference"), given.get("rows")))
+
+
+def ik_path(robot, targets, *args, **kw):
+    from pkm.core.inverse import resolve_task
+
+    arrays = [targets] if hasattr(targets, "__array__") else []
+    res = guard(robot, lambda: robot.inverse_path(targets, *args, **kw), *arrays)
+    names = ("frame", "reference", "rows")
+    given = dict(zip(names, args, strict=False)) | {k: v for k, v in kw.items() if k in names}
+    task = resolve_task(robot, given.get("frame"), given.get("reference"), given.get("rows"))
+    return ("ik_path", robot, res, targets, task)
+
+
+def fmany(robot, A, *args, **kw):
+    arrays = [a for a in (A, kw.get("seeds")) if hasattr(a, "__array__")]
+    Q, ok = guard(robot, lambda: robot.forward_many(A, *args, **kw), *arrays)
+    return ("fmany", robot, (Q, ok), A, None)
+
+
+def jmany(robot, Q, *args, **kw):
+    arrays = [Q] if hasattr(Q, "__array__") else []
+    J = guard(robot, lambda: robot.jacobians(Q, *args, **kw), *arrays)
+    return ("jmany", robot, J, Q, (args, kw))
+
+
+def round_trip(files: dict, main: str, gone: bool, how: str = "pickle", **kw):
+    """Load ``main`` of ``files`` (written to a private folder), pickle (or deepcopy) the robot, remove the
+    folder when ``gone``, unpickle: True when the copy is the same robot (class, actuators, home, task,
+    forward and Jacobian at two samples)."""
+    import copy
+    import pickle
+    import tempfile
+
+    import numpy as np
+
+    import pkm
+
+    d = Path(tempfile.mkdtemp(prefix="hostile-pickle-"))
+    try:
+        for rel, text in files.items():
+            (d / rel).parent.mkdir(parents=True, exist_ok=True)
+            (d / rel).write_text(text)
+        src = main if main in ("assisted_pkm", "orthoglide_2dof", "fivebar") else d / main
+        r = pkm.load(src, **kw)
+        blob = pickle.dumps(r) if how == "pickle" else None
+        if gone:
+            shutil.rmtree(d)
+        r2 = pickle.loads(blob) if blob is not None else copy.deepcopy(r)
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    assert type(r2) is type(r) and r2.actuated == r.actuated, "another class or other actuators"
+    assert r2.task == r.task, f"task {r2.task} after the round trip, {r.task} before"
+    assert getattr(r2, "design", None) == getattr(r, "design", None), "another design"
+    h, h2 = r._home_or_none(), r2._home_or_none()
+    assert (h is None) == (h2 is None) and (h is None or np.array_equal(h, h2)), "another home"
+    for f in (0.4, 0.6):
+        a = r.lower + f * (r.upper - r.lower) if np.isfinite(r.lower).all() and np.isfinite(r.upper).all() else None
+        if a is None:
+            break
+        try:
+            q = r.forward(a)
+        except pkm.PkmError:
+            continue
+        assert np.array_equal(r2.forward(a), q), "another forward"
+        assert np.array_equal(r2.jacobian(q), r.jacobian(q)), "another Jacobian"
+    return True
+
+
+def threads_agree(robot, targets, n_threads: int = 4, reps: int = 5) -> bool:
+    """inverse, inverse_path, forward_many and jacobians from several threads on one robot give the
+    answers of one thread."""
+    import threading
+
+    import numpy as np
+
+    targets = np.asarray(targets, dtype=float)
+    ref = [robot.inverse(t) for t in targets]
+    A = np.array([robot.actuated_values(q) for q in ref])
+    Qref, _ = robot.forward_many(A)
+    Jref = robot.jacobians(Qref)
+    bad: list = []
+
+    def work():
+        try:
+            for _ in range(reps):
+                for t, q in zip(targets, ref, strict=True):
+                    if not np.allclose(robot.inverse(t), q, rtol=0, atol=1e-9):
+                        bad.append("inverse")
+                Q, _ = robot.forward_many(A)
+                if not np.allclose(Q, Qref, rtol=0, atol=1e-9) or not np.allclose(robot.jacobians(Q), Jref, atol=1e-9):
+                    bad.append("batch")
+                if not robot.inverse_path(targets).complete:
+                    bad.append("path")
+        except BaseException as exc:  # noqa: BLE001
+            bad.append(f"{type(exc).__name__}: {exc}")
+
+    ts = [threading.Thread(target=work) for _ in range(n_threads)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert not bad, f"threads disagree: {bad[:3]}"
+    return True
+
+
+def _validate_round4(result) -> None:
+    import numpy as np
+
+    kind, robot, out, given, task = result
+    if kind == "ik":
+        _hits(robot, out, given, task)
+    elif kind == "ik_path":
+        conf = np.asarray(out.configurations)
+        items = list(given) if not hasattr(given, "shape") else list(np.asarray(given, dtype=float))
+        assert conf.shape[0] == (len(items) if out.stopped is None else out.stopped), "configurations miscounted"
+        assert out.stopped is None or isinstance(out.reason, str), "a stop without a reason"
+        for q, t in zip(conf, items, strict=False):
+            _hits(robot, q, t, task)
+    elif kind == "fmany":
+        Q, ok = out
+        A = np.asarray(given, dtype=float)
+        assert Q.shape == (A.shape[0], robot.model.nq) and ok.shape == (A.shape[0],), "wrong shapes"
+        assert ok.dtype == bool, "solved is not boolean"
+        for k in range(A.shape[0]):
+            if ok[k]:
+                _closes(robot, Q[k])
+                assert np.allclose(Q[k][robot.actuated_idx_q], A[k], rtol=0, atol=1e-12), "actuators moved"
+            else:
+                assert np.isnan(Q[k]).all(), "an unsolved row that is not nan"
+    elif kind == "jmany":
+        args, kw = task
+        Q = np.asarray(given, dtype=float)
+        assert out.shape[0] == Q.shape[0], "one Jacobian per configuration"
+        for k in range(Q.shape[0]):
+            assert np.array_equal(out[k], robot.jacobian(Q[k], *args, **kw)), "jacobians != jacobian"
+    else:
+        raise AssertionError(f"unknown round-4 result {kind}")
+
+
 def _finite(x) -> None:
     import numpy as np
 
@@ -176,6 +399,10 @@ def validate(check, result, ns) -> None:
         _finite(a)
     elif check == "closes":
         _closes(ns["R"], result)
+    elif check == "round4":
+        _validate_round4(result)
+    elif check == "true":
+        assert result is True, f"returned {result!r}"
     elif check in ("robot", "robot_no_entities", "no_mimic_actuator"):
         _robot(result)
         if check == "robot_no_entities":
@@ -222,7 +449,20 @@ def _fixtures():
     import pkm.reproduction.reproduce
 
     R = pkm.load("assisted_pkm")
+    F = pkm.load("fivebar")
     return {
+        "F": F,
+        "B": pkm.load(ROOT / "examples" / "biglide.urdf"),
+        "XF": F.task_coordinates(F.forward([0.2, 0.3])),
+        "ik": ik,
+        "ik_path": ik_path,
+        "fmany": fmany,
+        "jmany": jmany,
+        "guard": guard,
+        "round_trip": round_trip,
+        "threads_agree": threads_agree,
+        "pin": __import__("pinocchio"),
+        "math": math,
         "pkm": pkm,
         "np": np,
         "yaml": yaml,

@@ -1367,6 +1367,724 @@ def _round3_cases():
     return out
 
 
+# -- round 4: the new surfaces (inverse kinematics, batch API, home and task, MJCF via MuJoCo, pickling) ---
+_BIGLIDE = (ROOT / "examples" / "biglide.urdf").read_text()
+_BIGLIDE_SC = (ROOT / "examples" / "biglide.closures.yaml").read_text()
+_KI = '<inertial pos="0 0 0" mass="0.1" diaginertia="1e-3 1e-3 1e-3"/>'
+
+
+def _fourbar_mj(before="", head="", key="", eq=None, act='<actuator><motor joint="j_crank"/></actuator>', crank=""):
+    """A four-bar MJCF (crank, coupler, rocker) for the round-4 cases."""
+    eq = '<equality><connect body1="coupler" body2="rocker" anchor="0.3 0.4 0"/></equality>' if eq is None else eq
+    return (
+        f'<mujoco model="fourbar">{head}<worldbody>{before}<body name="base">{_KI}'
+        f'<body name="crank"><joint name="j_crank" type="hinge" axis="0 0 1"{crank}/>{_KI}'
+        f'<body name="coupler" pos="0.2 0 0"><joint name="j_coupler" type="hinge" axis="0 0 1"/>{_KI}'
+        f'<site name="tip" pos="0.1 0 0"/></body></body>'
+        f'<body name="rocker" pos="0.6 0 0"><joint name="j_rocker" type="hinge" axis="0 0 1"/>{_KI}</body>'
+        f"</body></worldbody>{eq}{act}{key}</mujoco>"
+    )
+
+
+def _round4_inverse():
+    out = []
+    E, A = "error", "any"
+
+    def api(cat, owner, code, expect=E, **kw):
+        out.append(_c(cat, owner, "api", expect, code=code, check="round4" if expect == A else None, **kw))
+
+    # targets of every wrong type and shape (fivebar, rows xy)
+    bad_targets = [
+        "None",
+        "float('nan')",
+        "[float('nan'), 0]",
+        "[float('inf'), 0]",
+        "[0, -float('inf')]",
+        "'ab'",
+        "''",
+        "[1+2j, 0]",
+        "np.array([0.1, 0.2]) + 0j",
+        "[True, 0]",
+        "[0.5, False]",
+        "10**400",
+        "[10**400, 0]",
+        "[0.1]",
+        "[0.1, 0.2, 0.3]",
+        "np.zeros((2, 2))",
+        "{}",
+        "object()",
+        "b'12'",
+        "np.array(['a', 'b'])",
+        "pin.SE3.Identity()",
+        "(x for x in [0.1, 0.2])",
+        "[[0.1], [0.2, 0.3]]",
+        "np.array([np.nan, 0.0])",
+        "np.full(2, 1e300)",
+        "[1e300, 1e300]",
+        "[10.0, 10.0]",
+        "[0.0, 0.0]",
+        "[-0.25, 1.4]",
+        "[0.0, -0.9]",
+    ]
+    for v in bad_targets:
+        api("inverse", "core-numerics", f"ik(F, {v})")
+    for v in (
+        "XF",
+        "XF.tolist()",
+        "tuple(XF)",
+        "XF.astype(np.float32)",
+        "np.array([XF])",
+        "[np.float64(XF[0]), XF[1]]",
+        "[0.3, 0.5]",
+        "XF + 1e-300",
+    ):
+        api("inverse", "core-numerics", f"ik(F, {v})", A)
+    # frames, references, rows the robot does not have or cannot move
+    for kw in (
+        "frame='nope'",
+        "reference='nope'",
+        "frame=5",
+        "frame=True",
+        "frame=['tool']",
+        "reference=3.0",
+        "frame='tool', reference='tool'",
+        "frame='tip_2', reference='tip_2'",
+        "frame='world'",
+        "reference=''",
+        "rows='q'",
+        "rows=''",
+        "rows='xx'",
+        "rows=5",
+        "rows=True",
+        "rows=['x', 'x']",
+        "rows=[1, 2]",
+        "rows=np.array(['x', 'y'])",
+        "rows={'x', 'y'}",
+        "rows='xyzrxryrz'",
+        "rows='xyz'",
+        "rows='full'",
+        "rows='rz'",
+        "frame=pkm.core.task.Task('tool', 'world', 'xy'), rows='xy'",
+        "frame=pkm.core.task.Task('tool', 'world', 'xy'), reference='world'",
+    ):
+        api("inverse", "core-numerics", f"ik(F, XF, {kw})")
+    for kw in (
+        "rows='y,x'",
+        "rows=('x', 'y')",
+        "reference='world'",
+        "frame='tool', reference='base_link'",
+        "frame=pkm.core.task.Task('tool', 'world', 'xy')",
+        "reference='universe'",
+    ):
+        tgt = "XF[::-1]" if "y,x" in kw else "XF"
+        api("inverse", "core-numerics", f"ik(F, {tgt}, {kw})", A)
+    for tgt, kw in (
+        ("[0.1]", "rows='z'"),
+        ("[0.5]", "rows='rx'"),
+        ("[0.6, 0.8, 3.0]", "rows='x,y,rz'"),
+        ("[0.6, 0.8, 0, 0, 0, math.pi]", "rows='full'"),
+        ("pin.SE3.Identity()", "rows='full'"),
+        ("[0.1, 0.1, 1.0]", "rows='xyz'"),
+    ):
+        api("inverse", "core-numerics", f"ik(F, {tgt}, {kw})")
+    for tgt, kw in (
+        ("[0.0]", "rows='z'"),
+        ("[0.0]", "rows='rx'"),
+        ("F.task_coordinates(F.home, rows='full')", "rows='full'"),
+        (
+            "pin.SE3(pin.exp3(np.array([0, 0, F.task_coordinates(F.home, rows='full')[5]])), "
+            "F.task_coordinates(F.home, rows='full')[:3])",
+            "rows='full'",
+        ),
+    ):
+        api("inverse", "core-numerics", f"ik(F, {tgt}, {kw})", A)
+    # seeds: wrong types, not closed, of another robot, outside the limits
+    for v in (
+        "'a'",
+        "[0] * 3",
+        "np.zeros(100)",
+        "np.full(4, np.nan)",
+        "R.home",
+        "[True] * 4",
+        "np.zeros(4) + 1j",
+        "np.full(4, 100.0)",
+        "np.full(4, 1e12)",
+        "[10**400] * 4",
+        "np.zeros((1, 4))",
+        "{}",
+        "F",
+    ):
+        api("inverse", "core-numerics", f"ik(F, XF, seed={v})")
+    for v in (
+        "np.zeros(4)",
+        "B.home",
+        "F.home",
+        "np.array([0.2, 1.2, 0.3, 1.7])",
+        "F.home.tolist()",
+        "np.array([0.2, -1.3, 0.3, -2.0])",
+    ):
+        api("inverse", "core-numerics", f"ik(F, XF, seed={v})", A)
+    for v in ("0", "-1", "float('nan')", "float('inf')", "True", "'x'", "None", "1j", "[1e-9]"):
+        api("inverse", "core-numerics", f"ik(F, XF, tol={v})")
+    for v in ("1e300", "1e-300", "5e-324", "np.float64(1e-9)", "1"):
+        api("inverse", "core-numerics", f"ik(F, XF, tol={v})", A)
+    # other robots: the assisted PKM (reference 'table'), the biglide, an under-actuated five-bar
+    for code in (
+        "ik(R, [0.0, 0.0])",
+        "ik(R, [0.1, 0.1], reference='world')",
+        "ik(R, [0.1, 0.1], frame='table', reference='tool')",
+        "ik(B, B.task_coordinates(B.forward([0.1, -0.1])))",
+        "ik(R, R.task_coordinates(Q))",
+        "ik(B, [0.0, 0.2])",
+    ):
+        api("inverse", "core-numerics", code, A)
+    for code in (
+        "ik(R, [5.0, 5.0])",
+        "ik(B, [0.0, 5.0])",
+        "ik(R, [0.0, 0.0], reference='tool')",
+        "ik(R, [0.0, 0.0, 0.0], rows='xyz', reference='world', seed=F.home)",
+    ):
+        api("inverse", "core-numerics", code)
+    under = {"f.urdf": FIVEBAR, "f.closures.yaml": "closed_loop: [[tool, tip_2]]\ntype: [3d]\nname_mot: [q1]\n"}
+    for code, expect in (
+        ("(lambda U: ik(U, U.task_coordinates(U.home) + [0.01, 0.0]))(pkm.load(W / 'f.urdf'))", A),
+        ("(lambda U: ik(U, [0.3, 0.9]))(pkm.load(W / 'f.urdf'))", A),
+        ("(lambda U: ik(U, [9.0, 9.0]))(pkm.load(W / 'f.urdf'))", E),
+        ("(lambda U: fmany(U, [[0.1], [0.2], [3.0]]))(pkm.load(W / 'f.urdf'))", A),
+        ("(lambda U: jmany(U, U.forward_many([[0.1], [0.2]])[0]))(pkm.load(W / 'f.urdf'))", A),
+    ):
+        out.append(
+            _c(
+                "inverse",
+                "core-numerics",
+                "load",
+                expect,
+                files=under,
+                code=code,
+                check="round4" if expect == A else None,
+            )
+        )
+    # task_coordinates
+    for v in (
+        "None",
+        "'a'",
+        "np.zeros(3)",
+        "np.full(4, np.nan)",
+        "[True] * 4",
+        "np.zeros((1, 4))",
+        "np.zeros(4, dtype=complex)",
+        "[10**400] * 4",
+    ):
+        api("inverse", "core-numerics", f"guard(F, lambda: F.task_coordinates({v}))")
+    api("inverse", "core-numerics", "guard(F, lambda: F.task_coordinates(F.home, frame='nope'))")
+    # inverse_path
+    X = "np.array([F.task_coordinates(F.forward([0.05 * k, 0.05 * k])) for k in range(4)])"
+    for v in (
+        "None",
+        "[]",
+        "'ab'",
+        f"{X}[:, :1]",
+        f"{X}[0]",
+        f"[{X}[0], {X}[1][:1]]",
+        "np.full((2, 2), np.nan)",
+        "[[1+1j, 0]]",
+        "[[True, 0]]",
+        "np.zeros((2, 2, 2))",
+        "[pin.SE3.Identity(), [1, 2]]",
+        "[pin.SE3.Identity()] * 2",
+        "[[10**400, 0]]",
+        "{'a': 1}",
+    ):
+        api("inverse", "core-numerics", f"ik_path(F, {v})")
+    for kw in ("seed='x'", "tol=0", "rows='full'", "frame='nope'", "frame='tool', reference='tool'"):
+        api("inverse", "core-numerics", f"ik_path(F, {X}, {kw})")
+    for v in (
+        X,
+        f"{X}.tolist()",
+        f"{X}[::-1]",
+        "np.zeros((0, 2))",
+        f"{X}.astype(np.float32)",
+        "[[10.0, 10.0], [0.3, 0.5]]",
+        f"np.vstack([{X}, [[10.0, 10.0]], {X}])",
+        "np.ones((5000, 2)) * 10",
+        "[F.task_coordinates(F.home)]",
+    ):
+        api("inverse", "core-numerics", f"ik_path(F, {v})", A)
+    api("inverse", "core-numerics", "ik_path(F, [pin.SE3.Identity()] * 2, rows='full')", A)
+    return out
+
+
+def _round4_batch():
+    out = []
+    E, A = "error", "any"
+    AA = "np.array([[0.1, 0.2], [0.2, 0.3]])"
+    for v in (
+        "None",
+        "[]",
+        f"{AA}[:, :1]",
+        f"{AA}[0]",
+        "np.full((2, 2), np.nan)",
+        "[[1+1j, 0]]",
+        "[[True, 0]]",
+        "'ab'",
+        "np.zeros((2, 2, 2))",
+        "[[10, 10]]",
+        "[[0.1, 0.2], [0.3]]",
+        "[[10**400, 0]]",
+        "np.array([[0.1, 0.2]]) + 0j",
+        "[[float('inf'), 0]]",
+        "{}",
+        "object()",
+        "np.array([['a', 'b']])",
+    ):
+        out.append(_c("batch", "core-numerics", "api", E, code=f"fmany(F, {v})"))
+    for v in (
+        AA,
+        f"{AA}.tolist()",
+        "np.zeros((0, 2))",
+        f"{AA}.astype(np.float32)",
+        "np.array([[0.1, 0.2]], dtype=object)",
+        "[[3.1, -3.1], [0.0, 0.0]]",
+        "np.array([[1, 0]])",
+        "[[-3.14159, 3.14159]]",
+    ):
+        out.append(_c("batch", "core-numerics", "api", A, code=f"fmany(F, {v})", check="round4"))
+    for kw in (
+        "seeds='a'",
+        "seeds=np.zeros((3, 4))",
+        "seeds=np.full(4, np.nan)",
+        "seeds=R.home",
+        "seeds=np.zeros((2, 4, 1))",
+        "seeds=[[True] * 4] * 2",
+        "seeds=np.zeros(4) + 1j",
+        "tol=0",
+        "tol=np.nan",
+        "tol='x'",
+        "max_iter=0",
+        "max_iter=1.5",
+        "max_iter=True",
+        "max_iter=10**100",
+        "base_pose=[0] * 7",
+        "base_pose='a'",
+    ):
+        out.append(_c("batch", "core-numerics", "api", E, code=f"fmany(F, {AA}, {kw})"))
+    for kw in (
+        "seeds=np.zeros(4)",
+        "seeds=np.zeros((2, 4))",
+        "seeds=[F.home, F.home]",
+        "seeds=np.full(4, 100.0)",
+        "seeds=B.home",
+        "tol=1e-300",
+        "max_iter=1",
+        "seeds=F.home.tolist()",
+    ):
+        out.append(_c("batch", "core-numerics", "api", A, code=f"fmany(F, {AA}, {kw})", check="round4"))
+    QQ = f"F.forward_many({AA})[0]"
+    for v in (
+        "None",
+        "[]",
+        f"{QQ}[0]",
+        "np.full((2, 4), np.nan)",
+        "np.zeros((2, 3))",
+        "[[True] * 4]",
+        "np.zeros((2, 4), dtype=complex)",
+        "np.zeros((2, 4))",
+        "np.full((2, 4), 1e300)",
+        "'ab'",
+        "[[10**400] * 4]",
+        f"np.vstack([{QQ}, np.zeros((1, 4))])",
+    ):
+        out.append(_c("batch", "core-numerics", "api", E, code=f"jmany(F, {v})"))
+    for kw in ("frame='nope'", "rows='q'", "rows=5", "reference='nope'", "frame=3"):
+        out.append(_c("batch", "core-numerics", "api", E, code=f"jmany(F, {QQ}, {kw})"))
+    for v, kw in (
+        (QQ, ""),
+        (f"{QQ}.tolist()", ""),
+        ("np.zeros((0, 4))", ""),
+        (QQ, "rows='full'"),
+        (QQ, "rows='y,x'"),
+        (QQ, "frame='tool', reference='tool'"),
+        (QQ, "frame='tip_2', reference='base_link', rows='xyz'"),
+        ("B.forward_many([[0.0, 0.0], [0.1, -0.1]])[0]", "B"),
+        ("R.forward_many([[0.8, 0.9, 0.1]])[0]", "R"),
+    ):
+        robot = kw if kw in ("B", "R") else "F"
+        kws = "" if kw in ("", "B", "R") else f", {kw}"
+        out.append(_c("batch", "core-numerics", "api", A, code=f"jmany({robot}, {v}{kws})", check="round4"))
+    return out
+
+
+def _round4_home_task():
+    out = []
+    sides = {
+        "home: [10, 0]": "error",
+        "home: [0.1]": "error",
+        "home: ['a', 0]": "error",
+        "home: [true, 0]": "error",
+        "home: [.nan, 0]": "error",
+        "home: [.inf, 0]": "error",
+        "home: [1" + "0" * 400 + ", 0]": "error",
+        "home: {q1: 0}": "error",
+        "home: 0": "error",
+        "home: [[0], [0]]": "error",
+        "home: []": "error",
+        "home: [0.1, 0.2, 0.3]": "error",
+        "home: '0 0'": "error",
+        "home: [0x10, 0]": "error",
+        "home: [1e400, 0]": "error",
+        "effector: nope": "error",
+        "effector: 5": "error",
+        "effector: ''": "error",
+        "effector: [tool]": "error",
+        "effector: world": "error",
+        "reference: nope": "error",
+        "reference: tool": "error",
+        "reference: true": "error",
+        "effector: tip_2\nreference: tip_2": "error",
+        "effector: {a: 1}": "error",
+        "reference: [world]": "error",
+        "effector: null\nreference: tool": "error",
+        "home: [0.2, 0.3]": "any",
+        "home: null": "any",
+        "home: [3.1, -3.1]": "any",
+        "home: [1.5707963, 1.5707963]": "any",
+        "home: [-3.14159, 3.14159]": "any",
+        "reference: world": "any",
+        "effector: joint_tool": "any",
+        "effector: q1": "any",
+        "effector: universe": "any",
+        "effector: base_link\nreference: tool": "any",
+        "home: [0, 0]\neffector: tip_2\nreference: base_link": "any",
+        "home: [3, 3]": "any",
+    }
+    for extra, expect in sides.items():
+        files = {"f.urdf": FIVEBAR, "f.closures.yaml": FIVEBAR_SC + extra + "\n"}
+        code = (
+            "(lambda r: (r.task, r._home_or_none(), r.forward([0.2, 0.3]) if r._home_or_none() is not None else 0, "
+            "r.jacobian(r.forward([0.2, 0.3], seed=np.array([0.2, 1.18, 0.3, 1.7]))), r.forward_many([[0.2, 0.3]]), "
+            "pkm.load(W / 'f.urdf', closures=W / 'f.closures.yaml').task == r.task) and True)(pkm.load(W / 'f.urdf'))"
+        )
+        out.append(
+            _c(
+                "home_task",
+                "core-format",
+                "load",
+                expect,
+                files=files,
+                code=code,
+                check="true" if expect == "any" else None,
+            )
+        )
+    # the same keys given as a mapping
+    base = "{'closed_loop': [['tool', 'tip_2']], 'type': ['3d'], 'name_mot': ['q1', 'q2']"
+    for extra in (
+        "'home': [10**400, 0]",
+        "'home': [complex(1, 0), 0]",
+        "'home': (0.1, 0.2)",
+        "'home': np.array([0.1, 0.2])",
+        "'effector': b'tool'",
+        "'effector': pkm.core.task.Task('tool', 'world', 'xy')",
+        "'reference': None, 'effector': 'world'",
+        "'home': [np.float64('nan'), 0]",
+    ):
+        out.append(
+            _c(
+                "home_task",
+                "core-format",
+                "api",
+                "error",
+                code=f"pkm.load(str(pkm.describe.assets.asset_path('fivebar')), closures={base}, {extra}}})",
+            )
+        )
+    # robot.home and robot.task can be neither set nor changed through what they return
+    out.append(
+        _c(
+            "home_task",
+            "core-format",
+            "api",
+            "any",
+            check="true",
+            code="guard(F, lambda: (lambda h: (h.__setitem__(0, 7.0), bool(F.home[0] != 7.0))[1])(F.home))",
+        )
+    )
+    return out
+
+
+def _round4_mjcf():
+    out = []
+    ball = f'<body name="bb" pos="0 0 -1"><joint name="ball" class="b"/>{_KI}</body>'
+    ball_head = '<default><default class="b"><joint type="ball"/></default></default>'
+    key = '<keyframe><key name="home" qpos="{}"/></keyframe>'
+    homed = "(lambda r: bool(abs(r.actuated_values(r.home)[0] - 0.3) < 1e-12) or None)"
+    cases = [
+        # keyframes named home, read as MuJoCo compiles them (the crank at 0.3 rad)
+        (_fourbar_mj(key=key.format("0.3 0 0")), {}, homed, "true"),
+        (_fourbar_mj(key=key.format("0.3")), {}, homed, "true"),  # shorter than qpos: qpos0 fills it
+        (
+            _fourbar_mj(key='<include file="k.xml"/>'),
+            {"k.xml": "<mujoco>" + key.format("0.3 0 0") + "</mujoco>"},
+            homed,
+            "true",
+        ),
+        (_fourbar_mj(before=ball, head=ball_head, key=key.format("1 0 0 0 0.3 0 0")), {}, homed, "true"),
+        (
+            _fourbar_mj(before=ball, head=ball_head, key=key.format("0.3 0 0 0 0 0 0")),
+            {},
+            "(lambda r: r.home)",
+            "finite",
+        ),
+        (_fourbar_mj(key=key.format("9 0 0"), crank=' range="-60 60"'), {}, "(lambda r: r.home)", "finite"),
+        (_fourbar_mj(key=key.format("nan 0 0")), {}, "(lambda r: r.home)", "finite"),
+        (_fourbar_mj(key=key.format("0.3 0 0 0 0")), {}, "(lambda r: r.home)", "error"),  # longer than qpos
+        (_fourbar_mj(key=key.format("a b c")), {}, "(lambda r: r.home)", "error"),
+        (
+            _fourbar_mj(key=key.format("0.3 0 0") + key.format("0.5 0 0").replace("keyframe", "keyframe ")),
+            {},
+            "(lambda r: r.home)",
+            "error",
+        ),
+        (_fourbar_mj(key=key.format("3.0 0 0")), {}, "(lambda r: (r.home, r.forward([2.9])))", "any"),
+        (_fourbar_mj(key='<keyframe><key name="home" ctrl="0.3"/></keyframe>'), {}, "(lambda r: r.home)", "finite"),
+        (_fourbar_mj(key=key.format("0.3 0 0").replace('name="home" ', "")), {}, "(lambda r: r.home)", "finite"),
+        # equality on missing bodies or sites, actuators on tendons and sites, none at all
+        (
+            _fourbar_mj(eq='<equality><connect body1="coupler" body2="nope" anchor="0 0 0"/></equality>'),
+            {},
+            None,
+            "error",
+        ),
+        (_fourbar_mj(eq='<equality><connect site1="tip" site2="nope"/></equality>'), {}, None, "error"),
+        (_fourbar_mj(eq='<equality><weld body1="nope"/></equality>'), {}, None, "error"),
+        (
+            _fourbar_mj(
+                head='<tendon><fixed name="t"><joint joint="j_crank" coef="1"/></fixed></tendon>',
+                act='<actuator><motor tendon="t"/></actuator>',
+            ),
+            {},
+            None,
+            "error",
+        ),
+        (_fourbar_mj(act='<actuator><motor site="tip"/></actuator>'), {}, None, "error"),
+        (_fourbar_mj(act=""), {}, None, "error"),
+        (_fourbar_mj(act='<actuator><motor joint="j_crank"/><motor joint="j_crank"/></actuator>'), {}, None, "any"),
+        (_fourbar_mj(act='<actuator><motor joint="j_crank"/><motor joint="j_rocker"/></actuator>'), {}, None, "error"),
+        # springs, free joints, zero masses, include loops
+        (_fourbar_mj(crank=' stiffness="10" springref="0.5"'), {}, None, "any"),
+        (
+            _fourbar_mj(
+                crank=' stiffness="10" springref="50" range="-10 10" limited="true"',
+                act='<actuator><motor joint="j_rocker"/></actuator>',
+            ),
+            {},
+            None,
+            "error",
+        ),
+        (_fourbar_mj(before=f'<body name="fl"><freejoint/>{_KI}</body>'), {}, None, "any"),
+        (
+            _fourbar_mj()
+            .replace('mass="0.1"', 'mass="0"')
+            .replace('diaginertia="1e-3 1e-3 1e-3"', 'diaginertia="0 0 0"'),
+            {},
+            None,
+            "any",
+        ),
+        ('<mujoco><include file="m.xml"/></mujoco>', {}, None, "error"),
+        (
+            '<mujoco><include file="a.xml"/></mujoco>',
+            {"a.xml": '<mujoco><include file="b.xml"/></mujoco>', "b.xml": '<mujoco><include file="a.xml"/></mujoco>'},
+            None,
+            "error",
+        ),
+        (_fourbar_mj(key='<include file="nope.xml"/>'), {}, None, "error"),
+    ]
+    # a huge model: a chain of 600 hinges (beyond the joint limit) and 2000 bodies without joints
+    chain = "".join(f'<body name="c{i}" pos="0.01 0 0"><joint name="h{i}" axis="0 0 1"/>{_KI}' for i in range(600))
+    cases.append((f"<mujoco><worldbody>{chain}{'</body>' * 600}</worldbody></mujoco>", {}, None, "error"))
+    flat = "".join(f'<body name="s{i}" pos="{i * 0.001} 0 0">{_KI}</body>' for i in range(2000))
+    cases.append((_fourbar_mj(before=flat), {}, None, "any"))
+    for xml, extra, then, expect in cases:
+        files = {"m.xml": xml, **extra}
+        call = "pkm.load(W / 'm.xml')"
+        code = f"{then}({call})" if then else call
+        check = {"true": "true", "finite": "finite", "any": "robot" if not then else None}.get(expect)
+        exp = "any" if expect in ("true", "finite", "any") else "error"
+        out.append(_c("mjcf_mujoco", "core-format", "load", exp, files=files, code=code, check=check, timeout=30))
+    # actuated= / free= of every wrong kind (MJCF only) and a sidecar's home/effector on an MJCF
+    plain = _fourbar_mj(act="")
+    for kw in (
+        "actuated='j_crank'",
+        "actuated=[1]",
+        "actuated=['nope']",
+        "actuated=['j_crank', 'j_crank']",
+        "actuated=[]",
+        "actuated=['j_crank', 'j_rocker']",
+        "actuated=None",
+        "actuated=5",
+        "free='j_rocker'",
+        "free=['nope']",
+        "free=None",
+        "free=[1]",
+        "actuated=['universe']",
+        "actuated=[b'j_crank']",
+    ):
+        out.append(
+            _c(
+                "mjcf_mujoco",
+                "core-format",
+                "load",
+                "error",
+                files={"m.xml": plain},
+                code=f"pkm.load(W / 'm.xml', {kw})",
+            )
+        )
+    for kw in ("actuated=['j_crank']", "actuated=('j_rocker',)", "actuated=['j_coupler']"):
+        out.append(
+            _c(
+                "mjcf_mujoco",
+                "core-format",
+                "load",
+                "any",
+                check="robot",
+                files={"m.xml": plain},
+                code=f"pkm.load(W / 'm.xml', {kw})",
+            )
+        )
+    side = "{'closed_loop': [], 'type': [], 'name_mot': ['j_crank'], 'effector': 'tip', 'reference': 'base', "
+    side += "'home': [0.3]}"
+    out.append(
+        _c(
+            "mjcf_mujoco",
+            "core-format",
+            "load",
+            "any",
+            check="true",
+            files={"m.xml": plain},
+            code=f"(lambda r: (r.task.frame, r.task.reference) == ('tip', 'base') and {homed}(r))"
+            f"(pkm.load(W / 'm.xml', closures={side}))",
+        )
+    )
+    for bad in (
+        "'effector': 'nope'",
+        "'reference': 'nope'",
+        "'home': [9.0]",
+        "'home': [0.1, 0.2]",
+        "'effector': 'tip', 'reference': 'tip'",
+    ):
+        doc = f"{{'closed_loop': [], 'type': [], 'name_mot': ['j_crank'], {bad}}}"
+        out.append(
+            _c(
+                "mjcf_mujoco",
+                "core-format",
+                "load",
+                "error",
+                files={"m.xml": _fourbar_mj(act="", crank=' range="-60 60"')},
+                code=f"pkm.load(W / 'm.xml', closures={doc})",
+            )
+        )
+    return out
+
+
+def _round4_pickle_threads():
+    out = []
+    fb = {"f.urdf": FIVEBAR, "f.closures.yaml": FIVEBAR_SC}
+    fb_home = {"f.urdf": FIVEBAR, "f.closures.yaml": FIVEBAR_SC + "home: [0.2, 0.3]\neffector: tip_2\n"}
+    fb_ref = {"f.urdf": FIVEBAR, "f.closures.yaml": FIVEBAR_SC + "reference: base_link\n"}
+    under = {"f.urdf": FIVEBAR, "f.closures.yaml": "closed_loop: [[tool, tip_2]]\ntype: [3d]\nname_mot: [q1]\n"}
+    mesh = FIVEBAR.replace(
+        '<link name="prox_1">',
+        '<link name="prox_1"><visual><geometry><mesh filename="package://pk/meshes/m.stl"/></geometry></visual>',
+        1,
+    )
+    meshes = {"f.urdf": mesh, "f.closures.yaml": FIVEBAR_SC, "pk/meshes/m.stl": "solid x\nendsolid x\n"}
+    bg = {"b.urdf": _BIGLIDE, "b.closures.yaml": _BIGLIDE_SC}
+    sources = [
+        ("{}", "'assisted_pkm'", ""),
+        ("{}", "'assisted_pkm'", ", gamma1_deg=60, theta1_deg=30"),
+        ("{}", "'orthoglide_2dof'", ", length=0.8"),
+        ("{}", "'fivebar'", ""),
+        (repr(fb), "'f.urdf'", ""),
+        (repr(fb_home), "'f.urdf'", ""),
+        (repr(fb_ref), "'f.urdf'", ""),
+        (repr(under), "'f.urdf'", ""),
+        (repr(bg), "'b.urdf'", ""),
+        (repr(meshes), "'f.urdf'", ", package_dirs=None"),
+    ]
+    for files, main, kw in sources:
+        for gone in (False, True):
+            for how in ("pickle", "deepcopy"):
+                if how == "deepcopy" and gone:
+                    continue
+                out.append(
+                    _c(
+                        "pickling",
+                        "reliability",
+                        "api",
+                        "any",
+                        check="true",
+                        code=f"round_trip({files}, {main}, {gone}, {how!r}{kw})",
+                    )
+                )
+    # the same with package_dirs pointing into the private folder is covered by 'meshes'; MJCF refuses
+    mj = repr({"m.xml": _fourbar_mj()})
+    mj_plain = repr({"m.xml": _fourbar_mj(act="")})
+    for files, kw in (
+        (mj, ""),
+        (mj_plain, ", actuated=['j_crank']"),
+        (mj_plain, ", actuated=['j_rocker']"),
+        (repr({"m.xml": _fourbar_mj(crank=' stiffness="10" springref="0.5"')}), ", free=['j_crank']"),
+    ):
+        for gone in (False, True):
+            for how in ("pickle", "deepcopy"):
+                out.append(
+                    _c(
+                        "pickling",
+                        "reliability",
+                        "api",
+                        "error",
+                        code=f"round_trip({files}, 'm.xml', {gone}, {how!r}{kw})",
+                    )
+                )
+    # threads on one robot: inverse, inverse_path, forward_many, jacobians
+    X = "[F.task_coordinates(F.forward([0.03 * k, 0.04 * k])) for k in range(6)]"
+    out.append(_c("threads", "core-numerics", "api", "any", check="true", timeout=60, code=f"threads_agree(F, {X})"))
+    out.append(
+        _c(
+            "threads",
+            "core-numerics",
+            "api",
+            "any",
+            check="true",
+            timeout=60,
+            code=f"(lambda G: threads_agree(G, {X.replace('F.', 'G.')}))(pkm.load('fivebar'))",
+        )
+    )
+    out.append(
+        _c(
+            "threads",
+            "core-numerics",
+            "api",
+            "any",
+            check="true",
+            timeout=60,
+            code="threads_agree(R, [R.task_coordinates(R.forward([0.8 - 0.02 * k, 0.9, 0.1])) for k in range(4)])",
+        )
+    )
+    out.append(
+        _c(
+            "threads",
+            "core-numerics",
+            "load",
+            "any",
+            check="true",
+            timeout=60,
+            code="(lambda G: threads_agree(G, [[0.0, 0.1 + 0.01 * k] for k in range(5)], 6, 3))"
+            "(pkm.load(W / 'b.urdf'))",
+            files=bg,
+        )
+    )
+    return out
+
+
 def _dedupe(cases):
     seen, out = set(), []
     for c in cases:
@@ -1396,6 +2114,11 @@ def generate() -> list[dict]:
         + _holds_cases()
         + _cli_cases()
         + _round3_cases()
+        + _round4_inverse()
+        + _round4_batch()
+        + _round4_home_task()
+        + _round4_mjcf()
+        + _round4_pickle_threads()
     )
     for c in cases:
         c.setdefault("timeout", 20)

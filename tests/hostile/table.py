@@ -45,6 +45,20 @@ CATEGORIES = {
     "sizes": "sidecars nested thousands deep, thousands of closures, closures on a one-joint robot",
     "tiny_paths": "valid paths of 1 mm or less (a single move, a 0.3 mm circle, a 0.8 mm description)",
     "exit_status": "system errors (a name too long, an unwritable folder) must exit 2 like every other error",
+    "inverse": "closed-loop inverse kinematics, `inverse_path` and `task_coordinates`: targets, frames, references, "
+    "rows and seeds of every wrong type, outside the workspace, at singularities, of another robot, frame equal to "
+    "reference, rows the robot cannot move, an under-actuated robot; answers checked to close and hit the target by "
+    "Pinocchio's own frame placement, inputs and robot unchanged",
+    "batch": "`forward_many` and `jacobians`: samples, seeds and options of every wrong type and shape; answers "
+    "checked to close (unsolved rows nan) and to equal `jacobian` one by one",
+    "home_task": "sidecar `home:`, `effector:`, `reference:` out of limits, not closing, of wrong length or type, "
+    "naming a joint, nothing, `world` or the same frame; as YAML and as a mapping",
+    "mjcf_mujoco": "MJCF through MuJoCo: `home` keyframes short, long, in an include, after a ball joint of a default "
+    "class, outside the limits; equality on missing bodies, actuators on tendons and sites, springs, free joints, "
+    "zero masses, include loops, 600 joints; `actuated=`/`free=` of every wrong kind; a sidecar's keys on an MJCF",
+    "pickling": "pickle and deepcopy of robots from every source (bundled names with design options, URDF paths with "
+    "home and effector, package meshes, under-actuated, MJCF with `actuated=`/`free=`), the source still there or gone",
+    "threads": "inverse, inverse_path, forward_many and jacobians from several threads on one robot (also a fresh one)",
     "fuzz_urdf": "seeded mutations of the bundled URDFs (assisted PKM, five-bar)",
     "fuzz_sidecar": "seeded mutations of the assisted PKM's closure sidecar",
     "fuzz_mjcf": "seeded mutations of the assisted PKM's MJCF",
