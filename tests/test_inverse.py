@@ -257,3 +257,27 @@ def test_se3_targets_of_a_task_without_six_rows_are_refused_before_solving():
     robot = pkm.load("fivebar")
     with pytest.raises(PkmError, match="six rows"):
         robot.inverse_path([pin.SE3.Identity(), pin.SE3.Identity()])
+
+
+@pytest.mark.parametrize(
+    "M",
+    [
+        pin.SE3(np.eye(3), np.array([np.nan, 0.0, 0.0])),
+        pin.SE3(np.eye(3), np.array([0.0, np.inf, 0.0])),
+        pin.SE3(np.full((3, 3), np.nan), np.zeros(3)),
+        pin.SE3(2.0 * np.eye(3), np.zeros(3)),
+        pin.SE3(np.diag([1.0, 1.0, -1.0]), np.zeros(3)),
+    ],
+)
+def test_a_se3_target_that_is_not_a_placement_is_refused(M):
+    robot = pkm.load("fivebar")
+    with pytest.raises(PkmError, match="pin.SE3 target") as info:
+        robot.inverse(M, rows="full")
+    assert not isinstance(info.value, UnreachableError)
+
+
+def test_inverse_path_refuses_a_bad_placement_before_solving():
+    robot = pkm.load("fivebar")
+    good = pin.SE3(pin.exp3(np.array([0.0, 0.0, robot.task_coordinates(robot.home, rows="full")[5]])), np.zeros(3))
+    with pytest.raises(PkmError, match="target 1: the pin.SE3 target has non-finite"):
+        robot.inverse_path([good, pin.SE3(np.eye(3), np.array([np.nan, 0.0, 0.0]))], rows="full")

@@ -116,6 +116,15 @@ def _resolve(robot, frame, reference, rows) -> Task:
     return task
 
 
+def _check_se3(M: pin.SE3) -> None:
+    """A target placement: finite, its rotation a rotation matrix (orthonormal, det +1, to 1e-9)."""
+    p, Rm = M.translation, M.rotation
+    if not (np.isfinite(p).all() and np.isfinite(Rm).all()):
+        raise PkmError(f"the pin.SE3 target has non-finite entries: translation {brief(p.tolist())}")
+    if float(np.abs(Rm.T @ Rm - np.eye(3)).max()) > 1e-9 or float(np.linalg.det(Rm)) <= 0.0:
+        raise PkmError(f"the pin.SE3 target's rotation is not a rotation matrix: {brief(Rm.tolist())}")
+
+
 class _Problem:
     """One task on one robot: ids, row order, the free coordinates, the limits, the
     determinant-sign rows; evaluates F and G. Kept per thread (the robot's buffers)."""
@@ -194,6 +203,7 @@ class _Problem:
         if isinstance(target, pin.SE3):
             if self.n != 6:
                 raise PkmError(f"a pin.SE3 target needs a task of all six rows, got rows {self.task.rows}")
+            _check_se3(target)
             t = np.concatenate([target.translation, pin.log3(target.rotation)])[self.order]
             R = target.rotation.copy()
         elif (
@@ -604,6 +614,11 @@ def inverse_path(robot, targets, frame=None, reference=None, rows=None, seed=Non
     if isinstance(targets, Sequence) and targets and all(isinstance(t, pin.SE3) for t in targets):
         if prob.n != 6:
             raise PkmError(f"pin.SE3 targets need a task of all six rows, got rows {task.rows}")
+        for k, M in enumerate(targets):
+            try:
+                _check_se3(M)
+            except PkmError as exc:
+                raise PkmError(f"target {k}: {exc}") from None
         items: list = list(targets)
     else:
         T = robot._floats(targets, "targets")

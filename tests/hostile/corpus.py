@@ -1498,6 +1498,17 @@ def _round4_inverse():
         ),
     ):
         api("inverse", "core-numerics", f"ik(F, {tgt}, {kw})", A)
+    # placements that are not placements
+    for M in (
+        "np.eye(3), np.array([np.nan, 0.0, 0.0])",
+        "np.eye(3), np.array([0.0, np.inf, 0.0])",
+        "np.full((3, 3), np.nan), np.zeros(3)",
+        "2.0 * np.eye(3), np.zeros(3)",
+        "np.diag([1.0, 1.0, -1.0]), np.zeros(3)",
+        "np.zeros((3, 3)), np.zeros(3)",
+    ):
+        api("inverse", "core-numerics", f"ik(F, pin.SE3({M}), rows='full')")
+        api("inverse", "core-numerics", f"ik_path(F, [pin.SE3({M})], rows='full')")
     # seeds: wrong types, not closed, of another robot, outside the limits
     for v in (
         "'a'",
