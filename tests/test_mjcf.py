@@ -388,9 +388,25 @@ def test_the_home_keyframe_is_read_as_mujoco_compiles_it(tmp_path, xml, parts):
 def test_a_home_keyframe_outside_the_limits_is_ignored_with_a_warning(tmp_path, value):
     p = tmp_path / "m.xml"
     p.write_text(_keyed_fourbar(key=f'<keyframe><key name="home" qpos="{value} 0 0"/></keyframe>'))
-    with pytest.warns(PkmWarning, match="keyframe 'home' ignored"):
+    with pytest.warns(PkmWarning) as said:
         robot = core.load(p)
+    msgs = [str(w.message) for w in said]
+    assert any("keyframe 'home' ignored" in m for m in msgs), msgs
     assert robot.actuated_values(robot.home) == pytest.approx([0.0], abs=1e-15)  # the loader's midpoint
+    # MuJoCo's own warning is the package's, naming the file (not appended to ./MUJOCO_LOG.TXT)
+    assert any(m.startswith(f"{p}: MuJoCo warns: XML contains a 'NaN'") for m in msgs) == (value == "nan"), msgs
+
+
+def test_mujoco_warnings_leave_no_log_file_in_the_current_folder(tmp_path, monkeypatch):
+    p = tmp_path / "m.xml"
+    p.write_text(_keyed_fourbar(key='<keyframe><key name="home" qpos="nan 0 0"/></keyframe>'))
+    run = tmp_path / "cwd"
+    run.mkdir()
+    monkeypatch.chdir(run)
+    with pytest.warns(PkmWarning, match="MuJoCo warns"), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*keyframe 'home' ignored")
+        core.load(p)
+    assert list(run.iterdir()) == []
 
 
 def test_a_sidecars_effector_reference_and_home_apply_to_an_mjcf(tmp_path):

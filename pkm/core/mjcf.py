@@ -23,6 +23,7 @@ and ``<flex>`` couplings are refused, never ignored.
 
 from __future__ import annotations
 
+import threading
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,12 +66,18 @@ def _message(exc: BaseException) -> str:
     return text if len(text) <= 300 else text[:297] + "..."
 
 
+#: MuJoCo's warning handler is process-wide: one compile at a time installs ours.
+_WARN_LOCK = threading.Lock()
+
+
 def compile_mjcf(path: Path, source: str):
     """MuJoCo's compiled model of the file.
 
     A file whose mesh files cannot be read is compiled again with each mesh geometry
     replaced by a small sphere (a :class:`~pkm.errors.PkmWarning` says so): kinematics
-    never reads the meshes.
+    never reads the meshes. MuJoCo's own warnings (e.g. "XML contains a 'NaN'") become
+    :class:`~pkm.errors.PkmWarning` s naming the file, instead of MuJoCo's default of
+    appending them to ``MUJOCO_LOG.TXT`` in the current folder.
 
     Raises:
         PkmError: MuJoCo is not installed.
@@ -78,6 +85,19 @@ def compile_mjcf(path: Path, source: str):
             include named by MuJoCo).
     """
     mujoco = _mujoco()
+    said: list[str] = []
+    with _WARN_LOCK:
+        previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(lambda msg: said.append(str(msg).strip()))
+        try:
+            return _compile(mujoco, path, source)
+        finally:
+            mujoco.set_mju_user_warning(previous)
+            for msg in dict.fromkeys(said):
+                warnings.warn(f"{source}: MuJoCo warns: {msg}", PkmWarning, stacklevel=3)
+
+
+def _compile(mujoco, path: Path, source: str):
     try:
         spec = _spec(mujoco, path)
         return spec.compile()
@@ -97,7 +117,7 @@ def compile_mjcf(path: Path, source: str):
                 f"{source}: MuJoCo cannot read its meshes ({first}); loaded with the mesh geometries replaced by "
                 "small spheres (kinematics never reads them; masses taken from meshes are not those of the file)",
                 PkmWarning,
-                stacklevel=4,
+                stacklevel=5,
             )
             return compiled
     except Exception:  # noqa: BLE001 - the first error is the one to report
