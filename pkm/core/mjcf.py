@@ -23,6 +23,7 @@ and ``<flex>`` couplings are refused, never ignored.
 
 from __future__ import annotations
 
+import threading
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,7 +34,7 @@ import pinocchio as pin
 from pkm.errors import ClosureSpecError, PkmError, PkmWarning
 from pkm.util.text import brief
 
-__all__ = ["MjcfModel", "build_model", "compile_mjcf", "q_from_qpos", "qpos_from_q"]
+__all__ = ["MjcfModel", "build_model", "compile_mjcf", "keyframe_home", "q_from_qpos", "qpos_from_q"]
 
 #: Mass (kg) and inertia (kg m^2) given to massless moving bodies (MuJoCo refuses them).
 _BOUND_MASS, _BOUND_INERTIA = 1e-9, 1e-12
@@ -65,12 +66,18 @@ def _message(exc: BaseException) -> str:
     return text if len(text) <= 300 else text[:297] + "..."
 
 
+#: MuJoCo's warning handler is process-wide: one compile at a time installs ours.
+_WARN_LOCK = threading.Lock()
+
+
 def compile_mjcf(path: Path, source: str):
     """MuJoCo's compiled model of the file.
 
     A file whose mesh files cannot be read is compiled again with each mesh geometry
     replaced by a small sphere (a :class:`~pkm.errors.PkmWarning` says so): kinematics
-    never reads the meshes.
+    never reads the meshes. MuJoCo's own warnings (e.g. "XML contains a 'NaN'") become
+    :class:`~pkm.errors.PkmWarning` s naming the file, instead of MuJoCo's default of
+    appending them to ``MUJOCO_LOG.TXT`` in the current folder.
 
     Raises:
         PkmError: MuJoCo is not installed.
@@ -78,6 +85,19 @@ def compile_mjcf(path: Path, source: str):
             include named by MuJoCo).
     """
     mujoco = _mujoco()
+    said: list[str] = []
+    with _WARN_LOCK:
+        previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(lambda msg: said.append(str(msg).strip()))
+        try:
+            return _compile(mujoco, path, source)
+        finally:
+            mujoco.set_mju_user_warning(previous)
+            for msg in dict.fromkeys(said):
+                warnings.warn(f"{source}: MuJoCo warns: {msg}", PkmWarning, stacklevel=3)
+
+
+def _compile(mujoco, path: Path, source: str):
     try:
         spec = _spec(mujoco, path)
         return spec.compile()
@@ -97,7 +117,7 @@ def compile_mjcf(path: Path, source: str):
                 f"{source}: MuJoCo cannot read its meshes ({first}); loaded with the mesh geometries replaced by "
                 "small spheres (kinematics never reads them; masses taken from meshes are not those of the file)",
                 PkmWarning,
-                stacklevel=4,
+                stacklevel=5,
             )
             return compiled
     except Exception:  # noqa: BLE001 - the first error is the one to report
@@ -349,6 +369,26 @@ def build_model(m, source: str, *, actuated=None, free=()) -> MjcfModel:
             adr, size = int(m.text_adr[i]), int(m.text_size[i])
             texts[n] = bytes(m.text_data[adr : adr + size]).split(b"\0", 1)[0].decode("utf-8", "replace")
     return MjcfModel(model, cms, cnames, act, springs, texts, jnames, bnames)
+
+
+def keyframe_home(m, built: MjcfModel, names) -> np.ndarray | None:
+    """The ``qpos`` of the joints ``names`` in the compiled model's keyframe named ``home``
+    (MuJoCo's: keys of ``<include>``d files, joint sizes from default classes, entries
+    the key leaves out filled with ``qpos0``), or None without such a key or where a name
+    is not a 1-coordinate joint of the file (m or rad)."""
+    mujoco = _mujoco()
+    k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+    if k < 0:
+        return None
+    out = []
+    for n in names:
+        if n not in built.joint_names:
+            return None
+        j = built.joint_names.index(n)
+        if int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            return None
+        out.append(float(m.key_qpos[k, int(m.jnt_qposadr[j])]))
+    return np.array(out)
 
 
 def qpos_from_q(m, model: pin.Model, q: np.ndarray, qpos_locked=None) -> np.ndarray:
