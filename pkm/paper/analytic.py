@@ -24,6 +24,7 @@ __all__ = [
     "joint_values_from_gammas",
     "link_directions",
     "working_mode_rho",
+    "working_mode_rho_into",
 ]
 
 
@@ -43,6 +44,27 @@ def working_mode_rho(L: float, cc, cr):
     disc = L * L - cc + cr * cr
     reachable = disc >= 0
     return cr + np.sqrt(np.maximum(disc, 0.0)), reachable
+
+
+def working_mode_rho_into(l2_minus_cc, cr, out, work):
+    """:func:`working_mode_rho` in place, for the batch kernels: the same operations in
+    the same order (so the same bits where reachable), no array allocated.
+
+    Args:
+        l2_minus_cc: ``L^2 - |C|^2`` (m^2), array.
+        cr: ``C.r`` (m), array broadcasting with ``l2_minus_cc`` to the shape of ``out``.
+        out: Float array receiving rho (m); may be ``cr`` itself.
+        work: Float array of the shape of ``out`` (overwritten).
+
+    Returns:
+        ``out``: rho where ``L^2 - |C|^2 + (C.r)^2 >= 0``, nan elsewhere (so every
+        comparison with a slider limit is False there).
+    """
+    np.multiply(cr, cr, out=work)
+    np.add(l2_minus_cc, work, out=work)
+    with np.errstate(invalid="ignore"):
+        np.sqrt(work, out=work)
+    return np.add(cr, work, out=out)
 
 
 def forward_c(design: Design, rho1, rho2, *, mode: int = +1, strict: bool = True):

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from pkm.errors import DesignError, PkmError
-from pkm.paper.analytic import gammas, working_mode_rho
+from pkm.paper.analytic import gammas, working_mode_rho, working_mode_rho_into
 from pkm.paper.closed_form import J_op
 from pkm.paper.design import Design
 from pkm.paper.frames import slider_axes_world
@@ -296,6 +296,62 @@ def _resolution(resolution) -> int:
     return int(r)
 
 
+#: Points per block of :func:`kappa_map` (rows of the grid times its full width; the blocks
+#: themselves span only the candidate columns): 2^13 / 2^14 / 2^15 / 2^16 measured 21.8 / 18.6 /
+#: 17.0 / 16.7 ms at resolution 1000 (load ~3.5); 2^15 keeps the buffers in L2.
+_MAP_CHUNK = 1 << 15
+
+
+def _interval_of_linear(a: float, b: np.ndarray, lo: float, hi: float):
+    """Per row, the x-interval (m) where ``a x + b`` is in [lo, hi]; (inf, -inf) when empty."""
+    if a != 0.0:
+        x1, x2 = (lo - b) / a, (hi - b) / a
+        return np.minimum(x1, x2), np.maximum(x1, x2)
+    hit = (b >= lo) & (b <= hi)
+    return np.where(hit, -np.inf, np.inf), np.where(hit, np.inf, -np.inf)
+
+
+def _stadium_rows(r: np.ndarray, lo: float, hi: float, L: float, y: np.ndarray):
+    """Per grid row y (m), the x-interval (m) of the points within L of the segment
+    [lo r, hi r] (every C with a slider position rho in [lo, hi] and |C - rho r| = L lies in
+    it): the union of its two end disks and its band; (inf, -inf) when the row misses it.
+    The stadium is convex, so the union of the three pieces is one interval."""
+    xl, xh = np.full(y.shape, np.inf), np.full(y.shape, -np.inf)
+    for t in (lo, hi):
+        h2 = L * L - (y - t * r[1]) ** 2
+        hit = h2 >= 0
+        h = np.sqrt(np.where(hit, h2, 0.0))
+        xl = np.where(hit, np.minimum(xl, t * r[0] - h), xl)
+        xh = np.where(hit, np.maximum(xh, t * r[0] + h), xh)
+    l1, h1 = _interval_of_linear(-r[1], r[0] * y, -L, L)  # |C.n| <= L, n = rot90(r)
+    l2, h2_ = _interval_of_linear(r[0], r[1] * y, lo, hi)  # lo <= C.r <= hi
+    bl, bh = np.maximum(l1, l2), np.minimum(h1, h2_)
+    band = bl <= bh
+    return np.where(band, np.minimum(xl, bl), xl), np.where(band, np.maximum(xh, bh), xh)
+
+
+def _candidate_columns(design: Design, x: np.ndarray, y: np.ndarray):
+    """Per grid row, the column range [ja, jb) outside which no point can be inside:
+    the intersection of the two slider stadia, widened by one grid step and more on each
+    side (far beyond rounding), so the points left out fail the exact test by a margin."""
+    r1, r2, _ = slider_axes_world(design)
+    L = design.length
+    (lo1, hi1), (lo2, hi2) = design.rho_limits[:2]
+    a1, b1 = _stadium_rows(r1, lo1, hi1, L, y)
+    a2, b2 = _stadium_rows(r2, lo2, hi2, L, y)
+    xl, xh = np.maximum(a1, a2), np.minimum(b1, b2)
+    n = x.size
+    dx = (x[-1] - x[0]) / (n - 1)
+    empty = ~(xl <= xh)
+    ja = np.floor((np.where(empty, x[0], xl) - x[0]) / dx) - 1
+    jb = np.ceil((np.where(empty, x[0], xh) - x[0]) / dx) + 2
+    ja = np.clip(ja, 0, n).astype(np.intp)
+    jb = np.clip(jb, 0, n).astype(np.intp)
+    ja[empty] = 0
+    jb[empty] = 0
+    return ja, jb
+
+
 def kappa_map(
     resolution: int = 1000,
     gamma1_deg: float = 45.0,
@@ -336,38 +392,52 @@ def kappa_map(
     xmin, xmax, ymin, ymax = bounding_box(design)
     x = np.linspace(xmin, xmax, n)
     y = np.linspace(ymin, ymax, n)
-    inside = np.empty((n, n), bool)
+    inside = np.zeros((n, n), bool)
     ko, kop = np.full((n, n), np.nan), np.full((n, n), np.nan)
     r1, r2, _ = slider_axes_world(design)
     L = design.length
-    limits = design.rho_limits[:2]
-    x2 = x * x
-    rows = max(1, _CHUNK // n)
+    (lo1, hi1), (lo2, hi2) = design.rho_limits[:2]
+    ja, jb = _candidate_columns(design, x, y)
+    # the grid is x by y: |C|^2 and C.r_i are sums of per-column and per-row terms (the same
+    # products as over the whole grid, so the same bits)
+    x2, y2 = x * x, y * y
+    xr1, yr1, xr2, yr2 = x * r1[0], y * r1[1], x * r2[0], y * r2[1]
+    rows = max(1, _MAP_CHUNK // n)
+    size = rows * n
+    base_b, rho1_b, rho2_b, work_b = (np.empty(size) for _ in range(4))
+    ok_b, m_b = np.empty(size, bool), np.empty(size, bool)
+    flat_in, flat_ko, flat_kop = inside.reshape(-1), ko.reshape(-1), kop.reshape(-1)
     for a in range(0, n, rows):
         b = min(a + rows, n)
-        yy = y[a:b, None]
-        cc = x2 + yy * yy  # |C|^2 over the rows of the chunk (the grid is x by y)
-        ok = inside[a:b]
-        ok[...] = True
-        rhos = []
-        for r, (lo, hi) in zip((r1, r2), limits, strict=True):
-            cr = x * r[0]
-            cr = cr + yy * r[1]
-            rho, reach = working_mode_rho(L, cc, cr)
-            ok &= reach
-            ok &= rho >= lo
-            ok &= rho <= hi
-            rhos.append(rho)
-        idx = np.flatnonzero(ok)  # in the chunk, row-major
+        has = jb[a:b] > ja[a:b]
+        if not has.any():
+            continue
+        c0, c1 = int(ja[a:b][has].min()), int(jb[a:b][has].max())
+        w = c1 - c0
+        shape, k = (b - a, w), (b - a) * w
+        base, rho1, rho2, work = (buf[:k].reshape(shape) for buf in (base_b, rho1_b, rho2_b, work_b))
+        ok, m = ok_b[:k].reshape(shape), m_b[:k].reshape(shape)
+        np.add(x2[c0:c1], y2[a:b, None], out=base)  # |C|^2
+        np.subtract(L * L, base, out=base)  # L^2 - |C|^2
+        for rho, xr, yr, lo, hi, mask in ((rho1, xr1, yr1, lo1, hi1, ok), (rho2, xr2, yr2, lo2, hi2, m)):
+            np.add(xr[c0:c1], yr[a:b, None], out=rho)  # C.r
+            working_mode_rho_into(base, rho, rho, work)  # nan where unreachable: fails both limits
+            np.greater_equal(rho, lo, out=mask)
+            if mask is m:
+                ok &= m
+            np.less_equal(rho, hi, out=m)
+            ok &= m
+        idx = np.flatnonzero(ok)  # in the block, row-major
         if not idx.size:
             continue
-        i, j = np.divmod(idx, n)
-        mode, kap_o, kap_op = _kappa_values(design, x[j], y[a + i], rhos[0].ravel()[idx], rhos[1].ravel()[idx])
-        flat = ok.reshape(-1)
-        flat[idx[~mode]] = False
-        idx = idx[mode]
-        ko[a:b].reshape(-1)[idx] = kap_o
-        kop[a:b].reshape(-1)[idx] = kap_op
+        i, j = np.divmod(idx, w)
+        mode, kap_o, kap_op = _kappa_values(design, x[c0 + j], y[a + i], rho1.reshape(-1)[idx], rho2.reshape(-1)[idx])
+        g = (i + a) * n + (j + c0)
+        if not mode.all():
+            g = g[mode]
+        flat_in[g] = True
+        flat_ko[g] = kap_o
+        flat_kop[g] = kap_op
     return KappaMap(x, y, inside, ko, kop, design)
 
 
