@@ -191,3 +191,102 @@ def test_kappa_map_equals_an_independent_closed_form_and_the_svd():
         J = ev["J_op"][ok]
         np.testing.assert_allclose(m.kappa_op[ok], np.linalg.cond(J), rtol=1e-9)
         np.testing.assert_allclose(m.kappa_o[ok], np.linalg.cond(J[:, :, :2]), rtol=1e-9)
+
+
+def _previous_kappa_map(design, n):
+    """kappa_map as it was before the candidate columns (commit 29dc35f): the whole grid in
+    chunks of 2^14 points, the inside test over every point (same formulas)."""
+    from pkm.paper.analytic import working_mode_rho
+    from pkm.paper.batch import _kappa_values, bounding_box
+    from pkm.paper.frames import slider_axes_world
+
+    xmin, xmax, ymin, ymax = bounding_box(design)
+    x, y = np.linspace(xmin, xmax, n), np.linspace(ymin, ymax, n)
+    inside = np.empty((n, n), bool)
+    ko, kop = np.full((n, n), np.nan), np.full((n, n), np.nan)
+    r1, r2, _ = slider_axes_world(design)
+    rows = max(1, (1 << 14) // n)
+    for a in range(0, n, rows):
+        b = min(a + rows, n)
+        yy = y[a:b, None]
+        cc = x * x + yy * yy
+        ok = inside[a:b]
+        ok[...] = True
+        rhos = []
+        for r, (lo, hi) in zip((r1, r2), design.rho_limits[:2], strict=True):
+            rho, reach = working_mode_rho(design.length, cc, x * r[0] + yy * r[1])
+            ok &= reach & (rho >= lo) & (rho <= hi)
+            rhos.append(rho)
+        idx = np.flatnonzero(ok)
+        if not idx.size:
+            continue
+        i, j = np.divmod(idx, n)
+        mode, kap_o, kap_op = _kappa_values(design, x[j], y[a + i], rhos[0].ravel()[idx], rhos[1].ravel()[idx])
+        ok.reshape(-1)[idx[~mode]] = False
+        ko[a:b].reshape(-1)[idx[mode]] = kap_o
+        kop[a:b].reshape(-1)[idx[mode]] = kap_op
+    return x, y, inside, ko, kop
+
+
+_MAP_DESIGNS = [
+    Design(),
+    Design.from_degrees(60, 10, 1.2),
+    Design.from_degrees(30, 80, 0.7, rho_limits=((-0.3, 1.5), (0.1, 0.9), (-1, 1))),
+    Design.from_degrees(45, 0, 1.0),
+    Design.from_degrees(20, 135, 2.0, rho_limits=((0.5, 0.6), (-2, 2), (-1, 1))),  # < 1 % of the grid inside
+]
+
+
+@pytest.mark.parametrize("design", _MAP_DESIGNS)
+def test_kappa_map_equals_the_previous_implementation(design):
+    """Same grid, same mask, same kappas (to 1e-12, inf at the same points) as the whole-grid
+    implementation before the candidate columns, at even and odd resolutions."""
+    for n in (2, 3, 7, 64, 101, 257, 400):
+        m = kappa_map(n, design=design)
+        x, y, ok, ko, kop = _previous_kappa_map(design, n)
+        assert np.array_equal(m.x, x) and np.array_equal(m.y, y)
+        np.testing.assert_array_equal(m.inside, ok)
+        for got, ref in ((m.kappa_o, ko), (m.kappa_op, kop)):
+            assert np.array_equal(np.isinf(got), np.isinf(ref))
+            fin = ok & np.isfinite(ref)
+            np.testing.assert_allclose(got[fin], ref[fin], rtol=1e-12, atol=0)
+            assert np.isnan(got[~ok]).all() and not np.isnan(got[ok]).any()
+        if n >= 64:
+            assert 0 < ok.sum() < n * n  # part of the grid outside the workspace
+
+
+def test_candidate_columns_hold_every_point_near_the_slider_segments():
+    """Every point within L of both slider segments (brute force over a random cloud) lies in
+    its row's candidate columns, and a zero coefficient of a linear bound is handled."""
+    from pkm.paper.batch import _interval_of_linear, _stadium_rows
+    from pkm.paper.frames import slider_axes_world
+
+    lo, hi = _interval_of_linear(0.0, np.array([0.5, 2.0]), 0.0, 1.0)
+    assert lo.tolist() == [-np.inf, np.inf] and hi.tolist() == [np.inf, -np.inf]
+    g = np.random.default_rng(3)
+    for d in _MAP_DESIGNS:
+        for r, (a, b) in zip(slider_axes_world(d)[:2], d.rho_limits[:2], strict=True):
+            P = g.uniform(-3, 3, (20000, 2))
+            t = np.clip(P @ r, a, b)
+            near = np.linalg.norm(P - t[:, None] * r, axis=1) <= d.length
+            xl, xh = _stadium_rows(r, a, b, d.length, P[:, 1])
+            x = P[:, 0]
+            assert near.any() and (~near).any()
+            assert ((x >= xl - 1e-12) & (x <= xh + 1e-12))[near].all()
+            # tight: points far outside the stadium are outside the interval
+            far = np.linalg.norm(P - t[:, None] * r, axis=1) >= d.length + 1e-6
+            assert not ((x > xl + 1e-9) & (x < xh - 1e-9) & far).any()
+
+
+def test_working_mode_rho_into_equals_working_mode_rho():
+    from pkm.paper.analytic import working_mode_rho, working_mode_rho_into
+
+    g = np.random.default_rng(5)
+    cc = g.uniform(0, 4, 1000)
+    cr = g.uniform(-2, 2, 1000)
+    rho, ok = working_mode_rho(1.3, cc, cr)
+    out, work = np.empty(1000), np.empty(1000)
+    got = working_mode_rho_into(1.3 * 1.3 - cc, cr, out, work)
+    assert got is out and ok.any() and (~ok).any()
+    np.testing.assert_array_equal(got[ok], rho[ok])
+    assert np.isnan(got[~ok]).all()
