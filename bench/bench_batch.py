@@ -1,5 +1,8 @@
 """Benchmark: batch kinematics (issue targets in brackets), each against its baseline, one process.
 
+- kappa_map(resolution=1000), CPU time, interleaved round after round with the previous
+  implementation (:func:`previous_kappa_map`, commit 29dc35f, kept here: the inside test
+  over the whole grid) [<= 30 ms, issue 20]; results checked equal first.
 - kappa_map(resolution=1000): 10^6 points, IK + J_op + kappa for the PKM and the
   assisted PKM [<= 0.3 s, <= 400 MB]; baselines: the trig-based numpy path
   (pkm.paper.batch.evaluate_points on the same grid) and a per-point closed-form loop
@@ -9,7 +12,7 @@
 - closed-loop FK from a nearby seed [<= 60 us]: robot.forward vs a
   straightforward Newton (vstack, lstsq, pin.integrate).
 
-Run: python bench/bench_batch.py [--json FILE]
+Run: python bench/bench_batch.py [--rounds N] [--json FILE]
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import argparse
 import itertools
 import json
 import math
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -30,9 +34,77 @@ from bench_jacobian import straightforward_jacobian  # noqa: E402
 from common import machine, median_time, peak_memory_mb  # noqa: E402
 
 import pkm  # noqa: E402
-from pkm.paper.analytic import gammas, inverse_rho  # noqa: E402
-from pkm.paper.batch import bounding_box, evaluate_points, generic_jacobians, kappa_map  # noqa: E402
+from pkm.paper.analytic import gammas, inverse_rho, working_mode_rho  # noqa: E402
+from pkm.paper.batch import _kappa_values, bounding_box, evaluate_points, generic_jacobians, kappa_map  # noqa: E402
 from pkm.paper.closed_form import J_op, kappa  # noqa: E402
+from pkm.paper.frames import slider_axes_world  # noqa: E402
+
+
+def previous_kappa_map(resolution, design):
+    """kappa_map's loop as it was at commit 29dc35f (the baseline of issue 20's last step):
+    chunks of 2^14 points over the whole grid, the inside test (reach and both limits per
+    axis, allocating in working_mode_rho) at every point, kappas at the inside points.
+
+    Returns:
+        (inside, kappa_o, kappa_op) over the grid of :func:`kappa_map`.
+    """
+    n = resolution
+    xmin, xmax, ymin, ymax = bounding_box(design)
+    x, y = np.linspace(xmin, xmax, n), np.linspace(ymin, ymax, n)
+    inside = np.empty((n, n), bool)
+    ko, kop = np.full((n, n), np.nan), np.full((n, n), np.nan)
+    r1, r2, _ = slider_axes_world(design)
+    L = design.length
+    x2 = x * x
+    rows = max(1, (1 << 14) // n)
+    for a in range(0, n, rows):
+        b = min(a + rows, n)
+        yy = y[a:b, None]
+        cc = x2 + yy * yy
+        ok = inside[a:b]
+        ok[...] = True
+        rhos = []
+        for r, (lo, hi) in zip((r1, r2), design.rho_limits[:2], strict=True):
+            cr = x * r[0]
+            cr = cr + yy * r[1]
+            rho, reach = working_mode_rho(L, cc, cr)
+            ok &= reach
+            ok &= rho >= lo
+            ok &= rho <= hi
+            rhos.append(rho)
+        idx = np.flatnonzero(ok)
+        if not idx.size:
+            continue
+        i, j = np.divmod(idx, n)
+        mode, kap_o, kap_op = _kappa_values(design, x[j], y[a + i], rhos[0].ravel()[idx], rhos[1].ravel()[idx])
+        flat = ok.reshape(-1)
+        flat[idx[~mode]] = False
+        idx = idx[mode]
+        ko[a:b].reshape(-1)[idx] = kap_o
+        kop[a:b].reshape(-1)[idx] = kap_op
+    return inside, ko, kop
+
+
+def interleaved_kappa_map(rounds, resolution=1000):
+    """CPU medians (s) of kappa_map and :func:`previous_kappa_map`, alternating call by call
+    in this process, after checking both give the same mask and kappas (to 1e-12)."""
+    d = pkm.Design()
+    m = kappa_map(resolution)
+    inside, ko, kop = previous_kappa_map(resolution, d)
+    assert np.array_equal(m.inside, inside)
+    for got, ref in ((m.kappa_o, ko), (m.kappa_op, kop)):
+        assert np.array_equal(np.isinf(got), np.isinf(ref)) and np.isnan(got[~inside]).all()
+        fin = inside & np.isfinite(ref)
+        assert np.allclose(got[fin], ref[fin], rtol=1e-12, atol=0)
+    t_new, t_old = [], []
+    for _ in range(rounds):
+        t0 = time.process_time()
+        kappa_map(resolution)
+        t_new.append(time.process_time() - t0)
+        t0 = time.process_time()
+        previous_kappa_map(resolution, d)
+        t_old.append(time.process_time() - t0)
+    return statistics.median(t_new), statistics.median(t_old)
 
 
 def straightforward_forward(robot, rho, seed, tol=1e-12, max_iter=50):
@@ -70,8 +142,19 @@ def per_point_kappa(design, C):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", metavar="FILE")
+    ap.add_argument("--rounds", type=int, default=21, help="interleaved rounds of the kappa_map A/B (default 21)")
     args = ap.parse_args(argv)
     rows = []
+
+    # kappa_map against its previous implementation, CPU time, interleaved
+    load0 = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else []
+    t_new, t_old = interleaved_kappa_map(args.rounds)
+    load1 = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else []
+    print(f"/proc/loadavg before {' '.join(load0)}, after {' '.join(load1)}")
+    rows += [
+        ("kappa_map(1000), CPU, interleaved", t_new, "s", t_old / t_new, 1e6 / t_new, float("nan")),
+        ("  baseline: previous implementation", t_old, "s", 1.0, 1e6 / t_old, float("nan")),
+    ]
 
     # kappa_map
     d = pkm.Design()
@@ -122,7 +205,7 @@ def main(argv=None):
     print(f"machine: {machine()}; medians of repeated runs, same process")
     print(f"{'what':44s} {'median':>12s} {'ratio':>8s} {'per second':>12s} {'peak MB':>8s}")
     for name, t, unit, ratio, rate, mem in rows:
-        shown = f"{t:.3f} s" if unit == "s" else f"{t * 1e6:.2f} us"
+        shown = (f"{t:.3f} s" if t >= 0.1 else f"{t * 1e3:.1f} ms") if unit == "s" else f"{t * 1e6:.2f} us"
         print(f"{name:44s} {shown:>12s} {ratio:8.3g}x {rate:12.0f} {'' if math.isnan(mem) else f'{mem:8.1f}'}")
     if args.json:
         Path(args.json).write_text(
