@@ -299,3 +299,22 @@ def test_fast_continuation_gives_the_general_configurations(which, rrr3, delta, 
             m.setattr(home_mod, "_FAST", False)
             q_gen = robot.forward(a)
         np.testing.assert_allclose(q_fast, q_gen, rtol=0, atol=1e-12)
+
+
+def test_an_effector_world_or_equal_to_the_reference_is_refused(tmp_path):
+    urdf, side = rrr3_texts()
+    for k, bad in enumerate(({"effector": "world"}, {"effector": "platform", "reference": "platform"})):
+        d = tmp_path / str(k)
+        d.mkdir()
+        (d / "r.urdf").write_text(urdf)
+        (d / "r.closures.yaml").write_text(yaml.safe_dump({**side, **bad}))
+        with pytest.raises(ClosureSpecError, match="unknown frame 'world'" if k == 0 else "the same frame 'platform'"):
+            pkm.load(d / "r.urdf")
+
+
+def test_a_reference_that_is_the_default_effector_is_refused():
+    src = ROOT / "urdf" / "fivebar.urdf"
+    side = yaml.safe_load(src.with_name("fivebar.closures.yaml").read_text())
+    robot = pkm.load(src, closures={**side, "reference": "tool"})  # the effector by default: 'tool'
+    with pytest.raises(ClosureSpecError, match="reference names the effector frame 'tool'"):
+        _ = robot.task

@@ -126,6 +126,15 @@ def _resolve(robot, frame, reference, rows) -> Task:
     return task
 
 
+def _check_se3(M: pin.SE3) -> None:
+    """A target placement: finite, its rotation a rotation matrix (orthonormal, det +1, to 1e-9)."""
+    p, Rm = M.translation, M.rotation
+    if not (np.isfinite(p).all() and np.isfinite(Rm).all()):
+        raise PkmError(f"the pin.SE3 target has non-finite entries: translation {brief(p.tolist())}")
+    if float(np.abs(Rm.T @ Rm - np.eye(3)).max()) > 1e-9 or float(np.linalg.det(Rm)) <= 0.0:
+        raise PkmError(f"the pin.SE3 target's rotation is not a rotation matrix: {brief(Rm.tolist())}")
+
+
 class _Problem:
     """One task on one robot: ids, row order, the free coordinates, the limits, the
     determinant-sign rows; evaluates F and G. Kept per thread (the robot's buffers)."""
@@ -238,6 +247,7 @@ class _Problem:
         if isinstance(target, pin.SE3):
             if self.n != 6:
                 raise PkmError(f"a pin.SE3 target needs a task of all six rows, got rows {self.task.rows}")
+            _check_se3(target)
             t = np.concatenate([target.translation, pin.log3(target.rotation)])[self.order]
             R = target.rotation.copy()
         elif (
@@ -916,6 +926,20 @@ def _seed(robot, seed) -> np.ndarray:
     return robot.check_q(seed)
 
 
+def _invertible(task: Task) -> Task:
+    """The task of an inverse solve: its frame moves relative to its reference.
+
+    Raises:
+        PkmError: frame and reference are the same frame (its coordinates are always zero).
+    """
+    if task.frame == task.reference:
+        raise PkmError(
+            f"the task frame and its reference are the same frame {task.frame!r}: its coordinates are always "
+            "zero; give another reference (e.g. 'world')"
+        )
+    return task
+
+
 def _options(tol) -> float:
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):
         raise PkmError(f"tol must be a positive number (m, rad), got {brief(tol)}")
@@ -962,7 +986,7 @@ def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, 
     b = getattr(robot._local, "buffers", None)
     prob = b.plans.get(_DEFAULT) if b is not None and frame is None and reference is None and rows is None else None
     if prob is None:
-        task = resolve_task(robot, frame, reference, rows)
+        task = _invertible(resolve_task(robot, frame, reference, rows))
         prob = _problem(robot, task)
         if frame is None and reference is None and rows is None:
             robot.buffers().plans[_DEFAULT] = prob  # the robot's default task: found without hashing a Task
@@ -1077,10 +1101,17 @@ def inverse_path(robot, targets, frame=None, reference=None, rows=None, seed=Non
     Raises:
         PkmError: a malformed task, seed or target array (before anything is solved).
     """
-    task = resolve_task(robot, frame, reference, rows)
+    task = _invertible(resolve_task(robot, frame, reference, rows))
     tol = _options(tol)
     prob = _problem(robot, task)
     if isinstance(targets, Sequence) and targets and all(isinstance(t, pin.SE3) for t in targets):
+        if prob.n != 6:
+            raise PkmError(f"pin.SE3 targets need a task of all six rows, got rows {task.rows}")
+        for k, M in enumerate(targets):
+            try:
+                _check_se3(M)
+            except PkmError as exc:
+                raise PkmError(f"target {k}: {exc}") from None
         items: list = list(targets)
     else:
         T = robot._floats(targets, "targets")
