@@ -519,15 +519,7 @@ def _attempt(
 
 
 def solve_closure(
-    robot,
-    actuated_values,
-    seed=None,
-    *,
-    base_pose=None,
-    tol: float = 1e-12,
-    max_iter: int = 100,
-    restarts: int | None = None,
-    _analyze: bool = True,
+    robot, actuated_values, seed=None, *, base_pose=None, tol: float = 1e-12, max_iter: int = 100, _analyze: bool = True
 ) -> np.ndarray:
     """Full configuration q closing every loop for the given actuated values.
 
