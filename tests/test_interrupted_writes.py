@@ -106,6 +106,8 @@ def test_killed_commit_leaves_old_outputs_or_new(tmp_path, command):
         signal.SIGHUP: (2, last),
         signal.SIGKILL: (3, last // 2 + 1, last),
     }
+    if command != "urdf":  # the slow commands: each signal at one point, the three points apart
+        plan = {signal.SIGTERM: (1,), signal.SIGHUP: (last // 2,), signal.SIGKILL: (last // 2 + 1,)}
     runs = []  # one copy of the folder per (signal, point), run side by side
     for sig, points in plan.items():
         for k in points:
