@@ -339,3 +339,34 @@ def test_inverse_path_refuses_a_bad_placement_before_solving():
     good = pin.SE3(pin.exp3(np.array([0.0, 0.0, robot.task_coordinates(robot.home, rows="full")[5]])), np.zeros(3))
     with pytest.raises(PkmError, match="target 1: the pin.SE3 target has non-finite"):
         robot.inverse_path([good, pin.SE3(np.eye(3), np.array([np.nan, 0.0, 0.0]))], rows="full")
+
+
+@pytest.mark.parametrize("which", ["fivebar", "biglide"])
+def test_one_call_lane_is_solve_in_its_common_case(which, request):
+    """``_Fast22.solve`` (the warm lane of two-motor robots) gives ``_solve``'s q bit for
+    bit where it applies, applies to warm solves (the comparison is not vacuous), and
+    hands over (None) where the seed is not closed or the target needs a mode change."""
+    import pkm.core.inverse as inv
+
+    robot = request.getfixturevalue(which)
+    frame = "tool" if which == "biglide" else None
+    prob = inv._problem(robot, inv.resolve_task(robot, frame, None, "xy"))
+    fast = prob.fast_ops(robot.buffers())
+    assert type(fast) is inv._Fast22
+    x0 = robot.task_coordinates(robot.home, frame, None, "xy")
+    rng = np.random.default_rng(3)
+    taken = 0
+    for _ in range(8):
+        seed = robot.inverse(x0 + rng.uniform(-0.03, 0.03, 2), frame, None, "xy")
+        prob.set_target(robot.task_coordinates(seed, frame, None, "xy") + rng.uniform(-0.005, 0.005, 2))
+        before = seed.copy()
+        q = fast.solve(seed, 1e-12)
+        np.testing.assert_array_equal(seed, before)  # the seed is not modified
+        ref = inv._solve(prob, seed.copy(), 1e-12)
+        if q is not None:
+            taken += 1
+            np.testing.assert_array_equal(q, ref)
+    assert taken >= 6
+    open_seed = robot.home.copy()
+    open_seed[robot.passive_idx_v[0]] += 0.05  # not closed (q = v here): forward first, in _solve
+    assert fast.solve(open_seed, 1e-12) is None

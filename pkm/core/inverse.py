@@ -763,6 +763,34 @@ class _Fast22(_Fast):
 
         return ev
 
+    def solve(self, q0: np.ndarray, tol: float) -> np.ndarray | None:
+        """:func:`_solve` in its common case, in one call: q0 closed, the continuation's
+        first Newton attempt (the whole segment, scale 0) converging with contraction on
+        both blocks' closed forms, the determinant signs of the converged point (its own
+        Jacobians) those of q0, every joint inside its limits. The same evaluations, steps
+        and decisions as :func:`_solve` in that case (so the same q, bit for bit); None in
+        any other case (then :func:`_solve` runs from the start and decides). q0 is not
+        modified."""
+        if not self.blocks_ok:
+            return None
+        F, G = self.ev(q0)
+        if max(abs(F[0]), abs(F[1]), abs(F[4])) > ACCEPT_TOL:  # closure_max: q0 not closed
+            return None
+        blk = self._blocks(G)
+        if blk is None:
+            return None
+        up_p, up_s = blk[0] > 0.0, blk[1] > 0.0  # signs(G): (sign det C_p, perm sign det C_p sign det S)
+        q, ok, Gn = self.newton(q0, [0.0 * F[2], 0.0 * F[3]], tol, (F, G))  # scaled(task_error(F), 1 - 1)
+        if not ok:
+            return None
+        blk = self._blocks(Gn)
+        if blk is None or (blk[0] > 0.0) is not up_p or (blk[1] > 0.0) is not up_s:
+            return None
+        limits = self.prob.limits
+        if limits and _fit(limits, q) is not None:
+            return None
+        return q
+
     def newton(self, q: np.ndarray, scale, tol: float, first=None):
         """:func:`_newton` on Python floats (same iteration, steps and decisions); q is
         not modified."""
@@ -992,6 +1020,18 @@ def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, 
             robot.buffers().plans[_DEFAULT] = prob  # the robot's default task: found without hashing a Task
     tol = min(tol, ACCEPT_TOL) if type(tol) is float and 0.0 < tol < math.inf else _options(tol)
     prob.set_target(target)
+    fast = prob._fast
+    if (
+        _FAST
+        and type(fast) is _Fast22
+        and type(seed) is np.ndarray
+        and seed.dtype == np.float64
+        and seed.shape == robot._shape_q
+        and math.isfinite(sum(seed.tolist()))
+    ):
+        q = fast.solve(seed, tol)  # the common case in one call (the same q as _solve's)
+        if q is not None:
+            return q
     return _solve(prob, _seed(robot, seed), tol)
 
 
