@@ -837,8 +837,10 @@ class _Fast22(_Fast):
             if n > _CONTRACTION * prev and n > 1e3 * tol:
                 return q, False, G
             prev = n
-            for i in range(4):
-                qm[i] = x[i] = x[i] + dq[i]
+            qm[0] = x[0] = x[0] + dq[0]  # unrolled: the same sums as a loop over the four
+            qm[1] = x[1] = x[1] + dq[1]
+            qm[2] = x[2] = x[2] + dq[2]
+            qm[3] = x[3] = x[3] + dq[3]
             F, G = ev(q)
         F[2] -= s0
         F[3] -= s1
