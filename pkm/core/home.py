@@ -43,6 +43,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 
+from pkm.core.forward import _gn2
 from pkm.core.task import Task, parse_axes
 from pkm.errors import ClosureSpecError, PkmError, UnreachableError
 
@@ -291,11 +292,9 @@ def _follow2(robot, b, q0: np.ndarray, a: np.ndarray) -> np.ndarray:
             if e0 * e0 + e1 * e1 + e2 * e2 <= tol2:
                 return q, True, Jl
             rz, r0, r1 = Jl[z], Jl[i0], Jl[i1]
-            a_, b_, c_, d_ = r0[p0], r0[p1], r1[p0], r1[p1]
-            det = a_ * d_ - b_ * c_
-            if rz[p0] == 0.0 and rz[p1] == 0.0 and abs(det) > 1e-10 * (a_ * a_ + b_ * b_ + c_ * c_ + d_ * d_):
-                f0, f1 = e[i0], e[i1]
-                s0, s1 = (b_ * f1 - d_ * f0) / det, (c_ * f0 - a_ * f1) / det
+            gn = _gn2(r0[p0], r0[p1], r1[p0], r1[p1], e[i0], e[i1]) if rz[p0] == 0.0 and rz[p1] == 0.0 else None
+            if gn is not None:  # forward's 2 x 2 Gauss-Newton step (None: |det| <= 1e-10 |block|_F^2)
+                s0, s1 = gn[0], gn[1]
                 big = max(abs(s0), abs(s1))
                 if big > 0.5:  # the cap of gauss_newton_step
                     s0, s1 = s0 * (0.5 / big), s1 * (0.5 / big)
