@@ -5,7 +5,8 @@ of the process; the ratio is to the warm ``robot.forward`` of the same robot, se
 away in every passive coordinate):
 
 - warm ``robot.inverse`` (seed: the closed configuration of a target 1 mm away) of the
-  bundled five-bar and of the Delta of tests/parallel_fixtures.py [target <= 2x the warm forward];
+  bundled five-bar and of the Delta of tests/parallel_fixtures.py [target <= 2x the warm forward],
+  and of the biglide of examples/ (the five-bar's two-motor path);
 - cold ``robot.inverse`` from ``robot.home`` (targets 2-8 cm from home's);
 - ``robot.forward`` without a seed (home's assembly mode: continuation from home).
 
@@ -86,6 +87,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d, warnings.catch_warnings():
         warnings.simplefilter("ignore", PkmWarning)
         rows += _rows("delta", delta_robot(d), rng, args.number)
+    rows += _rows("biglide", pkm.load(ROOT / "examples" / "biglide.urdf"), rng, args.number)  # after: same draws above
     print(f"machine: {machine()}")
     print(f"machine load (1/5/15 min): {Path('/proc/loadavg').read_text().split()[:3]}")
     print(f"{'what':46s} {'wall us':>9s} {'ratio':>7s} {'CPU us':>9s} {'ratio':>7s}  target")
