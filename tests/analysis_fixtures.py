@@ -29,34 +29,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from tests.closed_fixtures import _joint, _link, _robot
+
 __all__ = ["Arm2R", "Delta", "FarFiveBar", "SliderFiveBar", "ThreeRRR", "load"]
-
-
-def _link(name: str) -> str:
-    return (
-        f'  <link name="{name}"><inertial><mass value="0.1"/><origin xyz="0 0 0"/>'
-        f'<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>'
-    )
-
-
-def _joint(name, kind, parent, child, xyz=(0, 0, 0), rpy=(0, 0, 0), axis=(0, 0, 1), limits=None) -> str:
-    f = lambda v: " ".join(repr(float(x)) for x in v)  # noqa: E731
-    lim = ""
-    if kind != "fixed":
-        lim = (
-            '<limit effort="1" velocity="1"/>'
-            if limits is None
-            else f'<limit lower="{limits[0]!r}" upper="{limits[1]!r}" effort="1" velocity="1"/>'
-        )
-    ax = f'<axis xyz="{f(axis)}"/>' if kind != "fixed" else ""
-    return (
-        f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-        f'<origin xyz="{f(xyz)}" rpy="{f(rpy)}"/>{ax}{lim}</joint>'
-    )
-
-
-def _robot(name: str, parts: list[str]) -> str:
-    return f'<?xml version="1.0"?>\n<robot name="{name}">\n' + "\n".join(parts) + "\n</robot>\n"
 
 
 def load(folder: Path, name: str, urdf: str, side: dict):

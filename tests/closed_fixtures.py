@@ -44,9 +44,9 @@ def _link(name: str) -> str:
     )
 
 
-def _joint(name, kind, parent, child, xyz=(0, 0, 0), axis=(0, 0, 1), limits=None) -> str:
-    xyz_s = " ".join(repr(float(v)) for v in xyz)
-    ax = " ".join(repr(float(v)) for v in axis)
+def _joint(name, kind, parent, child, xyz=(0, 0, 0), rpy=(0, 0, 0), axis=(0, 0, 1), limits=None) -> str:
+    """URDF text of one joint (m, rad); limits (lower, upper) or None (no range)."""
+    f = lambda v: " ".join(repr(float(x)) for x in v)  # noqa: E731
     lim = ""
     if kind != "fixed":
         lim = (
@@ -54,10 +54,10 @@ def _joint(name, kind, parent, child, xyz=(0, 0, 0), axis=(0, 0, 1), limits=None
             if limits is None
             else f'<limit lower="{limits[0]!r}" upper="{limits[1]!r}" effort="1" velocity="1"/>'
         )
-    axis_s = f'<axis xyz="{ax}"/>' if kind != "fixed" else ""
+    ax = f'<axis xyz="{f(axis)}"/>' if kind != "fixed" else ""
     return (
         f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-        f'<origin xyz="{xyz_s}" rpy="0 0 0"/>{axis_s}{lim}</joint>'
+        f'<origin xyz="{f(xyz)}" rpy="{f(rpy)}"/>{ax}{lim}</joint>'
     )
 
 
@@ -87,11 +87,11 @@ def rssr(rocker_limits=None) -> tuple[str, dict]:
     parts = [_link(n) for n in ("base_link", "crank", "ball_1", "ball_2", "rod", "rod_end", "rocker", "rocker_tip")]
     parts += [
         _joint("crank_joint", "revolute", "base_link", "crank"),
-        _joint("s_x", "revolute", "crank", "ball_1", (0.1, 0, 0), (1, 0, 0)),
+        _joint("s_x", "revolute", "crank", "ball_1", (0.1, 0, 0), axis=(1, 0, 0)),
         _joint("s_y", "revolute", "ball_1", "ball_2", axis=(0, 1, 0)),
         _joint("s_z", "revolute", "ball_2", "rod", axis=(0, 0, 1)),
         _joint("rod_end_joint", "fixed", "rod", "rod_end", (0.45, 0, 0)),
-        _joint("rocker_joint", "revolute", "base_link", "rocker", (0.4, 0, 0.2), (1, 0, 0), limits=rocker_limits),
+        _joint("rocker_joint", "revolute", "base_link", "rocker", (0.4, 0, 0.2), axis=(1, 0, 0), limits=rocker_limits),
         _joint("rocker_tip_joint", "fixed", "rocker", "rocker_tip", (0, 0, 0.15)),
     ]
     side = {"closed_loop": [["rod_end", "rocker_tip"]], "type": ["3d"], "name_mot": ["crank_joint"]}

@@ -190,7 +190,7 @@ def _weld_fivebar(roll: float = 0.0) -> tuple[str, dict]:
     urdf, side = F._fivebar_3d("weld", 0.5, 0.6, 0.8, 0.0)
     if roll:
         urdf = urdf.replace(
-            '<child link="tip_2"/><origin xyz="0.8 0.0 0.0" rpy="0 0 0"/>',
+            '<child link="tip_2"/><origin xyz="0.8 0.0 0.0" rpy="0.0 0.0 0.0"/>',
             f'<child link="tip_2"/><origin xyz="0.8 0.0 0.0" rpy="{roll} 0 0"/>',
         )
         assert f'rpy="{roll} 0 0"' in urdf
