@@ -107,6 +107,19 @@ def passive_limits(robot) -> tuple:
     return out
 
 
+def wrap_into(v: float, lo: float, hi: float) -> float | None:
+    """A revolute angle ``v`` (rad) moved by 2 pi k into [lo, hi] (1e-9 slack, clipped),
+    or None where no turn brings it there. Shared by forward and inverse kinematics."""
+    w = lo + math.fmod(v - lo, _TWO_PI)
+    if w < lo:
+        w += _TWO_PI
+    if w <= hi + 1e-9:
+        return min(w, hi)
+    if w - _TWO_PI >= lo - 1e-9:
+        return max(w - _TWO_PI, lo)
+    return None
+
+
 def _fit_limits(limits, q: np.ndarray):
     """Bring q into the passive limits in place (revolutes by 2 pi k); the first
     violation (name, value, lo, hi) that cannot be fixed, else None."""
@@ -116,14 +129,9 @@ def _fit_limits(limits, q: np.ndarray):
         if lo - 1e-9 <= v <= hi + 1e-9:
             continue
         if revolute:
-            w = lo + math.fmod(v - lo, _TWO_PI)
-            if w < lo:
-                w += _TWO_PI
-            if w <= hi + 1e-9:
-                q[i] = min(w, hi)
-                continue
-            if w - _TWO_PI >= lo - 1e-9:
-                q[i] = max(w - _TWO_PI, lo)
+            w = wrap_into(v, lo, hi)
+            if w is not None:
+                q[i] = w
                 continue
         return name, float(v), lo, hi
     return None

@@ -64,6 +64,7 @@ from scipy.linalg.lapack import dgetrf as _getrf
 from scipy.linalg.lapack import dgetrs as _getrs
 
 from pkm.core.constraints import RANK_RTOL
+from pkm.core.forward import wrap_into
 from pkm.core.task import Task
 from pkm.errors import JointLimitError, PkmError, SingularityError, UnreachableError
 from pkm.util.text import brief
@@ -437,11 +438,9 @@ def _fit(limits, q: np.ndarray):
         if lo - 1e-9 <= v <= hi + 1e-9:
             continue
         if revolute:
-            w = lo + math.fmod(v - lo, _TWO_PI)
-            if w < lo:
-                w += _TWO_PI
-            if w <= hi + 1e-9:
-                q[i] = min(w, hi)
+            w = wrap_into(v, lo, hi)
+            if w is not None:
+                q[i] = w
                 continue
         return entry, v
     return None
