@@ -22,10 +22,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from pkm.core.inverse import inverse
 from pkm.core.task import AXES, axes_name
 from pkm.errors import PkmError
 
 __all__ = ["Reach"]
+
+#: The smallest continuation step (fraction of the segment from the seed's task point) of a cell
+#: test's inverse kinematics before it gives up (the core's default, 1/4096, for a solve that must
+#: succeed). Measured on the test robots (Orthoglide, 3-RRR, Delta, arm, assisted PKM): no cell test
+#: the core's default reaches is given up at this step; a test that fails costs ~3x less.
+MIN_FRACTION = 1.0 / 64
 
 
 class Reach:
@@ -53,9 +60,14 @@ class Reach:
         rows = getattr(robot, "constraint_rows", None)
         self.crows = np.arange(robot.residual_size) if rows is None else np.asarray(rows, dtype=int)
         self.square = self.pas.size > 0 and self.crows.size == self.pas.size
+        self._block = np.ix_(self.crows, self.pas)  # J_c,p's rows and columns, indexed once
         self.tol = tol
         self.frame, self.reference = frame, reference
         self.calls = 0
+        self.min_fraction = MIN_FRACTION
+        #: :meth:`mode` sign of the last configuration :meth:`solve` returned (a seed's sign without
+        #: computing it again).
+        self.last_sign = 0.0
 
     def position(self, q) -> np.ndarray:
         """Task position rows (m) at q."""
@@ -65,7 +77,7 @@ class Reach:
         """(sign of det J_c,p or 0 when not square, sigma_min/sigma_max of J_c,p) at q."""
         if self.pas.size == 0:
             return 0.0, np.inf
-        Jp = self.robot.constraint_jacobian(q)[np.ix_(self.crows, self.pas)]
+        Jp = self.robot.constraint_jacobian(q)[self._block]
         s = np.linalg.svd(Jp, compute_uv=False)
         ratio = float(s[-1] / s[0]) if s.size and s[0] > 0 else 0.0
         if self.square:
@@ -84,7 +96,15 @@ class Reach:
             return None
         self.calls += 1
         try:
-            q = self.robot.inverse(target, frame=self.frame, reference=self.reference, rows=self.rows, seed=seed)
+            q = inverse(
+                self.robot,
+                target,
+                self.frame,
+                self.reference,
+                self.rows,
+                seed,
+                _min_fraction=self.min_fraction,
+            )
         except PkmError:  # UnreachableError, SingularityError, JointLimitError: not reached on this mode
             return None
         a = q[self.act]
@@ -93,4 +113,5 @@ class Reach:
         sign, ratio = self.mode(q)
         if ratio <= self.tol or (mode_sign != 0 and sign != mode_sign):
             return None
+        self.last_sign = sign
         return q

@@ -368,10 +368,12 @@ def continuation(
     side = np.zeros(N)
     sides: list = [0.0] * N
 
+    block = np.ix_(crows, pas_v)  # J_c,p's rows and columns, indexed once (the same entries every call)
+
     def sign_of(q) -> float:
         if not square:
             return 0.0
-        return float(np.sign(np.linalg.det(robot.constraint_jacobian(q)[np.ix_(crows, pas_v)])))
+        return float(np.sign(np.linalg.det(robot.constraint_jacobian(q)[block])))
 
     # start: the sample nearest the seed's actuated values (or the centre), then outwards; else a coarse
     # sub-grid of the whole grid

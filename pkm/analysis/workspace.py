@@ -506,7 +506,7 @@ def _grow(mask, own, Q, sides, reach, lower, cell, undecided, budget: int):
     """Step 2: reach undecided cells beyond the reached ones by inverse kinematics (in place)."""
     d = mask.ndim
     gshape = np.array(mask.shape)
-    qcell: dict[tuple, np.ndarray] = {}
+    qcell: dict[tuple, tuple[np.ndarray, float]] = {}  # a cell's solved q and its mode sign
     seeds = np.argwhere(mask & (own >= 0) & _outer_edge(mask))
     seeds = seeds[undecided[own[tuple(seeds.T)]]]
     queue: deque = deque()
@@ -524,20 +524,19 @@ def _grow(mask, own, Q, sides, reach, lower, cell, undecided, budget: int):
         c, src = queue.popleft()
         if mask[c]:
             continue
-        seed = qcell.get(src)
-        sign = 0.0
-        if seed is None:
+        got = qcell.get(src)
+        if got is None:
             s = int(own[src])
             seed = Q[s]
             sign = float(sides[s]) if sides is not None else 0.0
         else:
-            sign = reach.mode(seed)[0]
+            seed, sign = got  # reach.mode(seed)[0], kept by reach.solve
         n += 1
         q = reach.solve(lower + cell * (np.array(c) + 0.5), seed, sign)
         if q is None:
             continue
         mask[c] = True
-        qcell[c] = q
+        qcell[c] = (q, reach.last_sign)
         reached += 1
         for st in steps:
             nb = tuple(np.add(c, st))

@@ -446,15 +446,18 @@ def _fit(limits, q: np.ndarray):
     return None
 
 
-def _continue(prob: _Problem, q: np.ndarray, b, tol: float, first=None) -> np.ndarray:
-    """From q, the task error taken to zero along its segment (module docstring).
+def _continue(
+    prob: _Problem, q: np.ndarray, b, tol: float, first=None, min_fraction: float = _MIN_FRACTION
+) -> np.ndarray:
+    """From q, the task error taken to zero along its segment (module docstring); it gives up
+    when the step falls below ``min_fraction`` of the segment.
 
     Raises:
         UnreachableError, SingularityError: no step of the segment works.
     """
     fast = prob.fast_ops(b)
     if fast is not None:
-        return _continue_fast(fast, q, tol, first)
+        return _continue_fast(fast, q, tol, first, min_fraction)
     F, G = first if first is not None else prob.evaluate(q, b)
     e0 = F[prob.nc :].copy()
     sig = prob.signs(G)
@@ -471,12 +474,14 @@ def _continue(prob: _Problem, q: np.ndarray, b, tol: float, first=None) -> np.nd
             h *= 2.0
             continue
         h *= 0.25
-        if h < _MIN_FRACTION:
+        if h < min_fraction:
             _stop(prob, done, e0, G, ok and len(sig) > 0 and prob.signs(Gn) != sig)
     return q
 
 
-def _continue_fast(fast: _Fast, q: np.ndarray, tol: float, first=None) -> np.ndarray:
+def _continue_fast(
+    fast: _Fast, q: np.ndarray, tol: float, first=None, min_fraction: float = _MIN_FRACTION
+) -> np.ndarray:
     """:func:`_continue` on the :class:`_Fast` path (the same steps and decisions)."""
     F, G = first if first is not None else fast.evaluate(q)
     e0 = fast.task_error(F)
@@ -493,7 +498,7 @@ def _continue_fast(fast: _Fast, q: np.ndarray, tol: float, first=None) -> np.nda
             h *= 2.0
             continue
         h *= 0.25
-        if h < _MIN_FRACTION:
+        if h < min_fraction:
             _stop(fast.prob, done, np.array(e0), fast.matrix(G), ok and len(sig) > 0 and fast.signs(Gn) != sig)
     return q
 
@@ -985,7 +990,17 @@ def _problem(robot, task: Task) -> _Problem:
     return prob
 
 
-def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, tol: float = 1e-12) -> np.ndarray:
+def inverse(
+    robot,
+    target,
+    frame=None,
+    reference=None,
+    rows=None,
+    seed=None,
+    *,
+    tol: float = 1e-12,
+    _min_fraction: float = _MIN_FRACTION,
+) -> np.ndarray:
     """Closed configuration whose task coordinates equal ``target``.
 
     Args:
@@ -1000,6 +1015,10 @@ def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, 
             floating base keeps the seed's pose.
         tol: Closure residual and task error to reach (each entry, m or rad); at most
             :data:`ACCEPT_TOL` whatever is asked.
+        _min_fraction: Internal (callers that only ask whether a target is reached nearby,
+            e.g. the workspace's cell tests): the smallest continuation step, a fraction of
+            the segment, before giving up; default :data:`_MIN_FRACTION`. A larger one
+            gives up sooner where a target cannot be reached on the seed's mode.
 
     Returns:
         A new configuration q (nq,): every closure residual and task error entry
@@ -1033,15 +1052,16 @@ def inverse(robot, target, frame=None, reference=None, rows=None, seed=None, *, 
         q = fast.solve(seed, tol)  # the common case in one call (the same q as _solve's)
         if q is not None:
             return q
-    return _solve(prob, _seed(robot, seed), tol)
+    return _solve(prob, _seed(robot, seed), tol, _min_fraction)
 
 
 #: Key of the default task's problem in a thread's buffers.
 _DEFAULT = ("inverse", "default task")
 
 
-def _solve(prob: _Problem, q0: np.ndarray, tol: float) -> np.ndarray:
-    """Solve from q0 (closed first when it is not), holding joints that end beyond their limits."""
+def _solve(prob: _Problem, q0: np.ndarray, tol: float, min_fraction: float = _MIN_FRACTION) -> np.ndarray:
+    """Solve from q0 (closed first when it is not), holding joints that end beyond their limits
+    (``min_fraction``: the smallest continuation step, see :func:`_continue`)."""
     robot = prob.robot
     b = robot.buffers()
     fast = prob.fast_ops(b)
@@ -1055,7 +1075,7 @@ def _solve(prob: _Problem, q0: np.ndarray, tol: float) -> np.ndarray:
         base = robot.base_idx_q
         q0 = robot.forward(robot.actuated_values(q0), seed=q0, base_pose=q0[base] if base.size else None)
         first = fast.evaluate(q0) if fast is not None else prob.evaluate(q0, b)
-    q = _continue(prob, q0, b, tol, first)
+    q = _continue(prob, q0, b, tol, first, min_fraction)
     bad = _fit(prob.limits, q) if prob.limits else None
     if bad is None:
         return q
@@ -1071,7 +1091,7 @@ def _solve(prob: _Problem, q0: np.ndarray, tol: float) -> np.ndarray:
             q[i] = min(max(v, lo), hi)
             prob.hold(iv)
             try:
-                q = _continue(prob, q, b, tol)
+                q = _continue(prob, q, b, tol, None, min_fraction)
             except PkmError:
                 break  # no solution with that joint held: the limit is what stops it
             nxt = _fit(prob.limits, q)
