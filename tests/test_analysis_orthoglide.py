@@ -118,3 +118,18 @@ def test_gci_is_the_area_weighted_mean_of_inverse_kappa(result):
 def test_no_singular_sample_inside_the_paper_limits(result):
     assert result.classes.counts() == {"serial": 0, "parallel": 0}
     assert result.classes.passive_rank == 2
+
+
+def test_cell_tests_give_up_early_with_the_same_decisions(robot, result, monkeypatch):
+    """The workspace's cell tests stop their inverse continuation at reach.MIN_FRACTION of the
+    segment (cheaper misses): the core's own smallest step (1/4096) reaches no other cell."""
+    import pkm.analysis.reach as reach
+    from pkm.core.inverse import _MIN_FRACTION
+
+    assert reach.MIN_FRACTION > _MIN_FRACTION
+    monkeypatch.setattr(reach, "MIN_FRACTION", _MIN_FRACTION)
+    full = analyze(robot, "tool", "world", "xy", grid=GRID)
+    a, b = result.occupancy, full.occupancy
+    assert a.ik_tried == b.ik_tried and a.ik_tried > a.ik_cells > 0 and a.ik_cells == b.ik_cells  # misses too
+    assert np.array_equal(a.mask, b.mask)
+    assert result.workspace_area == full.workspace_area and result.area_error == full.area_error

@@ -30,9 +30,10 @@ __all__ = ["Reach"]
 
 #: The smallest continuation step (fraction of the segment from the seed's task point) of a cell
 #: test's inverse kinematics before it gives up (the core's default, 1/4096, for a solve that must
-#: succeed). Measured on the test robots (Orthoglide, 3-RRR, Delta, arm, assisted PKM): no cell test
-#: the core's default reaches is given up at this step; a test that fails costs ~3x less.
-MIN_FRACTION = 1.0 / 64
+#: succeed). Measured on the robots of the analysis tests: no cell test
+#: the core's default reaches is given up at this step (9323 tests, 1923 failing, by the four
+#: tests/test_analysis_*.py files of the Orthoglide, the workspace, the robots and the assisted PKM).
+MIN_FRACTION = 1.0 / 16
 
 
 class Reach:
