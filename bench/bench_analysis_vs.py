@@ -47,7 +47,7 @@ def main() -> None:
         for k, root in roots.items():
             env = {**os.environ, "PYTHONPATH": root}
             out = subprocess.run(
-                [sys.executable, "-c", CHILD, "3"], env=env, capture_output=True, text=True, check=True
+                [sys.executable, "-c", CHILD, "3"], env=env, capture_output=True, text=True, check=True, cwd=root
             )
             o = json.loads(out.stdout)
             times[k] += o["t"]
