@@ -38,7 +38,6 @@ home (``xy`` for a planar robot in the xy plane, ``xyz`` for a Delta).
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 
 import numpy as np
 import pinocchio as pin
@@ -63,38 +62,6 @@ def _load_values(robot) -> np.ndarray:
     return np.where(finite, mid, np.clip(0.0, lo, hi))
 
 
-def _keyframe_values(robot) -> np.ndarray | None:
-    """Actuator values of an MJCF ``<key name="home">`` (qpos in MuJoCo's joint order), or None."""
-    xml = robot.urdf_xml
-    if not xml or "<keyframe" not in xml or "<mujoco" not in xml:
-        return None
-    try:
-        root = ET.fromstring(xml)
-    except ET.ParseError:
-        return None
-    key = next((k for k in root.iter("key") if k.get("name") == "home" and k.get("qpos")), None)
-    if key is None:
-        return None
-    sizes = {"free": 7, "ball": 4, "slide": 1, "hinge": 1}
-    offset, where = 0, {}
-    for body in root.iter("body"):
-        for c in body:
-            if c.tag == "freejoint":
-                offset += 7
-            elif c.tag == "joint":
-                where[c.get("name")] = offset
-                offset += sizes.get(c.get("type") or "hinge", 1)
-    try:
-        qpos = [float(v) for v in key.get("qpos", "").split()]
-    except ValueError:
-        return None
-    if len(qpos) != offset or any(n not in where for n in robot.actuated):
-        return None
-    # MuJoCo's qpos of a hinge is in radians whatever the compiler's angle unit
-    out = [qpos[where[n]] for n in robot.actuated]
-    return np.array(out)
-
-
 def home_values(robot) -> np.ndarray:
     """The actuator values of home (m or rad): sidecar ``home:``, MJCF keyframe
     ``home``, else the loader's (see the module docstring).
@@ -109,10 +76,7 @@ def home_values(robot) -> np.ndarray:
             if not lo - 1e-12 <= v <= hi + 1e-12:
                 raise ClosureSpecError(f"{spec.source}: home value {v:.6g} of '{n}' is outside [{lo:.6g}, {hi:.6g}]")
         return a
-    k = _keyframe_values(robot)
-    if k is not None and np.all(k >= robot.lower - 1e-12) and np.all(k <= robot.upper + 1e-12):
-        return k
-    return _load_values(robot)
+    return _load_values(robot)  # (an MJCF keyframe 'home' is the spec's home: pkm.core.loader)
 
 
 def _neutral_seed(robot, a: np.ndarray) -> np.ndarray:
