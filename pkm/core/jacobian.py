@@ -408,9 +408,7 @@ def closed_loop_jacobian(robot, q, frame=None, reference=None, rows=None) -> np.
             locked (beyond the idle ones) move the requested rows of the frame.
     """
     if frame is None or reference is None or rows is None:  # the robot's default task
-        frame, reference, rows, select = robot._jacobian_key(frame, reference, rows)
-        if select is not None:
-            return closed_loop_jacobian(robot, q, frame, reference, rows)[select]
+        frame, reference, rows = robot._jacobian_key(frame, reference, rows)
     b = robot.buffers()
     try:
         plan = b.plans.get((frame, reference, rows))
@@ -447,9 +445,7 @@ def closed_loop_jacobians(robot, Q, frame=None, reference=None, rows=None) -> np
             names.
     """
     if frame is None or reference is None or rows is None:  # the robot's default task
-        frame, reference, rows, select = robot._jacobian_key(frame, reference, rows)
-        if select is not None:
-            return closed_loop_jacobians(robot, Q, frame, reference, rows)[:, select]
+        frame, reference, rows = robot._jacobian_key(frame, reference, rows)
     Q = robot._floats(Q, "configurations")
     if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
         raise PkmError(f"configurations must have shape (N, nq = {robot.model.nq}), got {Q.shape}")

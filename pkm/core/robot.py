@@ -23,7 +23,7 @@ from pkm.core.jacobian import _fast2 as _fast_jacobian
 from pkm.core.jacobian import closed_loop_jacobian as _closed_loop_jacobian
 from pkm.core.jacobian import closed_loop_jacobians as _closed_loop_jacobians
 from pkm.core.sidecar import ClosureSpec
-from pkm.core.task import Task, axes_name, axis_indices, parse_axes
+from pkm.core.task import Task, axes_name, parse_axes
 from pkm.errors import ClosureSpecError, JointLimitError, PkmError, UnreachableError
 from pkm.util.text import brief
 
@@ -37,7 +37,7 @@ _ZERO_ROW_TOL = ZERO_ROW_TOL
 #: Largest |q| of a sampled coordinate without finite limits (rad or m).
 _SAMPLE_SPAN = 1.0
 _F64 = np.dtype(np.float64)
-#: Row names the Jacobian plans take as they are (others: selected from xyz or full).
+#: The row aliases, taken as plan keys as they are (other spellings: canonicalised first).
 _PLAN_ROWS = ("xy", "xyz", "full")
 
 
@@ -545,7 +545,9 @@ class ClosedLoopRobot:
         return _closed_loop_jacobians(self, Q, frame, reference, rows)
 
     def _jacobian_key(self, frame, reference, rows) -> tuple:
-        """(frame, reference, rows name for the Jacobian plan, task row selection or None)."""
+        """(frame, reference, rows) of a Jacobian request, the defaults from :attr:`task`
+        and the rows in their canonical spelling (the key of the Jacobian plans, which
+        take any row set)."""
         if isinstance(frame, Task):
             if reference is not None or rows is not None:
                 raise PkmError("give either a Task or frame/reference/rows, not both")
@@ -556,13 +558,8 @@ class ClosedLoopRobot:
             reference = d.reference if reference is None else reference
             rows = d.axes if rows is None else rows
         if isinstance(rows, str) and rows in _PLAN_ROWS:
-            return frame, reference, rows, None
-        axes = parse_axes(rows)
-        name = axes_name(axes)
-        if name in _PLAN_ROWS:
-            return frame, reference, name, None
-        idx = axis_indices(axes)
-        return frame, reference, ("xyz" if max(idx) < 3 else "full"), list(idx)
+            return frame, reference, rows
+        return frame, reference, axes_name(parse_axes(rows))
 
     def jacobian(self, q, frame=None, reference=None, rows=None) -> np.ndarray:
         """Closed-loop Jacobian: velocity of ``frame`` relative to ``reference`` (in
@@ -584,13 +581,9 @@ class ClosedLoopRobot:
                 key = self._jacobian_key(frame, reference, rows)
                 if frame is None and reference is None and rows is None:
                     self.__dict__["_default_key"] = key
-            frame, reference, rows, select = key
-            if select is not None:
-                return _closed_loop_jacobian(self, q, frame, reference, rows)[select]
+            frame, reference, rows = key
         elif not (isinstance(rows, str) and rows in _PLAN_ROWS) or isinstance(frame, Task):
-            frame, reference, rows, select = self._jacobian_key(frame, reference, rows)
-            if select is not None:
-                return _closed_loop_jacobian(self, q, frame, reference, rows)[select]
+            frame, reference, rows = self._jacobian_key(frame, reference, rows)
         b = getattr(self._local, "buffers", None) or self.buffers()
         try:
             plan = b.plans.get((frame, reference, rows))
