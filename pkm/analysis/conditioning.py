@@ -15,26 +15,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pkm.core.task import Task, axis_indices
+from pkm.core.task import Task
 from pkm.errors import JointLimitError, PkmError, SingularityError, UnreachableError
 
-__all__ = ["Best", "Jacobians", "core_rows", "gci", "kappa_of", "refine_best", "task_jacobian", "task_jacobians"]
-
-
-def core_rows(task: Task) -> tuple[str, list[int]]:
-    """The smallest row alias ``robot.jacobian`` takes that holds the task's rows, and where they sit in it."""
-    idx = task.indices
-    for alias in ("xy", "xyz", "full"):
-        sup = axis_indices(alias)
-        if set(idx) <= set(sup):
-            return alias, [sup.index(i) for i in idx]
-    raise PkmError(f"rows {task.rows} are not task rows")  # unreachable: "full" holds every row
+__all__ = ["Best", "Jacobians", "gci", "kappa_of", "refine_best", "task_jacobian", "task_jacobians"]
 
 
 def task_jacobian(robot, q, task: Task) -> np.ndarray:
     """``robot.jacobian`` on the task's rows (in the task's order), angular rows scaled by its length."""
-    alias, sel = core_rows(task)
-    return task.scale(robot.jacobian(q, frame=task.frame, reference=task.reference, rows=alias)[sel])
+    return task.scale(robot.jacobian(q, frame=task.frame, reference=task.reference, rows=task.rows))
 
 
 @dataclass(frozen=True)
@@ -53,11 +42,9 @@ class Jacobians:
 
 
 def _batch(robot, Q, frame, reference, rows: str):
-    """The core's batch Jacobians when it offers them and no configuration is singular, else None."""
-    try:
-        from pkm.core.jacobian import closed_loop_jacobians
-    except ImportError:
-        return None
+    """The core's batch Jacobians when no configuration is singular, else None."""
+    from pkm.core.jacobian import closed_loop_jacobians
+
     if type(robot).jacobian is not _robot_jacobian():
         return None  # a robot class of its own: use its jacobian
     try:
@@ -85,21 +72,20 @@ def task_jacobians(robot, Q: np.ndarray, mask: np.ndarray, task: Task) -> Jacobi
     idx = np.flatnonzero(mask)
     if idx.size == 0:
         raise UnreachableError(f"{robot.name}: no closed configuration to evaluate")
-    alias, sel = core_rows(task)
-    frame, reference = task.frame, task.reference
-    batch = _batch(robot, Q[idx], frame, reference, alias)
+    frame, reference, rows = task.frame, task.reference, task.rows
+    batch = _batch(robot, Q[idx], frame, reference, rows)
     if batch is not None:
-        J = np.full((Q.shape[0], len(sel), batch.shape[2]), np.nan)
-        J[idx] = task.scale(batch[:, sel])
+        J = np.full((Q.shape[0], len(task.axes), batch.shape[2]), np.nan)
+        J[idx] = task.scale(batch)
         ev = np.zeros(Q.shape[0], dtype=bool)
         ev[idx] = True
         return Jacobians(J, np.zeros(Q.shape[0], dtype=bool), ev)
     par = np.zeros(Q.shape[0], dtype=bool)
-    J = np.full((Q.shape[0], len(sel), len(robot.actuated)), np.nan)
+    J = np.full((Q.shape[0], len(task.axes), len(robot.actuated)), np.nan)
     jac = robot.jacobian
     for k in idx:  # the first call validates frame/reference (errors propagate)
         try:
-            J[k] = task.scale(jac(Q[k], frame=frame, reference=reference, rows=alias)[sel])
+            J[k] = task.scale(jac(Q[k], frame=frame, reference=reference, rows=rows))
         except SingularityError:
             par[k] = True
     ev = np.zeros(Q.shape[0], dtype=bool)
