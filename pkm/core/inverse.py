@@ -65,6 +65,7 @@ from scipy.linalg.lapack import dgetrs as _getrs
 
 from pkm.core.constraints import RANK_RTOL
 from pkm.core.forward import wrap_into
+from pkm.core.native import build_lane
 from pkm.core.task import Task
 from pkm.errors import JointLimitError, PkmError, SingularityError, UnreachableError
 from pkm.util.text import brief
@@ -157,6 +158,7 @@ class _Problem:
         self.target = np.zeros(self.n)
         self.target_list = [0.0] * self.n
         self._fast: _Fast | None | bool = False  # built on first use (fast_ops)
+        self._native: Any = False  # the compiled lane (pkm.core.native), built on first use
         self.simple = robot.euclidean and not robot.floating  # q = v coordinates: integrate is a sum
         mask = np.zeros(m.nv, dtype=bool)
         mask[self.all_free] = True
@@ -538,6 +540,9 @@ def _stop(prob: _Problem, done: float, e0: np.ndarray, G: np.ndarray, crossed: b
 # -- the fast path -------------------------------------------------------------------
 #: Use the fast path where it applies (tests switch it off to compare with the general one).
 _FAST = True
+#: Use the compiled lane (:mod:`pkm.core.native`) where it applies, within the fast path
+#: (tests switch it off to compare it with the Python fast path).
+_NATIVE = True
 #: A 2 x 2 block is solved in closed form when |det| > this times its squared Frobenius
 #: norm (else the general step decides, with its checks and its SVD).
 _BLOCK_RTOL = 1e-6
@@ -1040,6 +1045,28 @@ def inverse(
             robot.buffers().plans[_DEFAULT] = prob  # the robot's default task: found without hashing a Task
     tol = min(tol, ACCEPT_TOL) if type(tol) is float and 0.0 < tol < math.inf else _options(tol)
     prob.set_target(target)
+    if _NATIVE and _FAST:
+        lane = prob._native
+        if lane is False:
+            lane = prob._native = build_lane(prob, prob.fast_ops(robot.buffers()))
+        if lane is not None:
+            if seed is None:
+                q0 = robot.home
+            elif (
+                type(seed) is np.ndarray
+                and seed.dtype == np.float64
+                and seed.shape == robot._shape_q
+                and seed.flags.c_contiguous
+                and math.isfinite(sum(seed.tolist()))
+            ):
+                q0 = seed
+            else:
+                q0 = None
+            if q0 is not None:  # the common case in one C call (pkm.core.native): else the Python path decides
+                out = np.empty(lane.nv)
+                code = lane.solve(lane.plan, q0, out, prob.target, tol)[0]
+                if code == 0 or (code == 4 and _fit(prob.limits, out) is None):
+                    return out
     fast = prob._fast
     if (
         _FAST

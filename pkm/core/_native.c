@@ -1,0 +1,537 @@
+/* pkm.core._native: the common case of closed-loop inverse kinematics in one C call.
+ *
+ * The optional compiled lane of pkm.core.inverse (see pkm/core/native.py, which builds
+ * the plans, checks them against Pinocchio and decides when this lane applies). For a
+ * robot whose coordinates are q = v (revolute and prismatic joints only), whose closures
+ * are all '3d' (Pinocchio's PointAnchorConstraintModel: the position of c2 in c1) and
+ * whose task rows are translational in the world, it runs the first attempt of
+ * pkm.core.inverse's continuation: Newton's iteration on
+ *
+ *     F(q) = [r(q) (live closure rows); e(q) (task rows); r(q) (structurally zero rows)]
+ *
+ * (as many live closure rows and task rows as coordinates: a square system; the plans of
+ * other systems are only evaluated, by the tests)
+ * from the seed over the whole segment, each step the LU solve of the square live system
+ * (partial pivoting), with the same checks and decisions as the Python lane:
+ *   - the seed closed (every closure row <= accept_tol);
+ *   - each step checked to solve its system (|G dq + F| <= 1e-6 |F|), capped to max_step
+ *     per coordinate, and at most `contraction` times the previous one (or <= 1e3 tol);
+ *   - converged when every row of F is <= tol, within newton_iter steps;
+ *   - the signs of the determinants of the passive closure block (assembly mode) and of
+ *     the whole live system (working mode) those of the seed;
+ *   - every joint with finite limits inside them (1e-9 slack).
+ * Anything else hands the problem back (a code > 0) to the Python path, which decides.
+ *
+ * Kinematics (Pinocchio's conventions, checked against it by pkm/core/native.py at plan
+ * time and by tests/test_native.py): oMi[j] = oMi[parent] (jointPlacement[j] M_j(q)),
+ * M_j a rotation of q about the joint's unit axis (revolute) or a translation q along it
+ * (prismatic); the '3d' residual r = R1^T (p2 - p1) with R1, p1 the placement of the
+ * closure's frame on joint1 and p2 the point on joint2, and its exact derivative
+ * dr/dq_i = R1^T (dp2/dq_i - dp1/dq_i - w1_i x (p2 - p1)), w1_i the world axis of joint i
+ * where i moves joint1 (Pinocchio 4.1's PointAnchorConstraintModel.jacobian).
+ *
+ * Work buffers are on the stack of each call: a plan is immutable and may be shared by
+ * threads.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+#include <stdlib.h>
+
+#define MAXJ 64   /* joints, the universe included */
+#define MAXV 32   /* coordinates */
+#define MAXC 10   /* closures */
+#define MAXR (3 * MAXC + 3)
+#define PLAN_VERSION 1
+
+enum { OK = 0, UNCLOSED = 1, NOT_CONVERGED = 2, MODE = 3, LIMITS = 4, STEP = 5, BAD_INPUT = 6 };
+
+typedef struct {
+    int nj, nv, nc, ncl, nt, nzero, fj, npas, square_pas, square_all, nlim, newton_iter;
+    int parent[MAXJ], type[MAXJ], iq[MAXJ];
+    int j1[MAXC], j2[MAXC];
+    int live[MAXR], zero[MAXR], axis_t[3], pas[MAXV];
+    int lim_i[MAXV];
+    double P_R[MAXJ][9], P_p[MAXJ][3], ax[MAXJ][3];
+    double c1_R[MAXC][9], c1_p[MAXC][3], c2_p[MAXC][3];
+    double f_p[3];
+    double lim_lo[MAXV], lim_hi[MAXV];
+    double accept_tol, max_step, contraction;
+} Plan;
+
+static const char *CAPSULE = "pkm.core._native.Plan";
+
+/* ---- small linear algebra --------------------------------------------------------- */
+static inline void matvec(const double *R, const double *v, double *out) {
+    out[0] = R[0] * v[0] + R[1] * v[1] + R[2] * v[2];
+    out[1] = R[3] * v[0] + R[4] * v[1] + R[5] * v[2];
+    out[2] = R[6] * v[0] + R[7] * v[1] + R[8] * v[2];
+}
+static inline void matTvec(const double *R, const double *v, double *out) {
+    out[0] = R[0] * v[0] + R[3] * v[1] + R[6] * v[2];
+    out[1] = R[1] * v[0] + R[4] * v[1] + R[7] * v[2];
+    out[2] = R[2] * v[0] + R[5] * v[1] + R[8] * v[2];
+}
+static inline void matmul(const double *A, const double *B, double *out) {
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            out[3 * r + c] = A[3 * r] * B[c] + A[3 * r + 1] * B[3 + c] + A[3 * r + 2] * B[6 + c];
+}
+static inline void cross(const double *a, const double *b, double *out) {
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* LU with partial pivoting of the n x n matrix A (row-major, leading dimension ld), in
+ * place; piv[k] the row swapped with k. 0 on success, -1 on an exactly zero or non-finite
+ * pivot. *sign: the sign of det A. */
+static int lu(double *A, int n, int ld, int *piv, int *sign) {
+    int s = 1;
+    for (int k = 0; k < n; k++) {
+        int p = k;
+        double best = fabs(A[k * ld + k]);
+        for (int i = k + 1; i < n; i++) {
+            double v = fabs(A[i * ld + k]);
+            if (v > best) { best = v; p = i; }
+        }
+        if (!(best > 0.0) || !isfinite(best)) return -1;
+        piv[k] = p;
+        if (p != k) {
+            for (int c = 0; c < n; c++) { double t = A[k * ld + c]; A[k * ld + c] = A[p * ld + c]; A[p * ld + c] = t; }
+            s = -s;
+        }
+        double d = A[k * ld + k];
+        if (d < 0.0) s = -s;
+        for (int i = k + 1; i < n; i++) {
+            double f = A[i * ld + k] / d;
+            A[i * ld + k] = f;
+            if (f != 0.0)
+                for (int c = k + 1; c < n; c++) A[i * ld + c] -= f * A[k * ld + c];
+        }
+    }
+    *sign = s;
+    return 0;
+}
+
+static void lu_solve(const double *LU, int n, int ld, const int *piv, double *b) {
+    for (int k = 0; k < n; k++) {
+        int p = piv[k];
+        if (p != k) { double t = b[k]; b[k] = b[p]; b[p] = t; }
+    }
+    for (int i = 1; i < n; i++) {
+        double s = b[i];
+        for (int c = 0; c < i; c++) s -= LU[i * ld + c] * b[c];
+        b[i] = s;
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double s = b[i];
+        for (int c = i + 1; c < n; c++) s -= LU[i * ld + c] * b[c];
+        b[i] = s / LU[i * ld + i];
+    }
+}
+
+/* ---- kinematics ------------------------------------------------------------------- */
+typedef struct {
+    double R[MAXJ][9], p[MAXJ][3];
+    double w[MAXJ][3]; /* world axis of each joint */
+} Kin;
+
+static void forward_kinematics(const Plan *P, const double *q, Kin *K) {
+    static const double I[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    memcpy(K->R[0], I, sizeof I);
+    K->p[0][0] = K->p[0][1] = K->p[0][2] = 0.0;
+    for (int j = 1; j < P->nj; j++) {
+        const double *a = P->ax[j];
+        double lR[9], lp[3]; /* liMi = jointPlacement * M_j(q) */
+        double v = q[P->iq[j]];
+        if (P->type[j] == 0) {
+            double s = sin(v), c = cos(v), Rj[9];
+            if (a[0] == 1.0 && a[1] == 0.0 && a[2] == 0.0) {
+                double M[9] = {1, 0, 0, 0, c, -s, 0, s, c};
+                memcpy(Rj, M, sizeof M);
+            } else if (a[0] == 0.0 && a[1] == 1.0 && a[2] == 0.0) {
+                double M[9] = {c, 0, s, 0, 1, 0, -s, 0, c};
+                memcpy(Rj, M, sizeof M);
+            } else if (a[0] == 0.0 && a[1] == 0.0 && a[2] == 1.0) {
+                double M[9] = {c, -s, 0, s, c, 0, 0, 0, 1};
+                memcpy(Rj, M, sizeof M);
+            } else { /* Rodrigues: I + s [a]x + (1 - c) [a]x^2 */
+                double t = 1.0 - c, x = a[0], y = a[1], z = a[2];
+                double M[9] = {c + t * x * x,     t * x * y - s * z, t * x * z + s * y,
+                               t * x * y + s * z, c + t * y * y,     t * y * z - s * x,
+                               t * x * z - s * y, t * y * z + s * x, c + t * z * z};
+                memcpy(Rj, M, sizeof M);
+            }
+            matmul(P->P_R[j], Rj, lR);
+            memcpy(lp, P->P_p[j], sizeof lp);
+        } else {
+            double d[3] = {a[0] * v, a[1] * v, a[2] * v}, e[3];
+            memcpy(lR, P->P_R[j], sizeof lR);
+            matvec(P->P_R[j], d, e);
+            lp[0] = P->P_p[j][0] + e[0];
+            lp[1] = P->P_p[j][1] + e[1];
+            lp[2] = P->P_p[j][2] + e[2];
+        }
+        int pa = P->parent[j];
+        double e[3];
+        matmul(K->R[pa], lR, K->R[j]);
+        matvec(K->R[pa], lp, e);
+        K->p[j][0] = K->p[pa][0] + e[0];
+        K->p[j][1] = K->p[pa][1] + e[1];
+        K->p[j][2] = K->p[pa][2] + e[2];
+        matvec(K->R[j], a, K->w[j]);
+    }
+}
+
+/* Column i (velocity index) of the world point Jacobian of point x on joint k, added with
+ * factor f to col (3). */
+static inline void point_col(const Plan *P, const Kin *K, int j, const double *x, double f, double *col) {
+    double c[3];
+    if (P->type[j] == 0) {
+        double d[3] = {x[0] - K->p[j][0], x[1] - K->p[j][1], x[2] - K->p[j][2]};
+        cross(K->w[j], d, c);
+    } else {
+        c[0] = K->w[j][0]; c[1] = K->w[j][1]; c[2] = K->w[j][2];
+    }
+    col[0] += f * c[0]; col[1] += f * c[1]; col[2] += f * c[2];
+}
+
+/* F (nc + nt) and G ((nc + nt) x nv, row-major) at q, rows [live; task; zero]. */
+static void evaluate(const Plan *P, const double *q, const double *target, double *F, double *G) {
+    Kin K;
+    forward_kinematics(P, q, &K);
+    int nv = P->nv, nrow = 3 * P->nc + P->nt;
+    double r[3 * MAXC], J[3 * MAXC][MAXV];
+    for (int k = 0; k < P->nc; k++) {
+        int a = P->j1[k], b = P->j2[k];
+        double R1[9], p1[3], p2[3], e[3], d[3];
+        matmul(K.R[a], P->c1_R[k], R1);
+        matvec(K.R[a], P->c1_p[k], e);
+        p1[0] = K.p[a][0] + e[0]; p1[1] = K.p[a][1] + e[1]; p1[2] = K.p[a][2] + e[2];
+        matvec(K.R[b], P->c2_p[k], e);
+        p2[0] = K.p[b][0] + e[0]; p2[1] = K.p[b][1] + e[1]; p2[2] = K.p[b][2] + e[2];
+        d[0] = p2[0] - p1[0]; d[1] = p2[1] - p1[1]; d[2] = p2[2] - p1[2];
+        matTvec(R1, d, &r[3 * k]);
+        for (int i = 0; i < nv; i++) J[3 * k][i] = J[3 * k + 1][i] = J[3 * k + 2][i] = 0.0;
+        /* support of joint2: + dp2; support of joint1: - dp1 - w x d */
+        for (int j = b; j > 0; j = P->parent[j]) {
+            double col[3] = {0, 0, 0}, o[3];
+            point_col(P, &K, j, p2, 1.0, col);
+            matTvec(R1, col, o);
+            int i = P->iq[j];
+            J[3 * k][i] += o[0]; J[3 * k + 1][i] += o[1]; J[3 * k + 2][i] += o[2];
+        }
+        for (int j = a; j > 0; j = P->parent[j]) {
+            double col[3] = {0, 0, 0}, o[3];
+            point_col(P, &K, j, p1, -1.0, col);
+            if (P->type[j] == 0) {
+                double wd[3];
+                cross(K.w[j], d, wd);
+                col[0] -= wd[0]; col[1] -= wd[1]; col[2] -= wd[2];
+            }
+            matTvec(R1, col, o);
+            int i = P->iq[j];
+            J[3 * k][i] += o[0]; J[3 * k + 1][i] += o[1]; J[3 * k + 2][i] += o[2];
+        }
+    }
+    /* the task point */
+    int f = P->fj;
+    double pf[3], e[3], Jf[3][MAXV];
+    matvec(K.R[f], P->f_p, e);
+    pf[0] = K.p[f][0] + e[0]; pf[1] = K.p[f][1] + e[1]; pf[2] = K.p[f][2] + e[2];
+    for (int i = 0; i < nv; i++) Jf[0][i] = Jf[1][i] = Jf[2][i] = 0.0;
+    for (int j = f; j > 0; j = P->parent[j]) {
+        double col[3] = {0, 0, 0};
+        point_col(P, &K, j, pf, 1.0, col);
+        int i = P->iq[j];
+        Jf[0][i] += col[0]; Jf[1][i] += col[1]; Jf[2][i] += col[2];
+    }
+    int row = 0;
+    for (int k = 0; k < P->ncl; k++, row++) {
+        F[row] = r[P->live[k]];
+        memcpy(&G[row * nv], J[P->live[k]], sizeof(double) * nv);
+    }
+    for (int k = 0; k < P->nt; k++, row++) {
+        F[row] = pf[P->axis_t[k]] - target[k];
+        memcpy(&G[row * nv], Jf[P->axis_t[k]], sizeof(double) * nv);
+    }
+    for (int k = 0; k < P->nzero; k++, row++) {
+        F[row] = r[P->zero[k]];
+        memcpy(&G[row * nv], J[P->zero[k]], sizeof(double) * nv);
+    }
+    (void)nrow;
+}
+
+static double maxabs(const double *v, int n) {
+    double m = 0.0;
+    for (int i = 0; i < n; i++) {
+        double a = fabs(v[i]);
+        if (!(a <= m)) m = a; /* NaN propagates */
+    }
+    return m;
+}
+
+/* Signs of the mode determinants at G: 0 when a system is exactly singular. */
+static int mode_signs(const Plan *P, const double *G, int *sp, int *sa) {
+    int nv = P->nv, piv[MAXR];
+    double A[MAXR * MAXV];
+    *sp = *sa = 1;
+    if (P->square_pas) {
+        int n = P->ncl;
+        for (int r = 0; r < n; r++)
+            for (int c = 0; c < n; c++) A[r * n + c] = G[r * nv + P->pas[c]];
+        if (lu(A, n, n, piv, sp)) return -1;
+    }
+    if (P->square_all) {
+        int n = P->ncl + P->nt;
+        memcpy(A, G, sizeof(double) * n * nv);
+        if (lu(A, n, nv, piv, sa)) return -1;
+    }
+    return 0;
+}
+
+static int solve(const Plan *P, const double *q0, const double *target, double tol, double *q, int *evals) {
+    int nv = P->nv, nrow = 3 * P->nc + P->nt, live = P->ncl + P->nt;
+    double F[MAXR], G[MAXR * MAXV];
+    memcpy(q, q0, sizeof(double) * nv);
+    evaluate(P, q, target, F, G);
+    *evals = 1;
+    for (int k = 0; k < P->ncl; k++)
+        if (!(fabs(F[k]) <= P->accept_tol)) return UNCLOSED;
+    for (int k = live; k < nrow; k++)
+        if (!(fabs(F[k]) <= P->accept_tol)) return UNCLOSED;
+    int sp0, sa0;
+    if (mode_signs(P, G, &sp0, &sa0)) return MODE;
+    double prev = INFINITY;
+    int converged = 0;
+    for (int it = 0; it < P->newton_iter; it++) {
+        if (maxabs(F, nrow) <= tol) { converged = 1; break; }
+        for (int k = live * nv; k < nrow * nv; k++)
+            if (G[k] != 0.0) return STEP; /* a structurally zero row that is not: the general step */
+        double A[MAXR * MAXV], dq[MAXV];
+        int piv[MAXR], s;
+        memcpy(A, G, sizeof(double) * live * nv);
+        if (lu(A, live, nv, piv, &s)) return STEP;
+        for (int i = 0; i < live; i++) dq[i] = F[i];
+        lu_solve(A, live, nv, piv, dq);
+        for (int i = 0; i < live; i++) dq[i] = -dq[i];
+        double fmax = maxabs(F, live), res = 0.0;
+        for (int r = 0; r < live; r++) {
+            double s2 = F[r];
+            for (int c = 0; c < nv; c++) s2 += G[r * nv + c] * dq[c];
+            double a = fabs(s2);
+            if (!(a <= res)) res = a;
+        }
+        if (!(res <= 1e-6 * (fmax > 1e-300 ? fmax : 1e-300))) return STEP;
+        double big = maxabs(dq, nv);
+        if (big > P->max_step) {
+            double c = P->max_step / big;
+            for (int i = 0; i < nv; i++) dq[i] *= c;
+            big = maxabs(dq, nv);
+        }
+        if (big > P->contraction * prev && big > 1e3 * tol) return NOT_CONVERGED;
+        prev = big;
+        for (int i = 0; i < nv; i++) q[i] += dq[i];
+        evaluate(P, q, target, F, G);
+        (*evals)++;
+    }
+    if (!converged && !(maxabs(F, nrow) <= tol)) return NOT_CONVERGED;
+    int sp, sa;
+    if (mode_signs(P, G, &sp, &sa) || sp != sp0 || sa != sa0) return MODE;
+    for (int k = 0; k < P->nlim; k++) {
+        double v = q[P->lim_i[k]];
+        if (!(P->lim_lo[k] - 1e-9 <= v && v <= P->lim_hi[k] + 1e-9)) return LIMITS;
+    }
+    return OK;
+}
+
+/* ---- Python interface ------------------------------------------------------------- */
+static void plan_free(PyObject *cap) { free(PyCapsule_GetPointer(cap, CAPSULE)); }
+
+static int get_doubles(PyObject *o, Py_buffer *view, Py_ssize_t n, int writable, const char *what) {
+    if (PyObject_GetBuffer(o, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0)) < 0)
+        return -1;
+    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0 ||
+        (n >= 0 && view->len != n * 8)) {
+        PyBuffer_Release(view);
+        PyErr_Format(PyExc_ValueError, "%s: a contiguous float64 array of %zd values expected", what, n);
+        return -1;
+    }
+    return 0;
+}
+
+#define NEED(cond, msg)                                            \
+    do {                                                           \
+        if (!(cond)) {                                             \
+            PyErr_SetString(PyExc_ValueError, "plan: " msg);       \
+            goto fail;                                             \
+        }                                                          \
+    } while (0)
+
+/* make_plan(ints: bytes of int64, doubles: float64 buffer) -> capsule. Layout: see native.py. */
+static PyObject *make_plan(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 2) { PyErr_SetString(PyExc_TypeError, "make_plan(ints, doubles)"); return NULL; }
+    Py_buffer bi, bd;
+    if (PyObject_GetBuffer(args[0], &bi, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return NULL;
+    if (bi.itemsize != 8 || bi.format == NULL || (strcmp(bi.format, "q") != 0 && strcmp(bi.format, "l") != 0)) {
+        PyBuffer_Release(&bi);
+        PyErr_SetString(PyExc_ValueError, "plan: ints must be int64");
+        return NULL;
+    }
+    if (get_doubles(args[1], &bd, -1, 0, "plan doubles") < 0) { PyBuffer_Release(&bi); return NULL; }
+    const long long *I = (const long long *)bi.buf;
+    const double *D = (const double *)bd.buf;
+    Py_ssize_t ni = bi.len / 8, nd = bd.len / 8, pi = 0, pd = 0;
+    Plan *P = calloc(1, sizeof(Plan));
+    if (!P) { PyBuffer_Release(&bi); PyBuffer_Release(&bd); return PyErr_NoMemory(); }
+    NEED(ni >= 12, "ints too short");
+    NEED(I[0] == PLAN_VERSION, "version");
+    P->nj = (int)I[1]; P->nv = (int)I[2]; P->nc = (int)I[3]; P->ncl = (int)I[4]; P->nt = (int)I[5];
+    P->fj = (int)I[6]; P->npas = (int)I[7]; P->square_pas = (int)I[8]; P->square_all = (int)I[9];
+    P->nlim = (int)I[10]; P->newton_iter = (int)I[11];
+    pi = 12;
+    NEED(P->nj >= 2 && P->nj <= MAXJ, "joints");
+    NEED(P->nv >= 1 && P->nv <= MAXV, "coordinates");
+    NEED(P->nc >= 1 && P->nc <= MAXC, "closures");
+    NEED(P->ncl >= 0 && P->ncl <= 3 * P->nc, "live rows");
+    NEED(P->nt >= 1 && P->nt <= 3, "task rows");
+    NEED(P->fj >= 0 && P->fj < P->nj, "frame joint");
+    NEED(P->npas >= 0 && P->npas <= P->nv, "passive columns");
+    NEED(!P->square_pas || P->npas == P->ncl, "passive block");
+    NEED(P->nlim >= 0 && P->nlim <= P->nv, "limits");
+    NEED(P->newton_iter >= 1 && P->newton_iter <= 1000, "iterations");
+    NEED(ni == 12 + 3 * (Py_ssize_t)(P->nj - 1) + 2 * P->nc + P->ncl + P->nt + P->npas + P->nlim, "ints: size");
+    NEED(nd == 15 * (Py_ssize_t)(P->nj - 1) + 15 * P->nc + 3 + 2 * P->nlim + 3, "doubles: size");
+#define GI() ((int)I[pi++])
+#define GD() (D[pd++])
+    P->nzero = 3 * P->nc - P->ncl;
+    for (int j = 1; j < P->nj; j++) {
+        P->parent[j] = GI(); P->type[j] = GI(); P->iq[j] = GI();
+        NEED(P->parent[j] >= 0 && P->parent[j] < j, "parent");
+        NEED(P->type[j] == 0 || P->type[j] == 1, "joint type");
+        NEED(P->iq[j] >= 0 && P->iq[j] < P->nv, "joint index");
+    }
+    for (int k = 0; k < P->nc; k++) {
+        P->j1[k] = GI(); P->j2[k] = GI();
+        NEED(P->j1[k] >= 0 && P->j1[k] < P->nj && P->j2[k] >= 0 && P->j2[k] < P->nj, "closure joints");
+    }
+    int seen[MAXR] = {0};
+    for (int k = 0; k < P->ncl; k++) {
+        P->live[k] = GI();
+        NEED(P->live[k] >= 0 && P->live[k] < 3 * P->nc && !seen[P->live[k]], "live row");
+        seen[P->live[k]] = 1;
+    }
+    for (int k = 0, z = 0; k < 3 * P->nc; k++)
+        if (!seen[k]) P->zero[z++] = k;
+    for (int k = 0; k < P->nt; k++) {
+        P->axis_t[k] = GI();
+        NEED(P->axis_t[k] >= 0 && P->axis_t[k] < 3, "task axis");
+    }
+    for (int k = 0; k < P->npas; k++) {
+        P->pas[k] = GI();
+        NEED(P->pas[k] >= 0 && P->pas[k] < P->nv, "passive column");
+    }
+    for (int k = 0; k < P->nlim; k++) {
+        P->lim_i[k] = GI();
+        NEED(P->lim_i[k] >= 0 && P->lim_i[k] < P->nv, "limit index");
+    }
+    NEED(pi == ni, "ints too long");
+    for (int j = 1; j < P->nj; j++) {
+        for (int c = 0; c < 9; c++) P->P_R[j][c] = GD();
+        for (int c = 0; c < 3; c++) P->P_p[j][c] = GD();
+        for (int c = 0; c < 3; c++) P->ax[j][c] = GD();
+    }
+    for (int k = 0; k < P->nc; k++) {
+        for (int c = 0; c < 9; c++) P->c1_R[k][c] = GD();
+        for (int c = 0; c < 3; c++) P->c1_p[k][c] = GD();
+        for (int c = 0; c < 3; c++) P->c2_p[k][c] = GD();
+    }
+    for (int c = 0; c < 3; c++) P->f_p[c] = GD();
+    for (int k = 0; k < P->nlim; k++) { P->lim_lo[k] = GD(); P->lim_hi[k] = GD(); }
+    P->accept_tol = GD(); P->max_step = GD(); P->contraction = GD();
+    NEED(pd == nd, "doubles too long");
+    for (Py_ssize_t k = 0; k < nd; k++) NEED(isfinite(D[k]), "non-finite value");
+#undef GI
+#undef GD
+    PyBuffer_Release(&bi);
+    PyBuffer_Release(&bd);
+    PyObject *cap = PyCapsule_New(P, CAPSULE, plan_free);
+    if (!cap) free(P);
+    return cap;
+fail:
+    free(P);
+    PyBuffer_Release(&bi);
+    PyBuffer_Release(&bd);
+    return NULL;
+}
+
+static const Plan *get_plan(PyObject *o) { return (const Plan *)PyCapsule_GetPointer(o, CAPSULE); }
+
+/* solve(plan, q0, out, target, tol) -> (code, evaluations); out: float64 (nv,), written. */
+static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 5) { PyErr_SetString(PyExc_TypeError, "solve(plan, q0, out, target, tol)"); return NULL; }
+    const Plan *P = get_plan(args[0]);
+    if (!P) return NULL;
+    double tol = PyFloat_AsDouble(args[4]);
+    if (tol == -1.0 && PyErr_Occurred()) return NULL;
+    Py_buffer bq, bo, bt;
+    if (get_doubles(args[1], &bq, P->nv, 0, "q0") < 0) return NULL;
+    if (get_doubles(args[2], &bo, P->nv, 1, "out") < 0) { PyBuffer_Release(&bq); return NULL; }
+    if (get_doubles(args[3], &bt, P->nt, 0, "target") < 0) {
+        PyBuffer_Release(&bq); PyBuffer_Release(&bo); return NULL;
+    }
+    int evals = 0, code;
+    if (!(tol > 0.0) || bq.buf == bo.buf || P->ncl + P->nt != P->nv) code = BAD_INPUT; /* a square system only */
+    else code = solve(P, (const double *)bq.buf, (const double *)bt.buf, tol, (double *)bo.buf, &evals);
+    PyBuffer_Release(&bq); PyBuffer_Release(&bo); PyBuffer_Release(&bt);
+    return Py_BuildValue("(ii)", code, evals);
+}
+
+/* evaluate(plan, q, target, F, G): F (nc3 + nt,), G ((nc3 + nt) * nv,) written (tests). */
+static PyObject *py_evaluate(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 5) { PyErr_SetString(PyExc_TypeError, "evaluate(plan, q, target, F, G)"); return NULL; }
+    const Plan *P = get_plan(args[0]);
+    if (!P) return NULL;
+    int nrow = 3 * P->nc + P->nt;
+    Py_buffer bq, bt, bF, bG;
+    if (get_doubles(args[1], &bq, P->nv, 0, "q") < 0) return NULL;
+    if (get_doubles(args[2], &bt, P->nt, 0, "target") < 0) { PyBuffer_Release(&bq); return NULL; }
+    if (get_doubles(args[3], &bF, nrow, 1, "F") < 0) { PyBuffer_Release(&bq); PyBuffer_Release(&bt); return NULL; }
+    if (get_doubles(args[4], &bG, (Py_ssize_t)nrow * P->nv, 1, "G") < 0) {
+        PyBuffer_Release(&bq); PyBuffer_Release(&bt); PyBuffer_Release(&bF); return NULL;
+    }
+    evaluate(P, (const double *)bq.buf, (const double *)bt.buf, (double *)bF.buf, (double *)bG.buf);
+    PyBuffer_Release(&bq); PyBuffer_Release(&bt); PyBuffer_Release(&bF); PyBuffer_Release(&bG);
+    Py_RETURN_NONE;
+}
+
+static PyMethodDef methods[] = {
+    {"make_plan", (PyCFunction)(void (*)(void))make_plan, METH_FASTCALL, "make_plan(ints, doubles) -> plan"},
+    {"solve", (PyCFunction)(void (*)(void))py_solve, METH_FASTCALL,
+     "solve(plan, q0, out, target, tol) -> (code, evaluations)"},
+    {"evaluate", (PyCFunction)(void (*)(void))py_evaluate, METH_FASTCALL, "evaluate(plan, q, target, F, G)"},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_native",
+                                    "Compiled lane of pkm.core.inverse (see pkm/core/native.py).", -1, methods,
+                                    NULL, NULL, NULL, NULL};
+
+PyMODINIT_FUNC PyInit__native(void) {
+    PyObject *m = PyModule_Create(&module);
+    if (!m) return NULL;
+    if (PyModule_AddIntConstant(m, "PLAN_VERSION", PLAN_VERSION) < 0 || PyModule_AddIntConstant(m, "OK", OK) < 0 ||
+        PyModule_AddIntConstant(m, "UNCLOSED", UNCLOSED) < 0 ||
+        PyModule_AddIntConstant(m, "NOT_CONVERGED", NOT_CONVERGED) < 0 ||
+        PyModule_AddIntConstant(m, "MODE", MODE) < 0 || PyModule_AddIntConstant(m, "LIMITS", LIMITS) < 0 ||
+        PyModule_AddIntConstant(m, "STEP", STEP) < 0 || PyModule_AddIntConstant(m, "BAD_INPUT", BAD_INPUT) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}

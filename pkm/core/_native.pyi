@@ -1,0 +1,18 @@
+"""Type stub of the C module pkm.core._native (pkm/core/_native.c; see pkm/core/native.py)."""
+
+from typing import Any
+
+import numpy as np
+
+PLAN_VERSION: int
+OK: int
+UNCLOSED: int
+NOT_CONVERGED: int
+MODE: int
+LIMITS: int
+STEP: int
+BAD_INPUT: int
+
+def make_plan(ints: np.ndarray, doubles: np.ndarray) -> Any: ...
+def solve(plan: Any, q0: np.ndarray, out: np.ndarray, target: np.ndarray, tol: float) -> tuple[int, int]: ...
+def evaluate(plan: Any, q: np.ndarray, target: np.ndarray, F: np.ndarray, G: np.ndarray) -> None: ...

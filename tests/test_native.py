@@ -1,0 +1,284 @@
+"""The compiled lane of inverse kinematics (pkm.core.native, the C module pkm.core._native).
+
+Its kinematics are checked against Pinocchio (the Python fast path's F and G: frame
+placements, constraint residuals and Jacobians) and against central differences of its
+own residual; its solves against the Python path (the lane switched off) on the robots
+it applies to; its hand-backs (a seed not closed, an unreachable target, a joint limit,
+a malformed plan or buffer) against the errors and results of the Python path.
+Lengths in m, angles in rad.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pkm
+import pkm.core.inverse as inv
+import pkm.core.native as native
+from pkm.errors import JointLimitError, UnreachableError
+from tests.closed_fixtures import _joint, _link, _robot, write
+from tests.parallel_fixtures import delta_robot, rrr3_robot
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+if not native.AVAILABLE:
+    if os.environ.get("PKM_REQUIRE_NATIVE") == "1":  # .ci/run: the install must have built it
+        raise RuntimeError("pkm.core._native was not built (PKM_REQUIRE_NATIVE=1): is a C compiler installed?")
+    pytest.skip("pkm.core._native not built (no C compiler at install): the Python path only", allow_module_level=True)
+
+
+def skew_robot(folder):
+    """A spatial two-branch robot with every joint kind of the lane: revolute about
+    unaligned axes, prismatic along an unaligned axis, RX/RY/RZ, rotated placements, a
+    '3d' closure between two fixed frames off their joints."""
+    parts = [_link(n) for n in ("base_link", "a", "b", "c", "tool", "d", "e", "tip")]
+    parts += [
+        _joint("ja", "revolute", "base_link", "a", (0.1, 0.2, 0.3), (0.3, -0.2, 0.5), axis=(0.6, 0, 0.8)),
+        _joint("jb", "prismatic", "a", "b", (0.4, 0, 0), (0.1, 0.7, -0.4), axis=(0, 0.6, 0.8), limits=(-1, 1)),
+        _joint("jc", "revolute", "b", "c", (0, 0.3, 0), (0.2, 0.0, 0.1), axis=(1, 0, 0)),
+        _joint("jtool", "fixed", "c", "tool", (0.2, 0.1, -0.05), (0.4, 0.3, 0.2)),
+        _joint("jd", "revolute", "base_link", "d", (0.5, 0, 0)),
+        _joint("je", "revolute", "d", "e", (0.3, 0, 0), (0.0, 0.2, 0.0), axis=(0, 1, 0)),
+        _joint("jtip", "fixed", "e", "tip", (0.35, 0.05, 0.1), (0.1, 0.2, 0.3)),
+    ]
+    side = {"closed_loop": [["tool", "tip"]], "type": ["3d"], "name_mot": ["ja", "jd"]}
+    import warnings
+
+    from pkm.errors import PkmWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)  # it need not close at its home values
+        return pkm.load(write(folder, "skew", _robot("skew", parts), side))
+
+
+@pytest.fixture(scope="module")
+def robots(tmp_path_factory):
+    import warnings
+
+    from pkm.errors import PkmWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        return {
+            "fivebar": pkm.load("fivebar"),
+            "biglide": pkm.load(EXAMPLES / "biglide.urdf"),
+            "delta": delta_robot(tmp_path_factory.mktemp("delta")),
+            "rrr3": rrr3_robot(tmp_path_factory.mktemp("rrr3")),
+            "skew": skew_robot(tmp_path_factory.mktemp("skew")),
+        }
+
+
+def _prob(robot, rows=None, frame=None):
+    prob = inv._problem(robot, inv.resolve_task(robot, frame, None, rows))
+    return prob, prob.fast_ops(robot.buffers())
+
+
+@pytest.mark.parametrize(
+    ("which", "rows", "frame"),
+    [
+        ("fivebar", None, None),
+        ("biglide", None, "tool"),
+        ("delta", None, None),
+        ("rrr3", "xy", None),
+        ("skew", "xy", "tool"),
+        ("skew", "xyz", "tool"),
+        ("skew", "z", "c"),
+    ],
+)
+def test_lane_kinematics_are_pinocchios(robots, which, rows, frame):
+    """F and G of the C plan equal the Python fast path's (Pinocchio's placements,
+    constraint residual and Jacobian, frame Jacobian) at random configurations, and G
+    equals central differences of the C plan's own F."""
+    robot = robots[which]
+    prob, fast = _prob(robot, rows, frame)
+    assert fast is not None
+    lane = native.build_lane(prob, fast, square=False)
+    assert lane is not None
+    rng = np.random.default_rng(3)
+    target = rng.uniform(-0.5, 0.5, prob.n)
+    prob.set_target(target)
+    for _ in range(5):
+        q = rng.uniform(-1.5, 1.5, robot.model.nq)
+        F, G = lane.evaluate(q, target)
+        Fp, Gp = fast.evaluate(q)
+        Gp = fast.matrix(Gp)
+        np.testing.assert_allclose(F, np.asarray(Fp, dtype=float), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(G, Gp, rtol=0, atol=1e-13)
+        h = 1e-6
+        for i in range(q.size):
+            e = np.zeros(q.size)
+            e[i] = h
+            fd = (lane.evaluate(q + e, target)[0] - lane.evaluate(q - e, target)[0]) / (2 * h)
+            np.testing.assert_allclose(G[:, i], fd, rtol=0, atol=1e-8)
+
+
+def test_the_lane_applies_to_square_systems_only(robots):
+    for which, frame, expected in (
+        ("fivebar", None, True),
+        ("biglide", "tool", True),
+        ("delta", None, True),
+        ("rrr3", None, False),
+    ):
+        prob, fast = _prob(robots[which], "xy" if which == "rrr3" else None, frame)
+        assert (native.build_lane(prob, fast) is not None) is expected, which
+
+
+def _off(monkeypatch, fn):
+    with monkeypatch.context() as m:
+        m.setattr(inv, "_NATIVE", False)
+        return fn()
+
+
+@pytest.mark.parametrize(("which", "frame"), [("fivebar", None), ("biglide", "tool"), ("delta", None)])
+def test_lane_solves_are_the_python_paths(robots, which, frame, monkeypatch):
+    """Warm and from-home solves, with the lane and without it (the Python fast path):
+    the same q to 1e-12, closed to 1e-10, the target reached to 1e-10 m; the lane itself
+    converges (code 0) on every one of these cases, so the comparison is not vacuous."""
+    robot = robots[which]
+    prob, _ = _prob(robot, None, frame)
+    x0 = robot.task_coordinates(robot.home, frame)
+    rng = np.random.default_rng(7)
+    taken = 0
+    for _ in range(20):
+        x = x0 + rng.uniform(-0.03, 0.03, x0.size)
+        q = robot.inverse(x, frame)
+        np.testing.assert_allclose(q, _off(monkeypatch, lambda x=x: robot.inverse(x, frame)), rtol=0, atol=1e-12)
+        x2 = x + 1e-3 * rng.choice([-1.0, 1.0], x.size)
+        w = robot.inverse(x2, frame, seed=q)
+        np.testing.assert_allclose(
+            w, _off(monkeypatch, lambda x2=x2, q=q: robot.inverse(x2, frame, seed=q)), rtol=0, atol=1e-12
+        )
+        assert float(np.abs(robot.constraint_residual(w)).max()) <= 1e-10
+        np.testing.assert_allclose(robot.task_coordinates(w, frame), x2, rtol=0, atol=1e-10)
+        prob.set_target(x2)
+        lane = prob._native
+        out = np.empty(robot.model.nv)
+        code, evals = lane.solve(lane.plan, q, out, prob.target, 1e-12)
+        taken += code == 0 and evals >= 2
+        if code == 0:
+            np.testing.assert_array_equal(out, w)
+    assert taken == 20
+
+
+def test_hand_backs_keep_the_python_paths_answers(robots, monkeypatch, tmp_path):
+    """A seed that is not closed, an unreachable target, a target beyond an actuated
+    joint's limits: the lane hands back (code > 0), and inverse gives the Python path's
+    answer or error."""
+    fb = robots["fivebar"]
+    prob, _ = _prob(fb)
+    lane = prob._native
+    x = fb.task_coordinates(fb.home) + [0.03, -0.02]
+    rough = fb.home + 0.05
+    prob.set_target(x)
+    out = np.empty(4)
+    assert lane.solve(lane.plan, rough, out, prob.target, 1e-12)[0] == 1  # not closed
+    np.testing.assert_allclose(
+        fb.inverse(x, seed=rough), _off(monkeypatch, lambda: fb.inverse(x, seed=rough)), rtol=0, atol=1e-12
+    )
+    prob.set_target(np.array([3.0, 3.0]))
+    assert lane.solve(lane.plan, fb.home, out, prob.target, 1e-12)[0] > 0
+    for flag in (True, False):
+        monkeypatch.setattr(inv, "_NATIVE", flag)
+        with pytest.raises(UnreachableError, match="not reached"):
+            fb.inverse([3.0, 3.0])
+    monkeypatch.setattr(inv, "_NATIVE", True)
+    import warnings
+
+    from pkm.errors import PkmWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        delta = delta_robot(tmp_path, limits=(-0.3, 0.3))  # motors within 0.3 rad
+    x = delta.task_coordinates(delta.home) + [0.0, 0.0, 0.1]  # needs the motors at -0.457 rad
+    dprob, _ = _prob(delta)
+    delta.inverse(delta.task_coordinates(delta.home) + [0.0, 0.0, 0.05])  # builds the lane
+    dl = dprob._native
+    dprob.set_target(x)
+    assert dl.solve(dl.plan, delta.home, np.empty(delta.model.nv), dprob.target, 1e-12)[0] == 4  # limits
+    errors = []
+    for flag in (True, False):
+        monkeypatch.setattr(inv, "_NATIVE", flag)
+        with pytest.raises(JointLimitError) as e:
+            delta.inverse(x)
+        errors.append(str(e.value))
+    assert errors[0] == errors[1]
+
+
+def test_malformed_plans_and_buffers_are_refused(robots):
+    """make_plan refuses wrong sizes, versions, indices and non-finite numbers with a
+    ValueError; solve refuses buffers of the wrong size or type (nothing written)."""
+    from pkm.core import _native
+
+    fb = robots["fivebar"]
+    prob, _ = _prob(fb)
+    lane = prob._native
+    ints = np.array([_native.PLAN_VERSION] + [0] * 11, dtype=np.int64)
+    for bad_ints, bad_dbl in (
+        (ints, np.zeros(3)),
+        (np.array([99] * 12, dtype=np.int64), np.zeros(3)),
+        (np.zeros(3, dtype=np.int64), np.zeros(3)),
+        (np.zeros(12, dtype=np.int32), np.zeros(3)),
+    ):
+        with pytest.raises(ValueError, match="plan"):
+            _native.make_plan(bad_ints, bad_dbl)
+    q = fb.home
+    out = np.full(4, 7.0)
+    for args in (
+        (lane.plan, q[:3], out, prob.target, 1e-12),
+        (lane.plan, q, out[:3], prob.target, 1e-12),
+        (lane.plan, q.astype(np.float32), out, prob.target, 1e-12),
+        (lane.plan, q, out, np.zeros(5), 1e-12),
+    ):
+        with pytest.raises(ValueError, match="float64"):
+            lane.solve(*args)
+    assert (out == 7.0).all()
+    with pytest.raises(TypeError):
+        lane.solve(lane.plan, q)
+    with pytest.raises((TypeError, ValueError)):
+        lane.solve("not a plan", q, out, prob.target, 1e-12)
+    assert lane.solve(lane.plan, q, q, prob.target, 1e-12)[0] == 6  # out aliasing q0: refused
+    assert lane.solve(lane.plan, q, out, prob.target, -1.0)[0] == 6
+
+
+def test_non_contiguous_and_foreign_seeds_take_the_python_path(robots):
+    fb = robots["fivebar"]
+    x = fb.task_coordinates(fb.home) + [0.01, 0.02]
+    ref = fb.inverse(x)
+    Q = np.stack([fb.home, fb.home], axis=1)  # columns: non-contiguous views
+    np.testing.assert_allclose(fb.inverse(x, seed=Q[:, 0]), ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fb.inverse(x, seed=fb.home.tolist()), ref, rtol=0, atol=1e-12)
+
+
+def test_without_the_module_every_solve_is_pythons(robots, monkeypatch):
+    """build_lane gives None when the C module is absent (an install without a
+    compiler), and inverse still solves."""
+    monkeypatch.setattr(native, "_native", None)
+    fb = pkm.load("fivebar")
+    prob, fast = _prob(fb)
+    assert native.build_lane(prob, fast) is None
+    x = fb.task_coordinates(fb.home) + [0.02, 0.01]
+    q = fb.inverse(x)
+    assert prob._native is None
+    np.testing.assert_allclose(fb.task_coordinates(q), x, rtol=0, atol=1e-10)
+
+
+def test_a_plan_disagreeing_with_pinocchio_is_not_used(robots, monkeypatch):
+    """The plan is checked against Pinocchio's numbers before use: a plan of a wrong
+    model (a joint placement moved by 1e-9 m) is refused."""
+    fb = pkm.load("fivebar")
+    prob, fast = _prob(fb)
+    real = native._joint_rows
+
+    def moved(m):
+        ints, dbl = real(m)
+        dbl[9] += 1e-9  # the first joint's placement, x
+        return ints, dbl
+
+    monkeypatch.setattr(native, "_joint_rows", moved)
+    assert native.build_lane(prob, fast) is None
+    monkeypatch.setattr(native, "_joint_rows", real)
+    assert native.build_lane(prob, fast) is not None
