@@ -282,3 +282,95 @@ def test_a_plan_disagreeing_with_pinocchio_is_not_used(robots, monkeypatch):
     assert native.build_lane(prob, fast) is None
     monkeypatch.setattr(native, "_joint_rows", real)
     assert native.build_lane(prob, fast) is not None
+
+
+# -- forward kinematics ----------------------------------------------------------------
+def _fwd_off(monkeypatch, fn):
+    import pkm.core.forward as fwd
+
+    with monkeypatch.context() as m:
+        m.setattr(fwd, "_NATIVE", False)
+        return fn()
+
+
+@pytest.fixture(scope="module")
+def paper_robots():
+    return {"orthoglide_2dof": pkm.load("orthoglide_2dof"), "assisted_pkm": pkm.load("assisted_pkm")}
+
+
+@pytest.mark.parametrize("which", ["fivebar", "biglide", "delta", "rrr3", "orthoglide_2dof", "assisted_pkm"])
+def test_forward_lane_is_the_python_path(robots, paper_robots, which, monkeypatch):
+    """Warm forward kinematics (seeds 0.01-0.1 away in every passive coordinate) and the
+    batch entry point, with the lane and without it: the same q to 1e-12, closed to
+    1e-10; the lane itself closes (code 0) in every case, so the comparison is not vacuous."""
+    robot = {**robots, **paper_robots}[which]
+    lane = native.forward_lane(robot)
+    assert lane is not None
+    rng = np.random.default_rng(4)
+    home = robot.home
+    A, S, Q = [], [], []
+    for k in range(12):
+        v = np.zeros(robot.model.nv)
+        v[robot.actuated_idx_v] = rng.uniform(-0.05, 0.05, robot.actuated_idx_v.size)
+        try:
+            q = robot.forward(robot.actuated_values(home + v), seed=home)
+        except (UnreachableError, JointLimitError):
+            continue
+        spread = (0.01, 0.1)[k % 2]
+        w = np.zeros(robot.model.nv)
+        w[robot.passive_idx_v] = spread * rng.choice([-1.0, 1.0], robot.passive_idx_v.size)
+        seed, a = q + w, robot.actuated_values(q)
+        got = robot.forward(a, seed=seed)
+        ref = _fwd_off(monkeypatch, lambda a=a, seed=seed: robot.forward(a, seed=seed))
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+        assert float(np.abs(robot.constraint_residual(got)).max()) <= 1e-10
+        s2 = seed.copy()
+        s2[robot.actuated_idx_q] = a
+        out = np.empty(robot.model.nv)
+        assert lane.run(lane.plan, s2, out, 1e-24, 100, 10)[0] == 0
+        np.testing.assert_array_equal(out, got)
+        A.append(a)
+        S.append(seed)
+        Q.append(got)
+    assert len(A) >= 8
+    Qm, ok = robot.forward_many(np.array(A), np.array(S))
+    assert ok.all()
+    np.testing.assert_array_equal(Qm, np.array(Q))  # the batch entry point: the same lane, the same numbers
+
+
+def test_forward_hand_backs_keep_the_python_paths_answers(robots, monkeypatch):
+    """A seed far from the solution (2.5 rad off in each passive joint) and actuated
+    values for which the loop cannot close: forward gives the Python path's
+    configuration and error."""
+    fb = robots["fivebar"]
+    lane = native.forward_lane(fb)
+    home = fb.home
+    a = fb.actuated_values(home) + 0.02
+    far = home.copy()
+    far[fb.passive_idx_v] += 2.5  # q = v
+    s2 = far.copy()
+    s2[fb.actuated_idx_q] = a
+    code = lane.run(lane.plan, s2, np.empty(4), 1e-24, 100, 10)[0]
+    got = fb.forward(a, seed=far)
+    ref = _fwd_off(monkeypatch, lambda: fb.forward(a, seed=far))
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    assert code > 0 or np.abs(got - ref).max() == 0.0
+    msgs = []
+    for flag in (True, False):
+        import pkm.core.forward as fwd
+
+        monkeypatch.setattr(fwd, "_NATIVE", flag)
+        with pytest.raises(UnreachableError) as e:
+            fb.forward([3.1, 0.0], seed=home)  # elbows 1.70 m apart, distal links 2 x 0.8 m: cannot meet
+        msgs.append(str(e.value))
+    assert msgs[0] == msgs[1]
+
+
+def test_forward_lane_refuses_what_it_cannot_solve(robots, tmp_path):
+    """No forward lane for a robot whose passive block is not square (the skew robot's
+    three closure rows and three passive joints: square; a 6d closure: none)."""
+    from tests.closed_fixtures import load
+
+    coax = load(tmp_path, "coaxial_fivebar")  # a '6d' closure
+    assert native.forward_lane(coax) is None
+    assert native.forward_lane(robots["skew"]) is not None

@@ -43,7 +43,7 @@
 #define MAXV 32   /* coordinates */
 #define MAXC 10   /* closures */
 #define MAXR (3 * MAXC + 3)
-#define PLAN_VERSION 1
+#define PLAN_VERSION 2
 
 enum { OK = 0, UNCLOSED = 1, NOT_CONVERGED = 2, MODE = 3, LIMITS = 4, STEP = 5, BAD_INPUT = 6 };
 
@@ -347,6 +347,97 @@ static int solve(const Plan *P, const double *q0, const double *target, double t
     return OK;
 }
 
+/* Forward kinematics (a plan with nt = 0, pas = the passive columns, the limits those of
+ * the passive joints): plain Gauss-Newton steps on the passive coordinates from q0 (the
+ * actuated values set), each accepted only where |r|^2 decreases; the first lane of
+ * pkm.core.forward (lambda = 0), which hands back at the first rejected step, a step it
+ * would damp (a first step beyond max_step with more than two passive coordinates), a
+ * passive block without a well-conditioned solve, or after `window` iterations. *f2 is
+ * |r|^2 over every closure row (in stacked order). */
+static int forward_solve(const Plan *P, const double *q0, double tol2, int max_iter, int window, double *q,
+                         int *evals, double *f2out) {
+    int nv = P->nv, n = P->npas, nrow = 3 * P->nc;
+    double F[MAXR], G[MAXR * MAXV];
+    static const double target[3] = {0, 0, 0};
+    memcpy(q, q0, sizeof(double) * nv);
+    evaluate(P, q, target, F, G);
+    *evals = 1;
+    /* |r|^2 in the stacked order of the closures' rows */
+    double r[3 * MAXC];
+    for (int k = 0; k < P->ncl; k++) r[P->live[k]] = F[k];
+    for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = F[P->ncl + k];
+    double f2 = 0.0;
+    for (int k = 0; k < nrow; k++) f2 += r[k] * r[k];
+    int lane_end = max_iter < window ? max_iter : window;
+    for (int it = 0; it < lane_end; it++) {
+        if (f2 <= tol2) break;
+        for (int k = P->ncl * nv; k < nrow * nv; k++)
+            if (G[k] != 0.0) { *f2out = f2; return STEP; } /* NaN included */
+        double dq[MAXV];
+        if (n == 2) { /* pkm.core.forward._gn2, the same formula */
+            double a = G[P->pas[0]], b = G[P->pas[1]], c = G[nv + P->pas[0]], d = G[nv + P->pas[1]];
+            double e0 = F[0], e1 = F[1];
+            double det = a * d - b * c, fro = a * a + b * b + c * c + d * d;
+            if (!(fabs(det) > 1e-10 * fro)) { *f2out = f2; return STEP; }
+            dq[0] = (b * e1 - d * e0) / det;
+            dq[1] = (c * e0 - a * e1) / det;
+        } else {
+            double A[MAXR * MAXV];
+            int piv[MAXR], sg;
+            for (int i = 0; i < n; i++)
+                for (int c = 0; c < n; c++) A[i * n + c] = G[i * nv + P->pas[c]];
+            if (lu(A, n, n, piv, &sg)) { *f2out = f2; return STEP; }
+            double umax = 0.0, umin = INFINITY;
+            for (int i = 0; i < n; i++) {
+                double u = fabs(A[i * n + i]);
+                if (u > umax) umax = u;
+                if (u < umin) umin = u;
+            }
+            if (!(umin > 1e-8 * umax)) { *f2out = f2; return STEP; }
+            for (int i = 0; i < n; i++) dq[i] = F[i];
+            lu_solve(A, n, n, piv, dq);
+            double fmax = maxabs(F, n), res = 0.0;
+            for (int i = 0; i < n; i++) {
+                dq[i] = -dq[i];
+            }
+            for (int i = 0; i < n; i++) {
+                double s2 = F[i];
+                for (int c = 0; c < n; c++) s2 += G[i * nv + P->pas[c]] * dq[c];
+                if (!(fabs(s2) <= res)) res = fabs(s2);
+            }
+            if (!(res <= 1e-6 * (fmax > 1e-300 ? fmax : 1e-300))) { *f2out = f2; return STEP; }
+            if (it == 0 && maxabs(dq, n) > P->max_step) { *f2out = f2; return STEP; } /* Python damps it */
+        }
+        double big = maxabs(dq, n);
+        if (!(big <= P->max_step)) {
+            if (!isfinite(big)) { *f2out = f2; return STEP; }
+            double c = P->max_step / big;
+            for (int i = 0; i < n; i++) dq[i] *= c;
+        }
+        double qn[MAXV], Fn[MAXR], Gn[MAXR * MAXV];
+        memcpy(qn, q, sizeof(double) * nv);
+        for (int i = 0; i < n; i++) qn[P->pas[i]] += dq[i];
+        evaluate(P, qn, target, Fn, Gn);
+        (*evals)++;
+        for (int k = 0; k < P->ncl; k++) r[P->live[k]] = Fn[k];
+        for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = Fn[P->ncl + k];
+        double fn = 0.0;
+        for (int k = 0; k < nrow; k++) fn += r[k] * r[k];
+        if (!(fn < f2)) { *f2out = f2; return NOT_CONVERGED; } /* rejected: the damped loop decides */
+        memcpy(q, qn, sizeof(double) * nv);
+        memcpy(F, Fn, sizeof(double) * nrow);
+        memcpy(G, Gn, sizeof(double) * nrow * nv);
+        f2 = fn;
+    }
+    *f2out = f2;
+    if (!(f2 <= tol2)) return NOT_CONVERGED;
+    for (int k = 0; k < P->nlim; k++) {
+        double v = q[P->lim_i[k]];
+        if (!(P->lim_lo[k] - 1e-9 <= v && v <= P->lim_hi[k] + 1e-9)) return LIMITS;
+    }
+    return OK;
+}
+
 /* ---- Python interface ------------------------------------------------------------- */
 static void plan_free(PyObject *cap) { free(PyCapsule_GetPointer(cap, CAPSULE)); }
 
@@ -397,7 +488,7 @@ static PyObject *make_plan(PyObject *self, PyObject *const *args, Py_ssize_t nar
     NEED(P->nv >= 1 && P->nv <= MAXV, "coordinates");
     NEED(P->nc >= 1 && P->nc <= MAXC, "closures");
     NEED(P->ncl >= 0 && P->ncl <= 3 * P->nc, "live rows");
-    NEED(P->nt >= 1 && P->nt <= 3, "task rows");
+    NEED(P->nt >= 0 && P->nt <= 3, "task rows"); /* 0: a forward plan (closures only) */
     NEED(P->fj >= 0 && P->fj < P->nj, "frame joint");
     NEED(P->npas >= 0 && P->npas <= P->nv, "passive columns");
     NEED(!P->square_pas || P->npas == P->ncl, "passive block");
@@ -491,6 +582,33 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
     return Py_BuildValue("(ii)", code, evals);
 }
 
+/* forward(plan, q0, out, tol2, max_iter, window) -> (code, evaluations, |r|^2); out written. */
+static PyObject *py_forward(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 6) { PyErr_SetString(PyExc_TypeError, "forward(plan, q0, out, tol2, max_iter, window)"); return NULL; }
+    const Plan *P = get_plan(args[0]);
+    if (!P) return NULL;
+    double tol2 = PyFloat_AsDouble(args[3]);
+    if (tol2 == -1.0 && PyErr_Occurred()) return NULL;
+    long max_iter = PyLong_AsLong(args[4]);
+    if (max_iter == -1 && PyErr_Occurred()) return NULL;
+    long window = PyLong_AsLong(args[5]);
+    if (window == -1 && PyErr_Occurred()) return NULL;
+    Py_buffer bq, bo;
+    if (get_doubles(args[1], &bq, P->nv, 0, "q0") < 0) return NULL;
+    if (get_doubles(args[2], &bo, P->nv, 1, "out") < 0) { PyBuffer_Release(&bq); return NULL; }
+    int evals = 0, code;
+    double f2 = INFINITY;
+    if (!(tol2 > 0.0) || max_iter < 1 || window < 1 || bq.buf == bo.buf || P->nt != 0 || P->npas != P->ncl ||
+        P->npas < 1)
+        code = BAD_INPUT;
+    else
+        code = forward_solve(P, (const double *)bq.buf, tol2, max_iter > 100000 ? 100000 : (int)max_iter,
+                             window > 100000 ? 100000 : (int)window, (double *)bo.buf, &evals, &f2);
+    PyBuffer_Release(&bq); PyBuffer_Release(&bo);
+    return Py_BuildValue("(iid)", code, evals, f2);
+}
+
 /* evaluate(plan, q, target, F, G): F (nc3 + nt,), G ((nc3 + nt) * nv,) written (tests). */
 static PyObject *py_evaluate(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
@@ -515,6 +633,8 @@ static PyMethodDef methods[] = {
     {"solve", (PyCFunction)(void (*)(void))py_solve, METH_FASTCALL,
      "solve(plan, q0, out, target, tol) -> (code, evaluations)"},
     {"evaluate", (PyCFunction)(void (*)(void))py_evaluate, METH_FASTCALL, "evaluate(plan, q, target, F, G)"},
+    {"forward", (PyCFunction)(void (*)(void))py_forward, METH_FASTCALL,
+     "forward(plan, q0, out, tol2, max_iter, window) -> (code, evaluations, |r|^2)"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -42,6 +42,7 @@ import pinocchio as pin
 
 from pkm.core import hooks
 from pkm.core.constraints import RANK_RTOL, GramWork, gram_solve, passive_plan, zero_rows_vanish
+from pkm.core.native import forward_lane
 from pkm.errors import PkmError, UnreachableError
 from pkm.util.text import brief
 
@@ -640,6 +641,15 @@ def _solve(
             b = getattr(robot._local, "buffers", None) or robot.buffers()
             if q is not None and b.errors is not None:
                 t = tol if tol < ACCEPT_TOL else ACCEPT_TOL
+                lane = robot.__dict__.get("_native_forward", False)
+                if lane is False:
+                    lane = forward_lane(robot)
+                if lane is not None and _NATIVE:  # the common case in one C call (pkm.core.native)
+                    out = np.empty(lane.nv)
+                    if lane.run(lane.plan, q, out, t * t, max_iter, _STALL_WINDOW)[0] == 0 and (
+                        not _analyze or robot.mobility_info.closed
+                    ):
+                        return out
                 q, f2, x0, x1 = _iterate2(robot, q, qm, ql[p0], ql[p1], t * t, max_iter, b)
                 if (
                     f2 <= _ACCEPT2
@@ -678,6 +688,13 @@ def _close(
         return q
     b = getattr(robot._local, "buffers", None) or robot.buffers()
     limits = passive_limits(robot)
+    lane = robot.__dict__.get("_native_forward", False)
+    if lane is False:
+        lane = forward_lane(robot)
+    if lane is not None and _NATIVE and q.dtype == np.float64 and q.flags.c_contiguous and q.shape == (lane.nv,):
+        out = np.empty(lane.nv)
+    else:
+        lane = None
     seed_q = q
     best = math.inf
     violation = None
@@ -694,6 +711,12 @@ def _close(
         if first is not None:  # the first attempt, already run by _solve2 from the same q
             qs, f2 = first
             first = None
+        elif (
+            attempt == 0 and lane is not None and (lane.run(lane.plan, q, out, tol2, max_iter, _STALL_WINDOW)[0] == 0)
+        ):  # the common case in one C call (pkm.core.native): closed within the passive limits
+            if _analyze and not robot.mobility_info.closed:
+                _first_closure(robot, out)
+            return out
         else:
             qs, f2 = (_attempt2 if robot._fast2 and b.errors is not None else _attempt)(robot, q, tol2, max_iter, b)
         best = min(best, f2)
@@ -719,6 +742,9 @@ def _close(
 
 
 _F64 = np.dtype(np.float64)
+#: Use the compiled lane (:mod:`pkm.core.native`) where it applies (tests switch it off to
+#: compare it with the Python path).
+_NATIVE = True
 
 
 def forward_many(

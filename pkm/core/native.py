@@ -34,7 +34,7 @@ try:
 except ImportError:  # not compiled: the Python path
     _native = None
 
-__all__ = ["AVAILABLE", "NativeLane", "build_lane"]
+__all__ = ["AVAILABLE", "ForwardLane", "NativeLane", "build_lane", "forward_lane"]
 
 #: True when the C module was built and imports.
 AVAILABLE = _native is not None
@@ -101,41 +101,40 @@ def _joint_rows(m: pin.Model):
     return ints, dbl
 
 
-def build_lane(prob, fast, square: bool = True) -> NativeLane | None:
-    """The compiled lane of an inverse problem, or None where it does not apply (no C
-    module, a joint type or a system it does not handle, or its numbers not those of the
-    Python fast path ``fast``: :class:`pkm.core.inverse._Fast`). ``square=False`` (tests)
-    also builds the plans of systems that are not square, which the C module only
-    evaluates."""
-    if _native is None or fast is None:
-        return None
+def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: int, max_step: float):
+    """The C plan of a robot's joints and '3d' closures with ``nt`` task rows (``axes``)
+    of ``frame`` (a ``pin.Frame``; None with nt = 0), the columns ``pas`` of the passive
+    block, the flags (square passive block, square system), ``limits`` ((idx_q, lo, hi)
+    each), or None where the robot is not one the C module handles."""
     from pkm.core import inverse as inv  # the constants of the Python path (no import cycle at load)
 
-    robot = prob.robot
     m = robot.model
-    nv = m.nv
-    ncl, nt, nc = fast.ncl, fast.n, robot.constraints.size
-    if (square and ncl + nt != nv) or not fast.all_cols or nc % 3 or len(robot.constraints.models) * 3 != nc:
+    nc = robot.constraints.size
+    if (
+        not robot.euclidean
+        or robot.floating
+        or not nc
+        or any(k != "3d" for k in robot.constraints.kinds)
+        or len(robot.constraints.models) * 3 != nc
+    ):
         return None
     joints = _joint_rows(m)
     if joints is None:
         return None
     ji, jd = joints
-    frame = m.frames[prob.fid]
-    limits = prob.limits
     ints = [
         _native.PLAN_VERSION,
         m.njoints,
-        nv,
+        m.nv,
         nc // 3,
-        ncl,
+        int(robot.constraint_rows.size),
         nt,
-        int(frame.parentJoint),
-        int(prob.sign_pas.size),
-        int(prob.square_pas),
-        int(prob.square_all),
+        int(frame.parentJoint) if frame is not None else 0,
+        len(pas),
+        int(squares[0]),
+        int(squares[1]),
         len(limits),
-        inv._NEWTON_ITER,
+        newton_iter,
         *ji,
     ]
     dbl = list(jd)
@@ -144,21 +143,119 @@ def build_lane(prob, fast, square: bool = True) -> NativeLane | None:
         dbl += cm.joint1_placement.rotation.reshape(9).tolist() + cm.joint1_placement.translation.tolist()
         dbl += cm.joint2_placement.translation.tolist()
     ints += [int(i) for i in robot.constraint_rows.tolist()]
-    ints += [int(i) for i in prob.order]
-    ints += [int(i) for i in prob.sign_pas.tolist()]
-    ints += [int(e[1]) for e in limits]
-    dbl += frame.placement.translation.tolist()
+    ints += [int(i) for i in axes]
+    ints += [int(i) for i in pas]
+    ints += [int(e[0]) for e in limits]
+    dbl += frame.placement.translation.tolist() if frame is not None else [0.0, 0.0, 0.0]
     for e in limits:
-        dbl += [float(e[2]), float(e[3])]
-    dbl += [inv.ACCEPT_TOL, inv._MAX_STEP, inv._CONTRACTION]
+        dbl += [float(e[1]), float(e[2])]
+    dbl += [inv.ACCEPT_TOL, max_step, inv._CONTRACTION]
     if not all(math.isfinite(v) for v in dbl):
         return None
     try:
-        plan = _native.make_plan(np.array(ints, dtype=np.int64), np.array(dbl, dtype=float))
+        return _native.make_plan(np.array(ints, dtype=np.int64), np.array(dbl, dtype=float))
     except ValueError:
         return None
-    lane = NativeLane(plan, nv, nc + nt)
+
+
+def build_lane(prob, fast, square: bool = True) -> NativeLane | None:
+    """The compiled lane of an inverse problem, or None where it does not apply (no C
+    module, a joint type or a system it does not handle, or its numbers not those of the
+    Python fast path ``fast``: :class:`pkm.core.inverse._Fast`). ``square=False`` (tests)
+    also builds the plans of systems that are not square, which the C module only
+    evaluates."""
+    if _native is None or fast is None:
+        return None
+    from pkm.core import inverse as inv
+
+    robot = prob.robot
+    nv = robot.model.nv
+    if (square and fast.ncl + fast.n != nv) or not fast.all_cols:
+        return None
+    limits = [(e[1], e[2], e[3]) for e in prob.limits]  # (idx_v = idx_q here, lo, hi)
+    plan = _make_plan(
+        robot,
+        fast.n,
+        robot.model.frames[prob.fid],
+        prob.order,
+        prob.sign_pas.tolist(),
+        (prob.square_pas, prob.square_all),
+        limits,
+        inv._NEWTON_ITER,
+        inv._MAX_STEP,
+    )
+    if plan is None:
+        return None
+    lane = NativeLane(plan, nv, robot.constraints.size + fast.n)
     return lane if _agrees(lane, prob, fast) else None
+
+
+class ForwardLane:
+    """The compiled lane of forward kinematics of one robot (immutable; shared by threads).
+
+    Attributes:
+        plan: The C plan (a capsule).
+        nv: Coordinates (q = v).
+        run: ``run(plan, q0, out, tol2, max_iter, window) -> (code, evaluations, |r|^2)``:
+            code 0: out closes every loop to |r|^2 <= tol2 with the passive joints inside
+            their limits (1e-9 slack); else handed back.
+    """
+
+    __slots__ = ("nv", "plan", "run")
+
+    def __init__(self, plan, nv: int):
+        self.plan, self.nv = plan, nv
+        self.run = _native.forward
+
+
+def forward_lane(robot) -> ForwardLane | None:
+    """The compiled lane of ``robot``'s forward kinematics (cached on the robot), or None
+    where it does not apply: no C module, a joint or closure it does not handle, a passive
+    block that is not square (as many closure rows not structurally zero as passive
+    coordinates), or its residual and Jacobian not Pinocchio's (checked at home and at a
+    configuration away from it, to 1e-12)."""
+    cached = robot.__dict__.get("_native_forward", False)
+    if cached is not False:
+        return cached
+    lane = None
+    if _native is not None:
+        from pkm.core import forward as fwd
+
+        pas = robot.passive_idx_v.tolist()
+        if pas and robot.constraint_rows.size == len(pas) and robot.actuated_idx_v.size:
+            limits = [(e[0], e[1], e[2]) for e in fwd.passive_limits(robot)]
+            plan = _make_plan(robot, 0, None, [], pas, (False, False), limits, 1, fwd._MAX_STEP)
+            if plan is not None:
+                lane = ForwardLane(plan, robot.model.nv)
+                if not _closures_agree(lane, robot):
+                    lane = None
+    robot.__dict__["_native_forward"] = lane
+    return lane
+
+
+def _closures_agree(lane: ForwardLane, robot) -> bool:
+    """The C plan's closure residual and Jacobian equal Pinocchio's
+    (``robot.constraint_residual`` / ``constraint_jacobian``) at two configurations."""
+    rows = robot.constraint_rows
+    zero = np.setdiff1d(np.arange(robot.constraints.size), rows)
+    order = np.concatenate([rows, zero])
+    try:
+        q0 = robot.home
+    except Exception:  # noqa: BLE001 - no home: a neutral configuration
+        q0 = pin.neutral(robot.model)
+    rng = np.random.default_rng(1)
+    nrow = robot.constraints.size
+    for q in (q0, q0 + rng.uniform(-0.2, 0.2, q0.size)):
+        F = np.empty(nrow)
+        G = np.empty((nrow, lane.nv))
+        _native.evaluate(lane.plan, q, np.zeros(0), F, G)
+        r = robot.constraint_residual(q)[order]
+        J = robot.constraint_jacobian(q)[order]
+        if not (np.abs(F - r) <= _CHECK_TOL * (1.0 + np.abs(r))).all():
+            return False
+        if not (np.abs(G - J) <= _CHECK_TOL * (1.0 + np.abs(J))).all():
+            return False
+    return True
 
 
 def _agrees(lane: NativeLane, prob, fast) -> bool:
