@@ -32,7 +32,7 @@ import pinocchio as pin
 try:
     from pkm.core import _native
 except ImportError:  # not compiled: the Python path
-    _native = None
+    _native = None  # type: ignore[assignment]
 
 __all__ = ["AVAILABLE", "ForwardLane", "NativeLane", "build_lane", "forward_lane"]
 
