@@ -444,3 +444,20 @@ def test_jacobians_default_to_the_robots_task_as_jacobian_does(name):
     assert J.shape == (2, len(robot.task.axes), len(robot.actuated))
     for k in range(2):
         np.testing.assert_array_equal(J[k], robot.jacobian(Q[k]))
+
+
+def test_first_jacobian_of_a_fresh_robot_is_right(tmp_path):
+    """The first Jacobian of a freshly loaded robot, at a configuration solved without the
+    Python forward solver (so the robot's passive plan is made inside the Jacobian call):
+    the analytic Delta Jacobian of tests/tool_fixtures.py. The plan's sampling once placed
+    this thread's Pinocchio data at its sample configurations, between the closure solve
+    and the frame Jacobian, so the first call returned the frame Jacobian of a sample."""
+    import tests.tool_fixtures as fx
+
+    path = fx.write(tmp_path, "delta", fx.delta())
+    for qa in ([0.0, 0.0, 0.0], [0.2, -0.1, 0.3]):
+        robot = pkm.load(path)
+        solved = pkm.load(path).forward(qa)  # another robot solves: this one has made no plan yet
+        assert "_passive_plan" not in robot.__dict__
+        J = robot.jacobian(solved, frame="effector", reference="world", rows="xyz")
+        np.testing.assert_allclose(J, fx.delta_jacobian(qa), rtol=0, atol=1e-10)

@@ -94,8 +94,9 @@ class PassivePlan:
         self.dual = self.m <= self.n
         rank = 0
         if self.n and self.m:
+            scratch = robot._new_buffers()  # made lazily inside a caller's computation: not its buffers
             for q in robot._sample_configurations():
-                J = robot.constraint_jacobian(q)
+                J = robot.constraint_jacobian(q, scratch)
                 Jp = (J[self.rows] if self.rows is not None else J)[:, self.cols]
                 s = np.linalg.svd(Jp, compute_uv=False)
                 if s.size and s[0] > 0:

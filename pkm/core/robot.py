@@ -236,16 +236,22 @@ class ClosedLoopRobot:
         """This thread's work buffers (created on first use)."""
         b = getattr(self._local, "buffers", None)
         if b is None:
-            b = Buffers(self.model.createData(), tuple(cm.createData() for cm in self.constraint_models))
-            b.r, b.J = self.constraints.new_arrays()
-            b.r2, b.J2 = self.constraints.new_arrays()
-            errors = tuple(cd.constraint_position_error for cd in b.constraint_datas)
-            again = tuple(cd.constraint_position_error for cd in b.constraint_datas)
-            if all(  # views of the same memory each time, not copies
-                not e.flags.owndata and e.ctypes.data == f.ctypes.data for e, f in zip(errors, again, strict=True)
-            ):
-                b.errors = errors
-            self._local.buffers = b
+            b = self._local.buffers = self._new_buffers()
+        return b
+
+    def _new_buffers(self) -> Buffers:
+        """A new set of work buffers (this thread's, or scratch buffers for work done in the
+        middle of another computation on this thread's: sampling a plan lazily must not
+        move the configuration placed in this thread's ``data``)."""
+        b = Buffers(self.model.createData(), tuple(cm.createData() for cm in self.constraint_models))
+        b.r, b.J = self.constraints.new_arrays()
+        b.r2, b.J2 = self.constraints.new_arrays()
+        errors = tuple(cd.constraint_position_error for cd in b.constraint_datas)
+        again = tuple(cd.constraint_position_error for cd in b.constraint_datas)
+        if all(  # views of the same memory each time, not copies
+            not e.flags.owndata and e.ctypes.data == f.ctypes.data for e, f in zip(errors, again, strict=True)
+        ):
+            b.errors = errors
         return b
 
     # -- constraint evaluation -----------------------------------------------------
