@@ -347,6 +347,46 @@ static int solve(const Plan *P, const double *q0, const double *target, double t
     return OK;
 }
 
+/* The Gauss-Newton step dq (n = npas) of the square passive block of G (the first n rows:
+ * the closure rows not structurally zero; the passive columns) for the residual rows F:
+ * the LU solve, refused (-1) on an exactly singular block, on pivots below pivot_rtol
+ * times the largest, or where dq does not solve the system to 1e-6 |F|. */
+static int passive_step(const Plan *P, const double *F, const double *G, double pivot_rtol, double *dq) {
+    int nv = P->nv, n = P->npas, piv[MAXR], sg;
+    double A[MAXR * MAXV];
+    for (int i = 0; i < n; i++)
+        for (int c = 0; c < n; c++) A[i * n + c] = G[i * nv + P->pas[c]];
+    if (lu(A, n, n, piv, &sg)) return -1;
+    if (pivot_rtol > 0.0) {
+        double umax = 0.0, umin = INFINITY;
+        for (int i = 0; i < n; i++) {
+            double u = fabs(A[i * n + i]);
+            if (u > umax) umax = u;
+            if (u < umin) umin = u;
+        }
+        if (!(umin > pivot_rtol * umax)) return -1;
+    }
+    for (int i = 0; i < n; i++) dq[i] = F[i];
+    lu_solve(A, n, n, piv, dq);
+    for (int i = 0; i < n; i++) dq[i] = -dq[i];
+    double fmax = maxabs(F, n), res = 0.0;
+    for (int i = 0; i < n; i++) {
+        double s2 = F[i];
+        for (int c = 0; c < n; c++) s2 += G[i * nv + P->pas[c]] * dq[c];
+        if (!(fabs(s2) <= res)) res = fabs(s2);
+    }
+    return res <= 1e-6 * (fmax > 1e-300 ? fmax : 1e-300) ? 0 : -1;
+}
+
+/* The sign of det(passive block of G) in *sign; -1 where it is exactly singular. */
+static int passive_sign(const Plan *P, const double *G, int *sign) {
+    int nv = P->nv, n = P->npas, piv[MAXR];
+    double A[MAXR * MAXV];
+    for (int i = 0; i < n; i++)
+        for (int c = 0; c < n; c++) A[i * n + c] = G[i * nv + P->pas[c]];
+    return lu(A, n, n, piv, sign);
+}
+
 /* Forward kinematics (a plan with nt = 0, pas = the passive columns, the limits those of
  * the passive joints): plain Gauss-Newton steps on the passive coordinates from q0 (the
  * actuated values set), each accepted only where |r|^2 decreases; the first lane of
@@ -382,30 +422,7 @@ static int forward_solve(const Plan *P, const double *q0, double tol2, int max_i
             dq[0] = (b * e1 - d * e0) / det;
             dq[1] = (c * e0 - a * e1) / det;
         } else {
-            double A[MAXR * MAXV];
-            int piv[MAXR], sg;
-            for (int i = 0; i < n; i++)
-                for (int c = 0; c < n; c++) A[i * n + c] = G[i * nv + P->pas[c]];
-            if (lu(A, n, n, piv, &sg)) { *f2out = f2; return STEP; }
-            double umax = 0.0, umin = INFINITY;
-            for (int i = 0; i < n; i++) {
-                double u = fabs(A[i * n + i]);
-                if (u > umax) umax = u;
-                if (u < umin) umin = u;
-            }
-            if (!(umin > 1e-8 * umax)) { *f2out = f2; return STEP; }
-            for (int i = 0; i < n; i++) dq[i] = F[i];
-            lu_solve(A, n, n, piv, dq);
-            double fmax = maxabs(F, n), res = 0.0;
-            for (int i = 0; i < n; i++) {
-                dq[i] = -dq[i];
-            }
-            for (int i = 0; i < n; i++) {
-                double s2 = F[i];
-                for (int c = 0; c < n; c++) s2 += G[i * nv + P->pas[c]] * dq[c];
-                if (!(fabs(s2) <= res)) res = fabs(s2);
-            }
-            if (!(res <= 1e-6 * (fmax > 1e-300 ? fmax : 1e-300))) { *f2out = f2; return STEP; }
+            if (passive_step(P, F, G, 1e-8, dq)) { *f2out = f2; return STEP; }
             if (it == 0 && maxabs(dq, n) > P->max_step) { *f2out = f2; return STEP; } /* Python damps it */
         }
         double big = maxabs(dq, n);
@@ -435,6 +452,59 @@ static int forward_solve(const Plan *P, const double *q0, double tol2, int max_i
         double v = q[P->lim_i[k]];
         if (!(P->lim_lo[k] - 1e-9 <= v && v <= P->lim_hi[k] + 1e-9)) return LIMITS;
     }
+    return OK;
+}
+
+/* The first attempt of pkm.core.home.follow (forward kinematics on home's assembly mode):
+ * Newton's iteration on the passive coordinates from `trial` (q0 with the actuated values
+ * of the end of the segment), each step the LU solve of the square passive block (the
+ * closure rows not structurally zero; a structurally zero row not zero in the passive
+ * columns hands back), checked to solve it, capped to max_step per coordinate, its
+ * Euclidean norm at most `contraction` times the previous one (or <= 1e-9); converged at
+ * |r|^2 <= tol^2 with the sign of det(passive block) that of q0. A forward plan. */
+static int follow_solve(const Plan *P, const double *q0, const double *trial, double tol, int newton_iter,
+                        double contraction, double *q, int *evals) {
+    int nv = P->nv, n = P->npas, nrow = 3 * P->nc;
+    double F[MAXR], G[MAXR * MAXV];
+    int sign0, sg;
+    static const double target[3] = {0, 0, 0};
+    evaluate(P, q0, target, F, G);
+    if (passive_sign(P, G, &sign0)) return MODE;
+    memcpy(q, trial, sizeof(double) * nv);
+    evaluate(P, q, target, F, G);
+    *evals = 2;
+    double prev = -1.0, tol2 = tol * tol;
+    int converged = 0;
+    for (int it = 0; it < newton_iter; it++) {
+        double f2 = 0.0;
+        for (int k = 0; k < nrow; k++) f2 += F[k] * F[k];
+        if (f2 <= tol2) { converged = 1; break; }
+        for (int k = P->ncl; k < nrow; k++)
+            for (int c = 0; c < n; c++)
+                if (G[k * nv + P->pas[c]] != 0.0) return STEP;
+        double dq[MAXV];
+        if (passive_step(P, F, G, 0.0, dq)) return STEP;
+        double big = maxabs(dq, n);
+        if (big > P->max_step) {
+            double c = P->max_step / big;
+            for (int i = 0; i < n; i++) dq[i] *= c;
+        }
+        double nn = 0.0;
+        for (int i = 0; i < n; i++) nn += dq[i] * dq[i];
+        nn = sqrt(nn);
+        if (!isfinite(nn)) return STEP;
+        if (prev >= 0.0 && nn > contraction * prev && nn > 1e-9) return NOT_CONVERGED;
+        prev = nn;
+        for (int i = 0; i < n; i++) q[P->pas[i]] += dq[i];
+        evaluate(P, q, target, F, G);
+        (*evals)++;
+    }
+    if (!converged) {
+        double f2 = 0.0;
+        for (int k = 0; k < nrow; k++) f2 += F[k] * F[k];
+        if (!(f2 <= tol2)) return NOT_CONVERGED;
+    }
+    if (passive_sign(P, G, &sg) || sg != sign0) return MODE;
     return OK;
 }
 
@@ -609,6 +679,36 @@ static PyObject *py_forward(PyObject *self, PyObject *const *args, Py_ssize_t na
     return Py_BuildValue("(iid)", code, evals, f2);
 }
 
+/* follow(plan, q0, trial, out, tol, newton_iter, contraction) -> (code, evaluations). */
+static PyObject *py_follow(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "follow(plan, q0, trial, out, tol, newton_iter, contraction)");
+        return NULL;
+    }
+    const Plan *P = get_plan(args[0]);
+    if (!P) return NULL;
+    double tol = PyFloat_AsDouble(args[4]);
+    if (tol == -1.0 && PyErr_Occurred()) return NULL;
+    long iters = PyLong_AsLong(args[5]);
+    if (iters == -1 && PyErr_Occurred()) return NULL;
+    double contraction = PyFloat_AsDouble(args[6]);
+    if (contraction == -1.0 && PyErr_Occurred()) return NULL;
+    Py_buffer bq, bt, bo;
+    if (get_doubles(args[1], &bq, P->nv, 0, "q0") < 0) return NULL;
+    if (get_doubles(args[2], &bt, P->nv, 0, "trial") < 0) { PyBuffer_Release(&bq); return NULL; }
+    if (get_doubles(args[3], &bo, P->nv, 1, "out") < 0) { PyBuffer_Release(&bq); PyBuffer_Release(&bt); return NULL; }
+    int evals = 0, code;
+    if (!(tol > 0.0) || iters < 1 || iters > 100000 || !(contraction > 0.0) || bo.buf == bq.buf || bo.buf == bt.buf ||
+        P->nt != 0 || P->npas != P->ncl || P->npas < 1)
+        code = BAD_INPUT;
+    else
+        code = follow_solve(P, (const double *)bq.buf, (const double *)bt.buf, tol, (int)iters, contraction,
+                            (double *)bo.buf, &evals);
+    PyBuffer_Release(&bq); PyBuffer_Release(&bt); PyBuffer_Release(&bo);
+    return Py_BuildValue("(ii)", code, evals);
+}
+
 /* evaluate(plan, q, target, F, G): F (nc3 + nt,), G ((nc3 + nt) * nv,) written (tests). */
 static PyObject *py_evaluate(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
@@ -633,6 +733,8 @@ static PyMethodDef methods[] = {
     {"solve", (PyCFunction)(void (*)(void))py_solve, METH_FASTCALL,
      "solve(plan, q0, out, target, tol) -> (code, evaluations)"},
     {"evaluate", (PyCFunction)(void (*)(void))py_evaluate, METH_FASTCALL, "evaluate(plan, q, target, F, G)"},
+    {"follow", (PyCFunction)(void (*)(void))py_follow, METH_FASTCALL,
+     "follow(plan, q0, trial, out, tol, newton_iter, contraction) -> (code, evaluations)"},
     {"forward", (PyCFunction)(void (*)(void))py_forward, METH_FASTCALL,
      "forward(plan, q0, out, tol2, max_iter, window) -> (code, evaluations, |r|^2)"},
     {NULL, NULL, 0, NULL},
