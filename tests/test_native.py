@@ -282,3 +282,114 @@ def test_a_plan_disagreeing_with_pinocchio_is_not_used(robots, monkeypatch):
     assert native.build_lane(prob, fast) is None
     monkeypatch.setattr(native, "_joint_rows", real)
     assert native.build_lane(prob, fast) is not None
+
+
+_CHILD_PROBES = r"""
+import json, threading, warnings
+import numpy as np
+import pkm
+import pkm.core.inverse as inv
+from pkm.core import _native
+
+fb = pkm.load("fivebar")
+x = fb.task_coordinates(fb.home) + [0.02, -0.01]
+out = {}
+prob = inv._problem(fb, inv.resolve_task(fb, None, None, None))
+fb.inverse(x)  # builds the lane in this thread
+lane = prob._native
+prob.set_target(x)
+q0 = fb.home
+# out overlapping q0 or the target (not the same start): refused, nothing read from what is written
+buf = np.concatenate([q0, q0, prob.target])
+out["shifted"] = _native.solve(lane.plan, buf[:4], buf[1:5], prob.target, 1e-12)[0]
+tgt = np.concatenate([np.zeros(3), prob.target])
+out["target"] = _native.solve(lane.plan, q0, tgt[:4], tgt[3:5], 1e-12)[0]
+qF = np.concatenate([q0, np.zeros(4)])  # F (5 rows) starting on q0's last entry
+try:
+    _native.evaluate(lane.plan, qF[:4], prob.target, qF[3:8], np.empty(20))
+    out["evaluate"] = "accepted"
+except ValueError as e:
+    out["evaluate"] = "ValueError"
+FG = np.empty(25)
+try:
+    _native.evaluate(lane.plan, q0, prob.target, FG[:5], FG[4:24])
+    out["evaluate_FG"] = "accepted"
+except ValueError:
+    out["evaluate_FG"] = "ValueError"
+# a thread of the smallest stack Python allows (32 kB): the lane's buffers are not on it
+threading.stack_size(32768)
+res = {}
+def work():
+    q = fb.inverse(x)
+    p = inv._problem(fb, inv.resolve_task(fb, None, None, None))
+    res["lane"] = p._native is not None
+    res["q"] = q.tolist()
+t = threading.Thread(target=work)
+t.start()
+t.join()
+out["thread"] = res
+print(json.dumps(out))
+"""
+
+
+def test_crash_probes_in_a_child_process():
+    """In a child process (a crash is observed, not fatal): a solve whose out buffer
+    overlaps q0 or the target without starting at the same address is refused (code 6:
+    before, memcpy of overlapping ranges, then a target read while written); evaluate
+    refuses F/G overlapping each other or the other buffers; a solve in a thread of
+    32 kB of stack (threading.stack_size's minimum) runs the lane (before, its ~45 kB
+    of stack buffers overflowed it: a segfault) and gives the Python path's q."""
+    import json
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root))
+    run = subprocess.run(
+        [sys.executable, "-c", _CHILD_PROBES], capture_output=True, text=True, timeout=120, env=env, cwd=root
+    )
+    assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
+    out = json.loads(run.stdout.strip().splitlines()[-1])
+    assert out["shifted"] == 6
+    assert out["target"] == 6
+    assert out["evaluate"] == "ValueError"
+    assert out["evaluate_FG"] == "ValueError"
+    assert out["thread"]["lane"] is True
+    fb = pkm.load("fivebar")
+    x = fb.task_coordinates(fb.home) + [0.02, -0.01]
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(inv, "_NATIVE", False)
+        ref = fb.inverse(x)
+    np.testing.assert_allclose(out["thread"]["q"], ref, rtol=0, atol=1e-12)
+
+
+def test_plan_integers_beyond_int_range_are_refused(robots):
+    """make_plan reads int64 entries: one beyond the C int range (2**32 + k was read as
+    k: a different plan silently accepted), a flag other than 0/1, or non-positive
+    tolerances are refused with a ValueError."""
+    from pkm.core import _native
+
+    fb = robots["fivebar"]
+    prob, fast = _prob(fb)
+    rec = []
+    real = _native.make_plan
+
+    def keep(i, d):
+        rec.append((i.copy(), d.copy()))
+        return real(i, d)
+
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(native._native, "make_plan", keep)
+        assert native.build_lane(prob, fast) is not None
+    ints, dbl = rec[-1]
+    real(ints, dbl)  # the plan itself is accepted
+    for k, v in ((2, 2**32 + int(ints[2])), (6, 2**32 + int(ints[6])), (12, 2**32), (8, 2), (9, -1), (1, -(2**32) + 5)):
+        bad = ints.copy()
+        bad[k] = v
+        with pytest.raises(ValueError, match="plan"):
+            real(bad, dbl)
+    for k in (-3, -2, -1):  # accept_tol, max_step, contraction
+        bad_d = dbl.copy()
+        bad_d[k] = 0.0
+        with pytest.raises(ValueError, match="plan: tolerances"):
+            real(ints, bad_d)

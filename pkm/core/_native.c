@@ -30,14 +30,17 @@
  * dr/dq_i = R1^T (dp2/dq_i - dp1/dq_i - w1_i x (p2 - p1)), w1_i the world axis of joint i
  * where i moves joint1 (Pinocchio 4.1's PointAnchorConstraintModel.jacobian).
  *
- * Work buffers are on the stack of each call: a plan is immutable and may be shared by
- * threads.
+ * Work buffers (about 45 kB) are allocated on the heap for each call, not on its stack
+ * (a thread may have a stack of 32 kB: threading.stack_size); a plan is immutable and may
+ * be shared by threads. The buffers a call writes must not overlap those it reads.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
 #include <string.h>
 #include <stdlib.h>
+#include <limits.h>
+#include <stdint.h>
 
 #define MAXJ 64   /* joints, the universe included */
 #define MAXV 32   /* coordinates */
@@ -138,6 +141,14 @@ typedef struct {
     double w[MAXJ][3]; /* world axis of each joint */
 } Kin;
 
+/* The work buffers of one call (on the heap: see the header). */
+typedef struct {
+    Kin K;
+    double r[3 * MAXC], J[3 * MAXC][MAXV], Jf[3][MAXV];
+    double F[MAXR], G[MAXR * MAXV], A[MAXR * MAXV];
+    int piv[MAXR];
+} Work;
+
 static void forward_kinematics(const Plan *P, const double *q, Kin *K) {
     static const double I[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     memcpy(K->R[0], I, sizeof I);
@@ -199,36 +210,36 @@ static inline void point_col(const Plan *P, const Kin *K, int j, const double *x
 }
 
 /* F (nc + nt) and G ((nc + nt) x nv, row-major) at q, rows [live; task; zero]. */
-static void evaluate(const Plan *P, const double *q, const double *target, double *F, double *G) {
-    Kin K;
-    forward_kinematics(P, q, &K);
-    int nv = P->nv, nrow = 3 * P->nc + P->nt;
-    double r[3 * MAXC], J[3 * MAXC][MAXV];
+static void evaluate(const Plan *P, const double *q, const double *target, double *F, double *G, Work *W) {
+    Kin *Kp = &W->K;
+    forward_kinematics(P, q, Kp);
+    int nv = P->nv;
+    double *r = W->r, (*J)[MAXV] = W->J, (*Jf)[MAXV] = W->Jf;
     for (int k = 0; k < P->nc; k++) {
         int a = P->j1[k], b = P->j2[k];
         double R1[9], p1[3], p2[3], e[3], d[3];
-        matmul(K.R[a], P->c1_R[k], R1);
-        matvec(K.R[a], P->c1_p[k], e);
-        p1[0] = K.p[a][0] + e[0]; p1[1] = K.p[a][1] + e[1]; p1[2] = K.p[a][2] + e[2];
-        matvec(K.R[b], P->c2_p[k], e);
-        p2[0] = K.p[b][0] + e[0]; p2[1] = K.p[b][1] + e[1]; p2[2] = K.p[b][2] + e[2];
+        matmul(Kp->R[a], P->c1_R[k], R1);
+        matvec(Kp->R[a], P->c1_p[k], e);
+        p1[0] = Kp->p[a][0] + e[0]; p1[1] = Kp->p[a][1] + e[1]; p1[2] = Kp->p[a][2] + e[2];
+        matvec(Kp->R[b], P->c2_p[k], e);
+        p2[0] = Kp->p[b][0] + e[0]; p2[1] = Kp->p[b][1] + e[1]; p2[2] = Kp->p[b][2] + e[2];
         d[0] = p2[0] - p1[0]; d[1] = p2[1] - p1[1]; d[2] = p2[2] - p1[2];
         matTvec(R1, d, &r[3 * k]);
         for (int i = 0; i < nv; i++) J[3 * k][i] = J[3 * k + 1][i] = J[3 * k + 2][i] = 0.0;
         /* support of joint2: + dp2; support of joint1: - dp1 - w x d */
         for (int j = b; j > 0; j = P->parent[j]) {
             double col[3] = {0, 0, 0}, o[3];
-            point_col(P, &K, j, p2, 1.0, col);
+            point_col(P, Kp, j, p2, 1.0, col);
             matTvec(R1, col, o);
             int i = P->iq[j];
             J[3 * k][i] += o[0]; J[3 * k + 1][i] += o[1]; J[3 * k + 2][i] += o[2];
         }
         for (int j = a; j > 0; j = P->parent[j]) {
             double col[3] = {0, 0, 0}, o[3];
-            point_col(P, &K, j, p1, -1.0, col);
+            point_col(P, Kp, j, p1, -1.0, col);
             if (P->type[j] == 0) {
                 double wd[3];
-                cross(K.w[j], d, wd);
+                cross(Kp->w[j], d, wd);
                 col[0] -= wd[0]; col[1] -= wd[1]; col[2] -= wd[2];
             }
             matTvec(R1, col, o);
@@ -238,13 +249,13 @@ static void evaluate(const Plan *P, const double *q, const double *target, doubl
     }
     /* the task point */
     int f = P->fj;
-    double pf[3], e[3], Jf[3][MAXV];
-    matvec(K.R[f], P->f_p, e);
-    pf[0] = K.p[f][0] + e[0]; pf[1] = K.p[f][1] + e[1]; pf[2] = K.p[f][2] + e[2];
+    double pf[3], e[3];
+    matvec(Kp->R[f], P->f_p, e);
+    pf[0] = Kp->p[f][0] + e[0]; pf[1] = Kp->p[f][1] + e[1]; pf[2] = Kp->p[f][2] + e[2];
     for (int i = 0; i < nv; i++) Jf[0][i] = Jf[1][i] = Jf[2][i] = 0.0;
     for (int j = f; j > 0; j = P->parent[j]) {
         double col[3] = {0, 0, 0};
-        point_col(P, &K, j, pf, 1.0, col);
+        point_col(P, Kp, j, pf, 1.0, col);
         int i = P->iq[j];
         Jf[0][i] += col[0]; Jf[1][i] += col[1]; Jf[2][i] += col[2];
     }
@@ -261,7 +272,6 @@ static void evaluate(const Plan *P, const double *q, const double *target, doubl
         F[row] = r[P->zero[k]];
         memcpy(&G[row * nv], J[P->zero[k]], sizeof(double) * nv);
     }
-    (void)nrow;
 }
 
 static double maxabs(const double *v, int n) {
@@ -274,9 +284,9 @@ static double maxabs(const double *v, int n) {
 }
 
 /* Signs of the mode determinants at G: 0 when a system is exactly singular. */
-static int mode_signs(const Plan *P, const double *G, int *sp, int *sa) {
-    int nv = P->nv, piv[MAXR];
-    double A[MAXR * MAXV];
+static int mode_signs(const Plan *P, const double *G, int *sp, int *sa, Work *W) {
+    int nv = P->nv, *piv = W->piv;
+    double *A = W->A;
     *sp = *sa = 1;
     if (P->square_pas) {
         int n = P->ncl;
@@ -292,26 +302,26 @@ static int mode_signs(const Plan *P, const double *G, int *sp, int *sa) {
     return 0;
 }
 
-static int solve(const Plan *P, const double *q0, const double *target, double tol, double *q, int *evals) {
+static int solve(const Plan *P, const double *q0, const double *target, double tol, double *q, int *evals, Work *W) {
     int nv = P->nv, nrow = 3 * P->nc + P->nt, live = P->ncl + P->nt;
-    double F[MAXR], G[MAXR * MAXV];
+    double *F = W->F, *G = W->G;
     memcpy(q, q0, sizeof(double) * nv);
-    evaluate(P, q, target, F, G);
+    evaluate(P, q, target, F, G, W);
     *evals = 1;
     for (int k = 0; k < P->ncl; k++)
         if (!(fabs(F[k]) <= P->accept_tol)) return UNCLOSED;
     for (int k = live; k < nrow; k++)
         if (!(fabs(F[k]) <= P->accept_tol)) return UNCLOSED;
     int sp0, sa0;
-    if (mode_signs(P, G, &sp0, &sa0)) return MODE;
+    if (mode_signs(P, G, &sp0, &sa0, W)) return MODE;
     double prev = INFINITY;
     int converged = 0;
     for (int it = 0; it < P->newton_iter; it++) {
         if (maxabs(F, nrow) <= tol) { converged = 1; break; }
         for (int k = live * nv; k < nrow * nv; k++)
             if (G[k] != 0.0) return STEP; /* a structurally zero row that is not: the general step */
-        double A[MAXR * MAXV], dq[MAXV];
-        int piv[MAXR], s;
+        double *A = W->A, dq[MAXV];
+        int *piv = W->piv, s;
         memcpy(A, G, sizeof(double) * live * nv);
         if (lu(A, live, nv, piv, &s)) return STEP;
         for (int i = 0; i < live; i++) dq[i] = F[i];
@@ -334,12 +344,12 @@ static int solve(const Plan *P, const double *q0, const double *target, double t
         if (big > P->contraction * prev && big > 1e3 * tol) return NOT_CONVERGED;
         prev = big;
         for (int i = 0; i < nv; i++) q[i] += dq[i];
-        evaluate(P, q, target, F, G);
+        evaluate(P, q, target, F, G, W);
         (*evals)++;
     }
     if (!converged && !(maxabs(F, nrow) <= tol)) return NOT_CONVERGED;
     int sp, sa;
-    if (mode_signs(P, G, &sp, &sa) || sp != sp0 || sa != sa0) return MODE;
+    if (mode_signs(P, G, &sp, &sa, W) || sp != sp0 || sa != sa0) return MODE;
     for (int k = 0; k < P->nlim; k++) {
         double v = q[P->lim_i[k]];
         if (!(P->lim_lo[k] - 1e-9 <= v && v <= P->lim_hi[k] + 1e-9)) return LIMITS;
@@ -388,6 +398,7 @@ static PyObject *make_plan(PyObject *self, PyObject *const *args, Py_ssize_t nar
     Plan *P = calloc(1, sizeof(Plan));
     if (!P) { PyBuffer_Release(&bi); PyBuffer_Release(&bd); return PyErr_NoMemory(); }
     NEED(ni >= 12, "ints too short");
+    for (Py_ssize_t k = 0; k < ni; k++) NEED(I[k] >= 0 && I[k] <= INT_MAX, "ints out of range"); /* no truncation below */
     NEED(I[0] == PLAN_VERSION, "version");
     P->nj = (int)I[1]; P->nv = (int)I[2]; P->nc = (int)I[3]; P->ncl = (int)I[4]; P->nt = (int)I[5];
     P->fj = (int)I[6]; P->npas = (int)I[7]; P->square_pas = (int)I[8]; P->square_all = (int)I[9];
@@ -401,6 +412,8 @@ static PyObject *make_plan(PyObject *self, PyObject *const *args, Py_ssize_t nar
     NEED(P->fj >= 0 && P->fj < P->nj, "frame joint");
     NEED(P->npas >= 0 && P->npas <= P->nv, "passive columns");
     NEED(!P->square_pas || P->npas == P->ncl, "passive block");
+    NEED(P->square_pas == 0 || P->square_pas == 1, "passive block flag");
+    NEED(P->square_all == 0 || P->square_all == 1, "square flag");
     NEED(P->nlim >= 0 && P->nlim <= P->nv, "limits");
     NEED(P->newton_iter >= 1 && P->newton_iter <= 1000, "iterations");
     NEED(ni == 12 + 3 * (Py_ssize_t)(P->nj - 1) + 2 * P->nc + P->ncl + P->nt + P->npas + P->nlim, "ints: size");
@@ -454,6 +467,7 @@ static PyObject *make_plan(PyObject *self, PyObject *const *args, Py_ssize_t nar
     P->accept_tol = GD(); P->max_step = GD(); P->contraction = GD();
     NEED(pd == nd, "doubles too long");
     for (Py_ssize_t k = 0; k < nd; k++) NEED(isfinite(D[k]), "non-finite value");
+    NEED(P->accept_tol > 0.0 && P->max_step > 0.0 && P->contraction > 0.0, "tolerances");
 #undef GI
 #undef GD
     PyBuffer_Release(&bi);
@@ -466,6 +480,12 @@ fail:
     PyBuffer_Release(&bi);
     PyBuffer_Release(&bd);
     return NULL;
+}
+
+/* True when the byte ranges of two buffers overlap. */
+static int overlap(const Py_buffer *a, const Py_buffer *b) {
+    uintptr_t a0 = (uintptr_t)a->buf, b0 = (uintptr_t)b->buf;
+    return a->len > 0 && b->len > 0 && a0 < b0 + (uintptr_t)b->len && b0 < a0 + (uintptr_t)a->len;
 }
 
 static const Plan *get_plan(PyObject *o) { return (const Plan *)PyCapsule_GetPointer(o, CAPSULE); }
@@ -485,8 +505,17 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
         PyBuffer_Release(&bq); PyBuffer_Release(&bo); return NULL;
     }
     int evals = 0, code;
-    if (!(tol > 0.0) || bq.buf == bo.buf || P->ncl + P->nt != P->nv) code = BAD_INPUT; /* a square system only */
-    else code = solve(P, (const double *)bq.buf, (const double *)bt.buf, tol, (double *)bo.buf, &evals);
+    /* a square system only; out (written while q0 and target are read) overlapping neither */
+    if (!(tol > 0.0) || overlap(&bq, &bo) || overlap(&bt, &bo) || P->ncl + P->nt != P->nv) code = BAD_INPUT;
+    else {
+        Work *W = malloc(sizeof(Work));
+        if (!W) {
+            PyBuffer_Release(&bq); PyBuffer_Release(&bo); PyBuffer_Release(&bt);
+            return PyErr_NoMemory();
+        }
+        code = solve(P, (const double *)bq.buf, (const double *)bt.buf, tol, (double *)bo.buf, &evals, W);
+        free(W);
+    }
     PyBuffer_Release(&bq); PyBuffer_Release(&bo); PyBuffer_Release(&bt);
     return Py_BuildValue("(ii)", code, evals);
 }
@@ -505,8 +534,16 @@ static PyObject *py_evaluate(PyObject *self, PyObject *const *args, Py_ssize_t n
     if (get_doubles(args[4], &bG, (Py_ssize_t)nrow * P->nv, 1, "G") < 0) {
         PyBuffer_Release(&bq); PyBuffer_Release(&bt); PyBuffer_Release(&bF); return NULL;
     }
-    evaluate(P, (const double *)bq.buf, (const double *)bt.buf, (double *)bF.buf, (double *)bG.buf);
+    Work *W = NULL;
+    if (overlap(&bF, &bG) || overlap(&bF, &bq) || overlap(&bF, &bt) || overlap(&bG, &bq) || overlap(&bG, &bt))
+        PyErr_SetString(PyExc_ValueError, "evaluate: F and G must overlap neither each other nor q and target");
+    else if (!(W = malloc(sizeof(Work))))
+        PyErr_NoMemory();
+    else
+        evaluate(P, (const double *)bq.buf, (const double *)bt.buf, (double *)bF.buf, (double *)bG.buf, W);
+    free(W);
     PyBuffer_Release(&bq); PyBuffer_Release(&bt); PyBuffer_Release(&bF); PyBuffer_Release(&bG);
+    if (PyErr_Occurred()) return NULL;
     Py_RETURN_NONE;
 }
 
