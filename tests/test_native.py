@@ -393,3 +393,34 @@ def test_plan_integers_beyond_int_range_are_refused(robots):
         bad_d[k] = 0.0
         with pytest.raises(ValueError, match="plan: tolerances"):
             real(ints, bad_d)
+
+
+def test_tolerances_below_rounding_take_the_python_path(robots, monkeypatch):
+    """At tol 1e-16 (below the rounding of the five-bar's residuals, ~1e-16 m) the lane
+    converged where the Python path's iterates, a rounding apart, never reach tol
+    (before: the lane returned a q, the Python path raised UnreachableError, on these
+    three targets); now tolerances below lane.min_tol (2 eps (1 + size)) go to the
+    Python path, and the default tol still takes the lane."""
+    fb = robots["fivebar"]
+    fb.inverse(fb.task_coordinates(fb.home) + [0.01, 0.0])
+    prob, _ = _prob(fb)
+    assert 1e-16 < prob._native.min_tol < 1e-14  # the five-bar spans ~1.6 m
+    for x in (
+        [0.6288548183578384, 0.7422047753583358],
+        [0.6066587872415938, 0.7438340013643806],
+        [0.5824416042266567, 0.7727832957642208],
+    ):
+        outcomes = []
+        for flag in (True, False):
+            monkeypatch.setattr(inv, "_NATIVE", flag)
+            try:
+                outcomes.append(fb.inverse(x, tol=1e-16).tolist())
+            except UnreachableError as e:
+                outcomes.append(str(e))
+        assert outcomes[0] == outcomes[1]
+    monkeypatch.setattr(inv, "_NATIVE", True)
+    calls = []
+    real = prob._native.solve
+    monkeypatch.setattr(prob._native, "solve", lambda *a: calls.append(1) or real(*a))
+    fb.inverse(fb.task_coordinates(fb.home) + [0.01, 0.01])
+    assert calls  # the default tol (1e-12) takes the lane

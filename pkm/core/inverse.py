@@ -1049,7 +1049,7 @@ def inverse(
         lane = prob._native
         if lane is False:
             lane = prob._native = build_lane(prob, prob.fast_ops(robot.buffers()))
-        if lane is not None:
+        if lane is not None and tol >= lane.min_tol:  # below: rounding decides (pkm.core.native)
             if seed is None:
                 q0 = robot.home
             elif (

@@ -32,7 +32,7 @@ import pinocchio as pin
 try:
     from pkm.core import _native
 except ImportError:  # not compiled: the Python path
-    _native = None
+    _native = None  # type: ignore[assignment]
 
 __all__ = ["AVAILABLE", "NativeLane", "build_lane"]
 
@@ -42,6 +42,10 @@ AVAILABLE = _native is not None
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 _CHECK_TOL = 1e-12  # largest |F - F_pin|, |G - G_pin| (relative to 1 + |.|) of an accepted plan
+#: The lane takes tolerances >= this times (1 + the robot's size, m): twice the machine
+#: epsilon (at tol 1e-16 on the five-bar, 3 targets in 150 converged in the lane but not
+#: in the Python path; none at 3e-16).
+_ROUNDING = 2.0 * float(np.finfo(float).eps)
 
 
 class NativeLane:
@@ -55,12 +59,16 @@ class NativeLane:
             a converged configuration on the seed's modes within the limits; 4: the same,
             with a joint outside its limits (revolutes may be wrapped into them); else
             handed back.
+        min_tol: The smallest tol (m) the lane is used for: :data:`_ROUNDING` times
+            (1 + the robot's size in m). Below it, the lane's rounding and Pinocchio's
+            (about 1e-16 times the size each) decide whether a residual is <= tol, so
+            the lane and the Python path could decide differently.
     """
 
-    __slots__ = ("nrows", "nv", "plan", "solve")
+    __slots__ = ("min_tol", "nrows", "nv", "plan", "solve")
 
-    def __init__(self, plan, nv: int, nrows: int):
-        self.plan, self.nv, self.nrows = plan, nv, nrows
+    def __init__(self, plan, nv: int, nrows: int, min_tol: float = 0.0):
+        self.plan, self.nv, self.nrows, self.min_tol = plan, nv, nrows, min_tol
         self.solve = _native.solve
 
     def evaluate(self, q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -157,8 +165,26 @@ def build_lane(prob, fast, square: bool = True) -> NativeLane | None:
         plan = _native.make_plan(np.array(ints, dtype=np.int64), np.array(dbl, dtype=float))
     except ValueError:
         return None
-    lane = NativeLane(plan, nv, nc + nt)
+    lane = NativeLane(plan, nv, nc + nt, _ROUNDING * (1.0 + _size(robot)))
     return lane if _agrees(lane, prob, fast) else None
+
+
+def _size(robot) -> float:
+    """A bound of the distance of the robot's points from the world origin near home (m):
+    the farthest joint origin at home plus the longest frame or closure-point offset."""
+    m = robot.model
+    try:
+        q0 = robot.home
+    except Exception:  # noqa: BLE001 - no home: a neutral configuration
+        q0 = pin.neutral(m)
+    data = m.createData()
+    pin.forwardKinematics(m, data, q0)
+    far = max(float(np.linalg.norm(data.oMi[j].translation)) for j in range(m.njoints))
+    offsets = [float(np.linalg.norm(f.placement.translation)) for f in m.frames]
+    for cm in robot.constraints.models:
+        offsets += [float(np.linalg.norm(cm.joint1_placement.translation))]
+        offsets += [float(np.linalg.norm(cm.joint2_placement.translation))]
+    return far + max(offsets, default=0.0)
 
 
 def _agrees(lane: NativeLane, prob, fast) -> bool:
