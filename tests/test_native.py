@@ -289,6 +289,7 @@ import json, threading, warnings
 import numpy as np
 import pkm
 import pkm.core.inverse as inv
+import pkm.core.native as native_mod
 from pkm.core import _native
 
 fb = pkm.load("fivebar")
@@ -304,6 +305,8 @@ buf = np.concatenate([q0, q0, prob.target])
 out["shifted"] = _native.solve(lane.plan, buf[:4], buf[1:5], prob.target, 1e-12)[0]
 tgt = np.concatenate([np.zeros(3), prob.target])
 out["target"] = _native.solve(lane.plan, q0, tgt[:4], tgt[3:5], 1e-12)[0]
+fl = native_mod.forward_lane(fb)
+out["forward_shifted"] = _native.forward(fl.plan, buf[:4], buf[1:5], 1e-20, 20, 5)[0]
 qF = np.concatenate([q0, np.zeros(4)])  # F (5 rows) starting on q0's last entry
 try:
     _native.evaluate(lane.plan, qF[:4], prob.target, qF[3:8], np.empty(20))
@@ -324,6 +327,7 @@ def work():
     p = inv._problem(fb, inv.resolve_task(fb, None, None, None))
     res["lane"] = p._native is not None
     res["q"] = q.tolist()
+    res["forward"] = fb.forward(fb.actuated_values(q) + 0.01, seed=q).tolist()  # the forward lane
 t = threading.Thread(target=work)
 t.start()
 t.join()
@@ -338,7 +342,9 @@ def test_crash_probes_in_a_child_process():
     before, memcpy of overlapping ranges, then a target read while written); evaluate
     refuses F/G overlapping each other or the other buffers; a solve in a thread of
     32 kB of stack (threading.stack_size's minimum) runs the lane (before, its ~45 kB
-    of stack buffers overflowed it: a segfault) and gives the Python path's q."""
+    of stack buffers overflowed it: a segfault) and gives the Python path's q; so does
+    the forward lane (its own ~35 kB of stack buffers, moved to the heap too), which
+    refuses an out overlapping q0 in the same way."""
     import json
     import subprocess
     import sys
@@ -354,13 +360,19 @@ def test_crash_probes_in_a_child_process():
     assert out["target"] == 6
     assert out["evaluate"] == "ValueError"
     assert out["evaluate_FG"] == "ValueError"
+    assert out["forward_shifted"] == 6
     assert out["thread"]["lane"] is True
     fb = pkm.load("fivebar")
     x = fb.task_coordinates(fb.home) + [0.02, -0.01]
+    import pkm.core.forward as fwd
+
     with pytest.MonkeyPatch.context() as m:
         m.setattr(inv, "_NATIVE", False)
+        m.setattr(fwd, "_NATIVE", False)
         ref = fb.inverse(x)
+        ref_fwd = fb.forward(fb.actuated_values(ref) + 0.01, seed=ref)
     np.testing.assert_allclose(out["thread"]["q"], ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out["thread"]["forward"], ref_fwd, rtol=0, atol=1e-12)
 
 
 def test_plan_integers_beyond_int_range_are_refused(robots):
