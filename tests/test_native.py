@@ -284,6 +284,160 @@ def test_a_plan_disagreeing_with_pinocchio_is_not_used(robots, monkeypatch):
     assert native.build_lane(prob, fast) is not None
 
 
+_CHILD_PROBES = r"""
+import json, threading, warnings
+import numpy as np
+import pkm
+import pkm.core.inverse as inv
+import pkm.core.native as native_mod
+from pkm.core import _native
+
+fb = pkm.load("fivebar")
+x = fb.task_coordinates(fb.home) + [0.02, -0.01]
+out = {}
+prob = inv._problem(fb, inv.resolve_task(fb, None, None, None))
+fb.inverse(x)  # builds the lane in this thread
+lane = prob._native
+prob.set_target(x)
+q0 = fb.home
+# out overlapping q0 or the target (not the same start): refused, nothing read from what is written
+buf = np.concatenate([q0, q0, prob.target])
+out["shifted"] = _native.solve(lane.plan, buf[:4], buf[1:5], prob.target, 1e-12)[0]
+tgt = np.concatenate([np.zeros(3), prob.target])
+out["target"] = _native.solve(lane.plan, q0, tgt[:4], tgt[3:5], 1e-12)[0]
+fl = native_mod.forward_lane(fb)
+out["forward_shifted"] = _native.forward(fl.plan, buf[:4], buf[1:5], 1e-20, 20, 5)[0]
+qF = np.concatenate([q0, np.zeros(4)])  # F (5 rows) starting on q0's last entry
+try:
+    _native.evaluate(lane.plan, qF[:4], prob.target, qF[3:8], np.empty(20))
+    out["evaluate"] = "accepted"
+except ValueError as e:
+    out["evaluate"] = "ValueError"
+FG = np.empty(25)
+try:
+    _native.evaluate(lane.plan, q0, prob.target, FG[:5], FG[4:24])
+    out["evaluate_FG"] = "accepted"
+except ValueError:
+    out["evaluate_FG"] = "ValueError"
+# a thread of the smallest stack Python allows (32 kB): the lane's buffers are not on it
+threading.stack_size(32768)
+res = {}
+def work():
+    q = fb.inverse(x)
+    p = inv._problem(fb, inv.resolve_task(fb, None, None, None))
+    res["lane"] = p._native is not None
+    res["q"] = q.tolist()
+    res["forward"] = fb.forward(fb.actuated_values(q) + 0.01, seed=q).tolist()  # the forward lane
+t = threading.Thread(target=work)
+t.start()
+t.join()
+out["thread"] = res
+print(json.dumps(out))
+"""
+
+
+def test_crash_probes_in_a_child_process():
+    """In a child process (a crash is observed, not fatal): a solve whose out buffer
+    overlaps q0 or the target without starting at the same address is refused (code 6:
+    before, memcpy of overlapping ranges, then a target read while written); evaluate
+    refuses F/G overlapping each other or the other buffers; a solve in a thread of
+    32 kB of stack (threading.stack_size's minimum) runs the lane (before, its ~45 kB
+    of stack buffers overflowed it: a segfault) and gives the Python path's q; so does
+    the forward lane (its own ~35 kB of stack buffers, moved to the heap too), which
+    refuses an out overlapping q0 in the same way."""
+    import json
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root))
+    run = subprocess.run(
+        [sys.executable, "-c", _CHILD_PROBES], capture_output=True, text=True, timeout=120, env=env, cwd=root
+    )
+    assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
+    out = json.loads(run.stdout.strip().splitlines()[-1])
+    assert out["shifted"] == 6
+    assert out["target"] == 6
+    assert out["evaluate"] == "ValueError"
+    assert out["evaluate_FG"] == "ValueError"
+    assert out["forward_shifted"] == 6
+    assert out["thread"]["lane"] is True
+    fb = pkm.load("fivebar")
+    x = fb.task_coordinates(fb.home) + [0.02, -0.01]
+    import pkm.core.forward as fwd
+
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(inv, "_NATIVE", False)
+        m.setattr(fwd, "_NATIVE", False)
+        ref = fb.inverse(x)
+        ref_fwd = fb.forward(fb.actuated_values(ref) + 0.01, seed=ref)
+    np.testing.assert_allclose(out["thread"]["q"], ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out["thread"]["forward"], ref_fwd, rtol=0, atol=1e-12)
+
+
+def test_plan_integers_beyond_int_range_are_refused(robots):
+    """make_plan reads int64 entries: one beyond the C int range (2**32 + k was read as
+    k: a different plan silently accepted), a flag other than 0/1, or non-positive
+    tolerances are refused with a ValueError."""
+    from pkm.core import _native
+
+    fb = robots["fivebar"]
+    prob, fast = _prob(fb)
+    rec = []
+    real = _native.make_plan
+
+    def keep(i, d):
+        rec.append((i.copy(), d.copy()))
+        return real(i, d)
+
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(native._native, "make_plan", keep)
+        assert native.build_lane(prob, fast) is not None
+    ints, dbl = rec[-1]
+    real(ints, dbl)  # the plan itself is accepted
+    for k, v in ((2, 2**32 + int(ints[2])), (6, 2**32 + int(ints[6])), (12, 2**32), (8, 2), (9, -1), (1, -(2**32) + 5)):
+        bad = ints.copy()
+        bad[k] = v
+        with pytest.raises(ValueError, match="plan"):
+            real(bad, dbl)
+    for k in (-3, -2, -1):  # accept_tol, max_step, contraction
+        bad_d = dbl.copy()
+        bad_d[k] = 0.0
+        with pytest.raises(ValueError, match="plan: tolerances"):
+            real(ints, bad_d)
+
+
+def test_tolerances_below_rounding_take_the_python_path(robots, monkeypatch):
+    """At tol 1e-16 (below the rounding of the five-bar's residuals, ~1e-16 m) the lane
+    converged where the Python path's iterates, a rounding apart, never reach tol
+    (before: the lane returned a q, the Python path raised UnreachableError, on these
+    three targets); now tolerances below lane.min_tol (2 eps (1 + size)) go to the
+    Python path, and the default tol still takes the lane."""
+    fb = robots["fivebar"]
+    fb.inverse(fb.task_coordinates(fb.home) + [0.01, 0.0])
+    prob, _ = _prob(fb)
+    assert 1e-16 < prob._native.min_tol < 1e-14  # the five-bar spans ~1.6 m
+    for x in (
+        [0.6288548183578384, 0.7422047753583358],
+        [0.6066587872415938, 0.7438340013643806],
+        [0.5824416042266567, 0.7727832957642208],
+    ):
+        outcomes = []
+        for flag in (True, False):
+            monkeypatch.setattr(inv, "_NATIVE", flag)
+            try:
+                outcomes.append(fb.inverse(x, tol=1e-16).tolist())
+            except UnreachableError as e:
+                outcomes.append(str(e))
+        assert outcomes[0] == outcomes[1]
+    monkeypatch.setattr(inv, "_NATIVE", True)
+    calls = []
+    real = prob._native.solve
+    monkeypatch.setattr(prob._native, "solve", lambda *a: calls.append(1) or real(*a))
+    fb.inverse(fb.task_coordinates(fb.home) + [0.01, 0.01])
+    assert calls  # the default tol (1e-12) takes the lane
+
+
 # -- forward kinematics ----------------------------------------------------------------
 def _fwd_off(monkeypatch, fn):
     import pkm.core.forward as fwd
@@ -374,3 +528,34 @@ def test_forward_lane_refuses_what_it_cannot_solve(robots, tmp_path):
     coax = load(tmp_path, "coaxial_fivebar")  # a '6d' closure
     assert native.forward_lane(coax) is None
     assert native.forward_lane(robots["skew"]) is not None
+
+
+@pytest.mark.parametrize("which", ["fivebar", "biglide", "delta", "rrr3", "orthoglide_2dof", "assisted_pkm"])
+def test_seedless_forward_is_the_python_continuation(robots, paper_robots, which, monkeypatch):
+    """Forward kinematics without a seed (home's assembly mode, pkm.core.home.follow):
+    with the compiled first attempt and without it (the Python continuation), the same q
+    to 1e-12; the first attempt converges in C (code 0) for values 0.02-0.1 from home's."""
+    import pkm.core.home as home_mod
+
+    robot = {**robots, **paper_robots}[which]
+    lane = native.forward_lane(robot)
+    home = robot.home
+    rng = np.random.default_rng(9)
+    taken = 0
+    for k in range(8):
+        a = robot.actuated_values(home) + rng.uniform(-0.1, 0.1, robot.actuated_idx_v.size) * (k + 1) / 8
+        try:
+            q = robot.forward(a)
+        except (UnreachableError, JointLimitError):
+            continue
+        with monkeypatch.context() as m:
+            m.setattr(home_mod, "_NATIVE", False)
+            m.setattr(__import__("pkm.core.forward", fromlist=["_NATIVE"]), "_NATIVE", False)
+            ref = robot.forward(a)
+        np.testing.assert_allclose(q, ref, rtol=0, atol=1e-12)
+        trial = home.copy()
+        trial[robot.actuated_idx_q] = a
+        out = np.empty(robot.model.nv)
+        code = lane.follow(lane.plan, home, trial, out, home_mod._TOL, home_mod._NEWTON_ITER, home_mod._CONTRACTION)[0]
+        taken += code == 0
+    assert taken >= 6

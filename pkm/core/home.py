@@ -43,6 +43,7 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.core.forward import _gn2
+from pkm.core.native import forward_lane
 from pkm.core.task import Task, parse_axes
 from pkm.errors import ClosureSpecError, PkmError, UnreachableError
 
@@ -188,6 +189,16 @@ def follow(robot, q0: np.ndarray, a: np.ndarray) -> np.ndarray:
         UnreachableError: the branch of q0 ends before ``a``.
     """
     b = robot.buffers()
+    if _FAST and _NATIVE:
+        lane = robot.__dict__.get("_native_forward", False)
+        if lane is False:
+            lane = forward_lane(robot)
+        if lane is not None and q0.dtype == np.float64 and q0.flags.c_contiguous and q0.shape == (lane.nv,):
+            trial = q0.copy()
+            trial[robot.actuated_idx_q] = a
+            out = np.empty(lane.nv)  # the first attempt in one C call (pkm.core.native): else the Python path
+            if lane.follow(lane.plan, q0, trial, out, _TOL, _NEWTON_ITER, _CONTRACTION)[0] == 0:
+                return out
     if _FAST and robot._fast2 and b.errors is not None:
         return _follow2(robot, b, q0, a)
     a0 = q0[robot.actuated_idx_q].copy()
@@ -220,6 +231,9 @@ def follow(robot, q0: np.ndarray, a: np.ndarray) -> np.ndarray:
 #: Use the Python-float continuation of :func:`_follow2` where it applies (tests switch
 #: it off to compare with the general one).
 _FAST = True
+#: Use the compiled first attempt (:mod:`pkm.core.native`) where it applies (tests switch
+#: it off to compare with the Python path).
+_NATIVE = True
 
 
 def _follow2(robot, b, q0: np.ndarray, a: np.ndarray) -> np.ndarray:
