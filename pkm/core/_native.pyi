@@ -19,3 +19,6 @@ def evaluate(plan: Any, q: np.ndarray, target: np.ndarray, F: np.ndarray, G: np.
 def forward(
     plan: Any, q0: np.ndarray, out: np.ndarray, tol2: float, max_iter: int, window: int
 ) -> tuple[int, int, float]: ...
+def follow(
+    plan: Any, q0: np.ndarray, trial: np.ndarray, out: np.ndarray, tol: float, newton_iter: int, contraction: float
+) -> tuple[int, int]: ...
