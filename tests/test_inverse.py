@@ -230,10 +230,9 @@ def test_floating_base_and_overdetermined_tasks(tmp_path):
     np.testing.assert_allclose(q[:7], base[:7], atol=0)
     np.testing.assert_allclose(r.task_coordinates(q, "coupler_end", "base", "x"), x + 0.01, atol=1e-10)
     _closed(r, q)
-    rssr = cf.load(tmp_path, "rssr")  # one degree of freedom, two default rows (y, z)
-    assert len(rssr.task.axes) == 2
+    rssr = cf.load(tmp_path, "rssr")  # one degree of freedom moving frames: two rows (y, z) are overdetermined
     with pytest.raises(UnreachableError, match="1 degree"):
-        rssr.inverse(rssr.task_coordinates(rssr.home) + 0.01)
+        rssr.inverse(rssr.task_coordinates(rssr.home, rows="y,z") + 0.01, rows="y,z")
 
 
 def test_a_seed_that_is_not_closed_is_closed_first(fivebar):

@@ -551,8 +551,9 @@ def test_public_load_passes_mjcf_options_and_urdf_text(tmp_path):
     assert not pkm.load(p, actuated=["crank"]).model.existJointName("flex")
     with pytest.warns(PkmWarning, match="flex are not driven"):  # free= reached the MJCF loader
         pkm.load(p, actuated=["crank"], free=["flex"])
-    with pytest.raises(PkmError, match="MJCF files only"):
-        pkm.load("fivebar", actuated=["q1"])
+    # a bundled name takes actuated= and free= as its URDF path does (not "MJCF only")
+    with pytest.warns(PkmWarning, match=r"p1, q2, p2 are not driven"):
+        assert pkm.load("fivebar", actuated=["q1"]).actuated == ("q1",)
     with pytest.raises(PkmError, match="free names 'a', an actuated joint"):
         pkm.load(_loop_urdf(), closures=LOOP_YAML, free=["a"])
     r = pkm.load(_loop_urdf(), closures=LOOP_YAML)

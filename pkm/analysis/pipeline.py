@@ -180,6 +180,16 @@ class Analysis:
 
 
 def _check_task(robot, frame, reference, rows, length) -> Task:
+    if frame is None:  # the robot's own task, each part given replacing its own
+        d = robot.task
+        frame, reference, rows = (
+            d.frame,
+            d.reference if reference is None else reference,
+            d.axes if rows is None else rows,
+        )
+    else:  # a frame of the caller's: in world, rows xy, unless given
+        reference = "world" if reference is None else reference
+        rows = "xy" if rows is None else rows
     for what, name in (("frame", frame), ("reference", reference)):
         if what == "reference" and name == "world":
             continue
@@ -187,7 +197,13 @@ def _check_task(robot, frame, reference, rows, length) -> Task:
             names = sorted({f.name for f in robot.model.frames})
             listed = ", ".join(names[:30]) + (", ..." if len(names) > 30 else "")
             raise PkmError(f"unknown {what} {str(name)[:60]!r} in {robot.name}; frames: {listed}")
-    return Task(frame, reference, rows, length)
+    task = Task(frame, reference, rows, length)
+    from pkm.core.home import still_message
+
+    still = still_message(robot, task.frame, task.reference)
+    if still is not None:
+        raise PkmError(still + "; analyse a frame that moves (frame=, --frame)")
+    return task
 
 
 def _check_tol(tol) -> float:
@@ -242,9 +258,9 @@ def _search_line(S: Samples, n_pieces: int) -> str:
 
 def analyze(
     robot,
-    frame: str,
-    reference: str = "world",
-    rows="xy",
+    frame: str | None = None,
+    reference: str | None = None,
+    rows=None,
     grid=50,
     seed=None,
     progress: bool = False,
@@ -259,10 +275,14 @@ def analyze(
     Args:
         robot: A :class:`pkm.core.robot.ClosedLoopRobot`, or a URDF/MJCF path (loaded
             with :func:`pkm.core.loader.load`; for bundled names use ``pkm.load``).
-        frame: Task frame (its velocity and position are analysed).
-        reference: Frame the task is measured in, or ``"world"``.
+        frame: Task frame (its velocity and position are analysed); None: the
+            robot's own task (``robot.task``: frame, reference and rows, the
+            ``reference`` and ``rows`` given replacing its own).
+        reference: Frame the task is measured in, or ``"world"``; None: ``"world"``
+            with a ``frame`` given, else ``robot.task.reference``.
         rows: Task rows, any ordered subset of x y z rx ry rz (``"x,y,rz"`` or a
-            sequence; aliases ``"xy"``, ``"xyz"``, ``"full"``), see :mod:`pkm.core.task`.
+            sequence; aliases ``"xy"``, ``"xyz"``, ``"full"``), see :mod:`pkm.core.task`;
+            None: ``"xy"`` with a ``frame`` given, else ``robot.task.axes``.
             The workspace measure is taken on the translational rows (two: area
             in m^2, three: volume in m^3).
         grid: Samples per actuated axis (int or one per axis).
@@ -281,7 +301,8 @@ def analyze(
         :class:`Analysis`.
 
     Raises:
-        PkmError: not a robot, bad frame, reference, rows, length, grid, bounds or tol (named);
+        PkmError: not a robot, bad frame, reference, rows, length, grid, bounds or tol (named),
+            a frame that cannot move relative to the reference;
         UnreachableError: no sample of the grid closes (the message says what was tried).
     """
     from pkm.util.progress import Progress
@@ -289,6 +310,7 @@ def analyze(
     robot = _check_robot(robot)
     tol = _check_tol(tol)
     task = _check_task(robot, frame, reference, rows, length)
+    frame, reference = task.frame, task.reference
     g = actuated_grid(robot, grid, bounds)
     bar = Progress(13, enabled=progress)
     marks = {"next": 1}

@@ -76,15 +76,21 @@ def register(sub) -> None:
         help="bundled robot name (orthoglide_2dof, assisted_pkm, fivebar) or a URDF/MJCF path, as pkm.load takes it",
     )
     robot_args(r)
-    r.add_argument("--frame", required=True, help="task frame whose position and velocity are analysed")
-    r.add_argument("--reference", default="world", help="frame the task is measured in (default world)")
+    r.add_argument(
+        "--frame",
+        help="task frame whose position and velocity are analysed (default the robot's own task, robot.task: "
+        "its frame, reference and rows, e.g. the sidecar's effector:/reference:)",
+    )
+    r.add_argument(
+        "--reference",
+        help="frame the task is measured in (default world with --frame, else the robot's task reference)",
+    )
     r.add_argument(
         "--rows",
-        default="xy",
         metavar="ROWS",
         help="task rows: any ordered subset of x y z rx ry rz, comma separated (e.g. x,y,rz), or the "
-        "aliases xy (default), xyz, full; the workspace is measured on the translational rows "
-        "(two: area in m^2, three: volume in m^3)",
+        "aliases xy, xyz, full (default xy with --frame, else the robot's task rows); the workspace is "
+        "measured on the translational rows (two: area in m^2, three: volume in m^3)",
     )
     r.add_argument(
         "--length",

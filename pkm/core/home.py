@@ -31,8 +31,16 @@ on Python floats (:func:`_follow2`).
 **Default task** (:func:`default_task`, ``robot.task``): the frame is the sidecar's
 ``effector:``, else a frame named ``effector`` (the community's robots), else the last
 frame of the longest branch of the tree; the reference is the sidecar's ``reference:``,
-else ``"world"``; the rows are the translational rows along which that frame moves at
-home (``xy`` for a planar robot in the xy plane, ``xyz`` for a Delta).
+else ``"world"``; the rows are the sidecar's ``rows:`` when it declares them, else the
+translational rows along which that frame moves at home (``xy`` for a planar robot in
+the xy plane, ``xyz`` for a Delta), at most as many as the mechanism's degrees of freedom
+that move frames (``robot.mobility`` less its idle motions): a robot of mobility 1 whose
+effector moves in a plane gets the one axis it moves most along at home, one of mobility
+2 moving in space the two rows of the largest motion (the largest product of the
+singular values of their Jacobian). Without a home the rows are ``xyz``. A default frame
+that cannot move relative to its reference (no joint between them:
+:func:`moving_joints`) loads with a :class:`pkm.errors.PkmWarning`; inverse kinematics
+and analyses refuse such a task (:func:`check_moves`).
 """
 
 from __future__ import annotations
@@ -46,7 +54,16 @@ from pkm.core.forward import _gn2
 from pkm.core.task import Task, parse_axes
 from pkm.errors import ClosureSpecError, PkmError, UnreachableError
 
-__all__ = ["branch_seed", "default_task", "home_configuration", "home_values"]
+__all__ = [
+    "branch_seed",
+    "check_moves",
+    "default_frames",
+    "default_task",
+    "home_configuration",
+    "home_values",
+    "moving_joints",
+    "still_message",
+]
 
 _NEWTON_ITER = 12
 _MIN_FRACTION = 1.0 / 4096
@@ -371,11 +388,13 @@ def _deepest_frame(robot) -> str:
     return last or m.names[deepest]
 
 
-def default_task(robot) -> Task:
-    """The robot's default task (see the module docstring).
+def default_frames(robot) -> tuple[str, str]:
+    """(frame, reference) of the robot's default task, without its rows (see the module
+    docstring); needs no home.
 
     Raises:
-        ClosureSpecError: the sidecar names a frame the model does not have.
+        ClosureSpecError: the sidecar names a frame the model does not have, or the same
+            frame as effector and reference.
     """
     spec = robot.spec
     frame = getattr(spec, "effector", None) if spec is not None else None
@@ -391,6 +410,109 @@ def default_task(robot) -> Task:
             f"{getattr(spec, 'source', robot.source)}: reference names the effector frame '{frame}' (its task "
             "coordinates would always be zero)"
         )
+    return frame, reference
+
+
+def moving_joints(robot, frame: str, reference: str = "world") -> tuple[str, ...]:
+    """The joints that move ``frame`` relative to ``reference``: those on the tree's path
+    between them (in the support of one frame's joint and not in the other's), a floating
+    base's free flyer left out (its pose is an input, never a motion of the mechanism).
+
+    Empty: the frame cannot move relative to the reference (both on one rigid body, such
+    as a frame fixed to the base in ``world``), whatever the actuators do.
+
+    Raises:
+        PkmError: an unknown frame (named).
+    """
+    m = robot.model
+
+    def support(name: str) -> set[int]:
+        if name == "world":
+            return set()
+        return set(m.supports[m.frames[robot.frame_id(name)].parentJoint])
+
+    path = (support(frame) ^ support(reference)) - {0}
+    if robot.floating:
+        path.discard(1)
+    return tuple(m.names[j] for j in sorted(path))
+
+
+def still_message(robot, frame: str, reference: str) -> str | None:
+    """Why ``frame`` cannot move relative to ``reference`` (a sentence naming both), or
+    None when it can (:func:`moving_joints`); unknown frames, and a frame measured in
+    itself, give None (the caller's own checks name them)."""
+    if frame == reference:
+        return None
+    try:
+        if moving_joints(robot, frame, reference):
+            return None
+    except PkmError:
+        return None
+    return (
+        f"frame '{frame}' cannot move relative to '{reference}' in '{robot.name}': no joint lies between them "
+        "(both on one rigid body), so its task has no motion and its Jacobian is zero"
+    )
+
+
+def check_moves(robot, frame, reference) -> None:
+    """Refuse a task whose frame cannot move relative to its reference (inverse kinematics,
+    analyses); the answer is kept per (frame, reference). Frames given as a
+    :class:`pkm.core.task.Task`, or None (the robot's default task), are resolved first;
+    anything else is left to the caller's own checks.
+
+    Raises:
+        PkmError: the frame cannot move relative to the reference (:func:`still_message`).
+    """
+    try:
+        known = robot.__dict__.setdefault("_still", {}).get((frame, reference), 0)
+    except TypeError:  # unhashable: the caller names what is wrong
+        return
+    if known is None:
+        return
+    if known == 0:
+        f, r = frame, reference
+        if isinstance(f, Task):
+            f, r = f.frame, f.reference if r is None else r
+        if f is None or r is None:
+            d = robot.task
+            f, r = (d.frame if f is None else f), (d.reference if r is None else r)
+        known = still_message(robot, f, r) if isinstance(f, str) and isinstance(r, str) else None
+        if len(robot._still) < 256:
+            robot._still[(frame, reference)] = known
+    if known is not None:
+        raise PkmError(known + "; choose a frame that moves (frame=, or the sidecar's effector:)")
+
+
+def _motion_rows(J: np.ndarray, moving: tuple[int, ...], k: int) -> tuple[int, ...]:
+    """The ``k`` rows of ``moving`` (indices into J's rows) whose motion at home is the
+    largest: the subset of J's rows spanning the largest volume (product of its singular
+    values; for one row, its norm), ties to the first in x, y, z order."""
+    from itertools import combinations
+
+    best, score = moving[:k], -1.0
+    for sub in combinations(moving, k):
+        s = np.linalg.svd(J[list(sub)], compute_uv=False)
+        v = float(np.prod(s))
+        if v > score * (1.0 + 1e-9):
+            best, score = sub, v
+    return best
+
+
+def default_task(robot) -> Task:
+    """The robot's default task (see the module docstring): its frames
+    (:func:`default_frames`), the sidecar's ``rows:`` when it declares them, else the
+    translational rows along which the frame moves at home, at most as many as the
+    mechanism has degrees of freedom that move frames (its mobility less its idle
+    motions): with fewer, the rows of the largest motion at home (:func:`_motion_rows`;
+    mobility 1: the one axis it moves most along).
+
+    Raises:
+        ClosureSpecError: the sidecar names a frame the model does not have.
+    """
+    frame, reference = default_frames(robot)
+    declared = getattr(robot.spec, "rows", None) if robot.spec is not None else None
+    if declared is not None:
+        return Task(frame, reference, parse_axes(declared))
     axes: tuple[str, ...] = ("x", "y", "z")
     home = robot._home_or_none()
     if home is not None and robot.model.nv:
@@ -399,9 +521,13 @@ def default_task(robot) -> Task:
 
             J = closed_loop_jacobian(robot, home, frame, reference, "xyz")
             scale = max(float(np.abs(J).max()), 1e-300)
-            moving = tuple(a for a, row in zip(("x", "y", "z"), J, strict=True) if np.abs(row).max() > 1e-9 * scale)
+            moving = tuple(i for i, row in enumerate(J) if np.abs(row).max() > 1e-9 * scale)
+            info = robot.mobility_info
+            k = max(1, int(info.mobility) - int(info.idle))
+            if len(moving) > k:
+                moving = _motion_rows(J, moving, k)
             if moving:
-                axes = moving
+                axes = tuple(("x", "y", "z")[i] for i in moving)
         except PkmError:
             pass
     return Task(frame, reference, parse_axes(axes))

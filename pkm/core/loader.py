@@ -158,12 +158,42 @@ def _closest(name: str, model: pin.Model) -> str:
     return brief(name) + (f" (closest joints: {', '.join(brief(n, 60) for n in near)})" if near else "")
 
 
-def _build(robot_class, free, *args) -> ClosedLoopRobot:
-    """``robot_class(*args)``, checked; the undriven-motion warning is dropped when every
-    joint it names is in ``free`` (the user said they are free)."""
+def _check_freed(robot: ClosedLoopRobot, free, springs) -> None:
+    """Every joint of ``free`` must mean something: an MJCF spring left free (``springs``),
+    or a joint that a motion no actuator drives moves (:attr:`Mobility.undriven`; every
+    passive joint of a robot without closures). Not checked when the loops did not close
+    at load (the undriven motions are not known then).
+
+    Raises:
+        PkmError: names the first joint of ``free`` the actuators and loops determine.
+    """
+    info = robot.mobility_info
+    if not robot.constraint_models or not info.closed:
+        return
+    for n in free:
+        if n in springs or n in info.undriven:
+            continue
+        if n in info.idle_joints:
+            why = "a joint of an idle motion (it moves no frame; resolved by minimum norm, free= does not apply)"
+        elif info.undriven:
+            why = "a joint the actuators and loop closures determine; the motions no actuator drives move " + ", ".join(
+                brief(u, 60) for u in info.undriven[:12]
+            )
+        else:
+            why = "a joint the actuators and loop closures determine: every motion of this robot is driven"
+        raise PkmError(
+            f"{robot.source}: free names {brief(n)}, {why}; free= names MJCF spring joints or joints no actuator drives"
+        )
+
+
+def _build(robot_class, free, *args, springs=()) -> ClosedLoopRobot:
+    """``robot_class(*args)``, checked (``free`` by :func:`_check_freed`, ``springs``: the
+    MJCF springs it leaves free); the undriven-motion warning is dropped when every joint
+    it names is in ``free`` (the user said they are free)."""
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
         robot = _checked(robot_class(*args))
+    _check_freed(robot, free, set(springs))
     free = set(free)
     for w in seen:
         undriven = robot.mobility_info.undriven
@@ -182,7 +212,8 @@ def _names(value, what: str) -> tuple:
     """A sequence of joint names (``actuated=``, ``free=``) as a tuple.
 
     Raises:
-        PkmError: a string, a non-iterable (None, a number) or entries that are not strings.
+        PkmError: a string, a non-iterable (None, a number), entries that are not strings,
+            or a name listed twice (named).
     """
     try:
         items = tuple(value) if not isinstance(value, (str, bytes)) else None
@@ -190,6 +221,9 @@ def _names(value, what: str) -> tuple:
         items = None
     if items is None or not all(isinstance(a, str) for a in items):
         raise PkmError(f"{what} must be a list of joint names, got {brief(value)}")
+    dup = next((a for a in items if items.count(a) > 1), None)
+    if dup is not None:
+        raise PkmError(f"{what} lists joint {brief(dup)} twice")
     return items
 
 
@@ -293,14 +327,18 @@ def load_urdf(
             URDF's folder. Kinematics never reads the meshes.
         actuated: Actuated joint names replacing the sidecar's ``name_mot`` (None: keep it).
         free: Joints the user knows no actuator drives: no warning about undriven
-            motions when they are the only joints those move.
+            motions when they are the only joints those move. Each must be moved by a
+            motion no actuator drives (or, without closures, be passive): a joint the
+            actuators and loops determine (any passive joint of a fully driven robot)
+            is refused, so is a name listed twice.
         robot_class: The robot class to build (a layer above may pass a subclass).
 
     Returns:
         The robot.
 
     Raises:
-        PkmError: missing file, bad ``package_dirs``.
+        PkmError: missing file, bad ``package_dirs``, bad ``actuated`` or ``free``
+            (a name listed twice, unknown, or a joint ``free`` cannot apply to).
         ClosureSpecError: malformed or unsupported URDF or sidecar (file named).
     """
     dirs = package_dirs_list(package_dirs)
@@ -329,8 +367,6 @@ def build_from_urdf(
     """The robot of URDF text and a parsed spec (see :func:`load_urdf`)."""
     if actuated is not None:
         actuated = _names(actuated, "actuated")
-        if len(set(actuated)) != len(actuated):
-            raise PkmError(f"actuated lists joint {brief(next(a for a in actuated if actuated.count(a) > 1))} twice")
         spec = (
             dataclasses.replace(spec, actuated=tuple(actuated))
             if spec is not None
@@ -378,7 +414,7 @@ def load_mjcf(
         free: Unactuated joints to leave free: springs (joints with stiffness; the other
             springs are held (locked) at their reference ``springref``, MuJoCo's compiled
             ``qpos_spring``: rad for hinges, m for slides), or joints no actuator drives
-            (no warning about them).
+            (no warning about them); any other joint is refused (see :func:`load_urdf`).
         robot_class: The robot class to build.
 
     Returns:
@@ -440,11 +476,12 @@ def load_mjcf(
         effector=side.effector if side is not None else None,
         reference=side.reference if side is not None else None,
         home=home,
+        rows=side.rows if side is not None else None,
     )
     if pairs:
         cms += list(build_constraint_models(model, spec))
     try:
-        return _build(robot_class, free, model, cms, spec, xml, dirs, source)
+        return _build(robot_class, free, model, cms, spec, xml, dirs, source, springs=built.freed)
     except ClosureSpecError as exc:
         if not built.springs:
             raise

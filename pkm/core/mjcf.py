@@ -140,6 +140,7 @@ class MjcfModel:
         texts: ``<custom><text>`` entries, name -> data.
         joint_names: MuJoCo joint id -> the joint's name in the Pinocchio model.
         body_names: MuJoCo body id -> its frame name.
+        freed: Spring joints named in ``free`` (left free instead of locked), in file order.
     """
 
     model: pin.Model
@@ -150,6 +151,7 @@ class MjcfModel:
     texts: dict
     joint_names: list = field(default_factory=list)
     body_names: list = field(default_factory=list)
+    freed: tuple = ()
 
 
 def _name(mujoco, m, kind, i: int, fallback: str) -> str:
@@ -231,6 +233,7 @@ def build_model(m, source: str, *, actuated=None, free=()) -> MjcfModel:
         act = tuple(actuated)
     free = tuple(free)
     springs: dict[str, tuple] = {}
+    freed: list[str] = []
     locked: dict[int, np.ndarray] = {}
     for j in range(m.njnt):
         name = jnames[j]
@@ -239,6 +242,8 @@ def build_model(m, source: str, *, actuated=None, free=()) -> MjcfModel:
         if name in free:
             if name in act:
                 raise PkmError(f"free names {brief(name)}, an actuated joint")
+            if m.jnt_stiffness[j] > 0 and t in (int(J.mjJNT_HINGE), int(J.mjJNT_SLIDE), int(J.mjJNT_BALL)):
+                freed.append(name)
             continue
         if m.jnt_stiffness[j] > 0 and name not in act and t in (int(J.mjJNT_HINGE), int(J.mjJNT_SLIDE)):
             v = float(m.qpos_spring[adr])
@@ -368,7 +373,7 @@ def build_model(m, source: str, *, actuated=None, free=()) -> MjcfModel:
         if n:
             adr, size = int(m.text_adr[i]), int(m.text_size[i])
             texts[n] = bytes(m.text_data[adr : adr + size]).split(b"\0", 1)[0].decode("utf-8", "replace")
-    return MjcfModel(model, cms, cnames, act, springs, texts, jnames, bnames)
+    return MjcfModel(model, cms, cnames, act, springs, texts, jnames, bnames, tuple(freed))
 
 
 def keyframe_home(m, built: MjcfModel, names) -> np.ndarray | None:

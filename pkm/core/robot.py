@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -24,7 +25,7 @@ from pkm.core.jacobian import closed_loop_jacobian as _closed_loop_jacobian
 from pkm.core.jacobian import closed_loop_jacobians as _closed_loop_jacobians
 from pkm.core.sidecar import ClosureSpec
 from pkm.core.task import Task, axes_name, parse_axes
-from pkm.errors import ClosureSpecError, JointLimitError, PkmError, UnreachableError
+from pkm.errors import ClosureSpecError, JointLimitError, PkmError, PkmWarning, UnreachableError
 from pkm.util.text import brief
 
 __all__ = ["RANK_RTOL", "Buffers", "ClosedLoopRobot"]
@@ -212,6 +213,29 @@ class ClosedLoopRobot:
                         )
         self.mobility_info = analyze_robot(self)
         self._ready = True  # home and the default task may be computed from now on (lazily)
+        self._warn_still()
+
+    def _warn_still(self) -> None:
+        """One PkmWarning when the default task's frame cannot move relative to its
+        reference (:func:`pkm.core.home.moving_joints`: no joint between them); none for
+        a robot without joints to move (nothing of it moves) or default frames that
+        ``robot.task`` refuses (it says why)."""
+        from pkm.core.home import default_frames, still_message
+
+        if self.model.nv == self.base_idx_v.size:
+            return
+        try:
+            frame, reference = default_frames(self)
+        except ClosureSpecError:
+            return
+        msg = still_message(self, frame, reference)
+        if msg is not None:
+            warnings.warn(
+                f"{self.source}: the default task's {msg}; robot.inverse and analyses of that task raise PkmError "
+                "(the sidecar's effector: names the frame to use)",
+                PkmWarning,
+                stacklevel=4,
+            )
 
     @property
     def mobility(self) -> int:
@@ -617,18 +641,25 @@ class ClosedLoopRobot:
 
         Raises:
             UnreachableError, SingularityError, JointLimitError, PkmError: see
-            :func:`pkm.core.inverse.inverse`.
+            :func:`pkm.core.inverse.inverse`; PkmError too when the task's frame cannot
+            move relative to its reference (:func:`pkm.core.home.check_moves`).
         """
+        from pkm.core.home import check_moves
         from pkm.core.inverse import inverse
 
+        check_moves(self, frame, reference)
         return inverse(self, target, frame, reference, rows, seed, tol=tol)
 
     def inverse_path(self, targets, frame=None, reference=None, rows=None, seed=None, *, tol: float = 1e-12):
         """Follow targets (N, len(rows)) by continuation, each solve seeded by the
         previous; a :class:`pkm.core.inverse.PathResult` (configurations solved, index
-        and reason of the stop). See :func:`pkm.core.inverse.inverse_path`."""
+        and reason of the stop). See :func:`pkm.core.inverse.inverse_path`; a task whose
+        frame cannot move relative to its reference raises PkmError
+        (:func:`pkm.core.home.check_moves`)."""
+        from pkm.core.home import check_moves
         from pkm.core.inverse import inverse_path
 
+        check_moves(self, frame, reference)
         return inverse_path(self, targets, frame, reference, rows, seed, tol=tol)
 
     def task_coordinates(self, q, frame=None, reference=None, rows=None) -> np.ndarray:

@@ -10,6 +10,7 @@ sits beside an unchanged URDF::
     joint_type: [SPHERICAL | UJOINT_ab | FIXED, ...]   # a, b in X, Y, Z
     effector: frame            # optional: the default task frame (robot.task)
     reference: frame           # optional: the frame it is measured in (default world)
+    rows: x,y                  # optional: its task rows (pkm.core.task.parse_axes spelling)
     home: [values, ...]        # optional: actuator values of robot.home (m or rad)
 
 Other top-level keys are kept unparsed in :attr:`ClosureSpec.extras` (the paper
@@ -32,7 +33,8 @@ from types import MappingProxyType
 import pinocchio as pin
 import yaml
 
-from pkm.errors import ClosureSpecError
+from pkm.core.task import parse_axes
+from pkm.errors import ClosureSpecError, PkmError
 from pkm.util.files import read_text_bounded
 from pkm.util.text import brief
 
@@ -50,7 +52,7 @@ __all__ = [
 ]
 
 _TYPES = ("3d", "6d")
-_KNOWN = ("closed_loop", "type", "name_mot", "joint_name", "joint_type", "effector", "reference", "home")
+_KNOWN = ("closed_loop", "type", "name_mot", "joint_name", "joint_type", "effector", "reference", "home", "rows")
 #: Joint conversions of the format: SPHERICAL, FIXED, UJOINT_ab with a != b in X/Y/Z.
 CONVERSIONS = re.compile(r"^(SPHERICAL|FIXED|UJOINT_[XYZ][XYZ])$")
 #: Largest sidecar accepted, bytes (the community's files are < 1 kB).
@@ -83,6 +85,8 @@ class ClosureSpec:
         reference: Frame the default task is measured in (``reference:``), or None.
         home: Actuator values of the home configuration (``home:``, m or rad, in
             ``actuated`` order), or None.
+        rows: Rows of the default task (``rows:``, as :func:`pkm.core.task.parse_axes`
+            returns them), or None (chosen from the robot's motion at home).
 
     Raises:
         ClosureSpecError: ``pairs`` and ``types``, or ``joint_names`` and
@@ -99,6 +103,7 @@ class ClosureSpec:
     effector: str | None = None
     reference: str | None = None
     home: tuple[float, ...] | None = None
+    rows: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if len(self.pairs) != len(self.types):
@@ -123,6 +128,7 @@ class ClosureSpec:
                 self.effector,
                 self.reference,
                 self.home,
+                self.rows,
             ),
         )
 
@@ -133,11 +139,31 @@ class ClosureSpec:
 
 
 def _spec(
-    pairs, types, actuated, joint_names, joint_types, extras, source, effector=None, reference=None, home=None
+    pairs,
+    types,
+    actuated,
+    joint_names,
+    joint_types,
+    extras,
+    source,
+    effector=None,
+    reference=None,
+    home=None,
+    rows=None,
 ) -> ClosureSpec:
     """The :class:`ClosureSpec` of :meth:`ClosureSpec.__reduce__` (every field: the default task and home too)."""
     return ClosureSpec(
-        pairs, types, actuated, joint_names, joint_types, MappingProxyType(extras), source, effector, reference, home
+        pairs,
+        types,
+        actuated,
+        joint_names,
+        joint_types,
+        MappingProxyType(extras),
+        source,
+        effector,
+        reference,
+        home,
+        rows,
     )
 
 
@@ -270,10 +296,21 @@ def parse_sidecar(doc, source: str = "<dict>") -> ClosureSpec:
             raise ClosureSpecError(f"{source}: joint_name[{i}] = {brief(j)} is an actuated joint (name_mot)")
     effector, reference = (_frame_name(doc.get(k), k, source) for k in ("effector", "reference"))
     home = _home_values(doc.get("home"), len(act), source)
+    rows = _task_rows(doc.get("rows"), source)
     extras = MappingProxyType({k: v for k, v in doc.items() if k not in _KNOWN})
     return ClosureSpec(
-        tuple(pairs), tuple(types), tuple(act), tuple(jn), tuple(jt), extras, source, effector, reference, home
+        tuple(pairs), tuple(types), tuple(act), tuple(jn), tuple(jt), extras, source, effector, reference, home, rows
     )
+
+
+def _task_rows(value, source: str) -> tuple[str, ...] | None:
+    """The optional ``rows:`` of the default task (any spelling of :func:`pkm.core.task.parse_axes`)."""
+    if value is None:
+        return None
+    try:
+        return parse_axes(value)
+    except PkmError as exc:
+        raise ClosureSpecError(f"{source}: 'rows': {exc}") from None
 
 
 def _frame_name(value, key: str, source: str) -> str | None:

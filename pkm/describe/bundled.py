@@ -48,10 +48,21 @@ def load_design(design: Design) -> PaperRobot:
     """
     if not isinstance(design, Design):
         raise PkmError(f"expected a Design, got {type(design).__name__}")
+    return _load_design(design)
+
+
+def _load_design(design: Design, actuated=None, free=()) -> PaperRobot:
+    """:func:`load_design` with ``actuated`` / ``free`` as :func:`pkm.core.loader.load_urdf` takes them."""
     xml = urdf_text(design)
     spec = parse_sidecar(sidecar_text(design), source=f"<generated {design.as_dict()}>")
     robot = core_loader.build_from_urdf(
-        xml, f"<generated {xml.splitlines()[5].strip()}>", spec, None, robot_class=PaperRobot
+        xml,
+        f"<generated {xml.splitlines()[5].strip()}>",
+        spec,
+        None,
+        robot_class=PaperRobot,
+        actuated=actuated,
+        free=free,
     )
     return cast(PaperRobot, robot)  # built by robot_class=PaperRobot
 
@@ -69,9 +80,14 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, 
             robot is serial and every movable joint is actuated.
         package_dirs: Folder(s) to resolve mesh paths (a str/PathLike or a list of
             them; default the file's folder). Kinematics never needs the meshes.
-        actuated: MJCF only: actuated joint names when the file has no ``<actuator>``.
-        free: MJCF only: spring joints (with stiffness) to leave free instead of
-            holding them at their ``springref``.
+        actuated: Actuated joint names replacing the sidecar's ``name_mot`` or the
+            MJCF's ``<actuator>`` joints (None: keep them); bundled names take it as
+            their URDF file does.
+        free: Joints to leave free: MJCF spring joints (with stiffness) instead of
+            holding them at their ``springref``, or joints that only motions no
+            actuator drives move (under-actuated robots: no warning about them). A
+            joint the loops determine (a fully driven robot's passive joints) is
+            refused (see :func:`pkm.core.loader.load_urdf`).
         **design: For a bundled asset, design parameters that regenerate it
             in memory: ``gamma1_deg``, ``theta1_deg`` (deg), ``length`` (m),
             ``rho_limits`` (((lo, hi),) * 3, m).
@@ -92,12 +108,6 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, 
         shown = brief(sorted(unknown), 200)
         raise PkmError(f"unknown design option(s) {shown}; allowed: {', '.join(DESIGN_KEYS)}")
     src = name_or_urdf_path
-    if (
-        isinstance(src, str)
-        and src in (*ASSET_NAMES, FIVEBAR_NAME)
-        and (actuated is not None or not (isinstance(free, (tuple, list)) and len(free) == 0))
-    ):
-        raise PkmError("actuated= and free= apply to MJCF files only")
     if isinstance(src, str) and src == FIVEBAR_NAME:
         if design:
             raise PkmError("design parameters apply only to " + ", ".join(ASSET_NAMES))
@@ -107,14 +117,16 @@ def load(name_or_urdf_path, closures=None, package_dirs=None, *, actuated=None, 
             if closures is not None:
                 raise PkmError("give either design parameters or a closure sidecar, not both")
             base = design_for_asset(src)
-            return load_design(
+            return _load_design(
                 Design.from_degrees(
                     design.get("gamma1_deg", base.gamma1_deg),
                     design.get("theta1_deg", base.theta1_deg),
                     design.get("length", base.length),
                     design.get("rho_limits", base.rho_limits),
                     table=base.table,
-                )
+                ),
+                actuated,
+                free,
             )
         src = asset_path(src)
     else:
