@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 from pkm.cli.main import main
 
@@ -103,3 +105,52 @@ def test_progress_bar_on_a_terminal(tmp_path, capsys, monkeypatch):
     text = tty.getvalue()
     assert "100%" in text and "13/13" in text and "\r" in text, text
     capsys.readouterr()
+
+
+def test_frame_defaults_to_the_robots_own_task(tmp_path, capsys):
+    """Without --frame, analyze takes the robot's task (robot.task: frame, reference, rows), as
+    view and plan do; --reference and --rows replace its parts. With --frame given, the task is
+    the caller's: in world, rows xy, unless given (the paper's designs analyse as before)."""
+    from pathlib import Path
+
+    biglide = str(Path(__file__).resolve().parents[1] / "examples" / "biglide.urdf")
+
+    def doc(*argv):
+        out = tmp_path / f"o{len(list(tmp_path.iterdir()))}"
+        assert main(["analyze", *argv, "--grid", "6", "--out", str(out), "--quiet", "--json"]) == 0
+        d = json.loads(capsys.readouterr().out)
+        del d["out"], d["seconds"]  # where it was written, how long it took
+        return d
+
+    own = doc("orthoglide_2dof")  # its sidecar: effector tool, reference table
+    assert (own["frame"], own["reference"], own["rows"]) == ("tool", "table", "xy")
+    assert own == doc("orthoglide_2dof", "--frame", "tool", "--reference", "table")
+    given = doc("orthoglide_2dof", "--frame", "tool")
+    assert (given["frame"], given["reference"], given["rows"]) == ("tool", "world", "xy")
+    big = doc(biglide)  # chosen by the loader: the last frame of the longest branch, in world
+    assert (big["frame"], big["reference"], big["rows"]) == ("tool", "world", "xy")
+    assert big == doc(biglide, "--frame", "tool")
+    x = doc(biglide, "--rows", "x")
+    assert (x["frame"], x["reference"], x["rows"]) == ("tool", "world", "x")
+
+
+def test_a_default_task_that_cannot_move_is_refused_in_one_line(tmp_path):
+    """A sidecar ``effector: base_link``: the load warns, the analysis exits 2 naming the frame
+    and writes nothing."""
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[1] / "urdf" / "fivebar.urdf"
+    (tmp_path / "fb.urdf").write_text(src.read_text())
+    (tmp_path / "fb.closures.yaml").write_text(
+        src.with_name("fivebar.closures.yaml").read_text() + "effector: base_link\n"
+    )
+    out = tmp_path / "o"
+    argv = ["analyze", str(tmp_path / "fb.urdf"), "--grid", "4", "--out", str(out), "--quiet"]
+    r = subprocess.run([sys.executable, "-m", "pkm.cli", *argv], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    err = r.stderr.splitlines()
+    assert len(err) == 2 and err[-1].startswith(
+        "pkm-kinematics: error: frame 'base_link' cannot move relative to 'world'"
+    )
+    assert any(e.startswith("pkm-kinematics: warning: ") and "'base_link' cannot move" in e for e in err[:-1])
+    assert not out.exists()

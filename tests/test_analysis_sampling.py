@@ -125,6 +125,7 @@ def test_kappa_of_and_gci():
     [
         ({"frame": "nope"}, "unknown frame 'nope'"),
         ({"frame": "tool", "reference": "nope"}, "unknown reference 'nope'"),
+        ({"frame": "base_link"}, "frame 'base_link' cannot move relative to 'world'"),
         ({"frame": "tool", "rows": "xw"}, "unknown task row"),
         ({"frame": "tool", "rows": "x,x"}, "repeat"),
         ({"frame": "tool", "rows": 5}, "rows must be"),
@@ -183,3 +184,16 @@ def test_forward_restarts_keyword_is_checked_and_zero_keeps_a_warm_solution():
             robot.forward([0.52, 0.5], seed=q0, restarts=bad)
     Q, ok = robot.forward_many([[0.52, 0.5]], seeds=q0, restarts=0)
     assert ok.all() and np.allclose(Q[0], q, atol=1e-12)
+
+
+def test_analyze_without_a_frame_takes_the_robots_task(ortho):
+    """frame=None: robot.task (tool in table, rows xy, for the paper's Orthoglide); a frame
+    given alone: in world, rows xy, as before; the same numbers when the tasks coincide."""
+    own = analyze(ortho, grid=6, refine=False)
+    assert (own.task.frame, own.task.reference, own.task.rows) == ("tool", "table", "xy")
+    same = analyze(ortho, "tool", "table", grid=6, refine=False)
+    assert own.task == same.task and own.workspace_area == same.workspace_area
+    np.testing.assert_array_equal(own.kappa, same.kappa)
+    world = analyze(ortho, "tool", grid=6, refine=False)
+    assert (world.task.reference, world.task.rows) == ("world", "xy")
+    assert analyze(ortho, rows="x", grid=6, refine=False).task.rows == "x"

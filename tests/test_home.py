@@ -318,3 +318,106 @@ def test_a_reference_that_is_the_default_effector_is_refused():
     robot = pkm.load(src, closures={**side, "reference": "tool"})  # the effector by default: 'tool'
     with pytest.raises(ClosureSpecError, match="reference names the effector frame 'tool'"):
         _ = robot.task
+
+
+# -- the default task: a frame that cannot move, rows no more than the degrees of freedom ------------
+def _fivebar_with(tmp_path, extra: str) -> Path:
+    """The bundled five-bar's URDF with its sidecar plus ``extra`` (YAML lines)."""
+    src = ROOT / "urdf" / "fivebar.urdf"
+    (tmp_path / "fivebar.urdf").write_text(src.read_text())
+    (tmp_path / "fivebar.closures.yaml").write_text(src.with_name("fivebar.closures.yaml").read_text() + extra)
+    return tmp_path / "fivebar.urdf"
+
+
+def test_moving_joints_are_the_tree_path_between_frame_and_reference(tmp_path):
+    """The five-bar's tree (urdf/fivebar.urdf): tool hangs from dist_1 (p1) on prox_1 (q1), tip_2
+    from dist_2 (p2) on prox_2 (q2), both arms from base_link; the floating four-bar's base body
+    rides on its free flyer, which is an input, not a motion."""
+    from pkm.core.home import moving_joints
+    from tests import closed_fixtures as cf
+
+    r = pkm.load("fivebar")
+    assert moving_joints(r, "tool") == ("q1", "p1")
+    assert moving_joints(r, "tool", "base_link") == ("q1", "p1")
+    assert moving_joints(r, "base_link", "tool") == ("q1", "p1")  # relative motion goes both ways
+    assert moving_joints(r, "tip_2", "tool") == ("q1", "p1", "q2", "p2")
+    assert moving_joints(r, "base_link") == () and moving_joints(r, "universe") == ()
+    f = cf.load(tmp_path, "floating_fourbar_mjcf")
+    assert moving_joints(f, "base") == () and moving_joints(f, "coupler_end", "base") == ("j_crank", "j_coupler")
+
+
+def test_a_default_effector_that_cannot_move_warns_once_and_its_task_is_refused(tmp_path):
+    """``effector: base_link``: the frame is the base itself. One PkmWarning at load naming it;
+    inverse kinematics and the analysis of that task raise PkmError; its Jacobian, asked for
+    explicitly, is the zero it is (on the ordinary five-bar too)."""
+    from pkm.analysis import analyze
+    from pkm.errors import PkmError
+
+    with pytest.warns(PkmWarning, match="frame 'base_link' cannot move relative to 'world'") as seen:
+        r = pkm.load(_fivebar_with(tmp_path, "effector: base_link\n"))
+    assert sum("cannot move" in str(w.message) for w in seen) == 1
+    assert r.task.frame == "base_link"
+    q = r.home
+    p = r.task_coordinates(q)
+    for call in (lambda: r.inverse(p), lambda: r.inverse_path([p]), lambda: r.inverse(p, r.task)):
+        with pytest.raises(PkmError, match="frame 'base_link' cannot move relative to 'world'"):
+            call()
+    with pytest.raises(PkmError, match="frame 'base_link' cannot move relative to 'world'"):
+        analyze(r, grid=4)
+    fb = pkm.load("fivebar")  # a moving default task: no warning (pytest: warnings are errors)
+    assert np.array_equal(fb.jacobian(fb.home, frame="base_link", rows="xyz"), np.zeros((3, 2)))
+    with pytest.raises(PkmError, match="frame 'base_link' cannot move"):
+        fb.inverse([0.0, 0.0], frame="base_link")
+    with pytest.raises(PkmError, match="same frame 'tool'"):  # the caller's own check still speaks first
+        fb.inverse([0.0, 0.0], frame="tool", reference="tool")
+
+
+def _crank_rocker() -> tuple[str, dict]:
+    """A planar crank-rocker (m, rad): ground pivots (0, 0) and (0.5, 0); crank 0.2 (motor
+    ``a``, limits +-1 so home is a = 0), coupler 0.5, rocker 0.4; at a = 0 the coupler meets
+    the rocker at (0.5, 0.4). The effector ``pen`` rides on the coupler at (0.25, 0.1)."""
+    from tests import closed_fixtures as F
+
+    parts = [F._link(n) for n in ("base", "crank", "coupler", "coupler_tip", "pen", "rocker", "rocker_tip")]
+    parts += [
+        F._joint("a", "revolute", "base", "crank", limits=(-1.0, 1.0)),
+        F._joint("b", "revolute", "crank", "coupler", (0.2, 0, 0)),
+        F._joint("coupler_tip_joint", "fixed", "coupler", "coupler_tip", (0.5, 0, 0)),
+        F._joint("pen_joint", "fixed", "coupler", "pen", (0.25, 0.1, 0)),
+        F._joint("d", "revolute", "base", "rocker", (0.5, 0, 0)),
+        F._joint("rocker_tip_joint", "fixed", "rocker", "rocker_tip", (0.4, 0, 0)),
+    ]
+    side = {"closed_loop": [["coupler_tip", "rocker_tip"]], "type": ["3d"], "name_mot": ["a"], "effector": "pen"}
+    return F._robot("crank_rocker", parts), side
+
+
+def test_a_one_motor_robot_gets_one_row_the_axis_it_moves_most_along(tmp_path):
+    """Mobility 1: the default task has one row, the axis along which the pen moves most at
+    home, by central differences of forward kinematics (not the Jacobian); inverse
+    kinematics then reaches points of the pen's curve along it. A sidecar's ``rows:`` is kept."""
+    from tests import closed_fixtures as F
+
+    urdf, side = _crank_rocker()
+    r = pkm.load(F.write(tmp_path / "one", "crank_rocker", urdf, side))
+    assert r.mobility == 1 and r.mobility_info.idle == 0
+    h = 1e-6
+    dp = (r.frame_position(r.forward([h]), "pen") - r.frame_position(r.forward([-h]), "pen")) / (2 * h)
+    assert abs(dp[2]) < 1e-9 and min(abs(dp[0]), abs(dp[1])) > 0.01  # planar, moving in x and y
+    axis = "xy"[int(np.argmax(np.abs(dp[:2])))]
+    assert r.task == Task("pen", "world", (axis,))
+    i = "xyz".index(axis)
+    for a in (0.15, -0.2):
+        target = r.frame_position(r.forward([a]), "pen")[i]
+        q = r.inverse([target])
+        assert np.abs(r.constraint_residual(q)).max() <= 1e-10
+        assert r.frame_position(q, "pen")[i] == pytest.approx(target, abs=1e-10)
+        assert r.actuated_values(q)[0] == pytest.approx(a, abs=1e-8)
+    declared = pkm.load(F.write(tmp_path / "rows", "crank_rocker", urdf, {**side, "rows": "x,y"}))
+    assert declared.task == Task("pen", "world", "xy")
+
+
+def test_the_default_tasks_of_the_reference_robots_keep_their_rows(rrr3, delta):
+    """No more rows than the degrees of freedom: the 3-RRR (3, planar: x, y) and the Delta
+    (3: x, y, z) keep every row they move along (test_default_tasks: the paper, the five-bar, the biglide)."""
+    assert rrr3.task == Task("platform", "world", "xy")
+    assert delta.task == Task("platform", "world", "xyz")

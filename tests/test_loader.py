@@ -689,3 +689,64 @@ def test_actuated_and_free_of_the_wrong_kind_are_refused(tmp_path, kw):
         pkm.load(asset_path("fivebar"), **kw)
     with pytest.raises(PkmError):
         pkm.load("fivebar", **kw)
+
+
+# -- actuated= and free=: names listed twice, joints free= cannot apply to, bundled names -------------
+@pytest.mark.parametrize("kind", ["urdf", "mjcf", "bundled"])
+@pytest.mark.parametrize(
+    "key, names", [("actuated", ["q1", "q1"]), ("free", ["p2", "p2"]), ("actuated", ["q2", "q1", "q2"])]
+)
+def test_a_joint_listed_twice_is_named(tmp_path, kind, key, names):
+    """``actuated=['q1', 'q1']`` is a typo, not a mobility problem: 'listed twice', naming the joint,
+    on every path (the MJCF one used to answer with the dependent-actuator message)."""
+    from pkm.describe.export import export_robot_mjcf
+
+    src = {"urdf": asset_path("fivebar"), "bundled": "fivebar"}.get(kind)
+    if kind == "mjcf":
+        src = export_robot_mjcf(pkm.load("fivebar"), tmp_path / "m")
+    with pytest.raises(PkmError, match=rf"{key} lists joint '{names[-1]}' twice"):
+        pkm.load(src, **{key: names})
+
+
+def test_free_refuses_a_joint_the_actuators_and_loops_determine(tmp_path):
+    """The five-bar is fully driven: its passive joints p1, p2 follow from q1, q2 through the loop,
+    so ``free=['p1']`` means nothing and is refused (it used to be accepted and ignored), on the
+    URDF path, the bundled name and the command line. An under-actuated five-bar's undriven joints
+    are acknowledged (no warning); an idle joint is named as such."""
+    from pkm.cli.main import main
+    from tests import closed_fixtures as cf
+
+    for src in (asset_path("fivebar"), "fivebar"):
+        with pytest.raises(PkmError, match="free names 'p1', a joint the actuators and loop closures determine"):
+            pkm.load(src, free=["p1"])
+    argv = ["analyze", "fivebar", "--free", "p1", "--grid", "4", "--quiet", "--out", str(tmp_path / "o")]
+    assert main(argv) == 2 and not (tmp_path / "o").exists()
+    side = {"closed_loop": [["tool", "tip_2"]], "type": ["3d"], "name_mot": ["q1"]}
+    with warnings_as_errors():  # q1 alone: p1, q2, p2 undriven, acknowledged
+        u = pkm.load(asset_path("fivebar"), closures=side, free=["p1", "q2", "p2"])
+    assert u.mobility_info.undriven == ("p1", "q2", "p2")
+    urdf, coax = cf.coaxial_fivebar()  # e1/e2: the welded tip body's idle spin
+    p = cf.write(tmp_path / "coax", "coax", urdf, coax)
+    with pytest.raises(PkmError, match="free names 'e1', a joint of an idle motion"):
+        pkm.load(p, free=["e1"])
+
+
+def test_a_bundled_name_takes_actuated_and_free_as_its_urdf_does():
+    """``pkm.load('fivebar', ...)`` said "MJCF only"; now it is its URDF with the same options:
+    the same robot, the same undriven motions, the same refusals."""
+    with pytest.warns(PkmWarning, match="p1, q2, p2 are not driven") as by_name:
+        a = pkm.load("fivebar", actuated=["q1"])
+    with pytest.warns(PkmWarning, match="p1, q2, p2 are not driven") as by_path:
+        b = pkm.load(asset_path("fivebar"), actuated=["q1"])
+    assert len(by_name) == len(by_path) == 1
+    assert a.actuated == b.actuated == ("q1",) and a.mobility_info == b.mobility_info
+    with warnings_as_errors():
+        c = pkm.load("fivebar", actuated=["q1"], free=["p1", "q2", "p2"])
+        assert c.mobility_info.undriven == ("p1", "q2", "p2")
+        swapped = pkm.load("fivebar", actuated=["q2", "q1"])
+        assert swapped.actuated == ("q2", "q1")
+        np.testing.assert_allclose(swapped.forward([0.3, 0.2]), pkm.load("fivebar").forward([0.2, 0.3]), atol=1e-9)
+        paper = pkm.load("assisted_pkm", actuated=["rho2", "rho1", "rho3"], gamma1_deg=50)
+        assert paper.actuated == ("rho2", "rho1", "rho3") and paper.design.gamma1_deg == pytest.approx(50)
+    with pytest.raises(PkmError, match="free names 'rho3'"):
+        pkm.load("assisted_pkm", free=["rho3"])

@@ -235,3 +235,25 @@ def test_a_spec_pickles_with_its_default_task_and_home():
 def test_a_home_value_beyond_float_range_is_refused():
     with pytest.raises(ClosureSpecError, match=r"home\[0\] must be a finite number"):
         parse_sidecar({**GOOD, "home": [10**400, 0.0, 0.0]})
+
+
+@pytest.mark.parametrize(
+    "rows, axes", [("xy", ("x", "y")), ("y, x", ("y", "x")), (["x", "rz"], ("x", "rz")), ("full", None)]
+)
+def test_rows_of_the_default_task_parse_as_task_rows(rows, axes):
+    """``rows:`` declares the default task's rows in :func:`pkm.core.task.parse_axes` spelling;
+    it survives pickling with the rest of the spec."""
+    import pickle
+
+    from pkm.core.task import AXES
+
+    s = parse_sidecar({**GOOD, "rows": rows})
+    assert s.rows == (axes or AXES) and "rows" not in s.extras
+    assert pickle.loads(pickle.dumps(s)).rows == s.rows
+    assert parse_sidecar(GOOD).rows is None
+
+
+@pytest.mark.parametrize("rows", ["xw", "x,x", "", 5, ["x", 1], {"x": 1}])
+def test_bad_rows_are_refused_naming_the_key(rows):
+    with pytest.raises(ClosureSpecError, match="<dict>: 'rows': "):
+        parse_sidecar({**GOOD, "rows": rows})
