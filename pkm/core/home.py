@@ -454,6 +454,10 @@ def still_message(robot, frame: str, reference: str) -> str | None:
     )
 
 
+#: Not yet looked at (:func:`check_moves`' cache holds None for "moves" and a message for "does not").
+_UNKNOWN = object()
+
+
 def check_moves(robot, frame, reference) -> None:
     """Refuse a task whose frame cannot move relative to its reference (inverse kinematics,
     analyses); the answer is kept per (frame, reference). Frames given as a
@@ -464,15 +468,16 @@ def check_moves(robot, frame, reference) -> None:
         PkmError: the frame cannot move relative to the reference (:func:`still_message`).
     """
     try:
-        known = robot.__dict__.setdefault("_still", {}).get((frame, reference), 0)
+        known = robot.__dict__.setdefault("_still", {}).get((frame, reference), _UNKNOWN)
     except TypeError:  # unhashable: the caller names what is wrong
         return
     if known is None:
         return
-    if known == 0:
-        f, r = frame, reference
-        if isinstance(f, Task):
-            f, r = f.frame, f.reference if r is None else r
+    if known is _UNKNOWN:
+        if isinstance(frame, Task):
+            f, r = frame.frame, (frame.reference if reference is None else reference)
+        else:
+            f, r = frame, reference
         if f is None or r is None:
             d = robot.task
             f, r = (d.frame if f is None else f), (d.reference if r is None else r)
