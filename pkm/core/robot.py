@@ -520,8 +520,10 @@ class ClosedLoopRobot:
     def task(self):
         """The robot's default :class:`pkm.core.task.Task` (frame, reference, rows): the
         sidecar's ``effector:`` / ``reference:``, the community's ``effector`` frame, or
-        the last frame of the longest branch, in ``world``; rows: the translational ones
-        the frame moves along at home (:func:`pkm.core.home.default_task`)."""
+        the last frame of the longest branch, in ``world``; rows: the sidecar's ``rows:``,
+        else the translational ones the frame moves along at home, at most as many as the
+        degrees of freedom that move frames (mobility less idle motions; mobility 1: the
+        one axis of the largest motion at home), see :func:`pkm.core.home.default_task`."""
         t = self.__dict__.get("_task")
         if t is None:
             from pkm.core.home import default_task
