@@ -421,3 +421,15 @@ def test_the_default_tasks_of_the_reference_robots_keep_their_rows(rrr3, delta):
     (3: x, y, z) keep every row they move along (test_default_tasks: the paper, the five-bar, the biglide)."""
     assert rrr3.task == Task("platform", "world", "xy")
     assert delta.task == Task("platform", "world", "xyz")
+
+
+def test_a_frame_that_only_turns_gets_the_rows_it_turns_about(tmp_path):
+    """``effector: q1``, the joint's own frame: its origin stays on the axis (no translational
+    row moves), it turns about z at q1's rate and not at all with q2 (the URDF: q1 about z at the
+    base). Its task is rz (it used to be xyz with an all-zero Jacobian); inverse kinematics of an
+    angle sets q1 to it."""
+    r = pkm.load(_fivebar_with(tmp_path, "effector: q1\n"))
+    assert r.task == Task("q1", "world", "rz")
+    np.testing.assert_allclose(r.jacobian(r.home), [[1.0, 0.0]], atol=1e-12)
+    q = r.inverse([r.actuated_values(r.home)[0] + 0.1])
+    assert r.actuated_values(q)[0] == pytest.approx(r.actuated_values(r.home)[0] + 0.1, abs=1e-10)

@@ -34,7 +34,9 @@ frame of the longest branch of the tree; the reference is the sidecar's ``refere
 else ``"world"``; the rows are the sidecar's ``rows:`` when it declares them, else the
 translational rows along which that frame moves at home (``xy`` for a planar robot in
 the xy plane, ``xyz`` for a Delta), at most as many as the mechanism's degrees of freedom
-that move frames (``robot.mobility`` less its idle motions): a robot of mobility 1 whose
+that move frames (``robot.mobility`` less its idle motions; a frame whose origin does not
+move at home but turns, such as a joint's own frame, gets the rotational rows it turns
+about instead, under the same cap): a robot of mobility 1 whose
 effector moves in a plane gets the one axis it moves most along at home, one of mobility
 2 moving in space the two rows of the largest motion (the largest product of the
 singular values of their Jacobian). Without a home the rows are ``xyz``. A default frame
@@ -524,15 +526,19 @@ def default_task(robot) -> Task:
         try:
             from pkm.core.jacobian import closed_loop_jacobian
 
-            J = closed_loop_jacobian(robot, home, frame, reference, "xyz")
-            scale = max(float(np.abs(J).max()), 1e-300)
-            moving = tuple(i for i, row in enumerate(J) if np.abs(row).max() > 1e-9 * scale)
             info = robot.mobility_info
             k = max(1, int(info.mobility) - int(info.idle))
-            if len(moving) > k:
-                moving = _motion_rows(J, moving, k)
-            if moving:
-                axes = tuple(("x", "y", "z")[i] for i in moving)
+            # the translational rows; for a frame whose origin stays put (a joint's own frame
+            # on its axis), the rotational ones
+            for names in (("x", "y", "z"), ("rx", "ry", "rz")):
+                J = closed_loop_jacobian(robot, home, frame, reference, names)
+                scale = max(float(np.abs(J).max()), 1e-300)
+                moving = tuple(i for i, row in enumerate(J) if np.abs(row).max() > 1e-9 * scale)
+                if moving:
+                    if len(moving) > k:
+                        moving = _motion_rows(J, moving, k)
+                    axes = tuple(names[i] for i in moving)
+                    break
         except PkmError:
             pass
     return Task(frame, reference, parse_axes(axes))
