@@ -257,3 +257,11 @@ def test_rows_of_the_default_task_parse_as_task_rows(rows, axes):
 def test_bad_rows_are_refused_naming_the_key(rows):
     with pytest.raises(ClosureSpecError, match="<dict>: 'rows': "):
         parse_sidecar({**GOOD, "rows": rows})
+
+
+def test_a_spec_built_directly_normalises_its_rows():
+    from pkm.core.sidecar import ClosureSpec
+
+    assert ClosureSpec((), (), ("a",), rows="y, x").rows == ("y", "x")
+    with pytest.raises(ClosureSpecError, match="'rows': unknown task row"):
+        ClosureSpec((), (), ("a",), rows="q", source="mine")

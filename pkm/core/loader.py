@@ -221,9 +221,11 @@ def _names(value, what: str) -> tuple:
         items = None
     if items is None or not all(isinstance(a, str) for a in items):
         raise PkmError(f"{what} must be a list of joint names, got {brief(value)}")
-    dup = next((a for a in items if items.count(a) > 1), None)
-    if dup is not None:
-        raise PkmError(f"{what} lists joint {brief(dup)} twice")
+    seen: set[str] = set()
+    for a in items:
+        if a in seen:
+            raise PkmError(f"{what} lists joint {brief(a)} twice")
+        seen.add(a)
     return items
 
 

@@ -90,7 +90,7 @@ class ClosureSpec:
 
     Raises:
         ClosureSpecError: ``pairs`` and ``types``, or ``joint_names`` and
-            ``joint_types``, of different lengths.
+            ``joint_types``, of different lengths; ``rows`` that are not task rows.
     """
 
     pairs: tuple[tuple[str, str], ...]
@@ -106,6 +106,8 @@ class ClosureSpec:
     rows: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.rows is not None:
+            object.__setattr__(self, "rows", _task_rows(self.rows, self.source))
         if len(self.pairs) != len(self.types):
             raise ClosureSpecError(f"{self.source}: {len(self.pairs)} closure pair(s) but {len(self.types)} type(s)")
         if len(self.joint_names) != len(self.joint_types):
