@@ -685,10 +685,9 @@ def test_actuated_and_free_of_the_wrong_kind_are_refused(tmp_path, kw):
     pytest.importorskip("mujoco")
     with pytest.raises(PkmError, match="must be a list of joint names"):
         pkm.load(write(tmp_path, "defaults"), **kw)
-    with pytest.raises(PkmError, match="must be a list of joint names|apply to MJCF files only"):
-        pkm.load(asset_path("fivebar"), **kw)
-    with pytest.raises(PkmError):
-        pkm.load("fivebar", **kw)
+    for src in (asset_path("fivebar"), "fivebar"):  # a bundled name as its URDF
+        with pytest.raises(PkmError, match="must be a list of joint names"):
+            pkm.load(src, **kw)
 
 
 # -- actuated= and free=: names listed twice, joints free= cannot apply to, bundled names -------------
