@@ -1,0 +1,286 @@
+"""The compiled lane of closed-loop inverse kinematics (the C module ``pkm.core._native``).
+
+:func:`pkm.core.inverse.inverse` spends most of a warm solve in the Python glue around
+microsecond Pinocchio calls. For the robots of its fast path whose system is square
+(revolute and prismatic joints only, '3d' closures, a translational task in the world,
+as many closure and task rows as coordinates: the five-bar, the biglide, the Delta) this
+module hands the common case of a solve to one C call: the first attempt of the
+continuation (Newton's iteration from the seed over the whole segment), with the checks
+and decisions of the Python path (seed closed, contraction, the mode determinants' signs,
+the limits). Anything else is handed back, and the Python path decides from the start.
+
+The kinematics of the C lane are its own (forward kinematics of the joint tree, the
+'3d' residual ``R1^T (p2 - p1)`` and its exact derivative, the task point and its
+Jacobian), in Pinocchio's conventions. Pinocchio stays the reference: a lane is built
+only when its F and G equal those of the Python fast path (Pinocchio's
+``computeJointJacobians``, the constraint models' ``calc``/``jacobian``,
+``getFrameJacobian``) at two configurations to 1e-12, and tests/test_native.py compares
+the lane with the Python path on every robot it applies to.
+
+The C module is built at install time (a C compiler; ``pip install`` goes on without it).
+Without it, :data:`AVAILABLE` is False and every solve takes the Python path: the same
+configurations up to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+try:
+    from pkm.core import _native
+except ImportError:  # not compiled: the Python path
+    _native = None  # type: ignore[assignment]
+
+__all__ = ["AVAILABLE", "ForwardLane", "NativeLane", "build_lane", "forward_lane"]
+
+#: True when the C module was built and imports.
+AVAILABLE = _native is not None
+
+_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+_CHECK_TOL = 1e-12  # largest |F - F_pin|, |G - G_pin| (relative to 1 + |.|) of an accepted plan
+
+
+class NativeLane:
+    """A compiled plan of one inverse problem (immutable; shared by threads).
+
+    Attributes:
+        plan: The C plan (a capsule).
+        nv: Coordinates (q = v).
+        nrows: Rows of F (every closure row and the task rows).
+        solve: ``solve(plan, q0, out, target, tol) -> (code, evaluations)``; code 0: out is
+            a converged configuration on the seed's modes within the limits; 4: the same,
+            with a joint outside its limits (revolutes may be wrapped into them); else
+            handed back.
+    """
+
+    __slots__ = ("nrows", "nv", "plan", "solve")
+
+    def __init__(self, plan, nv: int, nrows: int):
+        self.plan, self.nv, self.nrows = plan, nv, nrows
+        self.solve = _native.solve
+
+    def evaluate(self, q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(F, G) of the C lane at q, rows [live closure rows; task rows; structurally
+        zero closure rows] (the layout of :class:`pkm.core.inverse._Fast`)."""
+        F = np.empty(self.nrows)
+        G = np.empty((self.nrows, self.nv))
+        _native.evaluate(
+            self.plan, np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(target, dtype=float), F, G
+        )
+        return F, G
+
+
+def _joint_rows(m: pin.Model):
+    """(ints, doubles) of the joints 1..njoints-1, or None where a joint is not supported."""
+    ints: list[int] = []
+    dbl: list[float] = []
+    for j in range(1, m.njoints):
+        jm = m.joints[j]
+        name = jm.shortname()
+        if name in _REVOLUTE:
+            kind = 0
+        elif name in _PRISMATIC:
+            kind = 1
+        else:
+            return None
+        if jm.nq != 1 or jm.nv != 1 or jm.idx_q != jm.idx_v:
+            return None
+        jd = jm.createData()
+        jm.calc(jd, np.zeros(1))
+        S = np.asarray(jd.S, dtype=float).reshape(6)
+        axis = S[3:] if kind == 0 else S[:3]
+        if not abs(float(np.linalg.norm(axis)) - 1.0) <= 1e-12:
+            return None
+        M = m.jointPlacements[j]
+        ints += [int(m.parents[j]), kind, int(jm.idx_q)]
+        dbl += M.rotation.reshape(9).tolist() + M.translation.tolist() + axis.tolist()
+    return ints, dbl
+
+
+def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: int, max_step: float):
+    """The C plan of a robot's joints and '3d' closures with ``nt`` task rows (``axes``)
+    of ``frame`` (a ``pin.Frame``; None with nt = 0), the columns ``pas`` of the passive
+    block, the flags (square passive block, square system), ``limits`` ((idx_q, lo, hi)
+    each), or None where the robot is not one the C module handles."""
+    from pkm.core import inverse as inv  # the constants of the Python path (no import cycle at load)
+
+    m = robot.model
+    nc = robot.constraints.size
+    if (
+        not robot.euclidean
+        or robot.floating
+        or not nc
+        or any(k != "3d" for k in robot.constraints.kinds)
+        or len(robot.constraints.models) * 3 != nc
+    ):
+        return None
+    joints = _joint_rows(m)
+    if joints is None:
+        return None
+    ji, jd = joints
+    ints = [
+        _native.PLAN_VERSION,
+        m.njoints,
+        m.nv,
+        nc // 3,
+        int(robot.constraint_rows.size),
+        nt,
+        int(frame.parentJoint) if frame is not None else 0,
+        len(pas),
+        int(squares[0]),
+        int(squares[1]),
+        len(limits),
+        newton_iter,
+        *ji,
+    ]
+    dbl = list(jd)
+    for cm in robot.constraints.models:
+        ints += [int(cm.joint1_id), int(cm.joint2_id)]
+        dbl += cm.joint1_placement.rotation.reshape(9).tolist() + cm.joint1_placement.translation.tolist()
+        dbl += cm.joint2_placement.translation.tolist()
+    ints += [int(i) for i in robot.constraint_rows.tolist()]
+    ints += [int(i) for i in axes]
+    ints += [int(i) for i in pas]
+    ints += [int(e[0]) for e in limits]
+    dbl += frame.placement.translation.tolist() if frame is not None else [0.0, 0.0, 0.0]
+    for e in limits:
+        dbl += [float(e[1]), float(e[2])]
+    dbl += [inv.ACCEPT_TOL, max_step, inv._CONTRACTION]
+    if not all(math.isfinite(v) for v in dbl):
+        return None
+    try:
+        return _native.make_plan(np.array(ints, dtype=np.int64), np.array(dbl, dtype=float))
+    except ValueError:
+        return None
+
+
+def build_lane(prob, fast, square: bool = True) -> NativeLane | None:
+    """The compiled lane of an inverse problem, or None where it does not apply (no C
+    module, a joint type or a system it does not handle, or its numbers not those of the
+    Python fast path ``fast``: :class:`pkm.core.inverse._Fast`). ``square=False`` (tests)
+    also builds the plans of systems that are not square, which the C module only
+    evaluates."""
+    if _native is None or fast is None:
+        return None
+    from pkm.core import inverse as inv
+
+    robot = prob.robot
+    nv = robot.model.nv
+    if (square and fast.ncl + fast.n != nv) or not fast.all_cols:
+        return None
+    limits = [(e[1], e[2], e[3]) for e in prob.limits]  # (idx_v = idx_q here, lo, hi)
+    plan = _make_plan(
+        robot,
+        fast.n,
+        robot.model.frames[prob.fid],
+        prob.order,
+        prob.sign_pas.tolist(),
+        (prob.square_pas, prob.square_all),
+        limits,
+        inv._NEWTON_ITER,
+        inv._MAX_STEP,
+    )
+    if plan is None:
+        return None
+    lane = NativeLane(plan, nv, robot.constraints.size + fast.n)
+    return lane if _agrees(lane, prob, fast) else None
+
+
+class ForwardLane:
+    """The compiled lane of forward kinematics of one robot (immutable; shared by threads).
+
+    Attributes:
+        plan: The C plan (a capsule).
+        nv: Coordinates (q = v).
+        run: ``run(plan, q0, out, tol2, max_iter, window) -> (code, evaluations, |r|^2)``:
+            code 0: out closes every loop to |r|^2 <= tol2 with the passive joints inside
+            their limits (1e-9 slack); else handed back.
+    """
+
+    __slots__ = ("nv", "plan", "run")
+
+    def __init__(self, plan, nv: int):
+        self.plan, self.nv = plan, nv
+        self.run = _native.forward
+
+
+def forward_lane(robot) -> ForwardLane | None:
+    """The compiled lane of ``robot``'s forward kinematics (cached on the robot), or None
+    where it does not apply: no C module, a joint or closure it does not handle, a passive
+    block that is not square (as many closure rows not structurally zero as passive
+    coordinates), or its residual and Jacobian not Pinocchio's (checked at home and at a
+    configuration away from it, to 1e-12)."""
+    cached = robot.__dict__.get("_native_forward", False)
+    if cached is not False:
+        return cached
+    lane = None
+    if _native is not None:
+        from pkm.core import forward as fwd
+
+        pas = robot.passive_idx_v.tolist()
+        if pas and robot.constraint_rows.size == len(pas) and robot.actuated_idx_v.size:
+            limits = [(e[0], e[1], e[2]) for e in fwd.passive_limits(robot)]
+            plan = _make_plan(robot, 0, None, [], pas, (False, False), limits, 1, fwd._MAX_STEP)
+            if plan is not None:
+                lane = ForwardLane(plan, robot.model.nv)
+                if not _closures_agree(lane, robot):
+                    lane = None
+    robot.__dict__["_native_forward"] = lane
+    return lane
+
+
+def _closures_agree(lane: ForwardLane, robot) -> bool:
+    """The C plan's closure residual and Jacobian equal Pinocchio's
+    (``robot.constraint_residual`` / ``constraint_jacobian``) at two configurations."""
+    rows = robot.constraint_rows
+    zero = np.setdiff1d(np.arange(robot.constraints.size), rows)
+    order = np.concatenate([rows, zero])
+    try:
+        q0 = robot.home
+    except Exception:  # noqa: BLE001 - no home: a neutral configuration
+        q0 = pin.neutral(robot.model)
+    rng = np.random.default_rng(1)
+    nrow = robot.constraints.size
+    for q in (q0, q0 + rng.uniform(-0.2, 0.2, q0.size)):
+        F = np.empty(nrow)
+        G = np.empty((nrow, lane.nv))
+        _native.evaluate(lane.plan, q, np.zeros(0), F, G)
+        r = robot.constraint_residual(q)[order]
+        J = robot.constraint_jacobian(q)[order]
+        if not (np.abs(F - r) <= _CHECK_TOL * (1.0 + np.abs(r))).all():
+            return False
+        if not (np.abs(G - J) <= _CHECK_TOL * (1.0 + np.abs(J))).all():
+            return False
+    return True
+
+
+def _agrees(lane: NativeLane, prob, fast) -> bool:
+    """The lane's F and G equal the Python fast path's (Pinocchio's numbers) at home and at
+    a configuration away from it, to :data:`_CHECK_TOL` relative to 1 + |value|."""
+    robot = prob.robot
+    try:
+        q0 = robot.home
+    except Exception:  # noqa: BLE001 - no home: a neutral configuration
+        q0 = pin.neutral(robot.model)
+    rng = np.random.default_rng(0)
+    saved = prob.target.copy(), list(prob.target_list)
+    try:
+        prob.target = np.linspace(0.1, 0.3, prob.n)
+        prob.target_list = prob.target.tolist()
+        for q in (q0, q0 + rng.uniform(-0.2, 0.2, q0.size)):
+            F, G = lane.evaluate(q, prob.target)
+            Fp, Gp = fast.evaluate(q)
+            Fp, Gp = np.asarray(Fp, dtype=float), fast.matrix(Gp) if isinstance(Gp, tuple) else np.asarray(Gp)
+            if Fp.shape != F.shape or Gp.shape != G.shape:
+                return False
+            if not (np.abs(F - Fp) <= _CHECK_TOL * (1.0 + np.abs(Fp))).all():
+                return False
+            if not (np.abs(G - Gp) <= _CHECK_TOL * (1.0 + np.abs(Gp))).all():
+                return False
+    finally:
+        prob.target, prob.target_list = saved[0], saved[1]
+    return True
