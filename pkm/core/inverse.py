@@ -65,6 +65,7 @@ from scipy.linalg.lapack import dgetrs as _getrs
 
 from pkm.core.constraints import RANK_RTOL
 from pkm.core.forward import wrap_into
+from pkm.core.home import check_moves
 from pkm.core.native import build_lane
 from pkm.core.task import Task
 from pkm.errors import JointLimitError, PkmError, SingularityError, UnreachableError
@@ -1040,6 +1041,7 @@ def inverse(
     prob = b.plans.get(_DEFAULT) if b is not None and frame is None and reference is None and rows is None else None
     if prob is None:
         task = _invertible(resolve_task(robot, frame, reference, rows))
+        check_moves(robot, task.frame, task.reference)  # a frame that cannot move: refused, named
         prob = _problem(robot, task)
         if frame is None and reference is None and rows is None:
             robot.buffers().plans[_DEFAULT] = prob  # the robot's default task: found without hashing a Task
@@ -1190,6 +1192,7 @@ def inverse_path(robot, targets, frame=None, reference=None, rows=None, seed=Non
         PkmError: a malformed task, seed or target array (before anything is solved).
     """
     task = _invertible(resolve_task(robot, frame, reference, rows))
+    check_moves(robot, task.frame, task.reference)
     tol = _options(tol)
     prob = _problem(robot, task)
     if isinstance(targets, Sequence) and targets and all(isinstance(t, pin.SE3) for t in targets):

@@ -20,6 +20,8 @@ import pinocchio as pin
 from pkm.core.constraints import RANK_RTOL, ZERO_ROW_TOL, ConstraintStack
 from pkm.core.forward import _solve
 from pkm.core.forward import forward_many as _forward_many
+from pkm.core.inverse import inverse as _inverse
+from pkm.core.inverse import inverse_path as _inverse_path
 from pkm.core.jacobian import _fast2 as _fast_jacobian
 from pkm.core.jacobian import closed_loop_jacobian as _closed_loop_jacobian
 from pkm.core.jacobian import closed_loop_jacobians as _closed_loop_jacobians
@@ -649,14 +651,10 @@ class ClosedLoopRobot:
 
         Raises:
             UnreachableError, SingularityError, JointLimitError, PkmError: see
-            :func:`pkm.core.inverse.inverse`; PkmError too when the task's frame cannot
-            move relative to its reference (:func:`pkm.core.home.check_moves`).
+            :func:`pkm.core.inverse.inverse` (PkmError too when the task's frame cannot
+            move relative to its reference: :func:`pkm.core.home.check_moves`).
         """
-        from pkm.core.home import check_moves
-        from pkm.core.inverse import inverse
-
-        check_moves(self, frame, reference)
-        return inverse(self, target, frame, reference, rows, seed, tol=tol)
+        return _inverse(self, target, frame, reference, rows, seed, tol=tol)
 
     def inverse_path(self, targets, frame=None, reference=None, rows=None, seed=None, *, tol: float = 1e-12):
         """Follow targets (N, len(rows)) by continuation, each solve seeded by the
@@ -664,11 +662,7 @@ class ClosedLoopRobot:
         and reason of the stop). See :func:`pkm.core.inverse.inverse_path`; a task whose
         frame cannot move relative to its reference raises PkmError
         (:func:`pkm.core.home.check_moves`)."""
-        from pkm.core.home import check_moves
-        from pkm.core.inverse import inverse_path
-
-        check_moves(self, frame, reference)
-        return inverse_path(self, targets, frame, reference, rows, seed, tol=tol)
+        return _inverse_path(self, targets, frame, reference, rows, seed, tol=tol)
 
     def task_coordinates(self, q, frame=None, reference=None, rows=None) -> np.ndarray:
         """Task coordinates of q (m, rad), the map :meth:`inverse` inverts; see
