@@ -1193,7 +1193,7 @@ def _round3_cases():
                 _c("special_files", "reliability", "cli", "error", files={name: f}, argv=argv, timeout=10, isolate=True)
             )
     # 2. interrupted writes: SIGTERM/SIGHUP/SIGKILL at the commit's renames, stale leftovers
-    out.append(_c("interrupted", "reliability", "script", "error", isolate=True, timeout=120, script="killed_commits"))
+    # (SIGTERM/SIGHUP/SIGKILL at each rename of `urdf`'s commit: tests/test_interrupted_writes.py)
     out.append(_c("interrupted", "reliability", "script", "error", isolate=True, timeout=120, script="stale_leftovers"))
     out.append(
         _c("interrupted", "reliability", "script", "error", isolate=True, timeout=120, script="sigterm_reproduce")

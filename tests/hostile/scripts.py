@@ -38,12 +38,25 @@ def _one_line(err: str) -> None:
     assert len(lines) == 1 and lines[0].startswith("pkm-kinematics: "), f"not one line: {err[-300:]!r}"
 
 
+def _mid_run(p: subprocess.Popen, out: Path, timeout: float = 60.0) -> None:
+    """Wait until the command's staging folder in ``out`` holds a file (the run is computing,
+    its commit not begun), rather than a fixed time a faster run may outlast."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if any(any(d.iterdir()) for d in out.glob(".partial-*") if d.is_dir()):
+            return
+        if p.poll() is not None:
+            raise AssertionError(f"the run ended (status {p.returncode}) before writing into its staging folder")
+        time.sleep(0.005)
+    raise AssertionError(f"no file in a staging folder of {out} after {timeout:.0f} s")
+
+
 def ctrl_c_reproduce(W: Path) -> None:
     (W / "o").mkdir()
     (W / "o" / "notes.txt").write_text("mine")
     before = tree(W)
     p = _cli("reproduce", "--out", W / "o")
-    time.sleep(2.5)
+    _mid_run(p, W / "o")
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, f"status {p.returncode} after Ctrl-C: {err[-300:]!r}"
@@ -184,97 +197,6 @@ def threads(W: Path) -> None:
     assert bad == 0, f"{bad} mismatches between threads"
 
 
-def _stopped_at(args, k: int) -> subprocess.Popen:
-    """Run the CLI with the staging hook stopping it (SIGSTOP) before the k-th rename of its commit;
-    return once it is stopped (AssertionError if it ended first)."""
-    env = dict(os.environ, MPLBACKEND="Agg", PKM_TEST_COMMIT_STOP=str(k))
-    p = subprocess.Popen(
-        [sys.executable, "-m", "pkm.cli", *map(str, args)],
-        cwd=ROOT,
-        env=env,
-        text=True,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
-    end = time.monotonic() + 60
-    while time.monotonic() < end:
-        try:
-            state = Path(f"/proc/{p.pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            state = "gone"
-        if state == "T":
-            return p
-        if p.poll() is not None:
-            raise AssertionError(f"ended before rename {k}: {p.communicate()[1][-300:]!r}")
-        time.sleep(0.02)
-    p.kill()
-    p.communicate()
-    raise AssertionError(f"never reached rename {k}")
-
-
-def killed_commits(W: Path) -> None:
-    """`urdf` into a folder of an earlier run, ended by SIGTERM/SIGHUP/SIGKILL before renames 1..last:
-    the earlier outputs exactly (SIGKILL: after the next run's recovery), never a mix; a URDF never
-    loads beside a sidecar of the other run; the re-run needs no --force."""
-    import shutil
-
-    out = W / "o"
-    p = _cli("urdf", "--gamma1", "50", "--out", out)
-    _, err = p.communicate(timeout=60)
-    assert p.returncode == 0, err[-300:]
-    old = tree(out)
-    last = 1 + 2 * len(old) + 1  # the journal, two renames per file (its manifest too), the journal's removal
-    runs = []
-    for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGKILL):
-        for k in (1, 2, 5, last):
-            d = W / f"{sig.name}-{k}"
-            shutil.copytree(out, d)
-            runs.append((sig, k, d, _stopped_at(["urdf", "--gamma1", "60", "--out", d], k)))
-    try:
-        for sig, k, d, p in runs:
-            _check_killed(sig, k, d, p, old)
-    finally:
-        for *_, p in runs:
-            if p.poll() is None:
-                p.kill()
-                p.communicate()
-
-
-def _check_killed(sig, k, d, p, old) -> None:
-    import pkm
-
-    if True:
-        os.kill(p.pid, sig)
-        os.kill(p.pid, signal.SIGCONT)
-        _, err = p.communicate(timeout=60)
-        where = f"{sig.name} before rename {k}"
-        if sig == signal.SIGKILL:
-            assert p.returncode == -9, where
-            if (d / ".pkm-commit.json").exists():  # mid-commit: readers refuse until a run recovers
-                try:
-                    pkm.load(d / "assisted_pkm.urdf")
-                except pkm.PkmError as exc:
-                    assert "interrupted" in str(exc), f"{where}: {exc}"
-                else:
-                    raise AssertionError(f"{where}: a URDF loaded from a folder in mid-commit")
-            else:  # before the journal: the earlier outputs, and a staging folder the next run removes
-                seen = {n: h for n, h in tree(d).items() if not n.startswith(".partial-")}
-                assert seen == old, f"{where}: outputs changed without a journal"
-        else:
-            assert p.returncode == 128 + sig, f"{where}: status {p.returncode}: {err[-300:]!r}"
-            _one_line(err)
-            assert tree(d) == old, f"{where}: the folder is not its earlier state"
-        r = _cli("urdf", "--gamma1", "60", "--out", d)
-        _, err = r.communicate(timeout=60)
-        assert r.returncode == 0, f"{where}: re-run refused: {err[-300:]!r}"
-        new = tree(d)
-        assert set(new) == set(old) and new != old, f"{where}: after the re-run {sorted(set(new) ^ set(old))}"
-        assert (
-            "60" in (d / "assisted_pkm.closures.yaml").read_text()
-            or new["assisted_pkm.urdf"] != old["assisted_pkm.urdf"]
-        ), where
-
-
 def stale_leftovers(W: Path) -> None:
     """A staging folder of a killed run (with our marker, its process gone) is removed by the next
     run; a user's `.partial-x` folder is left alone."""
@@ -299,7 +221,7 @@ def sigterm_reproduce(W: Path) -> None:
     before = tree(W)
     for sig in (signal.SIGTERM, signal.SIGHUP):
         p = _cli("reproduce", "--out", W / "o")
-        time.sleep(2.5)
+        _mid_run(p, W / "o")
         p.send_signal(sig)
         _, err = p.communicate(timeout=60)
         assert p.returncode == 128 + sig, f"status {p.returncode} after {sig.name}: {err[-300:]!r}"
