@@ -131,3 +131,16 @@ def test_yaml_numbers_are_yaml_1_2(tmp_path):
     p.write_text("polyline: [[0, 0], [1:30, 0]]\n")
     with pytest.raises(PkmError, match="must be a number"):
         read_path(p)
+
+
+def test_a_long_path_keeps_its_file_name_in_messages(tmp_path):
+    """A path longer than the message's 80 characters keeps its end (the file name)."""
+    d = tmp_path / ("deep_folder_" * 8)
+    d.mkdir()
+    f = d / "bomb.yaml"
+    f.write_text(BOMB)
+    assert len(str(f)) > 120
+    with pytest.raises(PkmError) as e:
+        read_path(f)
+    msg = str(e.value)
+    assert msg.startswith("...") and "bomb.yaml: more than" in msg and len(msg) < 200

@@ -19,6 +19,7 @@ import yaml
 from pkm.errors import PkmError
 from pkm.planning.toolpath import ToolPath, from_description, parse_gcode, short
 from pkm.util.files import read_text_bounded
+from pkm.util.text import path_text
 
 __all__ = ["DESCRIPTION_SUFFIXES", "MAX_ALIASES", "MAX_BYTES", "MAX_DEPTH", "MAX_NODES", "load_yaml", "read_path"]
 
@@ -118,7 +119,7 @@ def read_path(path) -> ToolPath:
         raise PkmError(f"tool path must be a file path, got {type(path).__name__}")
     p = Path(path)
     text = read_text_bounded(p, MAX_BYTES, "tool path")
-    label = short(str(p), 80)
+    label = path_text(p, 80)  # a long path keeps its file name
     try:
         if p.suffix.lower() in DESCRIPTION_SUFFIXES:
             return from_description(load_yaml(text, label))

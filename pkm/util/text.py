@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import reprlib
 
-__all__ = ["MAX_REPR", "brief"]
+__all__ = ["MAX_REPR", "brief", "path_text"]
 
 #: Longest repr of user input put into a message, characters.
 MAX_REPR = 80
@@ -32,3 +32,10 @@ def brief(value, limit: int = MAX_REPR) -> str:
     except Exception:  # a broken __repr__ of a user object
         text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def path_text(path, limit: int = 80) -> str:
+    """A file path for a message, at most ``limit`` characters: a long one keeps its end
+    (the file name and the folders nearest to it) behind ``...``."""
+    text = str(path)
+    return text if len(text) <= limit else "..." + text[len(text) - (limit - 3) :]
