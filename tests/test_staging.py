@@ -186,3 +186,47 @@ def test_ctrl_c_during_commit_restores_everything(tmp_path, monkeypatch):
         _write(tmp_path, {"a.txt": "2", "b.txt": "2"})
     monkeypatch.undo()
     assert _tree(tmp_path) == before
+
+
+class _Ended(Exception):
+    pass
+
+
+@pytest.mark.parametrize("prefix", [".partial-", ".partial-old-"])
+def test_a_signal_while_a_staging_folder_is_made_leaves_nothing(tmp_path, monkeypatch, prefix):
+    """SIGTERM delivered right after a staging folder (the run's stage, or the commit's backup)
+    is created, before the code holds its name: the handler's exception (the CLI raises one)
+    still removes it. Signals are held while the folder is made, so the handler runs once
+    its name is kept; without that, the run once left ``.partial-*/.pkm-staging`` behind."""
+    import signal
+
+    real = staging._new_stage
+    armed = []
+
+    def made_then_signalled(out, p):
+        d = real(out, p)
+        if p == prefix and armed:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return d
+
+    def handler(signum, frame):
+        raise _Ended(signum)
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        monkeypatch.setattr(staging, "_new_stage", made_then_signalled)
+        out = tmp_path / "o"
+        out.mkdir()
+        (out / "mine.txt").write_text("mine")
+        if prefix == ".partial-old-":  # the backup is made at the commit: an earlier run's file to replace
+            with staged_output(out, ["a.txt"]) as stage:
+                (stage / "a.txt").write_text("old")
+        before = sorted(p.name for p in out.iterdir())
+        armed.append(True)
+        with pytest.raises(_Ended):
+            with staged_output(out, ["a.txt"]) as stage:
+                (stage / "a.txt").write_text("new")
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert sorted(p.name for p in out.iterdir()) == before
+    assert not list(out.glob(".partial-*"))

@@ -191,7 +191,8 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
     done = False
     try:
         try:
-            stage = _new_stage(out, ".partial-")
+            with _signals_held():  # a signal between its mkdir and this assignment would leave it behind
+                stage = _new_stage(out, ".partial-")
         except OSError as exc:
             raise _oserror(out, exc) from None
         try:
@@ -370,19 +371,22 @@ def _commit(out: Path, stage: Path, names: list[str], manifest: dict[str, str]) 
         json.dumps({"written_by": "pkm-kinematics", "files": {**keep, **new}}, indent=1, sort_keys=True),
         encoding="utf-8",
     )
-    backup = _new_stage(out, ".partial-old-")
-    order = [*names, MANIFEST]
-    existed = [n for n in order if os.path.lexists(out / n)]
-    journal = {
-        "pid": os.getpid(),
-        "stage": stage.name,
-        "backup": backup.name,
-        "names": order,
-        "existed": existed,
-    }
-    (stage / _JOURNAL_TMP).write_text(json.dumps(journal), encoding="utf-8")
+    backup: Path | None = None
+    journal: dict = {}
     k = 0
     try:
+        with _signals_held():  # a signal between its mkdir and this assignment would leave it behind
+            backup = _new_stage(out, ".partial-old-")
+        order = [*names, MANIFEST]
+        existed = [n for n in order if os.path.lexists(out / n)]
+        journal = {
+            "pid": os.getpid(),
+            "stage": stage.name,
+            "backup": backup.name,
+            "names": order,
+            "existed": existed,
+        }
+        (stage / _JOURNAL_TMP).write_text(json.dumps(journal), encoding="utf-8")
         k += 1
         _hook(k)
         os.replace(stage / _JOURNAL_TMP, out / JOURNAL)
@@ -408,12 +412,15 @@ def _commit(out: Path, stage: Path, names: list[str], manifest: dict[str, str]) 
                     pass
         raise
     finally:
-        shutil.rmtree(backup, ignore_errors=True)
+        if backup is not None:
+            shutil.rmtree(backup, ignore_errors=True)
 
 
 @contextmanager
 def _signals_held():
-    """Block SIGINT/SIGTERM/SIGHUP while a rollback runs (a second signal must not cut it short)."""
+    """Block SIGINT/SIGTERM/SIGHUP while a rollback runs (a second signal must not cut it short)
+    or a staging folder is made (a signal before the caller holds its name would leave it
+    behind); a signal that arrives meanwhile is delivered when the block ends."""
     sigs = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
     try:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
