@@ -140,11 +140,16 @@ def test_notebook2_animation_plays_in_a_browser(executed, tmp_path):
     page, _ = _animation_page(executed)
     f = tmp_path / "anim.html"
     f.write_text(page)
-    early = screenshot(f.as_uri(), tmp_path / "early.png", budget_ms=1200)
-    late = screenshot(f.as_uri(), tmp_path / "late.png", budget_ms=4000)
-    # the scene is drawn (not a blank page) and it moved between the two virtual times
-    assert (early.astype(int).sum(-1) < 600).sum() > 5000
-    changed = np.any(np.abs(early.astype(int) - late.astype(int)) > 40, axis=-1).sum()
+    # the scene is drawn (not a blank page) and it moved between the two virtual times; on a
+    # loaded machine Chromium may take both shots before the player starts (both at the first
+    # frame: seen once with the suite on two workers), so a second pair waits longer
+    for late_ms in (4000, 8000):
+        early = screenshot(f.as_uri(), tmp_path / "early.png", budget_ms=1200)
+        late = screenshot(f.as_uri(), tmp_path / "late.png", budget_ms=late_ms)
+        assert (early.astype(int).sum(-1) < 600).sum() > 5000
+        changed = np.any(np.abs(early.astype(int) - late.astype(int)) > 40, axis=-1).sum()
+        if changed > 2000:
+            break
     assert changed > 2000, changed
 
 

@@ -195,16 +195,17 @@ class _Ended(Exception):
 @pytest.mark.parametrize("prefix", [".partial-", ".partial-old-"])
 def test_a_signal_while_a_staging_folder_is_made_leaves_nothing(tmp_path, monkeypatch, prefix):
     """SIGTERM delivered right after a staging folder (the run's stage, or the commit's backup)
-    is created, before the code holds its name: the handler's exception (the CLI raises one)
-    still removes it. Signals are held while the folder is made, so the handler runs once
-    its name is kept; without that, the run once left ``.partial-*/.pkm-staging`` behind."""
+    is created, before the maker returns: the handler's exception (the CLI raises one) still
+    removes it, because its name is kept before the folder exists (a signal to a process with
+    threads is handled in the main thread at once, wherever it is). The run once left
+    ``.partial-*/.pkm-staging`` behind."""
     import signal
 
     real = staging._new_stage
     armed = []
 
-    def made_then_signalled(out, p):
-        d = real(out, p)
+    def made_then_signalled(out, p, *held):
+        d = real(out, p, *held)
         if p == prefix and armed:
             os.kill(os.getpid(), signal.SIGTERM)
         return d

@@ -26,10 +26,10 @@ import errno
 import hashlib
 import json
 import os
+import secrets
 import shutil
 import signal
 import stat
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -188,11 +188,11 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
     except OSError as exc:
         raise _oserror(out, exc) from None
     stage = None
+    held: list[Path] = []  # the stage's name, kept before it exists (a signal may come at any point)
     done = False
     try:
         try:
-            with _signals_held():  # a signal between its mkdir and this assignment would leave it behind
-                stage = _new_stage(out, ".partial-")
+            stage = _new_stage(out, ".partial-", held)
         except OSError as exc:
             raise _oserror(out, exc) from None
         try:
@@ -216,8 +216,7 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
             raise _oserror(out, exc) from None
         done = True
     finally:
-        if stage is not None:
-            shutil.rmtree(stage, ignore_errors=True)
+        _drop_stages(held)
         if not done:
             for d in created:
                 try:
@@ -251,10 +250,33 @@ def _ours(d: Path) -> int | None:
         return None
 
 
-def _new_stage(out: Path, prefix: str) -> Path:
-    d = Path(tempfile.mkdtemp(prefix=prefix, dir=out))
-    (d / _MARK).write_text(str(os.getpid()), encoding="ascii")
-    return d
+def _new_stage(out: Path, prefix: str, held: list) -> Path:
+    """Make a staging folder of ours (``prefix`` and a random name, our marker inside). Its
+    path is appended to ``held`` *before* the folder exists, so that a signal's exception
+    raised anywhere in here (in any thread of the process, a signal is handled in the main
+    one at once) leaves the caller a name to clean up (:func:`_drop_stages`)."""
+    while True:
+        d = out / f"{prefix}{secrets.token_hex(4)}"
+        held.append(d)
+        try:
+            os.mkdir(d, 0o700)
+        except FileExistsError:
+            held.remove(d)  # somebody else's: never ours to remove
+            continue
+        (d / _MARK).write_text(str(os.getpid()), encoding="ascii")
+        return d
+
+
+def _drop_stages(held: list) -> None:
+    """Remove the staging folders named in ``held`` that this process made: its marker, or
+    no marker yet (interrupted between the mkdir and the marker: then the folder is empty)."""
+    for d in held:
+        try:
+            mine = _ours(d) == os.getpid() or (d.is_dir() and not d.is_symlink() and not any(d.iterdir()))
+        except OSError:
+            continue
+        if mine:
+            shutil.rmtree(d, ignore_errors=True)
 
 
 def _rollback(out: Path, journal: dict) -> None:
@@ -371,12 +393,11 @@ def _commit(out: Path, stage: Path, names: list[str], manifest: dict[str, str]) 
         json.dumps({"written_by": "pkm-kinematics", "files": {**keep, **new}}, indent=1, sort_keys=True),
         encoding="utf-8",
     )
-    backup: Path | None = None
+    held: list[Path] = []  # the backup's name, kept before it exists
     journal: dict = {}
     k = 0
     try:
-        with _signals_held():  # a signal between its mkdir and this assignment would leave it behind
-            backup = _new_stage(out, ".partial-old-")
+        backup = _new_stage(out, ".partial-old-", held)
         order = [*names, MANIFEST]
         existed = [n for n in order if os.path.lexists(out / n)]
         journal = {
@@ -412,15 +433,12 @@ def _commit(out: Path, stage: Path, names: list[str], manifest: dict[str, str]) 
                     pass
         raise
     finally:
-        if backup is not None:
-            shutil.rmtree(backup, ignore_errors=True)
+        _drop_stages(held)
 
 
 @contextmanager
 def _signals_held():
-    """Block SIGINT/SIGTERM/SIGHUP while a rollback runs (a second signal must not cut it short)
-    or a staging folder is made (a signal before the caller holds its name would leave it
-    behind); a signal that arrives meanwhile is delivered when the block ends."""
+    """Block SIGINT/SIGTERM/SIGHUP while a rollback runs (a second signal must not cut it short)."""
     sigs = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
     try:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
