@@ -641,9 +641,7 @@ def _solve(
             b = getattr(robot._local, "buffers", None) or robot.buffers()
             if q is not None and b.errors is not None:
                 t = tol if tol < ACCEPT_TOL else ACCEPT_TOL
-                lane = robot.__dict__.get("_native_forward", False)
-                if lane is False:
-                    lane = forward_lane(robot)
+                lane = forward_lane(robot)  # cached on the robot
                 if lane is not None and _NATIVE:  # the common case in one C call (pkm.core.native)
                     out = np.empty(lane.nv)
                     if lane.run(lane.plan, q, out, t * t, max_iter, _STALL_WINDOW)[0] == 0 and (
@@ -688,9 +686,7 @@ def _close(
         return q
     b = getattr(robot._local, "buffers", None) or robot.buffers()
     limits = passive_limits(robot)
-    lane = robot.__dict__.get("_native_forward", False)
-    if lane is False:
-        lane = forward_lane(robot)
+    lane = forward_lane(robot)  # cached on the robot
     if lane is not None and _NATIVE and q.dtype == np.float64 and q.flags.c_contiguous and q.shape == (lane.nv,):
         out = np.empty(lane.nv)
     else:

@@ -209,9 +209,7 @@ def follow(robot, q0: np.ndarray, a: np.ndarray) -> np.ndarray:
     """
     b = robot.buffers()
     if _FAST and _NATIVE:
-        lane = robot.__dict__.get("_native_forward", False)
-        if lane is False:
-            lane = forward_lane(robot)
+        lane = forward_lane(robot)  # cached on the robot
         if lane is not None and q0.dtype == np.float64 and q0.flags.c_contiguous and q0.shape == (lane.nv,):
             trial = q0.copy()
             trial[robot.actuated_idx_q] = a

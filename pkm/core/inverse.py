@@ -1047,37 +1047,25 @@ def inverse(
             robot.buffers().plans[_DEFAULT] = prob  # the robot's default task: found without hashing a Task
     tol = min(tol, ACCEPT_TOL) if type(tol) is float and 0.0 < tol < math.inf else _options(tol)
     prob.set_target(target)
+    plain = (  # a float64 (nq,) seed, every entry finite: the one-call lanes take it as it is
+        type(seed) is np.ndarray
+        and seed.dtype == np.float64
+        and seed.shape == robot._shape_q
+        and math.isfinite(sum(seed.tolist()))
+    )
     if _NATIVE and _FAST:
         lane = prob._native
         if lane is False:
             lane = prob._native = build_lane(prob, prob.fast_ops(robot.buffers()))
         if lane is not None and tol >= lane.min_tol:  # below: rounding decides (pkm.core.native)
-            if seed is None:
-                q0 = robot.home
-            elif (
-                type(seed) is np.ndarray
-                and seed.dtype == np.float64
-                and seed.shape == robot._shape_q
-                and seed.flags.c_contiguous
-                and math.isfinite(sum(seed.tolist()))
-            ):
-                q0 = seed
-            else:
-                q0 = None
+            q0 = robot.home if seed is None else (seed if plain and seed.flags.c_contiguous else None)
             if q0 is not None:  # the common case in one C call (pkm.core.native): else the Python path decides
                 out = np.empty(lane.nv)
                 code = lane.solve(lane.plan, q0, out, prob.target, tol)[0]
                 if code == 0 or (code == 4 and _fit(prob.limits, out) is None):
                     return out
     fast = prob._fast
-    if (
-        _FAST
-        and type(fast) is _Fast22
-        and type(seed) is np.ndarray
-        and seed.dtype == np.float64
-        and seed.shape == robot._shape_q
-        and math.isfinite(sum(seed.tolist()))
-    ):
+    if _FAST and plain and type(fast) is _Fast22:
         q = fast.solve(seed, tol)  # the common case in one call (the same q as _solve's)
         if q is not None:
             return q

@@ -1,21 +1,24 @@
-"""The compiled lane of closed-loop inverse kinematics (the C module ``pkm.core._native``).
+"""The compiled lanes of closed-loop kinematics (the C module ``pkm.core._native``).
 
-:func:`pkm.core.inverse.inverse` spends most of a warm solve in the Python glue around
-microsecond Pinocchio calls. For the robots of its fast path whose system is square
-(revolute and prismatic joints only, '3d' closures, a translational task in the world,
-as many closure and task rows as coordinates: the five-bar, the biglide, the Delta) this
-module hands the common case of a solve to one C call: the first attempt of the
-continuation (Newton's iteration from the seed over the whole segment), with the checks
-and decisions of the Python path (seed closed, contraction, the mode determinants' signs,
-the limits). Anything else is handed back, and the Python path decides from the start.
+A warm solve of :mod:`pkm.core.inverse` or :mod:`pkm.core.forward` spends most of its time
+in the Python glue around microsecond Pinocchio calls. For robots of revolute and
+prismatic joints and '3d' closures this module hands the common case of three solves to
+one C call each, with the checks and decisions of the Python path; anything else is
+handed back, and the Python path decides from the start:
 
-The kinematics of the C lane are its own (forward kinematics of the joint tree, the
+- :class:`NativeLane` (inverse kinematics, a square closure + task system with a
+  translational task in the world: the five-bar, the biglide, the Delta): the first
+  attempt of the continuation (Newton from the seed over the whole segment; seed closed,
+  contraction, the mode determinants' signs, the limits);
+- :class:`ForwardLane` (a square passive block): forward kinematics' plain Gauss-Newton
+  steps while |r|^2 decreases, and the first attempt of :func:`pkm.core.home.follow`.
+
+The kinematics of the C lanes are their own (forward kinematics of the joint tree, the
 '3d' residual ``R1^T (p2 - p1)`` and its exact derivative, the task point and its
 Jacobian), in Pinocchio's conventions. Pinocchio stays the reference: a lane is built
-only when its F and G equal those of the Python fast path (Pinocchio's
-``computeJointJacobians``, the constraint models' ``calc``/``jacobian``,
+only when its F and G equal Pinocchio's (the constraint models' ``calc``/``jacobian``,
 ``getFrameJacobian``) at two configurations to 1e-12, and tests/test_native.py compares
-the lane with the Python path on every robot it applies to.
+the lanes with the Python path on every robot they apply to.
 
 The C module is built at install time (a C compiler; ``pip install`` goes on without it).
 Without it, :data:`AVAILABLE` is False and every solve takes the Python path: the same
@@ -198,14 +201,30 @@ def build_lane(prob, fast, square: bool = True) -> NativeLane | None:
     return lane if _agrees(lane, prob, fast) else None
 
 
+def _home_or_neutral(robot) -> np.ndarray:
+    """Where the lanes are checked and sized: the robot's home, else (no home) its neutral
+    configuration (a new array)."""
+    q = robot._home_or_none()
+    return pin.neutral(robot.model) if q is None else q.copy()
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """a equals b to :data:`_CHECK_TOL` relative to 1 + |b| (the same shape; NaN: False)."""
+    return a.shape == b.shape and bool((np.abs(a - b) <= _CHECK_TOL * (1.0 + np.abs(b))).all())
+
+
+def _checked_at(robot, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The two configurations a lane is checked at: home (or neutral) and one 0.2 rad/m
+    away in every coordinate, drawn with ``seed``."""
+    q0 = _home_or_neutral(robot)
+    return q0, q0 + np.random.default_rng(seed).uniform(-0.2, 0.2, q0.size)
+
+
 def _size(robot) -> float:
     """A bound of the distance of the robot's points from the world origin near home (m):
     the farthest joint origin at home plus the longest frame or closure-point offset."""
     m = robot.model
-    try:
-        q0 = robot.home
-    except Exception:  # noqa: BLE001 - no home: a neutral configuration
-        q0 = pin.neutral(m)
+    q0 = _home_or_neutral(robot)
     data = m.createData()
     pin.forwardKinematics(m, data, q0)
     far = max(float(np.linalg.norm(data.oMi[j].translation)) for j in range(m.njoints))
@@ -266,25 +285,19 @@ def forward_lane(robot) -> ForwardLane | None:
 
 def _closures_agree(lane: ForwardLane, robot) -> bool:
     """The C plan's closure residual and Jacobian equal Pinocchio's
-    (``robot.constraint_residual`` / ``constraint_jacobian``) at two configurations."""
+    (``robot.constraint_residual`` / ``constraint_jacobian``, on scratch buffers: the lane is
+    made inside a caller's solve) at two configurations."""
     rows = robot.constraint_rows
-    zero = np.setdiff1d(np.arange(robot.constraints.size), rows)
-    order = np.concatenate([rows, zero])
-    try:
-        q0 = robot.home
-    except Exception:  # noqa: BLE001 - no home: a neutral configuration
-        q0 = pin.neutral(robot.model)
-    rng = np.random.default_rng(1)
+    order = np.concatenate([rows, np.setdiff1d(np.arange(robot.constraints.size), rows)])
+    scratch = robot._new_buffers()
     nrow = robot.constraints.size
-    for q in (q0, q0 + rng.uniform(-0.2, 0.2, q0.size)):
+    for q in _checked_at(robot, 1):
         F = np.empty(nrow)
         G = np.empty((nrow, lane.nv))
         _native.evaluate(lane.plan, q, np.zeros(0), F, G)
-        r = robot.constraint_residual(q)[order]
-        J = robot.constraint_jacobian(q)[order]
-        if not (np.abs(F - r) <= _CHECK_TOL * (1.0 + np.abs(r))).all():
-            return False
-        if not (np.abs(G - J) <= _CHECK_TOL * (1.0 + np.abs(J))).all():
+        r = robot.constraint_residual(q, scratch)[order]
+        J = robot.constraint_jacobian(q, scratch)[order]
+        if not (_same(F, r) and _same(G, J)):
             return False
     return True
 
@@ -292,25 +305,15 @@ def _closures_agree(lane: ForwardLane, robot) -> bool:
 def _agrees(lane: NativeLane, prob, fast) -> bool:
     """The lane's F and G equal the Python fast path's (Pinocchio's numbers) at home and at
     a configuration away from it, to :data:`_CHECK_TOL` relative to 1 + |value|."""
-    robot = prob.robot
-    try:
-        q0 = robot.home
-    except Exception:  # noqa: BLE001 - no home: a neutral configuration
-        q0 = pin.neutral(robot.model)
-    rng = np.random.default_rng(0)
     saved = prob.target.copy(), list(prob.target_list)
     try:
         prob.target = np.linspace(0.1, 0.3, prob.n)
         prob.target_list = prob.target.tolist()
-        for q in (q0, q0 + rng.uniform(-0.2, 0.2, q0.size)):
+        for q in _checked_at(prob.robot, 0):
             F, G = lane.evaluate(q, prob.target)
             Fp, Gp = fast.evaluate(q)
-            Fp, Gp = np.asarray(Fp, dtype=float), fast.matrix(Gp) if isinstance(Gp, tuple) else np.asarray(Gp)
-            if Fp.shape != F.shape or Gp.shape != G.shape:
-                return False
-            if not (np.abs(F - Fp) <= _CHECK_TOL * (1.0 + np.abs(Fp))).all():
-                return False
-            if not (np.abs(G - Gp) <= _CHECK_TOL * (1.0 + np.abs(Gp))).all():
+            Gp = fast.matrix(Gp) if isinstance(Gp, tuple) else np.asarray(Gp)
+            if not (_same(F, np.asarray(Fp, dtype=float)) and _same(G, Gp)):
                 return False
     finally:
         prob.target, prob.target_list = saved[0], saved[1]
