@@ -231,3 +231,51 @@ def test_a_signal_while_a_staging_folder_is_made_leaves_nothing(tmp_path, monkey
         signal.signal(signal.SIGTERM, old)
     assert sorted(p.name for p in out.iterdir()) == before
     assert not list(out.glob(".partial-*"))
+
+
+@pytest.mark.parametrize("prefix", [".partial-", ".partial-old-"])
+def test_a_signal_while_the_marker_is_written_leaves_nothing(tmp_path, monkeypatch, prefix):
+    """The signal comes after the marker file is created and before its pid is written (the
+    hostile Ctrl-C / SIGTERM cases of `reproduce` signal as soon as the staging folder holds a
+    file, and once left ``.partial-*/.pkm-staging`` behind, its marker empty): the folder,
+    holding only an empty marker, is still removed."""
+    real = staging._put_mark
+    armed = []
+
+    def created_then_signalled(d):
+        if armed and d.name.startswith(".partial-old-") == (prefix == ".partial-old-"):
+            (d / ".pkm-staging").touch()
+            raise _Ended("between the marker's creation and its write")
+        real(d)
+
+    monkeypatch.setattr(staging, "_put_mark", created_then_signalled)
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "mine.txt").write_text("mine")
+    if prefix == ".partial-old-":
+        with staged_output(out, ["a.txt"]) as stage:
+            (stage / "a.txt").write_text("old")
+    before = {p.name: p.read_text() for p in out.iterdir()}
+    armed.append(True)
+    with pytest.raises(_Ended):
+        with staged_output(out, ["a.txt"]) as stage:
+            (stage / "a.txt").write_text("new")
+    assert {p.name: p.read_text() for p in out.iterdir()} == before
+    assert not list(out.glob(".partial-*"))
+
+
+def test_a_folder_of_someone_else_named_in_held_is_kept(tmp_path):
+    """Only an empty folder, or one holding nothing but an empty marker, counts as ours unmarked:
+    a folder with any other content (or a marker with another pid) is left alone."""
+    a = tmp_path / ".partial-a"
+    a.mkdir()
+    (a / ".pkm-staging").write_text("")
+    (a / "x").write_text("theirs")
+    b = tmp_path / ".partial-b"
+    b.mkdir()
+    (b / ".pkm-staging").write_text("1")
+    c = tmp_path / ".partial-c"
+    c.mkdir()
+    (c / ".pkm-staging").write_text("")
+    staging._drop_stages([a, b, c])
+    assert a.is_dir() and b.is_dir() and not c.exists()

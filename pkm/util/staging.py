@@ -263,16 +263,36 @@ def _new_stage(out: Path, prefix: str, held: list) -> Path:
         except FileExistsError:
             held.remove(d)  # somebody else's: never ours to remove
             continue
-        (d / _MARK).write_text(str(os.getpid()), encoding="ascii")
+        _put_mark(d)
         return d
+
+
+def _put_mark(d: Path) -> None:
+    """Write our marker (this process's pid) into the new staging folder ``d``."""
+    (d / _MARK).write_text(str(os.getpid()), encoding="ascii")
+
+
+def _unmarked(d: Path) -> bool:
+    """Whether ``d`` is a folder made but not yet marked: empty, or holding only an empty
+    marker (a signal between the marker's creation and its write)."""
+    if not d.is_dir() or d.is_symlink():
+        return False
+    entries = list(d.iterdir())
+    if not entries:
+        return True
+    if [e.name for e in entries] != [_MARK]:
+        return False
+    st = os.lstat(d / _MARK)
+    return stat.S_ISREG(st.st_mode) and st.st_size == 0
 
 
 def _drop_stages(held: list) -> None:
     """Remove the staging folders named in ``held`` that this process made: its marker, or
-    no marker yet (interrupted between the mkdir and the marker: then the folder is empty)."""
+    not marked yet (interrupted between the mkdir and the marker's write: then the folder is
+    empty or holds an empty marker)."""
     for d in held:
         try:
-            mine = _ours(d) == os.getpid() or (d.is_dir() and not d.is_symlink() and not any(d.iterdir()))
+            mine = _ours(d) == os.getpid() or _unmarked(d)
         except OSError:
             continue
         if mine:
