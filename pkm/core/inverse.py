@@ -66,6 +66,7 @@ from scipy.linalg.lapack import dgetrs as _getrs
 from pkm.core.constraints import RANK_RTOL
 from pkm.core.forward import wrap_into
 from pkm.core.home import check_moves
+from pkm.core.lipschitz import residual_bound
 from pkm.core.native import build_lane
 from pkm.core.task import Task
 from pkm.errors import JointLimitError, PkmError, SingularityError, UnreachableError
@@ -168,19 +169,24 @@ class _Problem:
         self._signs_for(self.free)
 
     def _signs_for(self, free: np.ndarray) -> None:
-        """Rows and columns of the determinants of :meth:`signs` for these free coordinates."""
-        robot = self.robot
-        fl = free.tolist()
-        self.sign_rows = np.concatenate([robot.constraint_rows, self.nc + np.arange(self.n)]).astype(int)
-        self.sign_pas = np.array([fl.index(i) for i in robot.passive_idx_v.tolist() if i in fl], dtype=int)
-        self.square_all = self.sign_rows.size == free.size
-        ncr = robot.constraint_rows.size
-        self.square_pas = ncr == self.sign_pas.size and ncr > 0
-        self.sign_block = np.ix_(self.sign_rows[:ncr], self.sign_pas)
+        """Rows and columns of the determinants of :meth:`signs` for these free coordinates
+        (kept per set of free coordinates: a held joint's plan is made once)."""
+        key = tuple(free.tolist())
+        known = self.__dict__.setdefault("_sign_plans", {})
+        plan = known.get(key)
+        if plan is None:
+            robot = self.robot
+            fl = list(key)
+            rows = np.concatenate([robot.constraint_rows, self.nc + np.arange(self.n)]).astype(int)
+            pas = np.array([fl.index(i) for i in robot.passive_idx_v.tolist() if i in fl], dtype=int)
+            ncr = robot.constraint_rows.size
+            square_pas = ncr == pas.size and ncr > 0
+            plan = known[key] = (rows, pas, rows.size == free.size, square_pas, np.ix_(rows[:ncr], pas))
+        self.sign_rows, self.sign_pas, self.square_all, self.square_pas, self.sign_block = plan
 
     def hold(self, iv: int) -> None:
         """Hold the coordinate of velocity index iv (a joint at its limit)."""
-        self.free = np.array([k for k in self.free.tolist() if k != iv], dtype=int)
+        self.free = self.free[self.free != iv]
         self._signs_for(self.free)
         if self._fast:
             self._fast.plan()  # type: ignore[union-attr]
@@ -453,7 +459,11 @@ def _continue(
     prob: _Problem, q: np.ndarray, b, tol: float, first=None, min_fraction: float = _MIN_FRACTION
 ) -> np.ndarray:
     """From q, the task error taken to zero along its segment (module docstring); it gives up
-    when the step falls below ``min_fraction`` of the segment.
+    when the step falls below ``min_fraction`` of the segment, or at once when the task error
+    at q is exactly zero (a joint just held at its limit: the closure rows are what is left)
+    and the first attempt fails: every shorter step would ask Newton's iteration the same
+    problem from the same q (the scale ``(1 - lam) e0`` is zero, bit for bit, for every lam),
+    so it would fail the same way, and :func:`_stop` gets the same arguments.
 
     Raises:
         UnreachableError, SingularityError: no step of the segment works.
@@ -467,6 +477,7 @@ def _continue(
     done, h = 0.0, 1.0
     start: tuple | None = (F, G)
     Gn = G
+    still = _CERTIFY and not e0.any()  # no task error at q: every attempt from q is the same problem
     while done < 1.0:
         h = min(h, 1.0 - done)
         lam = done + h
@@ -477,7 +488,7 @@ def _continue(
             h *= 2.0
             continue
         h *= 0.25
-        if h < min_fraction:
+        if h < min_fraction or still:
             _stop(prob, done, e0, G, ok and len(sig) > 0 and prob.signs(Gn) != sig)
     return q
 
@@ -491,6 +502,7 @@ def _continue_fast(
     sig = fast.signs(G)
     done, h = 0.0, 1.0
     start: tuple | None = (F, G)
+    still = _CERTIFY and not any(e0)  # see _continue
     while done < 1.0:
         h = min(h, 1.0 - done)
         lam = done + h
@@ -501,7 +513,7 @@ def _continue_fast(
             h *= 2.0
             continue
         h *= 0.25
-        if h < min_fraction:
+        if h < min_fraction or still:
             _stop(fast.prob, done, np.array(e0), fast.matrix(G), ok and len(sig) > 0 and fast.signs(Gn) != sig)
     return q
 
@@ -513,10 +525,10 @@ def _stop(prob: _Problem, done: float, e0: np.ndarray, G: np.ndarray, crossed: b
         SingularityError: Newton converged, but across a sign change of a mode determinant.
         UnreachableError: otherwise.
     """
-    s = np.linalg.svd(G, compute_uv=False)
-    ratio = float(s[-1] / s[0]) if s.size and s[0] > 0 else 0.0
     where = f"{100 * done:.3g} % of the way from the seed"
     if crossed:
+        s = np.linalg.svd(G, compute_uv=False)
+        ratio = float(s[-1] / s[0]) if s.size and s[0] > 0 else 0.0
         raise SingularityError(
             "parallel",
             f"the target is reached only across a singularity from the seed's mode (stopped {where}); "
@@ -544,6 +556,11 @@ _FAST = True
 #: Use the compiled lane (:mod:`pkm.core.native`) where it applies, within the fast path
 #: (tests switch it off to compare it with the Python fast path).
 _NATIVE = True
+#: Stop early where the outcome is already certain: a Newton iteration of the fast path as
+#: soon as it cannot converge any more (:func:`_cannot_converge`), a continuation whose
+#: every attempt is the same problem after its first failure (:func:`_continue`). Tests
+#: switch it off to compare with the full iterations.
+_CERTIFY = True
 #: A 2 x 2 block is solved in closed form when |det| > this times its squared Frobenius
 #: norm (else the general step decides, with its checks and its SVD).
 _BLOCK_RTOL = 1e-6
@@ -557,6 +574,21 @@ def _det_sign_np(A: np.ndarray) -> float:
     neg = sum(1 for v in lu.diagonal().tolist() if v < 0.0)
     neg += sum(1 for i, p in enumerate(piv.tolist()) if p != i)  # row swaps (getrf's 0-based pivots)
     return -1.0 if neg % 2 else 1.0
+
+
+def _cannot_converge(bound, q: np.ndarray, rho: float, prev: float, left: int, tol: float) -> bool:
+    """True when Newton's iteration at q (largest |F| entry ``rho``, previous step ``prev``,
+    ``left`` steps still allowed) can no longer reach |F| <= tol: each accepted step is at
+    most half the previous one or at most 1e3 tol (:func:`_newton`'s contraction test), so
+    every later iterate lies within ``D = prev + left 1e3 tol`` of q (max norm), where F
+    moves by at most ``L D`` (``bound``: :class:`pkm.core.lipschitz.ResidualBound`, L in that
+    box); ``rho > tol + L D`` (and a margin for rounding) leaves every later |F| above tol.
+    Checked on the bound's floor first (the common, converging case costs one comparison)."""
+    reach = prev + left * 1e3 * tol
+    if not rho > tol + bound.floor * reach:
+        return False
+    lip = bound.lipschitz(q, reach)
+    return rho > tol + lip * reach * (1.0 + 1e-9) + 1e-9 * (1.0 + lip)
 
 
 class _Fast:
@@ -600,9 +632,16 @@ class _Fast:
         self.free = prob.free
         self.nf = int(prob.free.size)
         self.all_cols = self.nf == self.prob.robot.model.nv
-        self.pas_ix = np.ix_(np.arange(self.ncl), prob.sign_pas)
         self.square_pas, self.square_all = prob.square_pas, prob.square_all
         self.live = self.ncl + self.n
+        key = tuple(self.free.tolist())
+        known = self.__dict__.setdefault("_plans", {})  # per set of free coordinates: made once
+        if key not in known:
+            bound = residual_bound(prob.robot, self.fid, prob.free)
+            known[key] = (np.ix_(np.arange(self.ncl), prob.sign_pas), bound)
+        self.pas_ix, bound = known[key]
+        #: Lipschitz bound of F for these free coordinates (:mod:`pkm.core.lipschitz`), or None.
+        self.bound = bound if _CERTIFY else None
 
     def evaluate(self, q: np.ndarray):
         """(F, G) at q, rows laid out as in the class docstring."""
@@ -676,15 +715,21 @@ class _Fast:
         return float(np.abs(v).max())
 
     def newton(self, q: np.ndarray, scale, tol: float, first=None):
-        """:func:`_newton` (same iteration and decisions)."""
+        """:func:`_newton` (same iteration and decisions), stopped as soon as it cannot
+        converge any more (:func:`_cannot_converge`: the q and G it returns then are not
+        those of the full iteration; callers use them only when it converged)."""
         F, G = first if first is not None else self.evaluate(q)
         tail = self.tail
         prev = math.inf
         maxabs = self.maxabs
-        for _ in range(_NEWTON_ITER):
+        bound = self.bound
+        for it in range(_NEWTON_ITER):
             self.shift(F, tail, scale)
-            if maxabs(F) <= tol:
+            rho = maxabs(F)
+            if rho <= tol:
                 return q, True, G
+            if bound is not None and prev < math.inf and _cannot_converge(bound, q, rho, prev, _NEWTON_ITER - it, tol):
+                return q, False, G
             dq = self.step(G, F)
             n = maxabs(dq)
             if n > _CONTRACTION * prev and n > 1e3 * tol:
@@ -1062,8 +1107,11 @@ def inverse(
             if q0 is not None:  # the common case in one C call (pkm.core.native): else the Python path decides
                 out = np.empty(lane.nv)
                 code = lane.solve(lane.plan, q0, out, prob.target, tol)[0]
-                if code == 0 or (code == 4 and _fit(prob.limits, out) is None):
+                if code == 0:
                     return out
+                if code == 4:  # the continuation's first attempt reached the target: _solve from there
+                    bad = _fit(prob.limits, out)
+                    return out if bad is None else _held(prob, out, bad, tol, _min_fraction)
     fast = prob._fast
     if _FAST and plain and type(fast) is _Fast22:
         q = fast.solve(seed, tol)  # the common case in one call (the same q as _solve's)
@@ -1096,6 +1144,19 @@ def _solve(prob: _Problem, q0: np.ndarray, tol: float, min_fraction: float = _MI
     bad = _fit(prob.limits, q) if prob.limits else None
     if bad is None:
         return q
+    return _held(prob, q, bad, tol, min_fraction)
+
+
+def _held(prob: _Problem, q: np.ndarray, bad: tuple, tol: float, min_fraction: float) -> np.ndarray:
+    """:func:`_solve` after its continuation reached the target at q with a joint beyond its
+    limits (``bad``: :func:`_fit`'s answer at q): that joint held at the limit it crossed and
+    the solve repeated with the others, until every joint fits or no solution is left.
+
+    Raises:
+        JointLimitError: an actuated joint is what stops it (named, with its value at q).
+        UnreachableError: a passive joint is.
+    """
+    b = prob.robot.buffers()
     held: list = []
     try:
         while bad is not None:
