@@ -5,6 +5,7 @@ build themselves: the five-bar, the biglide of examples/, a planar 3-RRR and a D
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ import pytest
 
 import pkm
 from pkm.core.task import Task
-from pkm.errors import JointLimitError, PkmError, UnreachableError
+from pkm.errors import JointLimitError, PkmError, PkmWarning, UnreachableError
 from tests.parallel_fixtures import RRR3, Delta, delta_ik, delta_robot, rrr3_ik, rrr3_modes, rrr3_robot
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -369,3 +370,136 @@ def test_one_call_lane_is_solve_in_its_common_case(which, request):
     open_seed = robot.home.copy()
     open_seed[robot.passive_idx_v[0]] += 0.05  # not closed (q = v here): forward first, in _solve
     assert fast.solve(open_seed, 1e-12) is None
+
+
+def _answer(solve):
+    """('q', q) or (error type, message) of solve()."""
+    try:
+        return ("q", solve())
+    except PkmError as exc:
+        return (type(exc).__name__, str(exc))
+
+
+def test_early_stops_keep_every_answer(tmp_path, rrr3, fivebar, monkeypatch):
+    """The certified early stops (pkm.core.inverse._CERTIFY: a Newton iteration that can no
+    longer converge by the Lipschitz bound, a held continuation with no task error stopped
+    after its first attempt) give every answer of the full iterations: the same q bit for
+    bit, or the same error and message, for targets inside, near and beyond the workspace
+    and the joint limits (a Delta with motors limited to +-0.3 rad: joints held at their
+    limits), from home and from a warm seed, with the compiled lane and without, at the
+    core's smallest step and at the cell tests' (1/16). The stops do fire, and save work."""
+    import pkm.core.inverse as inv
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        delta = delta_robot(tmp_path, limits=(-0.3, 0.3))
+    fired = [0]
+    certify = inv._cannot_converge
+
+    def counted(*args):
+        out = certify(*args)
+        fired[0] += out
+        return out
+
+    monkeypatch.setattr(inv, "_cannot_converge", counted)
+    evaluations = {True: 0, False: 0}
+    evaluate = inv._Fast.evaluate
+    rng = np.random.default_rng(17)
+    kinds = set()
+    for robot, rows, spread in ((delta, "xyz", 0.25), (rrr3, "xy", 0.3), (fivebar, "xy", 0.6)):
+        x0 = robot.task_coordinates(robot.home, None, None, rows)
+        warm = robot.inverse(x0 + 0.01, None, None, rows)
+        for _ in range(8):
+            x = x0 + rng.uniform(-spread, spread, x0.size)
+            for seed in (None, warm):
+                for native in (True, False):
+                    for fraction in (inv._MIN_FRACTION, 1.0 / 16):
+                        got = {}
+                        for flag in (True, False):
+
+                            def ev(self, q, flag=flag):
+                                evaluations[flag] += 1
+                                return evaluate(self, q)
+
+                            with monkeypatch.context() as m:
+                                m.setattr(inv, "_CERTIFY", flag)
+                                m.setattr(inv, "_NATIVE", native)
+                                m.setattr(inv._Fast, "evaluate", ev)
+                                got[flag] = _answer(
+                                    lambda x=x, s=seed, f=fraction: inv.inverse(
+                                        robot, x, None, None, rows, s, _min_fraction=f
+                                    )
+                                )
+                        a, b = got[True], got[False]
+                        assert a[0] == b[0], (robot.name, x, a, b)
+                        if a[0] == "q":
+                            assert np.array_equal(a[1], b[1])
+                        else:
+                            assert a[1] == b[1]
+                        kinds.add(a[0])
+    assert {"q", "JointLimitError", "UnreachableError"} <= kinds  # every kind of answer was compared
+    assert fired[0] > 0
+    assert evaluations[True] < 0.8 * evaluations[False], evaluations
+
+
+def test_the_certificates_premises_hold_on_real_iterations(tmp_path, monkeypatch):
+    """On the full Newton iterations (``_CERTIFY`` off) of cell-test-like solves of a Delta
+    with motors limited to +-0.3 rad (held joints, targets beyond the workspace), at every
+    iterate k >= 1: every later iterate lies within D = n_{k-1} + (iterations left) 1e3 tol
+    of q_k (max norm; n_{k-1} the previous step), and every later |F|_inf is at least
+    |F_k|_inf - L D (L: the bound's Lipschitz constant in that box) - what
+    :func:`pkm.core.inverse._cannot_converge` relies on; and where it says an iteration
+    cannot converge, the iteration did not."""
+    import pkm.core.inverse as inv
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PkmWarning)
+        delta = delta_robot(tmp_path, limits=(-0.3, 0.3))
+    runs = []
+    newton, evaluate, step = inv._Fast.newton, inv._Fast.evaluate, inv._Fast.step
+    rec: list = []
+
+    def ev(self, q):
+        F, G = evaluate(self, q)
+        rec.append(("x", q.copy(), F))  # F is shifted in place by the iteration afterwards
+        return F, G
+
+    def st(self, G, F):
+        dq = step(self, G, F)
+        rec.append(("n", float(np.abs(dq).max())))
+        return dq
+
+    def nw(self, q, scale, tol, first=None):
+        rec.clear()
+        if first is not None:
+            rec.append(("x", q.copy(), first[0]))
+        out = newton(self, q, scale, tol, first)
+        runs.append((self.bound, tol, list(rec), out[1]))
+        return out
+
+    monkeypatch.setattr(inv, "_CERTIFY", False)
+    monkeypatch.setattr(inv, "_NATIVE", False)
+    monkeypatch.setattr(inv._Fast, "evaluate", ev)
+    monkeypatch.setattr(inv._Fast, "step", st)
+    monkeypatch.setattr(inv._Fast, "newton", nw)
+    x0 = delta.task_coordinates(delta.home)
+    rng = np.random.default_rng(23)
+    for _ in range(10):
+        _answer(lambda: delta.inverse(x0 + rng.uniform(-0.25, 0.25, 3)))
+    checked = fired = 0
+    for bound, tol, rec, ok in runs:
+        qs = [r[1] for r in rec if r[0] == "x"]
+        rho = [float(np.abs(r[2]).max()) for r in rec if r[0] == "x"]
+        steps = [r[1] for r in rec if r[0] == "n"]
+        for k in range(1, len(qs)):
+            left = inv._NEWTON_ITER - k
+            D = steps[k - 1] + left * 1e3 * tol
+            L = bound.lipschitz(qs[k], D)
+            for m in range(k + 1, len(qs)):
+                assert float(np.abs(qs[m] - qs[k]).max()) <= D * (1 + 1e-12)
+                assert rho[m] >= rho[k] - L * D - 1e-12
+                checked += 1
+            if inv._cannot_converge(bound, qs[k], rho[k], steps[k - 1], left, tol):
+                fired += 1
+                assert not ok
+    assert checked > 500 and fired > 20, (checked, fired)

@@ -170,6 +170,7 @@ def test_hand_backs_keep_the_python_paths_answers(robots, monkeypatch, tmp_path)
     answer or error."""
     fb = robots["fivebar"]
     prob, _ = _prob(fb)
+    fb.inverse(fb.task_coordinates(fb.home))  # builds the lane (whatever ran before in this process)
     lane = prob._native
     x = fb.task_coordinates(fb.home) + [0.03, -0.02]
     rough = fb.home + 0.05
@@ -215,6 +216,7 @@ def test_malformed_plans_and_buffers_are_refused(robots):
 
     fb = robots["fivebar"]
     prob, _ = _prob(fb)
+    fb.inverse(fb.task_coordinates(fb.home))  # builds the lane (whatever ran before in this process)
     lane = prob._native
     ints = np.array([_native.PLAN_VERSION] + [0] * 11, dtype=np.int64)
     for bad_ints, bad_dbl in (

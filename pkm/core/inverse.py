@@ -639,9 +639,8 @@ class _Fast:
         if key not in known:
             bound = residual_bound(prob.robot, self.fid, prob.free)
             known[key] = (np.ix_(np.arange(self.ncl), prob.sign_pas), bound)
-        self.pas_ix, bound = known[key]
         #: Lipschitz bound of F for these free coordinates (:mod:`pkm.core.lipschitz`), or None.
-        self.bound = bound if _CERTIFY else None
+        self.pas_ix, self.bound = known[key]
 
     def evaluate(self, q: np.ndarray):
         """(F, G) at q, rows laid out as in the class docstring."""
@@ -722,7 +721,7 @@ class _Fast:
         tail = self.tail
         prev = math.inf
         maxabs = self.maxabs
-        bound = self.bound
+        bound = self.bound if _CERTIFY else None
         for it in range(_NEWTON_ITER):
             self.shift(F, tail, scale)
             rho = maxabs(F)
