@@ -426,8 +426,8 @@ def test_early_stops_keep_every_answer(tmp_path, rrr3, fivebar, monkeypatch):
                                 m.setattr(inv, "_NATIVE", native)
                                 m.setattr(inv._Fast, "evaluate", ev)
                                 got[flag] = _answer(
-                                    lambda x=x, s=seed, f=fraction: inv.inverse(
-                                        robot, x, None, None, rows, s, _min_fraction=f
+                                    lambda r=robot, x=x, w=rows, s=seed, f=fraction: inv.inverse(
+                                        r, x, None, None, w, s, _min_fraction=f
                                     )
                                 )
                         a, b = got[True], got[False]
