@@ -48,7 +48,14 @@ translational task in the world (the five-bar, the biglide, a Delta, a 3-RRR's x
 a fast path (:class:`_Fast`: index plans, one LAPACK LU per step and per determinant;
 :class:`_Fast22`: two actuators and two passive joints, the whole iteration on Python
 floats by 2 x 2 blocks): the same iteration, steps and decisions as the general path,
-the same configurations up to rounding (tests compare them to 1e-12).
+the same configurations up to rounding (tests compare them to 1e-12). Where the outcome
+is already certain, the fast path stops early with the same decision (:data:`_CERTIFY`):
+a Newton iteration whose residual can no longer fall to the tolerance (its steps must
+halve, so its later iterates stay within a known distance, where F moves by at most a
+Lipschitz bound from the robot's geometry: :mod:`pkm.core.lipschitz`), and a continuation
+from a point with no task error (a joint just held at its limit), whose every shorter
+attempt would be the same problem. Targets beyond the workspace or the joint limits (the
+workspace's cell tests) are settled several times faster so.
 """
 
 from __future__ import annotations
