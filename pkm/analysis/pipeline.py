@@ -371,7 +371,7 @@ def analyze(
                 q = robot.forward(a, seed=seed_g, restarts=0)
             except (UnreachableError, SingularityError, JointLimitError):
                 return None
-            if side[k] != 0 and reach.mode(q)[0] != side[k]:
+            if side[k] != 0 and reach.sign(q) != side[k]:
                 return None  # across a parallel singularity
             if passive_far(q, qk):
                 return None  # another assembly mode

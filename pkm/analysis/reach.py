@@ -85,6 +85,12 @@ class Reach:
             return float(np.sign(np.linalg.det(Jp))), ratio
         return 0.0, ratio
 
+    def sign(self, q) -> float:
+        """:meth:`mode`'s sign of det J_c,p at q (0 when not square) without its singular values."""
+        if self.pas.size == 0 or not self.square:
+            return 0.0
+        return float(np.sign(np.linalg.det(self.robot.constraint_jacobian(q)[self._block])))
+
     def solve(self, target, seed, mode_sign: float):
         """A closed configuration on the seed's mode placing the task rows at ``target``, or None.
 
