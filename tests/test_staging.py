@@ -5,6 +5,7 @@ import errno
 import hashlib
 import json
 import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -279,3 +280,28 @@ def test_a_folder_of_someone_else_named_in_held_is_kept(tmp_path):
     (c / ".pkm-staging").write_text("")
     staging._drop_stages([a, b, c])
     assert a.is_dir() and b.is_dir() and not c.exists()
+
+
+def test_a_second_signal_during_the_cleanup_does_not_cut_it_short(tmp_path, monkeypatch):
+    """Ctrl-C pressed twice: the second KeyboardInterrupt comes while the staging folder is
+    being removed; the folder is still removed and the interrupt still raised."""
+    real = shutil.rmtree
+    hits = []
+
+    def interrupted_once(path, *a, **kw):
+        if not hits:
+            hits.append(path)
+            (Path(path) / "a.txt").unlink()  # part of the folder removed, then the signal
+            raise KeyboardInterrupt
+        real(path, *a, **kw)
+
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "mine.txt").write_text("mine")
+    monkeypatch.setattr(staging.shutil, "rmtree", interrupted_once)
+    with pytest.raises(KeyboardInterrupt):
+        with staged_output(out, ["a.txt"]) as stage:
+            (stage / "a.txt").write_text("new")
+            raise KeyboardInterrupt
+    monkeypatch.undo()
+    assert hits and sorted(p.name for p in out.iterdir()) == ["mine.txt"]

@@ -289,14 +289,26 @@ def _unmarked(d: Path) -> bool:
 def _drop_stages(held: list) -> None:
     """Remove the staging folders named in ``held`` that this process made: its marker, or
     not marked yet (interrupted between the mkdir and the marker's write: then the folder is
-    empty or holds an empty marker)."""
+    empty or holds an empty marker).
+
+    A second signal's exception raised in here (Ctrl-C pressed twice) does not cut the
+    cleanup short: the folder is removed again and the first such exception is raised
+    when all are gone."""
+    pending: BaseException | None = None
     for d in held:
-        try:
-            mine = _ours(d) == os.getpid() or _unmarked(d)
-        except OSError:
-            continue
-        if mine:
-            shutil.rmtree(d, ignore_errors=True)
+        for _ in range(3):
+            try:
+                try:
+                    mine = _ours(d) == os.getpid() or _unmarked(d)
+                except OSError:
+                    break
+                if mine:
+                    shutil.rmtree(d, ignore_errors=True)
+                break
+            except BaseException as exc:  # noqa: BLE001 - re-raised below
+                pending = pending or exc
+    if pending is not None:
+        raise pending
 
 
 def _rollback(out: Path, journal: dict) -> None:
