@@ -43,8 +43,8 @@
 #include <stdint.h>
 
 #define MAXJ 64   /* joints, the universe included */
-#define MAXV 32   /* coordinates */
-#define MAXC 10   /* closures */
+#define MAXV 64   /* coordinates */
+#define MAXC 16   /* closures ('3d'), or slots of three rows (a '6d' closure takes two: make_plan6) */
 #define MAXR (3 * MAXC + 3)
 #define PLAN_VERSION 2
 
@@ -61,6 +61,12 @@ typedef struct {
     double f_p[3];
     double lim_lo[MAXV], lim_hi[MAXV];
     double accept_tol, max_step, contraction;
+    /* make_plan6 (zero in make_plan's plans): '6d' closures and wide passive blocks */
+    int six;        /* a plan of make_plan6: forward runs forward6_solve, follow and solve hand back */
+    int n6;         /* its '6d' closures */
+    int kind[MAXC]; /* per slot: 0 a '3d' closure, 1 the first slot of a '6d' closure (its 6 rows), 2 its second */
+    double c2_R[MAXC][9];
+    double exact_above, rank_rtol2, zero_tol, prec2;
 } Plan;
 
 static const char *CAPSULE = "pkm.core._native.Plan";
@@ -141,6 +147,8 @@ typedef struct {
     double w[MAXJ][3]; /* world axis of each joint */
 } Kin;
 
+static void closures6(const Plan *P, const Kin *K, double *r, double (*J)[MAXV]);
+
 /* The work buffers of one call (on the heap: see the header). */
 typedef struct {
     Kin K;
@@ -217,6 +225,7 @@ static void evaluate(const Plan *P, const double *q, const double *target, doubl
     int nv = P->nv;
     double *r = W->r, (*J)[MAXV] = W->J, (*Jf)[MAXV] = W->Jf;
     for (int k = 0; k < P->nc; k++) {
+        if (P->kind[k]) continue; /* the slots of a '6d' closure: closures6 */
         int a = P->j1[k], b = P->j2[k];
         double R1[9], p1[3], p2[3], e[3], d[3];
         matmul(Kp->R[a], P->c1_R[k], R1);
@@ -248,6 +257,7 @@ static void evaluate(const Plan *P, const double *q, const double *target, doubl
             J[3 * k][i] += o[0]; J[3 * k + 1][i] += o[1]; J[3 * k + 2][i] += o[2];
         }
     }
+    if (P->n6) closures6(P, Kp, r, J);
     /* the task point */
     int f = P->fj;
     double pf[3], e[3];
@@ -479,6 +489,7 @@ static int follow_solve(const Plan *P, const double *q0, const double *trial, do
     double *F = W->F, *G = W->G;
     int sign0, sg;
     static const double target[3] = {0, 0, 0};
+    if (P->six) return STEP; /* home's Newton takes the exact Jacobian of log6: the Python path */
     evaluate(P, q0, target, F, G, W);
     if (passive_sign(P, G, &sign0, W)) return MODE;
     memcpy(q, trial, sizeof(double) * nv);
@@ -517,6 +528,268 @@ static int follow_solve(const Plan *P, const double *q0, const double *trial, do
     }
     if (passive_sign(P, G, &sg, W) || sg != sign0) return MODE;
     return OK;
+}
+
+/* ---- '6d' closures and wide passive blocks (make_plan6, forward6_solve) --------------
+ *
+ * The '6d' residual is Pinocchio 4.1's FrameAnchorConstraintModel.calc: log6(c1Mc2), the
+ * linear part first, c1Mc2 = oMc1^-1 oMc2 (oMc1 = oMi[joint1] joint1_placement, the same
+ * for c2), log6 and log3 as pinocchio/src/spatial/log.hxx computes them (the rotation
+ * renormalized for log3, its Taylor branches at tr >= 3 - eps^(1/3), the axis from the
+ * diagonal near pi). Its Jacobian is FrameAnchorConstraintModel.jacobian's: column i of a
+ * joint supporting exactly one of joint1, joint2 is -+ oMc1^-1 . (the joint's world motion
+ * subspace), i.e. [R1^T (v - p1 x w); R1^T w] with v = p_j x w (revolute; w the world
+ * axis) or v = the world axis, w = 0 (prismatic), minus for joint1's side; zero where a
+ * joint supports both. That Jacobian is d(log6)/dq only at closure (pkm.core.forward
+ * takes the exact one, Jlog6 times it, above |r|^2 = exact_above: forward6_solve hands
+ * back there). */
+static void unskew(const double *M, double *v) {
+    v[0] = 0.5 * (M[7] - M[5]);
+    v[1] = 0.5 * (M[2] - M[6]);
+    v[2] = 0.5 * (M[3] - M[1]);
+}
+
+/* pinocchio::internal::compute_theta_axis<i0> on the renormalized rotation Rn. */
+static void theta_axis(int i0, double val, const double *Rn, double *angle, double *axis) {
+    const double eps = 2.220446049250313e-16;
+    int i1 = (i0 + 1) % 3, i2 = (i0 + 2) % 3;
+#define RC(r, c) Rn[3 * (r) + (c)]
+    double s = sqrt(val + eps + eps * eps) * (RC(i2, i1) >= RC(i1, i2) ? 1.0 : -1.0);
+    axis[i0] = s / 2.0;
+    axis[i1] = 1.0 / (2.0 * s) * (RC(i1, i0) + RC(i0, i1));
+    axis[i2] = 1.0 / (2.0 * s) * (RC(i2, i0) + RC(i0, i2));
+    double w = 1.0 / (2.0 * s) * (RC(i2, i1) - RC(i1, i2));
+#undef RC
+    double nrm = sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+    *angle = 2.0 * atan2(nrm, w);
+    axis[0] /= nrm; axis[1] /= nrm; axis[2] /= nrm;
+}
+
+/* pinocchio::log3(R, theta): the angle-axis vector w and the angle theta. */
+static void log3(const double *R, double prec, double *theta, double *w) {
+    const double eps = 2.220446049250313e-16, pi = 3.14159265358979323846;
+    double c0[3] = {R[0], R[3], R[6]}, c1[3] = {R[1], R[4], R[7]}, c2[3], Rn[9];
+    double n0 = sqrt(c0[0] * c0[0] + c0[1] * c0[1] + c0[2] * c0[2]);
+    double n1 = sqrt(c1[0] * c1[0] + c1[1] * c1[1] + c1[2] * c1[2]);
+    for (int i = 0; i < 3; i++) { c0[i] /= n0; c1[i] /= n1; }
+    cross(c0, c1, c2);
+    cross(c1, c2, c0);
+    for (int i = 0; i < 3; i++) { Rn[3 * i] = c0[i]; Rn[3 * i + 1] = c1[i]; Rn[3 * i + 2] = c2[i]; }
+    double tr = Rn[0] + Rn[4] + Rn[8];
+    double cosv = (tr - 1.0) / 2.0;
+    double acos_exp = sqrt(2.0 * (1.0 - cosv) + eps * eps);
+    double nominal = tr <= 3.0 - prec ? (tr >= -1.0 + prec ? acos(cosv) : pi - acos_exp) : acos_exp;
+    double as[3];
+    unskew(Rn, as);
+    if (cosv >= -1.0 + prec) {
+        double n2 = as[0] * as[0] + as[1] * as[1] + as[2] * as[2];
+        double t = nominal >= prec ? nominal / sin(nominal) : 1.0 + n2 / 6.0 + n2 * n2 * 3.0 / 40.0;
+        *theta = nominal;
+        for (int i = 0; i < 3; i++) w[i] = t * as[i];
+        return;
+    }
+    double val[3], th[3], ax[3][3];
+    for (int i = 0; i < 3; i++) val[i] = 2.0 * Rn[4 * i] - tr + 1.0;
+    for (int i = 0; i < 3; i++) theta_axis(i, val[i], Rn, &th[i], ax[i]);
+    int k = val[0] >= val[1] ? (val[0] >= val[2] ? 0 : 2) : (val[1] >= val[2] ? 1 : 2);
+    *theta = th[k];
+    for (int i = 0; i < 3; i++) w[i] = th[k] * ax[k][i];
+}
+
+/* pinocchio::log6(M) of M = (R, p): out = [linear; angular]. */
+static void log6(const double *R, const double *p, double prec, double *out) {
+    double as[3], w[3], theta, wxp[3];
+    unskew(R, as);
+    double t2 = as[0] * as[0] + as[1] * as[1] + as[2] * as[2];
+    double tr = R[0] + R[4] + R[8];
+    log3(R, prec, &theta, w);
+    double st = sin(theta), ct = cos(theta), alpha, beta;
+    if (tr >= 3.0 - prec) {
+        alpha = 1.0 - t2 / 12.0 - t2 * t2 / 720.0;
+        beta = 1.0 / 12.0 + t2 / 720.0;
+    } else {
+        alpha = theta * st / (2.0 * (1.0 - ct));
+        beta = 1.0 / (theta * theta) - st / (2.0 * theta * (1.0 - ct));
+    }
+    cross(w, p, wxp);
+    double wp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2];
+    for (int i = 0; i < 3; i++) {
+        out[i] = alpha * p[i] - 0.5 * wxp[i] + (beta * wp) * w[i];
+        out[3 + i] = w[i];
+    }
+}
+
+/* The rows (six per '6d' closure, at its first slot's rows) of r and J (nv columns). */
+static void closures6(const Plan *P, const Kin *K, double *r, double (*J)[MAXV]) {
+    int nv = P->nv;
+    for (int k = 0; k < P->nc; k++) {
+        if (P->kind[k] != 1) continue;
+        int a = P->j1[k], b = P->j2[k], o = 3 * k;
+        double R1[9], R2[9], p1[3], p2[3], e[3], d[3], R[9], p[3];
+        matmul(K->R[a], P->c1_R[k], R1);
+        matvec(K->R[a], P->c1_p[k], e);
+        p1[0] = K->p[a][0] + e[0]; p1[1] = K->p[a][1] + e[1]; p1[2] = K->p[a][2] + e[2];
+        matmul(K->R[b], P->c2_R[k], R2);
+        matvec(K->R[b], P->c2_p[k], e);
+        p2[0] = K->p[b][0] + e[0]; p2[1] = K->p[b][1] + e[1]; p2[2] = K->p[b][2] + e[2];
+        for (int i = 0; i < 3; i++) /* R = R1^T R2 */
+            for (int c = 0; c < 3; c++) R[3 * i + c] = R1[i] * R2[c] + R1[3 + i] * R2[3 + c] + R1[6 + i] * R2[6 + c];
+        d[0] = p2[0] - p1[0]; d[1] = p2[1] - p1[1]; d[2] = p2[2] - p1[2];
+        matTvec(R1, d, p);
+        log6(R, p, P->prec2, &r[o]);
+        for (int row = 0; row < 6; row++)
+            for (int i = 0; i < nv; i++) J[o + row][i] = 0.0;
+        unsigned char side[MAXJ] = {0}; /* 1: supports joint1 only, 2: joint2 only, 3: both */
+        for (int j = a; j > 0; j = P->parent[j]) side[j] |= 1;
+        for (int j = b; j > 0; j = P->parent[j]) side[j] |= 2;
+        for (int pass = 0; pass < 2; pass++) {
+            for (int j = pass ? b : a; j > 0; j = P->parent[j]) {
+                if (side[j] == 3) continue;
+                const double *w = K->w[j];
+                double v[3], lin[3], ang[3], f = pass ? 1.0 : -1.0;
+                if (P->type[j] == 0) {
+                    double t[3];
+                    cross(K->p[j], w, v);
+                    cross(p1, w, t);
+                    v[0] -= t[0]; v[1] -= t[1]; v[2] -= t[2];
+                    matTvec(R1, v, lin);
+                    matTvec(R1, w, ang);
+                } else {
+                    matTvec(R1, w, lin);
+                    ang[0] = ang[1] = ang[2] = 0.0;
+                }
+                int i = P->iq[j];
+                for (int c = 0; c < 3; c++) {
+                    J[o + c][i] = f * lin[c];
+                    J[o + 3 + c][i] = f * ang[c];
+                }
+            }
+        }
+    }
+}
+
+/* The lambda = 0 step of pkm.core.constraints.gram_solve on the passive block Jp of G (its
+ * first m = ncl rows: the closure rows not structurally zero; the passive columns) for
+ * the rows F: m = n, the LU solve of Jp; m < n, the minimum-norm step Jp^T (Jp Jp^T)^-1 F
+ * (an LU of the Gram matrix). Refused (-1) where Python takes the SVD instead: |Jp|_F = 0,
+ * an exactly singular or non-finite solve, or |x|^2 rank_rtol^2 |Jp|_F^2 > b2 m (b2 =
+ * |F|^2). dq = -x. */
+static int gram_step(const Plan *P, const double *F, const double *G, double b2, double *dq, Work *W) {
+    int nv = P->nv, n = P->npas, m = P->ncl, *piv = W->piv, sg;
+    double *A = W->A, y[MAXR], scale = 0.0, x2 = 0.0;
+    if (m == n) {
+        for (int i = 0; i < n; i++)
+            for (int c = 0; c < n; c++) {
+                double v = G[i * nv + P->pas[c]];
+                A[i * n + c] = v;
+                scale += v * v;
+            }
+    } else {
+        for (int i = 0; i < m; i++)
+            for (int k = 0; k <= i; k++) {
+                double s = 0.0;
+                for (int c = 0; c < n; c++) s += G[i * nv + P->pas[c]] * G[k * nv + P->pas[c]];
+                A[i * m + k] = A[k * m + i] = s;
+            }
+        for (int i = 0; i < m; i++) scale += A[i * m + i];
+    }
+    if (!(scale > 0.0) || lu(A, m, m, piv, &sg)) return -1;
+    for (int i = 0; i < m; i++) y[i] = F[i];
+    lu_solve(A, m, m, piv, y);
+    for (int c = 0; c < n; c++) {
+        double x = y[c];
+        if (m != n) {
+            x = 0.0;
+            for (int i = 0; i < m; i++) x += G[i * nv + P->pas[c]] * y[i];
+        }
+        dq[c] = -x;
+        x2 += x * x;
+    }
+    if (!isfinite(x2) || x2 * P->rank_rtol2 * scale > b2 * m) return -1;
+    return 0;
+}
+
+/* forward_solve for the plans of make_plan6 ('6d' closures; a passive block square or
+ * wide, ncl <= npas): the lambda = 0 steps of pkm.core.forward._attempt, each accepted only
+ * where |r|^2 decreases: the 2 x 2 closed form (_gn2) where there are two passive
+ * coordinates and two rows (the others exactly zero), else gram_step on the rows not
+ * structurally zero; handed back at the first rejected step, a structurally zero row
+ * not zero to zero_tol (pkm.core.constraints.zero_rows_vanish), a step Python would take by the SVD or damp (a
+ * first step beyond max_step), |r|^2 > exact_above with a '6d' closure (Python's exact
+ * Jacobian of log6 there), or after `window` iterations. *f2out is |r|^2 over every row. */
+static int forward6_solve(const Plan *P, const double *q0, double tol2, int max_iter, int window, double *q,
+                          int *evals, double *f2out, Work *W) {
+    int nv = P->nv, n = P->npas, m = P->ncl, nrow = 3 * P->nc;
+    double *F = W->F, *G = W->G, *Fn = W->Fn, *Gn = W->Gn;
+    static const double target[3] = {0, 0, 0};
+    memcpy(q, q0, sizeof(double) * nv);
+    evaluate(P, q, target, F, G, W);
+    *evals = 1;
+    double r[3 * MAXC], f2 = 0.0;
+    for (int k = 0; k < P->ncl; k++) r[P->live[k]] = F[k];
+    for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = F[P->ncl + k];
+    for (int k = 0; k < nrow; k++) f2 += r[k] * r[k];
+    int lane_end = max_iter < window ? max_iter : window, code = NOT_CONVERGED;
+    for (int it = 0; it < lane_end; it++) {
+        if (f2 <= tol2) break;
+        code = STEP;
+        if (P->n6 && !(f2 <= P->exact_above)) goto out;
+        int exact_zero = 1; /* the structurally zero rows: exactly zero, or within zero_tol (else the SVD) */
+        for (int k = m * nv; k < nrow * nv; k++) {
+            double z = fabs(G[k]);
+            if (!(z <= P->zero_tol)) goto out; /* NaN included */
+            if (z != 0.0) exact_zero = 0;
+        }
+        double dq[MAXV];
+        int closed_form = 0;
+        if (n == 2 && m == 2 && exact_zero) { /* pkm.core.forward._gn2 (robot._block2: other rows exactly 0) */
+            double a = G[P->pas[0]], b = G[P->pas[1]], c = G[nv + P->pas[0]], d = G[nv + P->pas[1]];
+            double det = a * d - b * c, fro = a * a + b * b + c * c + d * d;
+            if (fabs(det) > 1e-10 * fro) {
+                dq[0] = (b * F[1] - d * F[0]) / det;
+                dq[1] = (c * F[0] - a * F[1]) / det;
+                closed_form = 1;
+            }
+        }
+        if (!closed_form) {
+            double b2 = 0.0;
+            for (int k = 0; k < m; k++) b2 += F[k] * F[k];
+            if (gram_step(P, F, G, b2, dq, W)) goto out;
+            if (it == 0 && maxabs(dq, n) > P->max_step) goto out; /* Python damps it */
+        }
+        double big = maxabs(dq, n);
+        if (!(big <= P->max_step)) {
+            if (!isfinite(big)) goto out;
+            double c = P->max_step / big;
+            for (int i = 0; i < n; i++) dq[i] *= c;
+        }
+        double qn[MAXV];
+        memcpy(qn, q, sizeof(double) * nv);
+        for (int i = 0; i < n; i++) qn[P->pas[i]] += dq[i];
+        evaluate(P, qn, target, Fn, Gn, W);
+        (*evals)++;
+        for (int k = 0; k < P->ncl; k++) r[P->live[k]] = Fn[k];
+        for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = Fn[P->ncl + k];
+        double fn = 0.0;
+        for (int k = 0; k < nrow; k++) fn += r[k] * r[k];
+        code = NOT_CONVERGED;
+        if (!(fn < f2)) goto out; /* rejected: the damped loop decides */
+        memcpy(q, qn, sizeof(double) * nv);
+        memcpy(F, Fn, sizeof(double) * nrow);
+        memcpy(G, Gn, sizeof(double) * nrow * nv);
+        f2 = fn;
+    }
+    code = NOT_CONVERGED;
+    if (!(f2 <= tol2)) goto out;
+    code = LIMITS;
+    for (int k = 0; k < P->nlim; k++) {
+        double v = q[P->lim_i[k]];
+        if (!(P->lim_lo[k] - 1e-9 <= v && v <= P->lim_hi[k] + 1e-9)) goto out;
+    }
+    code = OK;
+out:
+    *f2out = f2;
+    return code;
 }
 
 /* ---- Python interface ------------------------------------------------------------- */
@@ -644,6 +917,74 @@ fail:
     return NULL;
 }
 
+/* make_plan6(ints, doubles, kinds, extra) -> capsule: a forward plan (nt = 0, ncl <= npas)
+ * with '6d' closures. ints and doubles as make_plan's, each '6d' closure given as two
+ * slots of three rows (both with its joints and placements: c1's rotation and
+ * translation, c2's translation); kinds: int64 (nc,), per slot 0 ('3d'), 1 (the first
+ * slot of a '6d' closure) or 2 (its second); extra: float64, c2's rotation per slot (9
+ * each, row-major; read at the first slot of a '6d' closure), then exact_above (|r|^2,
+ * m^2), rank_rtol^2 and zero_tol (pkm.core.constraints.ZERO_ROW_TOL). */
+static PyObject *make_plan6(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 4) { PyErr_SetString(PyExc_TypeError, "make_plan6(ints, doubles, kinds, extra)"); return NULL; }
+    PyObject *cap = make_plan(self, args, 2);
+    if (!cap) return NULL;
+    Plan *P = (Plan *)PyCapsule_GetPointer(cap, CAPSULE);
+    Py_buffer bk, be;
+    if (PyObject_GetBuffer(args[2], &bk, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) { Py_DECREF(cap); return NULL; }
+    if (bk.itemsize != 8 || bk.format == NULL || (strcmp(bk.format, "q") != 0 && strcmp(bk.format, "l") != 0) ||
+        bk.len != 8 * (Py_ssize_t)P->nc) {
+        PyBuffer_Release(&bk);
+        Py_DECREF(cap);
+        PyErr_SetString(PyExc_ValueError, "plan6: kinds must be int64, one per slot");
+        return NULL;
+    }
+    if (get_doubles(args[3], &be, 9 * (Py_ssize_t)P->nc + 3, 0, "plan6 extra") < 0) {
+        PyBuffer_Release(&bk);
+        Py_DECREF(cap);
+        return NULL;
+    }
+    const long long *K = (const long long *)bk.buf;
+    const double *E = (const double *)be.buf;
+    const char *bad = NULL;
+    int n6 = 0;
+    if (P->nt != 0 || P->ncl > P->npas || P->npas < 1) bad = "plan6: a forward plan (no task rows, ncl <= npas)";
+    for (int k = 0; k < P->nc && !bad; k++) {
+        long long v = K[k];
+        if (v == 1) {
+            if (k + 1 >= P->nc || K[k + 1] != 2 || P->j1[k + 1] != P->j1[k] || P->j2[k + 1] != P->j2[k])
+                bad = "plan6: a '6d' closure takes two slots of the same joints";
+            n6++;
+        } else if (v == 2) {
+            if (k == 0 || K[k - 1] != 1) bad = "plan6: a second slot without its first";
+        } else if (v != 0) {
+            bad = "plan6: kinds are 0, 1 or 2";
+        }
+    }
+    for (Py_ssize_t k = 0; k < 9 * (Py_ssize_t)P->nc + 3 && !bad; k++)
+        if (!isfinite(E[k])) bad = "plan6: non-finite value";
+    if (!bad && !(E[9 * P->nc] > 0.0 && E[9 * P->nc + 1] > 0.0 && E[9 * P->nc + 2] >= 0.0)) bad = "plan6: tolerances";
+    if (!bad) {
+        for (int k = 0; k < P->nc; k++) {
+            P->kind[k] = (int)K[k];
+            memcpy(P->c2_R[k], &E[9 * k], sizeof P->c2_R[k]);
+        }
+        P->n6 = n6;
+        P->exact_above = E[9 * P->nc];
+        P->rank_rtol2 = E[9 * P->nc + 1];
+        P->zero_tol = E[9 * P->nc + 2];
+        P->prec2 = pow(2.220446049250313e-16, 1.0 / 3.0); /* TaylorSeriesExpansion<double>::precision<2>() */
+        P->six = 1;
+    }
+    PyBuffer_Release(&bk);
+    PyBuffer_Release(&be);
+    if (bad) {
+        Py_DECREF(cap);
+        PyErr_SetString(PyExc_ValueError, bad);
+        return NULL;
+    }
+    return cap;
+}
+
 /* True when the byte ranges of two buffers overlap. */
 static int overlap(const Py_buffer *a, const Py_buffer *b) {
     uintptr_t a0 = (uintptr_t)a->buf, b0 = (uintptr_t)b->buf;
@@ -699,13 +1040,14 @@ static PyObject *py_forward(PyObject *self, PyObject *const *args, Py_ssize_t na
     if (get_doubles(args[2], &bo, P->nv, 1, "out") < 0) { PyBuffer_Release(&bq); return NULL; }
     int evals = 0, code;
     double f2 = INFINITY;
-    if (!(tol2 > 0.0) || max_iter < 1 || window < 1 || overlap(&bq, &bo) || P->nt != 0 || P->npas != P->ncl ||
-        P->npas < 1)
+    if (!(tol2 > 0.0) || max_iter < 1 || window < 1 || overlap(&bq, &bo) || P->nt != 0 ||
+        (P->six ? P->ncl > P->npas : P->npas != P->ncl) || P->npas < 1)
         code = BAD_INPUT;
     else {
         Work *W = malloc(sizeof(Work));
         if (!W) { PyBuffer_Release(&bq); PyBuffer_Release(&bo); return PyErr_NoMemory(); }
-        code = forward_solve(P, (const double *)bq.buf, tol2, max_iter > 100000 ? 100000 : (int)max_iter,
+        code = (P->six ? forward6_solve : forward_solve)(P, (const double *)bq.buf, tol2,
+                             max_iter > 100000 ? 100000 : (int)max_iter,
                              window > 100000 ? 100000 : (int)window, (double *)bo.buf, &evals, &f2, W);
         free(W);
     }
@@ -776,6 +1118,8 @@ static PyObject *py_evaluate(PyObject *self, PyObject *const *args, Py_ssize_t n
 
 static PyMethodDef methods[] = {
     {"make_plan", (PyCFunction)(void (*)(void))make_plan, METH_FASTCALL, "make_plan(ints, doubles) -> plan"},
+    {"make_plan6", (PyCFunction)(void (*)(void))make_plan6, METH_FASTCALL,
+     "make_plan6(ints, doubles, kinds, extra) -> plan (a forward plan with '6d' closures)"},
     {"solve", (PyCFunction)(void (*)(void))py_solve, METH_FASTCALL,
      "solve(plan, q0, out, target, tol) -> (code, evaluations)"},
     {"evaluate", (PyCFunction)(void (*)(void))py_evaluate, METH_FASTCALL, "evaluate(plan, q, target, F, G)"},

@@ -32,6 +32,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from pkm.core.constraints import passive_plan
+
 try:
     from pkm.core import _native
 except ImportError:  # not compiled: the Python path
@@ -112,21 +114,26 @@ def _joint_rows(m: pin.Model):
     return ints, dbl
 
 
-def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: int, max_step: float):
+def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: int, max_step: float, six: bool = False):
     """The C plan of a robot's joints and '3d' closures with ``nt`` task rows (``axes``)
     of ``frame`` (a ``pin.Frame``; None with nt = 0), the columns ``pas`` of the passive
     block, the flags (square passive block, square system), ``limits`` ((idx_q, lo, hi)
-    each), or None where the robot is not one the C module handles."""
+    each), or None where the robot is not one the C module handles. ``six``: a forward
+    plan (nt = 0) that may hold '6d' closures too (``make_plan6``: each '6d' closure takes
+    two slots of three rows, at its rows of the stacked residual)."""
     from pkm.core import inverse as inv  # the constants of the Python path (no import cycle at load)
 
     m = robot.model
     nc = robot.constraints.size
+    kinds = robot.constraints.kinds
+    sizes = [int(cm.residualSize()) for cm in robot.constraints.models]
     if (
         not robot.euclidean
         or robot.floating
         or not nc
-        or any(k != "3d" for k in robot.constraints.kinds)
-        or len(robot.constraints.models) * 3 != nc
+        or any(k not in (("3d", "6d") if six else ("3d",)) for k in kinds)
+        or sizes != [3 if k == "3d" else 6 for k in kinds]
+        or sum(sizes) != nc
     ):
         return None
     joints = _joint_rows(m)
@@ -149,10 +156,15 @@ def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: i
         *ji,
     ]
     dbl = list(jd)
-    for cm in robot.constraints.models:
-        ints += [int(cm.joint1_id), int(cm.joint2_id)]
-        dbl += cm.joint1_placement.rotation.reshape(9).tolist() + cm.joint1_placement.translation.tolist()
-        dbl += cm.joint2_placement.translation.tolist()
+    slots: list[int] = []  # per slot of three rows: 0 '3d', 1 and 2 the two slots of a '6d' closure
+    extra: list[float] = []  # per slot: c2's rotation (make_plan6)
+    for cm, kind in zip(robot.constraints.models, kinds, strict=True):
+        for part in (0, 1) if kind == "6d" else (0,):
+            ints += [int(cm.joint1_id), int(cm.joint2_id)]
+            dbl += cm.joint1_placement.rotation.reshape(9).tolist() + cm.joint1_placement.translation.tolist()
+            dbl += cm.joint2_placement.translation.tolist()
+            slots.append(part + 1 if kind == "6d" else 0)
+            extra += cm.joint2_placement.rotation.reshape(9).tolist()
     ints += [int(i) for i in robot.constraint_rows.tolist()]
     ints += [int(i) for i in axes]
     ints += [int(i) for i in pas]
@@ -161,9 +173,20 @@ def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: i
     for e in limits:
         dbl += [float(e[1]), float(e[2])]
     dbl += [inv.ACCEPT_TOL, max_step, inv._CONTRACTION]
-    if not all(math.isfinite(v) for v in dbl):
+    if not all(math.isfinite(v) for v in dbl + extra):
         return None
     try:
+        if six:
+            from pkm.core import forward as fwd
+            from pkm.core.constraints import RANK_RTOL, ZERO_ROW_TOL
+
+            extra += [fwd._EXACT_ABOVE, RANK_RTOL * RANK_RTOL, ZERO_ROW_TOL]
+            return _native.make_plan6(
+                np.array(ints, dtype=np.int64),
+                np.array(dbl, dtype=float),
+                np.array(slots, dtype=np.int64),
+                np.array(extra, dtype=float),
+            )
         return _native.make_plan(np.array(ints, dtype=np.int64), np.array(dbl, dtype=float))
     except ValueError:
         return None
@@ -272,9 +295,16 @@ def forward_lane(robot) -> ForwardLane | None:
         from pkm.core import forward as fwd
 
         pas = robot.passive_idx_v.tolist()
-        if pas and robot.constraint_rows.size == len(pas) and robot.actuated_idx_v.size:
+        m = robot.constraint_rows.size
+        six = "6d" in robot.constraints.kinds
+        if (
+            pas
+            and (m == len(pas) or (six and 0 < m < len(pas)))
+            and robot.actuated_idx_v.size
+            and (not six or passive_plan(robot).gram)  # else Python's steps are the SVD's
+        ):
             limits = [(e[0], e[1], e[2]) for e in fwd.passive_limits(robot)]
-            plan = _make_plan(robot, 0, None, [], pas, (False, False), limits, 1, fwd._MAX_STEP)
+            plan = _make_plan(robot, 0, None, [], pas, (False, False), limits, 1, fwd._MAX_STEP, six)
             if plan is not None:
                 lane = ForwardLane(plan, robot.model.nv)
                 if not _closures_agree(lane, robot):
@@ -284,9 +314,10 @@ def forward_lane(robot) -> ForwardLane | None:
 
 
 def _closures_agree(lane: ForwardLane, robot) -> bool:
-    """The C plan's closure residual and Jacobian equal Pinocchio's
-    (``robot.constraint_residual`` / ``constraint_jacobian``, on scratch buffers: the lane is
-    made inside a caller's solve) at two configurations."""
+    """The C plan's closure residual and Jacobian equal Pinocchio's (the constraint models'
+    ``calc`` and ``jacobian``: ``log6`` and the relative twist for '6d' closures, the
+    Jacobian forward kinematics steps with below ``_EXACT_ABOVE``; on scratch buffers: the
+    lane is made inside a caller's solve) at two configurations."""
     rows = robot.constraint_rows
     order = np.concatenate([rows, np.setdiff1d(np.arange(robot.constraints.size), rows)])
     scratch = robot._new_buffers()
@@ -295,9 +326,9 @@ def _closures_agree(lane: ForwardLane, robot) -> bool:
         F = np.empty(nrow)
         G = np.empty((nrow, lane.nv))
         _native.evaluate(lane.plan, q, np.zeros(0), F, G)
-        r = robot.constraint_residual(q, scratch)[order]
-        J = robot.constraint_jacobian(q, scratch)[order]
-        if not (_same(F, r) and _same(G, J)):
+        r, J = robot.constraints.new_arrays()
+        robot.constraints.residual_jacobian(robot.model, scratch.data, scratch.constraint_datas, q, r, J, exact=False)
+        if not (_same(F, r[order]) and _same(G, J[order])):
             return False
     return True
 
