@@ -521,12 +521,12 @@ def test_forward_hand_backs_keep_the_python_paths_answers(robots, monkeypatch):
 
 
 def test_forward_lane_refuses_what_it_cannot_solve(robots, tmp_path):
-    """No forward lane for a robot whose passive block is not square (the skew robot's
-    three closure rows and three passive joints: square; a 6d closure: none)."""
+    """No forward lane for a '3d' robot whose passive block is not square (the rssr: three
+    rows, four passive joints; the skew robot's three rows and three passive joints:
+    square). '6d' closures: tests/test_native6.py."""
     from tests.closed_fixtures import load
 
-    coax = load(tmp_path, "coaxial_fivebar")  # a '6d' closure
-    assert native.forward_lane(coax) is None
+    assert native.forward_lane(load(tmp_path, "rssr")) is None
     assert native.forward_lane(robots["skew"]) is not None
 
 
