@@ -16,6 +16,9 @@ round; medians over the rounds), so that both see the same load. Rows:
   implementation (:func:`previous_kappa_map`, kept here as it was);
 - the warm forward rows again at the closure tolerance 1e-10 of the issue's placo
   comparison (both solvers);
+- the community robots' warm forward with the compiled lane (pkm.core.native) against
+  the same calls with it off (``pkm.core.forward._NATIVE``), the same configurations
+  asserted to 1e-12;
 - ``pkm.analysis.analyze`` on the fixtures' 3-motor Delta at grid 30 [<= 5 s] (no baseline;
   ``--no-delta`` skips it).
 
@@ -199,6 +202,15 @@ def _closes(robot, q):
     return float(np.linalg.norm(robot.constraint_residual(q))) <= 1e-10
 
 
+def _python_q(robot, fwd, a, seed):
+    """robot.forward(a, seed=seed) with the compiled lane off."""
+    fwd._NATIVE = False
+    try:
+        return robot.forward(a, seed=seed)
+    finally:
+        fwd._NATIVE = True
+
+
 def bench_robot(robot, frame, rng, rounds, n_cold=50, warm_number=20):
     gn = PlainGaussNewton(robot)
     n = len(robot.actuated)
@@ -228,6 +240,19 @@ def bench_robot(robot, frame, rng, rounds, n_cold=50, warm_number=20):
         warm_number,
     )
     rows.append(("warm forward, tol 1e-10", *w10))
+    import pkm.core.forward as fwd
+
+    def python_path(c):  # the same forward with the compiled lane off (pkm.core.forward._NATIVE)
+        fwd._NATIVE = False
+        try:
+            return robot.forward(c[0], seed=c[2]) is not None
+        finally:
+            fwd._NATIVE = True
+
+    for a, _, s in warm:  # the lane and the Python path give the same configuration
+        assert np.abs(robot.forward(a, seed=s) - np.asarray(_python_q(robot, fwd, a, s))).max() <= 1e-12
+    lane = _interleaved(warm, lambda c: robot.forward(c[0], seed=c[2]) is not None, python_path, rounds, warm_number)
+    rows.append(("warm forward: lane (pkm) vs Python path (baseline)", *lane))
     neutral = pin.neutral(robot.model)
 
     def seed_of(a):

@@ -676,34 +676,40 @@ static void closures6(const Plan *P, const Kin *K, double *r, double (*J)[MAXV])
  * |F|^2). dq = -x. */
 static int gram_step(const Plan *P, const double *F, const double *G, double b2, double *dq, Work *W) {
     int nv = P->nv, n = P->npas, m = P->ncl, *piv = W->piv, sg;
-    double *A = W->A, y[MAXR], scale = 0.0, x2 = 0.0;
+    double *A = W->A, *Jp = &W->J[0][0], y[MAXR], x[MAXV], scale = 0.0, x2 = 0.0;
+    /* Jp (m x n, row-major) in W->J: evaluate's scratch, free until its next call */
+    for (int i = 0; i < m; i++)
+        for (int c = 0; c < n; c++) Jp[i * n + c] = G[i * nv + P->pas[c]];
     if (m == n) {
-        for (int i = 0; i < n; i++)
-            for (int c = 0; c < n; c++) {
-                double v = G[i * nv + P->pas[c]];
-                A[i * n + c] = v;
-                scale += v * v;
-            }
+        memcpy(A, Jp, sizeof(double) * n * n);
+        for (int k = 0; k < n * n; k++) scale += Jp[k] * Jp[k];
     } else {
         for (int i = 0; i < m; i++)
-            for (int k = 0; k <= i; k++) {
-                double s = 0.0;
-                for (int c = 0; c < n; c++) s += G[i * nv + P->pas[c]] * G[k * nv + P->pas[c]];
-                A[i * m + k] = A[k * m + i] = s;
+            for (int k = 0; k <= i; k++) { /* four partial sums: not one chain of dependent additions */
+                const double *a = &Jp[i * n], *b = &Jp[k * n];
+                double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+                int c = 0;
+                for (; c + 4 <= n; c += 4) {
+                    s0 += a[c] * b[c]; s1 += a[c + 1] * b[c + 1]; s2 += a[c + 2] * b[c + 2]; s3 += a[c + 3] * b[c + 3];
+                }
+                for (; c < n; c++) s0 += a[c] * b[c];
+                A[i * m + k] = A[k * m + i] = (s0 + s1) + (s2 + s3);
             }
         for (int i = 0; i < m; i++) scale += A[i * m + i];
     }
     if (!(scale > 0.0) || lu(A, m, m, piv, &sg)) return -1;
     for (int i = 0; i < m; i++) y[i] = F[i];
     lu_solve(A, m, m, piv, y);
+    if (m == n) {
+        memcpy(x, y, sizeof(double) * n);
+    } else { /* x = Jp^T y */
+        for (int c = 0; c < n; c++) x[c] = 0.0;
+        for (int i = 0; i < m; i++)
+            for (int c = 0; c < n; c++) x[c] += Jp[i * n + c] * y[i];
+    }
     for (int c = 0; c < n; c++) {
-        double x = y[c];
-        if (m != n) {
-            x = 0.0;
-            for (int i = 0; i < m; i++) x += G[i * nv + P->pas[c]] * y[i];
-        }
-        dq[c] = -x;
-        x2 += x * x;
+        dq[c] = -x[c];
+        x2 += x[c] * x[c];
     }
     if (!isfinite(x2) || x2 * P->rank_rtol2 * scale > b2 * m) return -1;
     return 0;
