@@ -160,6 +160,10 @@ def test_6d_kinematics_are_pinocchios(robots, which):
         exact = J.copy()
         for sl, M in six:
             exact[sl] = pin.Jlog6(M.inverse()) @ J[sl]
+        F6, G6 = np.empty(robot.constraints.size), np.empty_like(J)
+        native._native.evaluate6(lane.plan, q, F6, G6, True)  # the exact rows the lane steps with
+        order = np.concatenate([robot.constraint_rows, np.setdiff1d(np.arange(r.size), robot.constraint_rows)])
+        np.testing.assert_allclose(G6, exact[order], rtol=0, atol=1e-12)
         if k == len(qs) - 1:
             assert np.abs(r).max() <= 1e-10
             np.testing.assert_allclose(exact, J, rtol=0, atol=1e-9)  # at closure the two coincide
@@ -230,27 +234,52 @@ def test_6d_warm_forward_is_the_python_path(robots, which, monkeypatch):
     np.testing.assert_allclose(Qm, np.array(Q), rtol=0, atol=1e-12)
 
 
-def test_6d_hand_backs_keep_the_python_paths_answers(robots, monkeypatch):
-    """A seed far from closure (|r|^2 above pkm.core.forward._EXACT_ABOVE: Python's steps
-    take the exact derivative of log6) is handed back (code 5), and forward gives the
-    Python path's q; home's continuation (seedless forward) is handed back by the C
-    follow for these plans (code 5) and gives the Python path's q."""
+@pytest.mark.parametrize("which", ["coaxial", "mixed", *COMMUNITY])
+def test_6d_seeds_far_from_closure(robots, which, monkeypatch):
+    """Seeds whose |r|^2 exceeds pkm.core.forward._EXACT_ABOVE (Python's steps take the
+    exact derivative of log6 there, and so does the lane) close in the lane (code 0) to
+    the Python path's q (1e-12; the coaxial five-bar and cassie have idle motions: a step
+    on another Jacobian ends elsewhere along them); seeds 2.5 rad away (a first step
+    Python damps) are handed back (code 5), with the same q or error from forward."""
+    robot = _robot_or_skip(robots, which)
+    lane = native.forward_lane(robot)
+    assert lane is not None
+    rng = np.random.default_rng(2)
+    near = 0.2 if which == "coaxial" else 0.1  # further, most first steps exceed _MAX_STEP (damped)
+    taken = 0
+    for k in range(8):
+        q = _closed(robot, which, rng)
+        a = robot.actuated_values(q)
+        seed = q.copy()
+        seed[robot.passive_idx_v] += (near, 2.5)[k % 2] * rng.choice([-1.0, 1.0], robot.passive_idx_v.size)
+        r = robot.constraint_residual(seed)
+        code = lane.run(lane.plan, seed, np.empty(robot.model.nv), 1e-24, 100, 10)[0]
+        if k % 2:
+            assert code == 5
+        else:
+            taken += code == 0 and float(r @ r) > fwd._EXACT_ABOVE
+        outcomes = []
+        for flag in (True, False):
+            monkeypatch.setattr(fwd, "_NATIVE", flag)
+            try:
+                outcomes.append(robot.forward(a, seed=seed))
+            except UnreachableError as e:
+                outcomes.append(str(e))
+        monkeypatch.setattr(fwd, "_NATIVE", True)
+        if isinstance(outcomes[0], str):
+            assert outcomes[0] == outcomes[1]
+        else:
+            np.testing.assert_allclose(outcomes[0], outcomes[1], rtol=0, atol=1e-12)
+    assert taken >= 1, taken
+
+
+def test_6d_follow_hands_back(robots, monkeypatch):
+    """Home's continuation (seedless forward) is handed back by the C follow for '6d'
+    plans (code 5: home's Newton steps take the exact Jacobian and a pseudo-inverse), and
+    forward gives the Python path's q."""
     robot = robots["mixed"]
     lane = native.forward_lane(robot)
     assert lane is not None
-    q = _closed(robot, "mixed", np.random.default_rng(2))
-    seed = q.copy()
-    seed[robot.passive_idx_v] += 0.3
-    a = robot.actuated_values(q)
-    s2 = seed.copy()
-    r = robot.constraint_residual(seed)
-    assert float(r @ r) > fwd._EXACT_ABOVE
-    assert lane.run(lane.plan, s2, np.empty(robot.model.nv), 1e-24, 100, 10)[0] == 5
-    got = robot.forward(a, seed=seed)
-    with monkeypatch.context() as m:
-        m.setattr(fwd, "_NATIVE", False)
-        ref = robot.forward(a, seed=seed)
-    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
     home = robot.home
     a2 = robot.actuated_values(home) + 0.02
     trial = home.copy()

@@ -65,8 +65,9 @@ typedef struct {
     int six;        /* a plan of make_plan6: forward runs forward6_solve, follow and solve hand back */
     int n6;         /* its '6d' closures */
     int kind[MAXC]; /* per slot: 0 a '3d' closure, 1 the first slot of a '6d' closure (its 6 rows), 2 its second */
+    int pos[MAXR];  /* the row of F and G ([live; zero]) of each stacked closure row */
     double c2_R[MAXC][9];
-    double exact_above, rank_rtol2, zero_tol, prec2;
+    double exact_above, rank_rtol2, zero_tol, prec2, prec3;
 } Plan;
 
 static const char *CAPSULE = "pkm.core._native.Plan";
@@ -145,9 +146,10 @@ static void lu_solve(const double *LU, int n, int ld, const int *piv, double *b)
 typedef struct {
     double R[MAXJ][9], p[MAXJ][3];
     double w[MAXJ][3]; /* world axis of each joint */
+    double c1Mc2_R[MAXC][9], c1Mc2_p[MAXC][3]; /* per '6d' closure (its first slot): closures6 */
 } Kin;
 
-static void closures6(const Plan *P, const Kin *K, double *r, double (*J)[MAXV]);
+static void closures6(const Plan *P, Kin *K, double *r, double (*J)[MAXV]);
 
 /* The work buffers of one call (on the heap: see the header). */
 typedef struct {
@@ -540,9 +542,9 @@ static int follow_solve(const Plan *P, const double *q0, const double *trial, do
  * joint supporting exactly one of joint1, joint2 is -+ oMc1^-1 . (the joint's world motion
  * subspace), i.e. [R1^T (v - p1 x w); R1^T w] with v = p_j x w (revolute; w the world
  * axis) or v = the world axis, w = 0 (prismatic), minus for joint1's side; zero where a
- * joint supports both. That Jacobian is d(log6)/dq only at closure (pkm.core.forward
- * takes the exact one, Jlog6 times it, above |r|^2 = exact_above: forward6_solve hands
- * back there). */
+ * joint supports both. That Jacobian is d(log6)/dq only at closure: pkm.core.forward's
+ * steps take the exact one, Jlog6(c2Mc1) times it (pinocchio::Jlog6, log.hxx), above
+ * |r|^2 = exact_above, and so does forward6_solve (exact6). */
 static void unskew(const double *M, double *v) {
     v[0] = 0.5 * (M[7] - M[5]);
     v[1] = 0.5 * (M[2] - M[6]);
@@ -620,7 +622,7 @@ static void log6(const double *R, const double *p, double prec, double *out) {
 }
 
 /* The rows (six per '6d' closure, at its first slot's rows) of r and J (nv columns). */
-static void closures6(const Plan *P, const Kin *K, double *r, double (*J)[MAXV]) {
+static void closures6(const Plan *P, Kin *K, double *r, double (*J)[MAXV]) {
     int nv = P->nv;
     for (int k = 0; k < P->nc; k++) {
         if (P->kind[k] != 1) continue;
@@ -636,6 +638,8 @@ static void closures6(const Plan *P, const Kin *K, double *r, double (*J)[MAXV])
             for (int c = 0; c < 3; c++) R[3 * i + c] = R1[i] * R2[c] + R1[3 + i] * R2[3 + c] + R1[6 + i] * R2[6 + c];
         d[0] = p2[0] - p1[0]; d[1] = p2[1] - p1[1]; d[2] = p2[2] - p1[2];
         matTvec(R1, d, p);
+        memcpy(K->c1Mc2_R[k], R, sizeof R);
+        memcpy(K->c1Mc2_p[k], p, sizeof p);
         log6(R, p, P->prec2, &r[o]);
         for (int row = 0; row < 6; row++)
             for (int i = 0; i < nv; i++) J[o + row][i] = 0.0;
@@ -663,6 +667,72 @@ static void closures6(const Plan *P, const Kin *K, double *r, double (*J)[MAXV])
                     J[o + c][i] = f * lin[c];
                     J[o + 3 + c][i] = f * ang[c];
                 }
+            }
+        }
+    }
+}
+
+/* pinocchio::Jlog3(theta, w) (3 x 3, row-major). */
+static void jlog3(double theta, const double *w, double prec3, double *A) {
+    double st = sin(theta), ct = cos(theta);
+    double st_1mct = st / (1.0 - ct);
+    double alpha = theta < prec3 ? 1.0 / 12.0 + theta * theta / 720.0 : 1.0 / (theta * theta) - st_1mct / (2.0 * theta);
+    double diag = theta < prec3 ? 0.5 * (2.0 - theta * theta / 6.0) : 0.5 * (theta * st_1mct);
+    for (int i = 0; i < 3; i++)
+        for (int c = 0; c < 3; c++) A[3 * i + c] = alpha * w[i] * w[c];
+    for (int i = 0; i < 3; i++) A[4 * i] += diag;
+    double h[3] = {0.5 * w[0], 0.5 * w[1], 0.5 * w[2]};
+    A[1] -= h[2]; A[2] += h[1]; A[3] += h[2]; A[5] -= h[0]; A[6] -= h[1]; A[7] += h[0];
+}
+
+/* pinocchio::Jlog6(M) of M = (R, p) (6 x 6, row-major). */
+static void jlog6(const double *R, const double *p, double prec2, double prec3, double *L) {
+    double w[3], t, A[9], C[9], B[9];
+    log3(R, prec2, &t, w);
+    jlog3(t, w, prec3, A);
+    double t2 = t * t, tinv = 1.0 / t, t2inv = tinv * tinv;
+    double st = sin(t), ct = cos(t);
+    double inv_2_2ct = 1.0 / (2.0 * (1.0 - ct));
+    double beta = t < prec3 ? 1.0 / 12.0 + t2 / 720.0 : t2inv - st * tinv * inv_2_2ct;
+    double bdot = t < prec3 ? 1.0 / 360.0 : -2.0 * t2inv * t2inv + (1.0 + st * tinv) * t2inv * inv_2_2ct;
+    double wTp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2], v3[3];
+    for (int i = 0; i < 3; i++) v3[i] = (bdot * wTp) * w[i] - (t2 * bdot + 2.0 * beta) * p[i];
+    for (int i = 0; i < 3; i++)
+        for (int c = 0; c < 3; c++) C[3 * i + c] = v3[i] * w[c] + beta * w[i] * p[c];
+    for (int i = 0; i < 3; i++) C[4 * i] += wTp * beta;
+    double h[3] = {0.5 * p[0], 0.5 * p[1], 0.5 * p[2]};
+    C[1] -= h[2]; C[2] += h[1]; C[3] += h[2]; C[5] -= h[0]; C[6] -= h[1]; C[7] += h[0];
+    matmul(C, A, B);
+    for (int i = 0; i < 3; i++)
+        for (int c = 0; c < 3; c++) {
+            L[6 * i + c] = A[3 * i + c];
+            L[6 * i + 3 + c] = B[3 * i + c];
+            L[6 * (3 + i) + c] = 0.0;
+            L[6 * (3 + i) + 3 + c] = A[3 * i + c];
+        }
+}
+
+/* The exact derivative of the '6d' rows of G (rows [live; zero], nv columns), as
+ * pkm.core.forward._fill takes it above exact_above: Jlog6(c2Mc1) times the constraint
+ * Jacobian's six rows of each '6d' closure (c1Mc2 from the evaluate that wrote G). */
+static void exact6(const Plan *P, double *G, const Kin *K) {
+    int nv = P->nv;
+    for (int k = 0; k < P->nc; k++) {
+        if (P->kind[k] != 1) continue;
+        const double *R = K->c1Mc2_R[k], *p = K->c1Mc2_p[k];
+        double Ri[9], pi[3], L[36], old[6][MAXV];
+        for (int i = 0; i < 3; i++)
+            for (int c = 0; c < 3; c++) Ri[3 * i + c] = R[3 * c + i];
+        matvec(Ri, p, pi);
+        pi[0] = -pi[0]; pi[1] = -pi[1]; pi[2] = -pi[2];
+        jlog6(Ri, pi, P->prec2, P->prec3, L);
+        for (int i = 0; i < 6; i++) memcpy(old[i], &G[P->pos[3 * k + i] * nv], sizeof(double) * nv);
+        for (int i = 0; i < 6; i++) {
+            double *row = &G[P->pos[3 * k + i] * nv];
+            for (int c = 0; c < nv; c++) {
+                double s2 = 0.0;
+                for (int j = 0; j < 6; j++) s2 += L[6 * i + j] * old[j][c];
+                row[c] = s2;
             }
         }
     }
@@ -717,12 +787,13 @@ static int gram_step(const Plan *P, const double *F, const double *G, double b2,
 
 /* forward_solve for the plans of make_plan6 ('6d' closures; a passive block square or
  * wide, ncl <= npas): the lambda = 0 steps of pkm.core.forward._attempt, each accepted only
- * where |r|^2 decreases: the 2 x 2 closed form (_gn2) where there are two passive
- * coordinates and two rows (the others exactly zero), else gram_step on the rows not
- * structurally zero; handed back at the first rejected step, a structurally zero row
- * not zero to zero_tol (pkm.core.constraints.zero_rows_vanish), a step Python would take by the SVD or damp (a
- * first step beyond max_step), |r|^2 > exact_above with a '6d' closure (Python's exact
- * Jacobian of log6 there), or after `window` iterations. *f2out is |r|^2 over every row. */
+ * where |r|^2 decreases, on the exact Jacobian of the '6d' rows where |r|^2 > exact_above
+ * (exact6): the 2 x 2 closed form (_gn2) where there are two passive coordinates and two
+ * rows (the others exactly zero), else gram_step on the rows not structurally zero;
+ * handed back at the first rejected step, a structurally zero row not zero to zero_tol
+ * (pkm.core.constraints.zero_rows_vanish), a step Python would take by the SVD or damp (a
+ * first step beyond max_step), or after `window` iterations. *f2out is |r|^2 over every
+ * row. */
 static int forward6_solve(const Plan *P, const double *q0, double tol2, int max_iter, int window, double *q,
                           int *evals, double *f2out, Work *W) {
     int nv = P->nv, n = P->npas, m = P->ncl, nrow = 3 * P->nc;
@@ -735,11 +806,11 @@ static int forward6_solve(const Plan *P, const double *q0, double tol2, int max_
     for (int k = 0; k < P->ncl; k++) r[P->live[k]] = F[k];
     for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = F[P->ncl + k];
     for (int k = 0; k < nrow; k++) f2 += r[k] * r[k];
+    if (P->n6 && f2 > P->exact_above) exact6(P, G, &W->K);
     int lane_end = max_iter < window ? max_iter : window, code = NOT_CONVERGED;
     for (int it = 0; it < lane_end; it++) {
         if (f2 <= tol2) break;
         code = STEP;
-        if (P->n6 && !(f2 <= P->exact_above)) goto out;
         int exact_zero = 1; /* the structurally zero rows: exactly zero, or within zero_tol (else the SVD) */
         for (int k = m * nv; k < nrow * nv; k++) {
             double z = fabs(G[k]);
@@ -780,6 +851,7 @@ static int forward6_solve(const Plan *P, const double *q0, double tol2, int max_
         for (int k = 0; k < nrow; k++) fn += r[k] * r[k];
         code = NOT_CONVERGED;
         if (!(fn < f2)) goto out; /* rejected: the damped loop decides */
+        if (P->n6 && fn > P->exact_above) exact6(P, Gn, &W->K);
         memcpy(q, qn, sizeof(double) * nv);
         memcpy(F, Fn, sizeof(double) * nrow);
         memcpy(G, Gn, sizeof(double) * nrow * nv);
@@ -975,10 +1047,13 @@ static PyObject *make_plan6(PyObject *self, PyObject *const *args, Py_ssize_t na
             memcpy(P->c2_R[k], &E[9 * k], sizeof P->c2_R[k]);
         }
         P->n6 = n6;
+        for (int k = 0; k < P->ncl; k++) P->pos[P->live[k]] = k;
+        for (int k = 0; k < P->nzero; k++) P->pos[P->zero[k]] = P->ncl + k;
         P->exact_above = E[9 * P->nc];
         P->rank_rtol2 = E[9 * P->nc + 1];
         P->zero_tol = E[9 * P->nc + 2];
         P->prec2 = pow(2.220446049250313e-16, 1.0 / 3.0); /* TaylorSeriesExpansion<double>::precision<2>() */
+        P->prec3 = pow(2.220446049250313e-16, 1.0 / 4.0); /* precision<3>() */
         P->six = 1;
     }
     PyBuffer_Release(&bk);
@@ -1122,10 +1197,45 @@ static PyObject *py_evaluate(PyObject *self, PyObject *const *args, Py_ssize_t n
     Py_RETURN_NONE;
 }
 
+/* evaluate6(plan, q, F, G, exact) of a make_plan6 plan: F (3 nc,), G (3 nc * nv,) written,
+ * rows [live; zero]; exact: the '6d' rows of G times Jlog6(c2Mc1) (exact6), as
+ * forward6_solve takes them above exact_above (the plan check and the tests). */
+static PyObject *py_evaluate6(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 5) { PyErr_SetString(PyExc_TypeError, "evaluate6(plan, q, F, G, exact)"); return NULL; }
+    const Plan *P = get_plan(args[0]);
+    if (!P) return NULL;
+    if (!P->six) { PyErr_SetString(PyExc_ValueError, "evaluate6: a plan of make_plan6 expected"); return NULL; }
+    int exact = PyObject_IsTrue(args[4]);
+    if (exact < 0) return NULL;
+    int nrow = 3 * P->nc;
+    Py_buffer bq, bF, bG;
+    if (get_doubles(args[1], &bq, P->nv, 0, "q") < 0) return NULL;
+    if (get_doubles(args[2], &bF, nrow, 1, "F") < 0) { PyBuffer_Release(&bq); return NULL; }
+    if (get_doubles(args[3], &bG, (Py_ssize_t)nrow * P->nv, 1, "G") < 0) {
+        PyBuffer_Release(&bq); PyBuffer_Release(&bF); return NULL;
+    }
+    Work *W = NULL;
+    static const double target[3] = {0, 0, 0};
+    if (overlap(&bF, &bG) || overlap(&bF, &bq) || overlap(&bG, &bq))
+        PyErr_SetString(PyExc_ValueError, "evaluate6: F and G must overlap neither each other nor q");
+    else if (!(W = malloc(sizeof(Work))))
+        PyErr_NoMemory();
+    else {
+        evaluate(P, (const double *)bq.buf, target, (double *)bF.buf, (double *)bG.buf, W);
+        if (exact) exact6(P, (double *)bG.buf, &W->K);
+    }
+    free(W);
+    PyBuffer_Release(&bq); PyBuffer_Release(&bF); PyBuffer_Release(&bG);
+    if (PyErr_Occurred()) return NULL;
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"make_plan", (PyCFunction)(void (*)(void))make_plan, METH_FASTCALL, "make_plan(ints, doubles) -> plan"},
     {"make_plan6", (PyCFunction)(void (*)(void))make_plan6, METH_FASTCALL,
      "make_plan6(ints, doubles, kinds, extra) -> plan (a forward plan with '6d' closures)"},
+    {"evaluate6", (PyCFunction)(void (*)(void))py_evaluate6, METH_FASTCALL, "evaluate6(plan, q, F, G, exact)"},
     {"solve", (PyCFunction)(void (*)(void))py_solve, METH_FASTCALL,
      "solve(plan, q0, out, target, tol) -> (code, evaluations)"},
     {"evaluate", (PyCFunction)(void (*)(void))py_evaluate, METH_FASTCALL, "evaluate(plan, q, target, F, G)"},

@@ -10,15 +10,19 @@ handed back, and the Python path decides from the start:
   translational task in the world: the five-bar, the biglide, the Delta): the first
   attempt of the continuation (Newton from the seed over the whole segment; seed closed,
   contraction, the mode determinants' signs, the limits);
-- :class:`ForwardLane` (a square passive block): forward kinematics' plain Gauss-Newton
-  steps while |r|^2 decreases, and the first attempt of :func:`pkm.core.home.follow`.
+- :class:`ForwardLane` (a square passive block; with '6d' closures, square or wide):
+  forward kinematics' plain Gauss-Newton steps while |r|^2 decreases, and (without '6d'
+  closures) the first attempt of :func:`pkm.core.home.follow`.
 
 The kinematics of the C lanes are their own (forward kinematics of the joint tree, the
-'3d' residual ``R1^T (p2 - p1)`` and its exact derivative, the task point and its
+'3d' residual ``R1^T (p2 - p1)`` and its exact derivative, the '6d' residual
+``log6(c1Mc2)`` (Pinocchio 4.1's FrameAnchorConstraintModel, log3/log6 as Pinocchio
+computes them), its constraint Jacobian and ``Jlog6`` times it, the task point and its
 Jacobian), in Pinocchio's conventions. Pinocchio stays the reference: a lane is built
 only when its F and G equal Pinocchio's (the constraint models' ``calc``/``jacobian``,
-``getFrameJacobian``) at two configurations to 1e-12, and tests/test_native.py compares
-the lanes with the Python path on every robot they apply to.
+``Jlog6``, ``getFrameJacobian``) at two configurations to 1e-12, and tests/test_native.py
+and tests/test_native6.py compare the lanes with the Python path on every robot they
+apply to.
 
 The C module is built at install time (a C compiler; ``pip install`` goes on without it).
 Without it, :data:`AVAILABLE` is False and every solve takes the Python path: the same
@@ -261,6 +265,10 @@ def _size(robot) -> float:
 class ForwardLane:
     """The compiled lane of forward kinematics of one robot (immutable; shared by threads).
 
+    A robot with '6d' closures has a plan of ``make_plan6`` (its passive block square or
+    wide; its ``follow`` hands back: home's Newton steps take the exact Jacobian of log6
+    and a pseudo-inverse).
+
     Attributes:
         plan: The C plan (a capsule).
         nv: Coordinates (q = v).
@@ -315,21 +323,32 @@ def forward_lane(robot) -> ForwardLane | None:
 
 def _closures_agree(lane: ForwardLane, robot) -> bool:
     """The C plan's closure residual and Jacobian equal Pinocchio's (the constraint models'
-    ``calc`` and ``jacobian``: ``log6`` and the relative twist for '6d' closures, the
-    Jacobian forward kinematics steps with below ``_EXACT_ABOVE``; on scratch buffers: the
-    lane is made inside a caller's solve) at two configurations."""
+    ``calc`` and ``jacobian``: ``log6`` and the relative twist for '6d' closures), and for
+    '6d' closures the exact derivative too (``Jlog6(c2Mc1)`` times it, as
+    :func:`pkm.core.forward._fill` takes it above ``_EXACT_ABOVE``), at two
+    configurations; on scratch buffers (the lane is made inside a caller's solve)."""
     rows = robot.constraint_rows
     order = np.concatenate([rows, np.setdiff1d(np.arange(robot.constraints.size), rows)])
     scratch = robot._new_buffers()
     nrow = robot.constraints.size
+    six = "6d" in robot.constraints.kinds
     for q in _checked_at(robot, 1):
-        F = np.empty(nrow)
-        G = np.empty((nrow, lane.nv))
-        _native.evaluate(lane.plan, q, np.zeros(0), F, G)
-        r, J = robot.constraints.new_arrays()
-        robot.constraints.residual_jacobian(robot.model, scratch.data, scratch.constraint_datas, q, r, J, exact=False)
-        if not (_same(F, r[order]) and _same(G, J[order])):
-            return False
+        for exact in (False, True) if six else (False,):
+            F = np.empty(nrow)
+            G = np.empty((nrow, lane.nv))
+            if six:
+                _native.evaluate6(lane.plan, q, F, G, exact)
+            else:
+                _native.evaluate(lane.plan, q, np.zeros(0), F, G)
+            r, J = robot.constraints.new_arrays()
+            cons, b = robot.constraints, scratch
+            cons.residual_jacobian(robot.model, b.data, b.constraint_datas, q, r, J, exact=False)
+            if exact:  # what pkm.core.forward._fill takes (at a rotation of pi: Jlog6's side of the cut)
+                for sl, cd, kind in zip(cons.slices, b.constraint_datas, cons.kinds, strict=True):
+                    if kind == "6d":
+                        J[sl] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J[sl])
+            if not (_same(F, r[order]) and _same(G, J[order])):
+                return False
     return True
 
 
