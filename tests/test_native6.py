@@ -372,3 +372,57 @@ def test_what_the_forward_lane_still_refuses(tmp_path):
     four passive joints) or a floating base."""
     assert native.forward_lane(load(tmp_path, "rssr")) is None
     assert native.forward_lane(load(tmp_path, "floating_leg_mjcf")) is None
+
+
+_CHILD = r"""
+import json, sys, threading, warnings
+import numpy as np
+import pkm
+from pkm.core import native
+from pkm.errors import PkmWarning
+
+warnings.simplefilter("ignore", PkmWarning)
+robot = pkm.load(sys.argv[1])
+q = robot.home
+seed = q.copy()
+seed[robot.passive_idx_v] += 0.01
+lane = native.forward_lane(robot)
+threading.stack_size(32768)  # the smallest stack Python allows: the lane's buffers are not on it
+res = {}
+def work():
+    s2 = seed.copy()
+    res["code"] = lane.run(lane.plan, s2, np.empty(robot.model.nv), 1e-24, 100, 10)[0]
+    res["q"] = robot.forward(robot.actuated_values(q), seed=seed).tolist()
+t = threading.Thread(target=work)
+t.start()
+t.join()
+print(json.dumps(res))
+"""
+
+
+def test_6d_lane_in_a_thread_of_32_kb_of_stack(tmp_path, monkeypatch):
+    """In a child process (a crash is observed, not fatal), a thread of 32 kB of stack
+    runs the '6d' lane (code 0) and gets the Python path's q."""
+    import json
+    import subprocess
+    import sys
+
+    robot = mixed_robot(tmp_path)
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root))
+    run = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(tmp_path / "mixed.urdf")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        cwd=root,
+    )
+    assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
+    out = json.loads(run.stdout.strip().splitlines()[-1])
+    assert out["code"] == 0
+    seed = robot.home.copy()
+    seed[robot.passive_idx_v] += 0.01
+    monkeypatch.setattr(fwd, "_NATIVE", False)
+    ref = robot.forward(robot.actuated_values(robot.home), seed=seed)
+    np.testing.assert_allclose(out["q"], ref, rtol=0, atol=1e-12)
