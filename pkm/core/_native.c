@@ -30,7 +30,11 @@
  * dr/dq_i = R1^T (dp2/dq_i - dp1/dq_i - w1_i x (p2 - p1)), w1_i the world axis of joint i
  * where i moves joint1 (Pinocchio 4.1's PointAnchorConstraintModel.jacobian).
  *
- * Work buffers (about 45 kB) are allocated on the heap for each call, not on its stack
+ * Forward kinematics of robots with '6d' closures (FrameAnchorConstraintModel: log6 of
+ * c1Mc2), alone or with '3d' ones, and a square or wide passive block: make_plan6 and
+ * forward6_solve (the section "'6d' closures" below).
+ *
+ * Work buffers (about 115 kB) are allocated on the heap for each call, not on its stack
  * (a thread may have a stack of 32 kB: threading.stack_size); a plan is immutable and may
  * be shared by threads. The buffers a call writes must not overlap those it reads.
  */
