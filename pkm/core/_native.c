@@ -534,6 +534,46 @@ static int get_doubles(PyObject *o, Py_buffer *view, Py_ssize_t n, int writable,
     return 0;
 }
 
+/* A float argument `name` of `fn` (a Python float, an int or an object with __float__):
+ * TypeError naming it when it is not a number, ValueError when it is an int beyond the
+ * range of a float64 (10**400: OverflowError otherwise). Its value is checked by the caller. */
+static int get_float_arg(PyObject *o, const char *fn, const char *name, double *out) {
+    double v = PyFloat_AsDouble(o);
+    if (v == -1.0 && PyErr_Occurred()) {
+        if (PyErr_ExceptionMatches(PyExc_OverflowError)) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_ValueError, "%s: %s is too large for a float64", fn, name);
+        } else if (PyErr_ExceptionMatches(PyExc_TypeError)) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_TypeError, "%s: %s must be a float, got %.100s", fn, name, Py_TYPE(o)->tp_name);
+        }
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* An int argument `name` of `fn` (an int or an object with __index__; not a float):
+ * TypeError naming it when it is not an int, ValueError when it is beyond the range of
+ * a C long (10**30: OverflowError otherwise). Its value is checked by the caller. */
+static int get_int_arg(PyObject *o, const char *fn, const char *name, long *out) {
+    int over = 0;
+    long v = PyLong_AsLongAndOverflow(o, &over);
+    if (v == -1 && PyErr_Occurred()) {
+        if (PyErr_ExceptionMatches(PyExc_TypeError)) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_TypeError, "%s: %s must be an int, got %.100s", fn, name, Py_TYPE(o)->tp_name);
+        }
+        return -1;
+    }
+    if (over) {
+        PyErr_Format(PyExc_ValueError, "%s: %s is too large for a C long", fn, name);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
 #define NEED(cond, msg)                                            \
     do {                                                           \
         if (!(cond)) {                                             \
@@ -658,8 +698,8 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
     if (nargs != 5) { PyErr_SetString(PyExc_TypeError, "solve(plan, q0, out, target, tol)"); return NULL; }
     const Plan *P = get_plan(args[0]);
     if (!P) return NULL;
-    double tol = PyFloat_AsDouble(args[4]);
-    if (tol == -1.0 && PyErr_Occurred()) return NULL;
+    double tol;
+    if (get_float_arg(args[4], "solve", "tol", &tol) < 0) return NULL;
     Py_buffer bq, bo, bt;
     if (get_doubles(args[1], &bq, P->nv, 0, "q0") < 0) return NULL;
     if (get_doubles(args[2], &bo, P->nv, 1, "out") < 0) { PyBuffer_Release(&bq); return NULL; }
@@ -668,7 +708,8 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
     }
     int evals = 0, code;
     /* a square system only; out (written while q0 and target are read) overlapping neither */
-    if (!(tol > 0.0) || overlap(&bq, &bo) || overlap(&bt, &bo) || P->ncl + P->nt != P->nv) code = BAD_INPUT;
+    if (!(tol > 0.0 && isfinite(tol)) || overlap(&bq, &bo) || overlap(&bt, &bo) || P->ncl + P->nt != P->nv)
+        code = BAD_INPUT;
     else {
         Work *W = malloc(sizeof(Work));
         if (!W) {
@@ -688,19 +729,19 @@ static PyObject *py_forward(PyObject *self, PyObject *const *args, Py_ssize_t na
     if (nargs != 6) { PyErr_SetString(PyExc_TypeError, "forward(plan, q0, out, tol2, max_iter, window)"); return NULL; }
     const Plan *P = get_plan(args[0]);
     if (!P) return NULL;
-    double tol2 = PyFloat_AsDouble(args[3]);
-    if (tol2 == -1.0 && PyErr_Occurred()) return NULL;
-    long max_iter = PyLong_AsLong(args[4]);
-    if (max_iter == -1 && PyErr_Occurred()) return NULL;
-    long window = PyLong_AsLong(args[5]);
-    if (window == -1 && PyErr_Occurred()) return NULL;
+    double tol2;
+    long max_iter, window;
+    if (get_float_arg(args[3], "forward", "tol2", &tol2) < 0 ||
+        get_int_arg(args[4], "forward", "max_iter", &max_iter) < 0 ||
+        get_int_arg(args[5], "forward", "window", &window) < 0)
+        return NULL;
     Py_buffer bq, bo;
     if (get_doubles(args[1], &bq, P->nv, 0, "q0") < 0) return NULL;
     if (get_doubles(args[2], &bo, P->nv, 1, "out") < 0) { PyBuffer_Release(&bq); return NULL; }
     int evals = 0, code;
     double f2 = INFINITY;
-    if (!(tol2 > 0.0) || max_iter < 1 || window < 1 || overlap(&bq, &bo) || P->nt != 0 || P->npas != P->ncl ||
-        P->npas < 1)
+    if (!(tol2 > 0.0 && isfinite(tol2)) || max_iter < 1 || window < 1 || overlap(&bq, &bo) || P->nt != 0 ||
+        P->npas != P->ncl || P->npas < 1)
         code = BAD_INPUT;
     else {
         Work *W = malloc(sizeof(Work));
@@ -722,19 +763,19 @@ static PyObject *py_follow(PyObject *self, PyObject *const *args, Py_ssize_t nar
     }
     const Plan *P = get_plan(args[0]);
     if (!P) return NULL;
-    double tol = PyFloat_AsDouble(args[4]);
-    if (tol == -1.0 && PyErr_Occurred()) return NULL;
-    long iters = PyLong_AsLong(args[5]);
-    if (iters == -1 && PyErr_Occurred()) return NULL;
-    double contraction = PyFloat_AsDouble(args[6]);
-    if (contraction == -1.0 && PyErr_Occurred()) return NULL;
+    double tol, contraction;
+    long iters;
+    if (get_float_arg(args[4], "follow", "tol", &tol) < 0 ||
+        get_int_arg(args[5], "follow", "newton_iter", &iters) < 0 ||
+        get_float_arg(args[6], "follow", "contraction", &contraction) < 0)
+        return NULL;
     Py_buffer bq, bt, bo;
     if (get_doubles(args[1], &bq, P->nv, 0, "q0") < 0) return NULL;
     if (get_doubles(args[2], &bt, P->nv, 0, "trial") < 0) { PyBuffer_Release(&bq); return NULL; }
     if (get_doubles(args[3], &bo, P->nv, 1, "out") < 0) { PyBuffer_Release(&bq); PyBuffer_Release(&bt); return NULL; }
     int evals = 0, code;
-    if (!(tol > 0.0) || iters < 1 || iters > 100000 || !(contraction > 0.0) || overlap(&bq, &bo) ||
-        overlap(&bt, &bo) || P->nt != 0 || P->npas != P->ncl || P->npas < 1)
+    if (!(tol > 0.0 && isfinite(tol)) || iters < 1 || iters > 100000 || !(contraction > 0.0 && isfinite(contraction)) ||
+        overlap(&bq, &bo) || overlap(&bt, &bo) || P->nt != 0 || P->npas != P->ncl || P->npas < 1)
         code = BAD_INPUT;
     else {
         Work *W = malloc(sizeof(Work));
@@ -801,5 +842,11 @@ PyMODINIT_FUNC PyInit__native(void) {
         Py_DECREF(m);
         return NULL;
     }
+#ifdef PKM_NATIVE_SOURCE_SHA256 /* setup.py: the sha256 of this file, checked by pkm/core/native.py */
+    if (PyModule_AddStringConstant(m, "SOURCE_SHA256", PKM_NATIVE_SOURCE_SHA256) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+#endif
     return m;
 }

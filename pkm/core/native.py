@@ -20,27 +20,88 @@ only when its F and G equal Pinocchio's (the constraint models' ``calc``/``jacob
 ``getFrameJacobian``) at two configurations to 1e-12, and tests/test_native.py compares
 the lanes with the Python path on every robot they apply to.
 
-The C module is built at install time (a C compiler; ``pip install`` goes on without it).
-Without it, :data:`AVAILABLE` is False and every solve takes the Python path: the same
-configurations up to rounding.
+The C module is built at install time (a C compiler; ``pip install`` goes on without it;
+setup.py). Without it, :data:`AVAILABLE` is False and every solve takes the Python path: the
+same configurations up to rounding. The module carries the sha256 of the source it was
+built from (``SOURCE_SHA256``, compiled in by setup.py): where the source is beside this
+file (a checkout, an editable install) and its sha256 differs (``_native.c`` edited and the
+module not rebuilt; a module built by hand without the hash), the module is not used either
+(:data:`UNAVAILABLE_REASON` says why and what to run).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
 
+__all__ = [
+    "AVAILABLE",
+    "SOURCE",
+    "UNAVAILABLE_REASON",
+    "ForwardLane",
+    "NativeLane",
+    "build_lane",
+    "forward_lane",
+    "stale_reason",
+]
+
+#: The C source of the module (absent from a wheel install).
+SOURCE = Path(__file__).with_name("_native.c")
+_REBUILD = (
+    "run the install command again (pip install -e . in a checkout; docs/community.md gives the gcc command "
+    "that builds it in place with the hash)"
+)
+
+
+def stale_reason(module: ModuleType, source: Path = SOURCE) -> str | None:
+    """Why the compiled ``module`` is not built from ``source``, or None when it is (its
+    ``SOURCE_SHA256`` is the sha256 of the file) or nothing can tell (no readable source:
+    a wheel install).
+
+    Args:
+        module: The C module (``pkm.core._native``).
+        source: Its C source.
+
+    Returns:
+        None, or a sentence naming the module, the source and the command that rebuilds it.
+    """
+    try:
+        digest = hashlib.sha256(source.read_bytes()).hexdigest()
+    except OSError:  # no source beside the module (a wheel install): nothing to compare
+        return None
+    built = getattr(module, "SOURCE_SHA256", None)
+    if built == digest:
+        return None
+    name = getattr(module, "__file__", None) or module.__name__
+    if not isinstance(built, str):
+        return (
+            f"{name} carries no sha256 of its source (built without setup.py's "
+            f"-DPKM_NATIVE_SOURCE_SHA256), so it may not be {source}'s: {_REBUILD}"
+        )
+    return (
+        f"{name} was built from another version of {source} (sha256 {built[:12]}..., now {digest[:12]}...): {_REBUILD}"
+    )
+
+
 try:
     from pkm.core import _native
-except ImportError:  # not compiled: the Python path
+except ImportError as e:  # not compiled: the Python path
     _native = None  # type: ignore[assignment]
+    _reason: str | None = f"pkm.core._native is not built (no C compiler at install?): {e}"
+else:
+    _reason = stale_reason(_native)
+    if _reason is not None:  # stale: the Python path
+        _native = None  # type: ignore[assignment]
 
-__all__ = ["AVAILABLE", "ForwardLane", "NativeLane", "build_lane", "forward_lane"]
-
-#: True when the C module was built and imports.
+#: True when the C module was built from the source beside it (or no source is there) and imports.
 AVAILABLE = _native is not None
+#: Why :data:`AVAILABLE` is False (not built, or built from another version of :data:`SOURCE`); None when True.
+UNAVAILABLE_REASON: str | None = _reason
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
