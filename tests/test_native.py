@@ -25,10 +25,10 @@ from tests.parallel_fixtures import delta_robot, rrr3_robot
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-if not native.AVAILABLE:
-    if os.environ.get("PKM_REQUIRE_NATIVE") == "1":  # .ci/run: the install must have built it
-        raise RuntimeError("pkm.core._native was not built (PKM_REQUIRE_NATIVE=1): is a C compiler installed?")
-    pytest.skip("pkm.core._native not built (no C compiler at install): the Python path only", allow_module_level=True)
+if not native.AVAILABLE:  # not built, or built from another version of its source (native.UNAVAILABLE_REASON)
+    if os.environ.get("PKM_REQUIRE_NATIVE") == "1":  # .ci/run: the install must have built it from this source
+        raise RuntimeError(f"pkm.core._native is not usable (PKM_REQUIRE_NATIVE=1): {native.UNAVAILABLE_REASON}")
+    pytest.skip(f"the Python path only: {native.UNAVAILABLE_REASON}", allow_module_level=True)
 
 
 def skew_robot(folder):
@@ -242,6 +242,72 @@ def test_malformed_plans_and_buffers_are_refused(robots):
         lane.solve("not a plan", q, out, prob.target, 1e-12)
     assert lane.solve(lane.plan, q, q, prob.target, 1e-12)[0] == 6  # out aliasing q0: refused
     assert lane.solve(lane.plan, q, out, prob.target, -1.0)[0] == 6
+
+
+def test_scalar_arguments_beyond_c_types_are_refused_by_name(robots):
+    """solve / forward / follow given an int too large for a float64 (10**400) or a C long
+    (10**30) raise ValueError naming the argument (not OverflowError), a value of the wrong
+    type a TypeError naming it; a non-finite tolerance or contraction is handed back
+    (BAD_INPUT); nothing is written to out in any case."""
+    from pkm.core import _native
+
+    fb = robots["fivebar"]
+    prob, _ = _prob(fb)
+    fb.inverse(fb.task_coordinates(fb.home) + [0.01, 0.02])
+    lane, fl = prob._native, native.forward_lane(fb)
+    assert lane is not None and fl is not None
+    q = fb.home
+    out = np.full(4, 7.0)
+    big, huge = 10**400, 10**30
+    refused = [  # (call, arguments, exception, the argument named)
+        (_native.solve, (lane.plan, q, out, prob.target, big), ValueError, "solve: tol"),
+        (_native.solve, (lane.plan, q, out, prob.target, -big), ValueError, "solve: tol"),
+        (_native.solve, (lane.plan, q, out, prob.target, "1e-12"), TypeError, "solve: tol"),
+        (_native.forward, (fl.plan, q, out, big, 20, 5), ValueError, "forward: tol2"),
+        (_native.forward, (fl.plan, q, out, 1e-20, huge, 5), ValueError, "forward: max_iter"),
+        (_native.forward, (fl.plan, q, out, 1e-20, -huge, 5), ValueError, "forward: max_iter"),
+        (_native.forward, (fl.plan, q, out, 1e-20, 20, huge), ValueError, "forward: window"),
+        (_native.forward, (fl.plan, q, out, 1e-20, 20.0, 5), TypeError, "forward: max_iter"),
+        (_native.forward, (fl.plan, q, out, None, 20, 5), TypeError, "forward: tol2"),
+        (_native.follow, (fl.plan, q, q, out, big, 10, 0.5), ValueError, "follow: tol"),
+        (_native.follow, (fl.plan, q, q, out, 1e-10, huge, 0.5), ValueError, "follow: newton_iter"),
+        (_native.follow, (fl.plan, q, q, out, 1e-10, 10, big), ValueError, "follow: contraction"),
+        (_native.follow, (fl.plan, q, q, out, 1e-10, 2.5, 0.5), TypeError, "follow: newton_iter"),
+    ]
+    for call, args, exc, name in refused:
+        with pytest.raises(exc, match=name):
+            call(*args)
+    for call, args in (
+        (_native.solve, (lane.plan, q, out, prob.target, float("inf"))),
+        (_native.solve, (lane.plan, q, out, prob.target, float("nan"))),
+        (_native.forward, (fl.plan, q, out, float("inf"), 20, 5)),
+        (_native.follow, (fl.plan, q, q, out, float("inf"), 10, 0.5)),
+        (_native.follow, (fl.plan, q, q, out, 1e-10, 10, float("inf"))),
+    ):
+        assert call(*args)[0] == _native.BAD_INPUT
+    assert (out == 7.0).all()
+    # within a C long: accepted, capped by the C module to 100000 iterations
+    x = fb.actuated_values(fb.home) + 0.01
+    q1 = fb.home.copy()
+    q1[fb.actuated_idx_q] = x
+    capped = np.empty(4)
+    res = _native.forward(fl.plan, q1, out, 1e-20, 10**15, 10**15)
+    assert res == _native.forward(fl.plan, q1, capped, 1e-20, 100000, 100000) and res[0] == _native.OK
+    np.testing.assert_array_equal(out, capped)
+
+
+def test_the_module_carries_the_sha256_of_its_source():
+    """The module was built from the C source of this checkout (CI: the editable install of
+    .ci/run; setup.py compiles the source's sha256 in): its SOURCE_SHA256 is the sha256 of
+    pkm/core/_native.c, computed here."""
+    import hashlib
+
+    from pkm.core import _native
+
+    source = Path(native.__file__).with_name("_native.c")
+    if not source.is_file():
+        pytest.skip(f"no C source beside {native.__file__} (a wheel install without it)")
+    assert _native.SOURCE_SHA256 == hashlib.sha256(source.read_bytes()).hexdigest()
 
 
 def test_non_contiguous_and_foreign_seeds_take_the_python_path(robots):

@@ -5,6 +5,9 @@ from typing import Any
 import numpy as np
 
 PLAN_VERSION: int
+#: The sha256 (hex) of the C source the module was built from (setup.py); absent from a module built
+#: without -DPKM_NATIVE_SOURCE_SHA256 (pkm.core.native then does not use it).
+SOURCE_SHA256: str
 OK: int
 UNCLOSED: int
 NOT_CONVERGED: int
