@@ -170,7 +170,9 @@ def test_hand_backs_keep_the_python_paths_answers(robots, monkeypatch, tmp_path)
     answer or error."""
     fb = robots["fivebar"]
     prob, _ = _prob(fb)
+    fb.inverse(fb.task_coordinates(fb.home) + [0.01, 0.02])  # builds the lane (not another test's call)
     lane = prob._native
+    assert lane is not None
     x = fb.task_coordinates(fb.home) + [0.03, -0.02]
     rough = fb.home + 0.05
     prob.set_target(x)
@@ -215,7 +217,9 @@ def test_malformed_plans_and_buffers_are_refused(robots):
 
     fb = robots["fivebar"]
     prob, _ = _prob(fb)
+    fb.inverse(fb.task_coordinates(fb.home) + [0.01, 0.02])  # builds the lane (not another test's call)
     lane = prob._native
+    assert lane is not None
     ints = np.array([_native.PLAN_VERSION] + [0] * 11, dtype=np.int64)
     for bad_ints, bad_dbl in (
         (ints, np.zeros(3)),
