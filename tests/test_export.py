@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import pkm
+from pkm.core.task import Task
 from pkm.describe.export import export_mjcf, export_urdf
 
 
@@ -45,6 +46,10 @@ def test_round_trip_same_kinematics(tmp_path):
     export_urdf(r2.design, tmp_path / "b")
     r3 = pkm.load(tmp_path / "b" / "assisted_pkm.urdf")
     assert (tmp_path / "a" / "assisted_pkm.urdf").read_text() == (tmp_path / "b" / "assisted_pkm.urdf").read_text()
+    # the same default task (point C in the table frame, rows xy: J_op) and the same home
+    assert r1.task == r2.task == r3.task == Task("tool", "table", ("x", "y"))
+    for r in (r2, r3):
+        np.testing.assert_allclose(r.home, r1.home, atol=1e-12)
     for rho in ([0.8, 0.9, 0.1], [1.0, 0.6, -0.4]):
         qs = [r.forward(rho) for r in (r1, r2, r3)]
         for r, q in zip((r2, r3), qs[1:], strict=True):

@@ -14,8 +14,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import yaml
 
 import pkm
+from pkm.core.robot import ClosedLoopRobot
+from pkm.core.task import Task
 from pkm.describe.export import export_robot_mjcf, export_robot_urdf
 from pkm.describe.fivebar import FiveBar
 from pkm.describe.from_robot import describe_robot
@@ -158,6 +161,9 @@ def test_the_urdf_written_from_a_robot_loads_back_the_same(tmp_path, delta_urdf)
         assert subprocess.run([str(check), str(paths[0])], capture_output=True).returncode == 0
     back = pkm.load(paths[0])
     assert back.actuated == robot.actuated and back.spec.pairs == robot.spec.pairs
+    # the default task and home the loader derived (rows from the motion at home) are the same
+    assert back.task == robot.task
+    np.testing.assert_allclose(back.home, _q_in(robot, robot.home, back), atol=1e-12)
     q = robot.forward([0.3, -0.2, 0.1])
     _same_frames(robot, back, q)
     np.testing.assert_allclose(back.constraint_residual(_q_in(robot, q, back)), 0, atol=1e-12)
@@ -180,6 +186,57 @@ def test_the_paper_machine_through_the_generic_writer_keeps_j_op(tmp_path):
             atol=1e-10,
         )
         assert _equality_violation(path, robot, q) <= 1e-8
+
+
+def test_the_paper_machine_through_the_generic_urdf_writer_keeps_its_task_and_home(tmp_path):
+    """The paper's machine written by the writer of any robot (no ``design`` key: it loads back as a
+    plain robot) keeps its task, point C in the table frame with rows xy, and its home: the default
+    Jacobian of the file at home is J_op of the closed form (eq. 13) at home's pose angles."""
+    from pkm.paper import closed_form as cf
+
+    robot = pkm.load("assisted_pkm")
+    back = pkm.load(export_robot_urdf(robot, tmp_path)[0])
+    assert type(back) is ClosedLoopRobot
+    assert back.task == robot.task == Task("tool", "table", ("x", "y"))
+    np.testing.assert_allclose(back.home, _q_in(robot, robot.home, back), atol=1e-12)
+    g2, g3 = robot.pose_angles(robot.home)
+    J = cf.J_op(robot.design.gamma1, g2, g3)
+    np.testing.assert_allclose(back.jacobian(back.home), J, atol=1e-10)
+    np.testing.assert_allclose(robot.jacobian(robot.home), J, atol=1e-10)
+
+
+FIVEBAR_SIDE = {"closed_loop": [["tool", "tip_2"]], "type": ["3d"], "name_mot": ["q1", "q2"]}
+
+
+@pytest.mark.parametrize("reference", ["base_link", "prox_1"])
+def test_a_user_robots_task_and_home_survive_the_urdf_export(tmp_path, reference):
+    """A five-bar whose sidecar declares its task (tool in ``reference``, rows y then x) and its home
+    (q = 1.9, 1.2 rad, not the loader's midpoint 0, 0): the file written loads back with the same
+    ``robot.task``, the same home and the same default Jacobian (for ``base_link``, at the world's
+    origin, the analytic five-bar's J with its rows swapped)."""
+    from pkm.describe.fivebar import fivebar_urdf_text
+
+    side = {**FIVEBAR_SIDE, "effector": "tool", "reference": reference, "rows": "y,x", "home": [1.9, 1.2]}
+    robot = pkm.load(fivebar_urdf_text(), closures=side)
+    assert robot.task == Task("tool", reference, ("y", "x"))
+    paths = export_robot_urdf(robot, tmp_path)
+    back = pkm.load(paths[0])
+    assert back.task == robot.task
+    np.testing.assert_allclose(back.actuated_values(back.home), [1.9, 1.2], atol=0)
+    np.testing.assert_allclose(back.home, _q_in(robot, robot.home, back), atol=1e-12)
+    np.testing.assert_allclose(back.jacobian(back.home), robot.jacobian(robot.home), atol=1e-12)
+    if reference == "base_link":
+        fb = FiveBar()
+        J = fb.jacobian(1.9, 1.2, fb.forward(1.9, 1.2))
+        np.testing.assert_allclose(back.jacobian(back.home), J[::-1], atol=1e-9)
+    # the file states them (the loader would derive another reference, other rows and another home)
+    written = yaml.safe_load(paths[1].read_text())
+    assert (written["effector"], written["reference"], written["rows"], written["home"]) == (
+        "tool",
+        reference,
+        "y,x",
+        [1.9, 1.2],
+    )
 
 
 @pytest.mark.skipif(

@@ -220,6 +220,43 @@ def test_xacro_finds_its_sidecar_beside_it(tmp_path):
     assert XacroRobot.from_file(tmp_path / "lone.urdf.xacro").closures is None
 
 
+def _declared_fivebar(values):
+    """A five-bar (base distance d, m) whose sidecar declares its task (tool in prox_1, rows y, x)
+    and its home (q = 1.9, 1.2 rad; the loader's would be 0, 0)."""
+    from pkm.core.loader import load_urdf
+    from pkm.describe.fivebar import FiveBar, fivebar_urdf_text
+
+    side = {
+        "closed_loop": [["tool", "tip_2"]],
+        "type": ["3d"],
+        "name_mot": ["q1", "q2"],
+        "effector": "tool",
+        "reference": "prox_1",
+        "rows": "y,x",
+        "home": [1.9, 1.2],
+    }
+    return load_urdf(fivebar_urdf_text(FiveBar(d=values["d"])), closures=side)
+
+
+@pytest.mark.parametrize("builder", ["callable", "paper"])
+def test_the_files_of_a_design_load_back_with_its_task_and_home(tmp_path, builder):
+    """The files a run saves for its best design (``builder.files``) load back with the design's
+    ``robot.task`` (frame, reference, rows) and home: a user's robot whose sidecar declares them,
+    and the paper's machine (rows xy of J_op)."""
+    import pkm
+
+    b = CallableRobot(_declared_fivebar, {"d": 0.5}) if builder == "callable" else PaperMachine()
+    values = {"d": 0.45} if builder == "callable" else {"gamma1": 0.7}
+    robot = b.build(values)
+    for name, text in b.files(values, "best").items():
+        (tmp_path / name).write_text(text)
+    back = pkm.load(tmp_path / "best.urdf")
+    assert back.task == robot.task
+    assert robot.task == (Task("tool", "prox_1", ("y", "x")) if builder == "callable" else Task("tool", "table"))
+    np.testing.assert_allclose(back.home, robot.home, atol=1e-12)
+    np.testing.assert_allclose(back.jacobian(back.home), robot.jacobian(robot.home), atol=1e-12)
+
+
 def test_bad_input_is_a_clear_error(arm, tmp_path):
     with pytest.raises(PkmError, match="unknown parameter"):
         synthesize(arm, [("l3", 0.2, 1.5)], frame="tip", workers=0)

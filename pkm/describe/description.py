@@ -138,6 +138,10 @@ class Description:
             ``closure``/``closure_type`` (see :attr:`closure_list`).
         materials: Material name -> RGBA of the shapes' ``material`` names (None: :data:`MATERIALS`).
         effector: The task frame (the robot's effector), or None.
+        reference: The frame that task is measured in (``"world"`` for the world), or None.
+        rows: The task's rows (:func:`pkm.core.task.parse_axes` spelling), or None.
+        home: The actuator values of the home configuration (m or rad, in ``actuated``
+            order), or None.
     """
 
     name: str
@@ -149,6 +153,9 @@ class Description:
     closures: tuple = ()
     materials: dict | None = None
     effector: str | None = None
+    reference: str | None = None
+    rows: tuple[str, ...] | None = None
+    home: tuple[float, ...] | None = None
 
     @property
     def closure_list(self) -> tuple:

@@ -26,6 +26,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from pkm.core.home import home_values
 from pkm.describe.description import Description, Joint, Link, Shape
 from pkm.errors import DesignError
 from pkm.util.text import brief
@@ -310,9 +311,14 @@ def describe_robot(robot, name: str | None = None) -> Description:
 
     Returns:
         A :class:`~pkm.describe.description.Description` with its closures, actuated joints
-        and shapes; written by :func:`pkm.describe.urdf_gen.description_urdf_text` and
-        :func:`pkm.describe.mjcf_gen.description_mjcf_text`, it loads back with the same
-        kinematics (frame placements at every configuration, closures, actuators).
+        and shapes, and the robot's default task (``robot.task``: its frame, reference and
+        rows) and home actuator values (:func:`pkm.core.home.home_values`: the sidecar's
+        ``home:``, an MJCF keyframe's, else the loader's); written by
+        :func:`pkm.describe.urdf_gen.description_urdf_text` and
+        :func:`pkm.describe.urdf_gen.description_sidecar_text`, it loads back with the same
+        kinematics (frame placements at every configuration, closures, actuators), the same
+        ``robot.task`` and the same home. (:func:`pkm.describe.mjcf_gen.description_mjcf_text`
+        writes the kinematics; MJCF has no place for the task.)
 
     Raises:
         DesignError: a joint type no writer knows (a helical or a composite joint, say).
@@ -347,6 +353,8 @@ def describe_robot(robot, name: str | None = None) -> Description:
     task = getattr(robot, "task", None)
     if effector is None and task is not None:
         effector = getattr(task, "frame", None)
+    reference = getattr(task, "reference", None)
+    rows = getattr(task, "axes", None)
     return Description(
         name or robot.name,
         None,
@@ -357,4 +365,7 @@ def describe_robot(robot, name: str | None = None) -> Description:
         closures=tuple(closures),
         materials={},
         effector=effector if isinstance(effector, str) else None,
+        reference=reference if isinstance(reference, str) else None,
+        rows=tuple(rows) if rows is not None else None,
+        home=tuple(float(v) for v in home_values(robot)),
     )

@@ -12,6 +12,7 @@ from xml.sax.saxutils import escape as xml_escape
 
 import yaml
 
+from pkm.core.task import axes_name, parse_axes
 from pkm.describe.description import Description, Link, default_name, describe
 from pkm.errors import DesignError
 from pkm.paper.design import Design
@@ -197,7 +198,14 @@ def description_sidecar_text(desc: Description) -> str:
 
     Keys ``closed_loop`` and ``type`` (``desc.closure_list``), ``name_mot``
     (``desc.actuated``), ``joint_name``/``joint_type`` (``SPHERICAL`` for the ball joints,
-    written as revolute joints in the URDF) and ``effector`` (``desc.effector``) when there are any.
+    written as revolute joints in the URDF), and the default task and home when the
+    description has them: ``effector`` (``desc.effector``), ``reference``
+    (``desc.reference``), ``rows`` (``desc.rows``, :func:`pkm.core.task.axes_name`
+    spelling) and ``home`` (``desc.home``, m or rad). A description read from a loaded robot
+    (:func:`pkm.describe.from_robot.describe_robot`) has all four, also where they are the
+    ones the loader would derive (``reference: world``, the rows of the motion at home, the
+    midpoint of the limits): loading the file gives the same ``robot.task`` and home
+    without depending on how a version of the loader derives them.
     """
     closures = desc.closure_list
     doc: dict = {
@@ -210,6 +218,12 @@ def description_sidecar_text(desc: Description) -> str:
         doc["joint_name"], doc["joint_type"] = balls, ["SPHERICAL"] * len(balls)
     if desc.effector is not None:
         doc["effector"] = desc.effector
+    if desc.reference is not None:
+        doc["reference"] = desc.reference
+    if desc.rows is not None:
+        doc["rows"] = axes_name(parse_axes(desc.rows))
+    if desc.home is not None:
+        doc["home"] = [float(v) for v in desc.home]
     what = "Loop closure" if len(closures) == 1 else "Loop closures"
     return f"# {what} of {desc.name}.urdf (Extended URDF community format).\n" + yaml.safe_dump(
         doc, sort_keys=False, default_flow_style=None

@@ -66,7 +66,8 @@ class PaperRobot(ClosedLoopRobot):
     def task(self) -> Task:
         """The default task: point C in the table frame T, rows xy (J_op, eq. 13): the
         sidecar's ``effector`` / ``reference`` (``tool`` / ``table``), else (an MJCF
-        file) ``tool`` in ``table``."""
+        file) ``tool`` in ``table``; the rows are the sidecar's ``rows:`` when it
+        declares them (``xyz``: J_op with the zero z row of the planar machine), else xy."""
         if self.design is None:
             return super().task
         t = self.__dict__.get("_task")
@@ -76,7 +77,8 @@ class PaperRobot(ClosedLoopRobot):
             ref = (spec.reference if spec is not None else None) or (
                 "table" if self.model.existFrame("table") else "world"
             )
-            t = self.__dict__["_task"] = Task(frame, ref, parse_axes("xy"))
+            rows = spec.rows if spec is not None and spec.rows is not None else "xy"
+            t = self.__dict__["_task"] = Task(frame, ref, parse_axes(rows))
         return t
 
     def pose_angles(self, q) -> tuple[float, float]:

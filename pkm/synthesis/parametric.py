@@ -28,6 +28,7 @@ from pathlib import Path
 
 import yaml
 
+from pkm.core.task import axes_name
 from pkm.errors import PkmError
 from pkm.util.text import brief
 
@@ -83,7 +84,10 @@ class Parameter:
 
 
 def sidecar_yaml(spec) -> str:
-    """The closure sidecar text (community format) of a parsed :class:`~pkm.core.sidecar.ClosureSpec`."""
+    """The closure sidecar text (community format) of a parsed :class:`~pkm.core.sidecar.ClosureSpec`:
+    its closures, actuators and conversions, the default task and home it declares (``effector``,
+    ``reference``, ``rows``, ``home``; those it leaves to the loader stay out, so that the robot
+    loaded from the text derives them as the spec's did) and its other keys."""
     doc: dict = {
         "closed_loop": [list(p) for p in spec.pairs],
         "type": list(spec.types),
@@ -92,10 +96,10 @@ def sidecar_yaml(spec) -> str:
     if spec.joint_names:
         doc["joint_name"] = list(spec.joint_names)
         doc["joint_type"] = list(spec.joint_types)
-    for k in ("effector", "reference", "home"):
+    for k in ("effector", "reference", "rows", "home"):
         v = getattr(spec, k, None)
         if v is not None:
-            doc[k] = list(v) if k == "home" else v
+            doc[k] = [float(x) for x in v] if k == "home" else axes_name(v) if k == "rows" else v
     for k, v in spec.extras.items():
         doc[k] = dict(v) if isinstance(v, Mapping) else v
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
