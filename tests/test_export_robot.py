@@ -9,6 +9,7 @@ import json
 import math
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -237,6 +238,47 @@ def test_a_user_robots_task_and_home_survive_the_urdf_export(tmp_path, reference
         "y,x",
         [1.9, 1.2],
     )
+
+
+@pytest.mark.parametrize("which", ["fivebar", "delta", "floating_leg"])
+def test_the_mjcf_written_from_a_robot_holds_its_closed_home_as_keyframe(tmp_path, which):
+    """The MJCF of any robot has a keyframe ``home``: the robot's closed home, every joint at
+    MuJoCo's address for it (read from the compiled model; a free joint at its qpos0), which MuJoCo
+    holds closed and pkm reads back as the robot's home: the five-bar whose sidecar declares
+    home 1.9, 1.2 rad, the Delta, a floating leg with a ball joint."""
+    mujoco = pytest.importorskip("mujoco")
+    from pkm.describe.fivebar import fivebar_urdf_text
+
+    from . import closed_fixtures as cf
+
+    if which == "fivebar":
+        robot = pkm.load(fivebar_urdf_text(), closures={**FIVEBAR_SIDE, "home": [1.9, 1.2]})
+    elif which == "delta":
+        robot = pkm.load(fx.write(tmp_path, "delta", fx.delta()))
+    else:
+        robot = cf.load(tmp_path, "floating_leg_mjcf")
+    path = export_robot_mjcf(robot, tmp_path / "mj")
+    m = mujoco.MjModel.from_xml_path(str(path))
+    k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+    assert k >= 0
+    key, want = m.key_qpos[k].copy(), m.qpos0.copy()
+    home = robot.home
+    for j in range(2 if robot.floating else 1, robot.model.njoints):
+        jm, adr = robot.model.joints[j], m.joint(robot.model.names[j]).qposadr[0]
+        c = home[jm.idx_q : jm.idx_q + jm.nq]
+        want[adr : adr + jm.nq] = c if jm.nq == 1 else (c[3], c[0], c[1], c[2])  # ball: (x, y, z, w) -> (w, ...)
+    np.testing.assert_allclose(key, want, atol=1e-15)
+    data = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, data, k)
+    mujoco.mj_forward(m, data)
+    rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert rows.any() and float(np.abs(data.efc_pos[: data.nefc][rows]).max()) <= 1e-12
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", pkm.PkmWarning)  # the floating leg's idle motion
+        back = pkm.load(path)
+    np.testing.assert_allclose(back.actuated_values(back.home), robot.actuated_values(home), atol=0)
+    if which == "fivebar":
+        np.testing.assert_allclose(back.actuated_values(back.home), [1.9, 1.2], atol=0)
 
 
 @pytest.mark.skipif(

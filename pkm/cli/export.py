@@ -79,7 +79,8 @@ def register(sub) -> None:
         "urdf",
         help="write a design's (or any robot's) URDF, closure sidecar and package.xml",
         description="Write a design's URDF, its closure sidecar and a ROS package.xml into a "
-        "folder, all or nothing; or any robot's URDF and sidecar (ROBOT). "
+        "folder, all or nothing; or any robot's URDF and sidecar (ROBOT; the sidecar states the robot's "
+        "default task and home: effector, reference, rows, home). "
         "Example: pkm-kinematics urdf --design symmetric --out desc",
     )
     _robot_arg(u)

@@ -142,6 +142,9 @@ class Description:
         rows: The task's rows (:func:`pkm.core.task.parse_axes` spelling), or None.
         home: The actuator values of the home configuration (m or rad, in ``actuated``
             order), or None.
+        home_joints: Joint name -> coordinates of the home configuration as an MJCF keyframe
+            holds them (hinge rad, slide m, ball quaternion w, x, y, z; joints left out at
+            their zero), or None.
     """
 
     name: str
@@ -156,6 +159,7 @@ class Description:
     reference: str | None = None
     rows: tuple[str, ...] | None = None
     home: tuple[float, ...] | None = None
+    home_joints: dict | None = None
 
     @property
     def closure_list(self) -> tuple:

@@ -368,4 +368,31 @@ def describe_robot(robot, name: str | None = None) -> Description:
         reference=reference if isinstance(reference, str) else None,
         rows=tuple(rows) if rows is not None else None,
         home=tuple(float(v) for v in home_values(robot)),
+        home_joints=_home_joints(robot),
     )
+
+
+def _home_joints(robot) -> dict:
+    """Joint name -> coordinates of the robot's home, as an MJCF keyframe holds them (hinges
+    rad, slides m, balls the quaternion w, x, y, z): every joint of the closed home, or the
+    actuated joints' home values alone when the robot does not close there; a floating base is
+    left out (its pose is an input, never part of home)."""
+    model = robot.model
+    values = home_values(robot).tolist()
+    q = robot._home_or_none()
+    if q is None:
+        return {n: (float(v),) for n, v in zip(robot.actuated, values, strict=True)}
+    out: dict = {}
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        if robot.floating and j == 1:
+            continue
+        c = [float(x) for x in q[jm.idx_q : jm.idx_q + jm.nq]]
+        if jm.nq == 2:  # continuous: (cos, sin)
+            c = [math.atan2(c[1], c[0])]
+        elif jm.nq == 4:  # ball: Pinocchio (x, y, z, w)
+            c = [c[3], c[0], c[1], c[2]]
+        out[model.names[j]] = tuple(c)
+    for n, v in zip(robot.actuated, values, strict=True):
+        out[n] = (float(v),)  # the home values exactly (the closure solve leaves them as they are)
+    return out

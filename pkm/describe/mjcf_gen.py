@@ -135,7 +135,9 @@ def description_mjcf_text(
     '6d'; every actuated joint gets a position actuator (gains :data:`ACTUATOR_GAINS`,
     ``ctrlrange`` its limits when finite). Contacts are off (a kinematic model whose geoms
     overlap at the joints); bodies without an inertia get MuJoCo's lower bounds
-    (``boundmass``, ``boundinertia``).
+    (``boundmass``, ``boundinertia``). A description with ``home_joints`` (one read from a
+    loaded robot) gets a keyframe ``home`` (its closed home configuration), which
+    :func:`pkm.load` reads back as the robot's home.
 
     Args:
         desc: The description.
@@ -189,8 +191,33 @@ def description_mjcf_text(
             w.append(
                 f'    <position name="act_{j.name}" joint="{j.name}" kp="{fmt_float(kp)}" kv="{fmt_float(kv)}"{rng}/>'
             )
-    w += ["  </actuator>", "</mujoco>"]
+    w.append("  </actuator>")
+    if desc.home_joints is not None:
+        w += ["  <keyframe>", f'    <key name="home" qpos="{_v(*_home_qpos(desc))}"/>', "  </keyframe>"]
+    w.append("</mujoco>")
     return "\n".join(w) + "\n"
+
+
+def _home_qpos(desc: Description) -> list[float]:
+    """The ``qpos`` of the keyframe ``home``: ``desc.home_joints`` in MuJoCo's joint order (the
+    bodies depth first, as :func:`_body` writes them), a joint it leaves out at its ``qpos0``
+    (0, the unit quaternion; a free joint at its body's pose)."""
+    home = desc.home_joints or {}
+    children: dict = {}
+    for j in desc.joints:
+        children.setdefault(j.parent, []).append(j)
+    out: list[float] = []
+    stack = list(reversed(children.get(desc.links[0].name, [])))
+    while stack:
+        j = stack.pop()
+        if j.kind == "floating":
+            out += [*j.xyz, *rpy_to_quat(*j.rpy)]
+        elif j.kind == "spherical":
+            out += list(home.get(j.name, (1.0, 0.0, 0.0, 0.0)))
+        elif j.kind != "fixed":
+            out += list(home.get(j.name, (0.0,)))
+        stack += reversed(children.get(j.child, []))
+    return out
 
 
 def mjcf_text(design: Design, name: str | None = None) -> str:
