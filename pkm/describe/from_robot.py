@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from pkm.core.home import home_values
 from pkm.describe.description import Description, Joint, Link, Shape
-from pkm.errors import DesignError
+from pkm.errors import DesignError, UnreachableError
 from pkm.util.text import brief
 
 __all__ = ["describe_robot", "visual_model"]
@@ -317,8 +317,9 @@ def describe_robot(robot, name: str | None = None) -> Description:
         :func:`pkm.describe.urdf_gen.description_urdf_text` and
         :func:`pkm.describe.urdf_gen.description_sidecar_text`, it loads back with the same
         kinematics (frame placements at every configuration, closures, actuators), the same
-        ``robot.task`` and the same home. (:func:`pkm.describe.mjcf_gen.description_mjcf_text`
-        writes the kinematics; MJCF has no place for the task.)
+        ``robot.task`` and the same home (:func:`pkm.describe.mjcf_gen.description_mjcf_text`
+        writes the kinematics and the closed home as keyframe ``home``; MJCF has no place for
+        the task).
 
     Raises:
         DesignError: a joint type no writer knows (a helical or a composite joint, say).
@@ -379,8 +380,9 @@ def _home_joints(robot) -> dict:
     left out (its pose is an input, never part of home)."""
     model = robot.model
     values = home_values(robot).tolist()
-    q = robot._home_or_none()
-    if q is None:
+    try:
+        q = robot.home
+    except UnreachableError:
         return {n: (float(v),) for n, v in zip(robot.actuated, values, strict=True)}
     out: dict = {}
     for j in range(1, model.njoints):
