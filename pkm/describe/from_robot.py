@@ -26,8 +26,9 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from pkm.core.home import home_values
 from pkm.describe.description import Description, Joint, Link, Shape
-from pkm.errors import DesignError
+from pkm.errors import DesignError, UnreachableError
 from pkm.util.text import brief
 
 __all__ = ["describe_robot", "visual_model"]
@@ -310,9 +311,15 @@ def describe_robot(robot, name: str | None = None) -> Description:
 
     Returns:
         A :class:`~pkm.describe.description.Description` with its closures, actuated joints
-        and shapes; written by :func:`pkm.describe.urdf_gen.description_urdf_text` and
-        :func:`pkm.describe.mjcf_gen.description_mjcf_text`, it loads back with the same
-        kinematics (frame placements at every configuration, closures, actuators).
+        and shapes, and the robot's default task (``robot.task``: its frame, reference and
+        rows) and home actuator values (:func:`pkm.core.home.home_values`: the sidecar's
+        ``home:``, an MJCF keyframe's, else the loader's); written by
+        :func:`pkm.describe.urdf_gen.description_urdf_text` and
+        :func:`pkm.describe.urdf_gen.description_sidecar_text`, it loads back with the same
+        kinematics (frame placements at every configuration, closures, actuators), the same
+        ``robot.task`` and the same home (:func:`pkm.describe.mjcf_gen.description_mjcf_text`
+        writes the kinematics and the closed home as keyframe ``home``; MJCF has no place for
+        the task).
 
     Raises:
         DesignError: a joint type no writer knows (a helical or a composite joint, say).
@@ -347,6 +354,8 @@ def describe_robot(robot, name: str | None = None) -> Description:
     task = getattr(robot, "task", None)
     if effector is None and task is not None:
         effector = getattr(task, "frame", None)
+    reference = getattr(task, "reference", None)
+    rows = getattr(task, "axes", None)
     return Description(
         name or robot.name,
         None,
@@ -357,4 +366,35 @@ def describe_robot(robot, name: str | None = None) -> Description:
         closures=tuple(closures),
         materials={},
         effector=effector if isinstance(effector, str) else None,
+        reference=reference if isinstance(reference, str) else None,
+        rows=tuple(rows) if rows is not None else None,
+        home=tuple(float(v) for v in home_values(robot)),
+        home_joints=_home_joints(robot),
     )
+
+
+def _home_joints(robot) -> dict:
+    """Joint name -> coordinates of the robot's home, as an MJCF keyframe holds them (hinges
+    rad, slides m, balls the quaternion w, x, y, z): every joint of the closed home, or the
+    actuated joints' home values alone when the robot does not close there; a floating base is
+    left out (its pose is an input, never part of home)."""
+    model = robot.model
+    values = home_values(robot).tolist()
+    try:
+        q = robot.home
+    except UnreachableError:
+        return {n: (float(v),) for n, v in zip(robot.actuated, values, strict=True)}
+    out: dict = {}
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        if robot.floating and j == 1:
+            continue
+        c = [float(x) for x in q[jm.idx_q : jm.idx_q + jm.nq]]
+        if jm.nq == 2:  # continuous: (cos, sin)
+            c = [math.atan2(c[1], c[0])]
+        elif jm.nq == 4:  # ball: Pinocchio (x, y, z, w)
+            c = [c[3], c[0], c[1], c[2]]
+        out[model.names[j]] = tuple(c)
+    for n, v in zip(robot.actuated, values, strict=True):
+        out[n] = (float(v),)  # the home values exactly (the closure solve leaves them as they are)
+    return out
