@@ -10,37 +10,104 @@ handed back, and the Python path decides from the start:
   translational task in the world: the five-bar, the biglide, the Delta): the first
   attempt of the continuation (Newton from the seed over the whole segment; seed closed,
   contraction, the mode determinants' signs, the limits);
-- :class:`ForwardLane` (a square passive block): forward kinematics' plain Gauss-Newton
-  steps while |r|^2 decreases, and the first attempt of :func:`pkm.core.home.follow`.
+- :class:`ForwardLane` (a square passive block; with '6d' closures, square or wide):
+  forward kinematics' plain Gauss-Newton steps while |r|^2 decreases, and (without '6d'
+  closures) the first attempt of :func:`pkm.core.home.follow`.
 
 The kinematics of the C lanes are their own (forward kinematics of the joint tree, the
-'3d' residual ``R1^T (p2 - p1)`` and its exact derivative, the task point and its
+'3d' residual ``R1^T (p2 - p1)`` and its exact derivative, the '6d' residual
+``log6(c1Mc2)`` (Pinocchio 4.1's FrameAnchorConstraintModel, log3/log6 as Pinocchio
+computes them), its constraint Jacobian and ``Jlog6`` times it, the task point and its
 Jacobian), in Pinocchio's conventions. Pinocchio stays the reference: a lane is built
 only when its F and G equal Pinocchio's (the constraint models' ``calc``/``jacobian``,
-``getFrameJacobian``) at two configurations to 1e-12, and tests/test_native.py compares
-the lanes with the Python path on every robot they apply to.
+``Jlog6``, ``getFrameJacobian``) at two configurations to 1e-12, and tests/test_native.py
+and tests/test_native6.py compare the lanes with the Python path on every robot they
+apply to.
 
-The C module is built at install time (a C compiler; ``pip install`` goes on without it).
-Without it, :data:`AVAILABLE` is False and every solve takes the Python path: the same
-configurations up to rounding.
+The C module is built at install time (a C compiler; ``pip install`` goes on without it;
+setup.py). Without it, :data:`AVAILABLE` is False and every solve takes the Python path: the
+same configurations up to rounding. The module carries the sha256 of the source it was
+built from (``SOURCE_SHA256``, compiled in by setup.py): where the source is beside this
+file (a checkout, an editable install) and its sha256 differs (``_native.c`` edited and the
+module not rebuilt; a module built by hand without the hash), the module is not used either
+(:data:`UNAVAILABLE_REASON` says why and what to run).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
 
+from pkm.core.constraints import passive_plan
+
+__all__ = [
+    "AVAILABLE",
+    "SOURCE",
+    "UNAVAILABLE_REASON",
+    "ForwardLane",
+    "NativeLane",
+    "build_lane",
+    "forward_lane",
+    "stale_reason",
+]
+
+#: The C source of the module (absent from a wheel install).
+SOURCE = Path(__file__).with_name("_native.c")
+_REBUILD = (
+    "run the install command again (pip install -e . in a checkout; docs/community.md gives the gcc command "
+    "that builds it in place with the hash)"
+)
+
+
+def stale_reason(module: ModuleType, source: Path = SOURCE) -> str | None:
+    """Why the compiled ``module`` is not built from ``source``, or None when it is (its
+    ``SOURCE_SHA256`` is the sha256 of the file) or nothing can tell (no readable source:
+    a wheel install).
+
+    Args:
+        module: The C module (``pkm.core._native``).
+        source: Its C source.
+
+    Returns:
+        None, or a sentence naming the module, the source and the command that rebuilds it.
+    """
+    try:
+        digest = hashlib.sha256(source.read_bytes()).hexdigest()
+    except OSError:  # no source beside the module (a wheel install): nothing to compare
+        return None
+    built = getattr(module, "SOURCE_SHA256", None)
+    if built == digest:
+        return None
+    name = getattr(module, "__file__", None) or module.__name__
+    if not isinstance(built, str):
+        return (
+            f"{name} carries no sha256 of its source (built without setup.py's "
+            f"-DPKM_NATIVE_SOURCE_SHA256), so it may not be {source}'s: {_REBUILD}"
+        )
+    return (
+        f"{name} was built from another version of {source} (sha256 {built[:12]}..., now {digest[:12]}...): {_REBUILD}"
+    )
+
+
 try:
     from pkm.core import _native
-except ImportError:  # not compiled: the Python path
+except ImportError as e:  # not compiled: the Python path
     _native = None  # type: ignore[assignment]
+    _reason: str | None = f"pkm.core._native is not built (no C compiler at install?): {e}"
+else:
+    _reason = stale_reason(_native)
+    if _reason is not None:  # stale: the Python path
+        _native = None  # type: ignore[assignment]
 
-__all__ = ["AVAILABLE", "ForwardLane", "NativeLane", "build_lane", "forward_lane"]
-
-#: True when the C module was built and imports.
+#: True when the C module was built from the source beside it (or no source is there) and imports.
 AVAILABLE = _native is not None
+#: Why :data:`AVAILABLE` is False (not built, or built from another version of :data:`SOURCE`); None when True.
+UNAVAILABLE_REASON: str | None = _reason
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
@@ -112,21 +179,26 @@ def _joint_rows(m: pin.Model):
     return ints, dbl
 
 
-def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: int, max_step: float):
+def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: int, max_step: float, six: bool = False):
     """The C plan of a robot's joints and '3d' closures with ``nt`` task rows (``axes``)
     of ``frame`` (a ``pin.Frame``; None with nt = 0), the columns ``pas`` of the passive
     block, the flags (square passive block, square system), ``limits`` ((idx_q, lo, hi)
-    each), or None where the robot is not one the C module handles."""
+    each), or None where the robot is not one the C module handles. ``six``: a forward
+    plan (nt = 0) that may hold '6d' closures too (``make_plan6``: each '6d' closure takes
+    two slots of three rows, at its rows of the stacked residual)."""
     from pkm.core import inverse as inv  # the constants of the Python path (no import cycle at load)
 
     m = robot.model
     nc = robot.constraints.size
+    kinds = robot.constraints.kinds
+    sizes = [int(cm.residualSize()) for cm in robot.constraints.models]
     if (
         not robot.euclidean
         or robot.floating
         or not nc
-        or any(k != "3d" for k in robot.constraints.kinds)
-        or len(robot.constraints.models) * 3 != nc
+        or any(k not in (("3d", "6d") if six else ("3d",)) for k in kinds)
+        or sizes != [3 if k == "3d" else 6 for k in kinds]
+        or sum(sizes) != nc
     ):
         return None
     joints = _joint_rows(m)
@@ -149,10 +221,15 @@ def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: i
         *ji,
     ]
     dbl = list(jd)
-    for cm in robot.constraints.models:
-        ints += [int(cm.joint1_id), int(cm.joint2_id)]
-        dbl += cm.joint1_placement.rotation.reshape(9).tolist() + cm.joint1_placement.translation.tolist()
-        dbl += cm.joint2_placement.translation.tolist()
+    slots: list[int] = []  # per slot of three rows: 0 '3d', 1 and 2 the two slots of a '6d' closure
+    extra: list[float] = []  # per slot: c2's rotation (make_plan6)
+    for cm, kind in zip(robot.constraints.models, kinds, strict=True):
+        for part in (0, 1) if kind == "6d" else (0,):
+            ints += [int(cm.joint1_id), int(cm.joint2_id)]
+            dbl += cm.joint1_placement.rotation.reshape(9).tolist() + cm.joint1_placement.translation.tolist()
+            dbl += cm.joint2_placement.translation.tolist()
+            slots.append(part + 1 if kind == "6d" else 0)
+            extra += cm.joint2_placement.rotation.reshape(9).tolist()
     ints += [int(i) for i in robot.constraint_rows.tolist()]
     ints += [int(i) for i in axes]
     ints += [int(i) for i in pas]
@@ -161,9 +238,20 @@ def _make_plan(robot, nt: int, frame, axes, pas, squares, limits, newton_iter: i
     for e in limits:
         dbl += [float(e[1]), float(e[2])]
     dbl += [inv.ACCEPT_TOL, max_step, inv._CONTRACTION]
-    if not all(math.isfinite(v) for v in dbl):
+    if not all(math.isfinite(v) for v in dbl + extra):
         return None
     try:
+        if six:
+            from pkm.core import forward as fwd
+            from pkm.core.constraints import RANK_RTOL, ZERO_ROW_TOL
+
+            extra += [fwd._EXACT_ABOVE, RANK_RTOL * RANK_RTOL, ZERO_ROW_TOL]
+            return _native.make_plan6(
+                np.array(ints, dtype=np.int64),
+                np.array(dbl, dtype=float),
+                np.array(slots, dtype=np.int64),
+                np.array(extra, dtype=float),
+            )
         return _native.make_plan(np.array(ints, dtype=np.int64), np.array(dbl, dtype=float))
     except ValueError:
         return None
@@ -238,6 +326,10 @@ def _size(robot) -> float:
 class ForwardLane:
     """The compiled lane of forward kinematics of one robot (immutable; shared by threads).
 
+    A robot with '6d' closures has a plan of ``make_plan6`` (its passive block square or
+    wide; its ``follow`` hands back: home's Newton steps take the exact Jacobian of log6
+    and a pseudo-inverse).
+
     Attributes:
         plan: The C plan (a capsule).
         nv: Coordinates (q = v).
@@ -272,9 +364,16 @@ def forward_lane(robot) -> ForwardLane | None:
         from pkm.core import forward as fwd
 
         pas = robot.passive_idx_v.tolist()
-        if pas and robot.constraint_rows.size == len(pas) and robot.actuated_idx_v.size:
+        m = robot.constraint_rows.size
+        six = "6d" in robot.constraints.kinds
+        if (
+            pas
+            and (m == len(pas) or (six and 0 < m < len(pas)))
+            and robot.actuated_idx_v.size
+            and (not six or passive_plan(robot).gram)  # else Python's steps are the SVD's
+        ):
             limits = [(e[0], e[1], e[2]) for e in fwd.passive_limits(robot)]
-            plan = _make_plan(robot, 0, None, [], pas, (False, False), limits, 1, fwd._MAX_STEP)
+            plan = _make_plan(robot, 0, None, [], pas, (False, False), limits, 1, fwd._MAX_STEP, six)
             if plan is not None:
                 lane = ForwardLane(plan, robot.model.nv)
                 if not _closures_agree(lane, robot):
@@ -284,21 +383,33 @@ def forward_lane(robot) -> ForwardLane | None:
 
 
 def _closures_agree(lane: ForwardLane, robot) -> bool:
-    """The C plan's closure residual and Jacobian equal Pinocchio's
-    (``robot.constraint_residual`` / ``constraint_jacobian``, on scratch buffers: the lane is
-    made inside a caller's solve) at two configurations."""
+    """The C plan's closure residual and Jacobian equal Pinocchio's (the constraint models'
+    ``calc`` and ``jacobian``: ``log6`` and the relative twist for '6d' closures), and for
+    '6d' closures the exact derivative too (``Jlog6(c2Mc1)`` times it, as
+    :func:`pkm.core.forward._fill` takes it above ``_EXACT_ABOVE``), at two
+    configurations; on scratch buffers (the lane is made inside a caller's solve)."""
     rows = robot.constraint_rows
     order = np.concatenate([rows, np.setdiff1d(np.arange(robot.constraints.size), rows)])
     scratch = robot._new_buffers()
     nrow = robot.constraints.size
+    six = "6d" in robot.constraints.kinds
     for q in _checked_at(robot, 1):
-        F = np.empty(nrow)
-        G = np.empty((nrow, lane.nv))
-        _native.evaluate(lane.plan, q, np.zeros(0), F, G)
-        r = robot.constraint_residual(q, scratch)[order]
-        J = robot.constraint_jacobian(q, scratch)[order]
-        if not (_same(F, r) and _same(G, J)):
-            return False
+        for exact in (False, True) if six else (False,):
+            F = np.empty(nrow)
+            G = np.empty((nrow, lane.nv))
+            if six:
+                _native.evaluate6(lane.plan, q, F, G, exact)
+            else:
+                _native.evaluate(lane.plan, q, np.zeros(0), F, G)
+            r, J = robot.constraints.new_arrays()
+            cons, b = robot.constraints, scratch
+            cons.residual_jacobian(robot.model, b.data, b.constraint_datas, q, r, J, exact=False)
+            if exact:  # what pkm.core.forward._fill takes (at a rotation of pi: Jlog6's side of the cut)
+                for sl, cd, kind in zip(cons.slices, b.constraint_datas, cons.kinds, strict=True):
+                    if kind == "6d":
+                        J[sl] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J[sl])
+            if not (_same(F, r[order]) and _same(G, J[order])):
+                return False
     return True
 
 
