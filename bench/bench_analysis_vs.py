@@ -17,7 +17,7 @@ compiled lane (``pkm/core/_native*.so``, not in git) must be built in each tree 
 
 Run: python bench/bench_analysis_vs.py BASELINE_TREE [ROUNDS] [--robot orthoglide|delta]
   (BASELINE_TREE e.g. from ``mkdir /tmp/base && git archive COMMIT pkm urdf | tar -x -C /tmp/base``, then the
-  gcc line of bench/README.md with ``-o /tmp/base/pkm/core/_native.cpython-311-x86_64-linux-gnu.so``)
+  gcc command of docs/community.md, with its source hash, run in /tmp/base)
 """
 
 from __future__ import annotations
