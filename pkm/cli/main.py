@@ -34,6 +34,8 @@ import warnings
 from pkm.cli import analyze, export, jacobian, plan, reproduce, synthesize
 from pkm.cli.common import Parser, UsageError, short, version
 from pkm.errors import PkmError, PkmWarning
+from pkm.util import interrupts
+from pkm.util.interrupts import Interrupted, interrupt
 
 __all__ = ["EXIT_ERROR", "EXIT_INTERNAL", "Interrupted", "build_parser", "main"]
 
@@ -45,28 +47,26 @@ EXIT_INTERNAL = 1
 _SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
 
 
-class Interrupted(KeyboardInterrupt):
-    """SIGTERM or SIGHUP received: raised in the main thread like Ctrl-C, so every
-    ``finally`` and staging rollback runs (attribute ``signum``)."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
 def _raise_interrupted(signum, frame):
-    raise Interrupted(signum)
+    interrupt(signum, frame)
 
 
 @contextlib.contextmanager
 def _signals_as_interrupts():
-    """SIGTERM/SIGHUP raise :class:`Interrupted` while the command runs (main thread only)."""
+    """SIGINT/SIGTERM/SIGHUP raise KeyboardInterrupt / :class:`Interrupted` while the command
+    runs (main thread only; a signal ignored when the command starts, as under ``nohup``, stays
+    ignored), and are recorded (:mod:`pkm.util.interrupts`): a write still stops
+    before its commit when Python swallowed the exception (raised in a weakref callback)."""
     old = {}
+    interrupts.clear()
     if threading.current_thread() is threading.main_thread():
-        for s in _SIGNALS:
+        for s in (signal.SIGINT, *_SIGNALS):
             try:
+                now = signal.getsignal(s)
+                if now is signal.SIG_IGN or (s == signal.SIGINT and now is not signal.default_int_handler):
+                    continue  # ignored (nohup, a background job) or the caller's own: left as it is
                 old[s] = signal.signal(s, _raise_interrupted)
-            except (OSError, ValueError):
+            except (OSError, ValueError, TypeError):
                 pass
     try:
         yield
@@ -74,6 +74,7 @@ def _signals_as_interrupts():
         for s, h in old.items():
             with contextlib.suppress(OSError, ValueError, TypeError):
                 signal.signal(s, h)
+        interrupts.clear()
 
 
 #: built-in subcommand modules, each with ``register(sub)``

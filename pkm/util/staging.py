@@ -35,6 +35,7 @@ from pathlib import Path
 
 from pkm.errors import PkmError
 from pkm.util.files import JOURNAL, read_bytes_bounded
+from pkm.util.interrupts import raise_if_pending
 
 __all__ = ["JOURNAL", "MANIFEST", "recover", "staged_output"]
 
@@ -210,6 +211,7 @@ def staged_output(out, names_in_order: list[str] | None = None, *, force: bool =
             why = _blocker(out, n, manifest, force)
             if why:
                 raise _refusal(why)
+        raise_if_pending()  # a signal whose exception Python swallowed: no commit
         try:
             _commit(out, stage, names, manifest)
         except OSError as exc:
