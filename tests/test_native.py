@@ -629,3 +629,16 @@ def test_seedless_forward_is_the_python_continuation(robots, paper_robots, which
         code = lane.follow(lane.plan, home, trial, out, home_mod._TOL, home_mod._NEWTON_ITER, home_mod._CONTRACTION)[0]
         taken += code == 0
     assert taken >= 6
+
+
+def test_the_forward_lane_made_before_home_does_not_recurse():
+    """The forward lane is checked at the robot's home; made before home is known, home's own
+    forward kinematics (a nested call) takes the Python path instead of making the lane again
+    (it recursed until RecursionError), and the lane then made is used."""
+    fb = pkm.load("fivebar")
+    home = fb.home.copy()
+    fb.__dict__.pop("_home", None)
+    fb.__dict__.pop("_native_forward", None)
+    lane = native.forward_lane(fb)
+    assert lane is not None and native.forward_lane(fb) is lane
+    np.testing.assert_allclose(fb.home, home, rtol=0, atol=1e-12)

@@ -414,6 +414,36 @@ static int passive_sign(const Plan *P, const double *G, int *sign, Work *W) {
     return lu(A, n, n, piv, sign);
 }
 
+/* |r|^2 of the closure rows F (live rows first, then the structurally zero ones), the
+ * rows put into r in the closures' stacked order, the order of the sum. */
+static double stacked_norm2(const Plan *P, const double *F, double *r) {
+    int nrow = 3 * P->nc;
+    for (int k = 0; k < P->ncl; k++) r[P->live[k]] = F[k];
+    for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = F[P->ncl + k];
+    double f2 = 0.0;
+    for (int k = 0; k < nrow; k++) f2 += r[k] * r[k];
+    return f2;
+}
+
+/* The trial point of the passive step dq (scaled down to max_step per coordinate):
+ * qn = q + dq, evaluated into W->Fn, W->Gn; returns |r|^2 there (stacked_norm2), or -1
+ * when the step is not finite (nothing evaluated). */
+static double trial_step(const Plan *P, const double *q, double *dq, const double *target, double *qn, double *r,
+                         int *evals, Work *W) {
+    int n = P->npas;
+    double big = maxabs(dq, n);
+    if (!(big <= P->max_step)) {
+        if (!isfinite(big)) return -1.0;
+        double c = P->max_step / big;
+        for (int i = 0; i < n; i++) dq[i] *= c;
+    }
+    memcpy(qn, q, sizeof(double) * P->nv);
+    for (int i = 0; i < n; i++) qn[P->pas[i]] += dq[i];
+    evaluate(P, qn, target, W->Fn, W->Gn, W);
+    (*evals)++;
+    return stacked_norm2(P, W->Fn, r);
+}
+
 /* Forward kinematics (a plan with nt = 0, pas = the passive columns, the limits those of
  * the passive joints): plain Gauss-Newton steps on the passive coordinates from q0 (the
  * actuated values set), each accepted only where |r|^2 decreases; the first lane of
@@ -431,10 +461,7 @@ static int forward_solve(const Plan *P, const double *q0, double tol2, int max_i
     *evals = 1;
     /* |r|^2 in the stacked order of the closures' rows */
     double r[3 * MAXC];
-    for (int k = 0; k < P->ncl; k++) r[P->live[k]] = F[k];
-    for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = F[P->ncl + k];
-    double f2 = 0.0;
-    for (int k = 0; k < nrow; k++) f2 += r[k] * r[k];
+    double f2 = stacked_norm2(P, F, r);
     int lane_end = max_iter < window ? max_iter : window;
     for (int it = 0; it < lane_end; it++) {
         if (f2 <= tol2) break;
@@ -452,21 +479,9 @@ static int forward_solve(const Plan *P, const double *q0, double tol2, int max_i
             if (passive_step(P, F, G, 1e-8, dq, W)) { *f2out = f2; return STEP; }
             if (it == 0 && maxabs(dq, n) > P->max_step) { *f2out = f2; return STEP; } /* Python damps it */
         }
-        double big = maxabs(dq, n);
-        if (!(big <= P->max_step)) {
-            if (!isfinite(big)) { *f2out = f2; return STEP; }
-            double c = P->max_step / big;
-            for (int i = 0; i < n; i++) dq[i] *= c;
-        }
         double qn[MAXV];
-        memcpy(qn, q, sizeof(double) * nv);
-        for (int i = 0; i < n; i++) qn[P->pas[i]] += dq[i];
-        evaluate(P, qn, target, Fn, Gn, W);
-        (*evals)++;
-        for (int k = 0; k < P->ncl; k++) r[P->live[k]] = Fn[k];
-        for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = Fn[P->ncl + k];
-        double fn = 0.0;
-        for (int k = 0; k < nrow; k++) fn += r[k] * r[k];
+        double fn = trial_step(P, q, dq, target, qn, r, evals, W);
+        if (fn < 0.0) { *f2out = f2; return STEP; }
         if (!(fn < f2)) { *f2out = f2; return NOT_CONVERGED; } /* rejected: the damped loop decides */
         memcpy(q, qn, sizeof(double) * nv);
         memcpy(F, Fn, sizeof(double) * nrow);
@@ -806,10 +821,8 @@ static int forward6_solve(const Plan *P, const double *q0, double tol2, int max_
     memcpy(q, q0, sizeof(double) * nv);
     evaluate(P, q, target, F, G, W);
     *evals = 1;
-    double r[3 * MAXC], f2 = 0.0;
-    for (int k = 0; k < P->ncl; k++) r[P->live[k]] = F[k];
-    for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = F[P->ncl + k];
-    for (int k = 0; k < nrow; k++) f2 += r[k] * r[k];
+    double r[3 * MAXC];
+    double f2 = stacked_norm2(P, F, r);
     if (P->n6 && f2 > P->exact_above) exact6(P, G, &W->K);
     int lane_end = max_iter < window ? max_iter : window, code = NOT_CONVERGED;
     for (int it = 0; it < lane_end; it++) {
@@ -838,21 +851,9 @@ static int forward6_solve(const Plan *P, const double *q0, double tol2, int max_
             if (gram_step(P, F, G, b2, dq, W)) goto out;
             if (it == 0 && maxabs(dq, n) > P->max_step) goto out; /* Python damps it */
         }
-        double big = maxabs(dq, n);
-        if (!(big <= P->max_step)) {
-            if (!isfinite(big)) goto out;
-            double c = P->max_step / big;
-            for (int i = 0; i < n; i++) dq[i] *= c;
-        }
         double qn[MAXV];
-        memcpy(qn, q, sizeof(double) * nv);
-        for (int i = 0; i < n; i++) qn[P->pas[i]] += dq[i];
-        evaluate(P, qn, target, Fn, Gn, W);
-        (*evals)++;
-        for (int k = 0; k < P->ncl; k++) r[P->live[k]] = Fn[k];
-        for (int k = 0; k < P->nzero; k++) r[P->zero[k]] = Fn[P->ncl + k];
-        double fn = 0.0;
-        for (int k = 0; k < nrow; k++) fn += r[k] * r[k];
+        double fn = trial_step(P, q, dq, target, qn, r, evals, W);
+        if (fn < 0.0) goto out;
         code = NOT_CONVERGED;
         if (!(fn < f2)) goto out; /* rejected: the damped loop decides */
         if (P->n6 && fn > P->exact_above) exact6(P, Gn, &W->K);

@@ -359,6 +359,20 @@ def forward_lane(robot) -> ForwardLane | None:
     cached = robot.__dict__.get("_native_forward", False)
     if cached is not False:
         return cached
+    # None while the lane is made: its check needs the robot's home, whose forward kinematics
+    # (a nested call) then takes the Python path instead of making the lane again, forever
+    robot.__dict__["_native_forward"] = None
+    try:
+        lane = _make_forward_lane(robot)
+    except BaseException:
+        robot.__dict__.pop("_native_forward", None)
+        raise
+    robot.__dict__["_native_forward"] = lane
+    return lane
+
+
+def _make_forward_lane(robot) -> ForwardLane | None:
+    """The lane of :func:`forward_lane`, made and checked (None: it does not apply)."""
     lane = None
     if _native is not None:
         from pkm.core import forward as fwd
@@ -378,7 +392,6 @@ def forward_lane(robot) -> ForwardLane | None:
                 lane = ForwardLane(plan, robot.model.nv)
                 if not _closures_agree(lane, robot):
                     lane = None
-    robot.__dict__["_native_forward"] = lane
     return lane
 
 
