@@ -61,6 +61,20 @@ def _joint(name, kind, parent, child, xyz=(0, 0, 0), rpy=(0, 0, 0), axis=(0, 0, 
     )
 
 
+def skew_joints() -> list[str]:
+    """The joints of the lane tests' skew robot (pkm.core.native): motors ``ja`` (revolute about
+    an unaligned axis) and ``jd``, a prismatic joint along an unaligned axis, revolutes about x
+    and y, rotated placements, and the fixed frame ``tool`` on ``c``; links base_link, a-e, tool."""
+    return [
+        _joint("ja", "revolute", "base_link", "a", (0.1, 0.2, 0.3), (0.3, -0.2, 0.5), axis=(0.6, 0, 0.8)),
+        _joint("jb", "prismatic", "a", "b", (0.4, 0, 0), (0.1, 0.7, -0.4), axis=(0, 0.6, 0.8), limits=(-1, 1)),
+        _joint("jc", "revolute", "b", "c", (0, 0.3, 0), (0.2, 0.0, 0.1), axis=(1, 0, 0)),
+        _joint("jtool", "fixed", "c", "tool", (0.2, 0.1, -0.05), (0.4, 0.3, 0.2)),
+        _joint("jd", "revolute", "base_link", "d", (0.5, 0, 0)),
+        _joint("je", "revolute", "d", "e", (0.3, 0, 0), (0.0, 0.2, 0.0), axis=(0, 1, 0)),
+    ]
+
+
 def _robot(name: str, parts: list[str]) -> str:
     return f'<?xml version="1.0"?>\n<robot name="{name}">\n' + "\n".join(parts) + "\n</robot>\n"
 

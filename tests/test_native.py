@@ -20,7 +20,7 @@ import pkm
 import pkm.core.inverse as inv
 import pkm.core.native as native
 from pkm.errors import JointLimitError, UnreachableError
-from tests.closed_fixtures import _joint, _link, _robot, write
+from tests.closed_fixtures import _joint, _link, _robot, skew_joints, write
 from tests.parallel_fixtures import delta_robot, rrr3_robot
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -37,12 +37,7 @@ def skew_robot(folder):
     '3d' closure between two fixed frames off their joints."""
     parts = [_link(n) for n in ("base_link", "a", "b", "c", "tool", "d", "e", "tip")]
     parts += [
-        _joint("ja", "revolute", "base_link", "a", (0.1, 0.2, 0.3), (0.3, -0.2, 0.5), axis=(0.6, 0, 0.8)),
-        _joint("jb", "prismatic", "a", "b", (0.4, 0, 0), (0.1, 0.7, -0.4), axis=(0, 0.6, 0.8), limits=(-1, 1)),
-        _joint("jc", "revolute", "b", "c", (0, 0.3, 0), (0.2, 0.0, 0.1), axis=(1, 0, 0)),
-        _joint("jtool", "fixed", "c", "tool", (0.2, 0.1, -0.05), (0.4, 0.3, 0.2)),
-        _joint("jd", "revolute", "base_link", "d", (0.5, 0, 0)),
-        _joint("je", "revolute", "d", "e", (0.3, 0, 0), (0.0, 0.2, 0.0), axis=(0, 1, 0)),
+        *skew_joints(),
         _joint("jtip", "fixed", "e", "tip", (0.35, 0.05, 0.1), (0.1, 0.2, 0.3)),
     ]
     side = {"closed_loop": [["tool", "tip"]], "type": ["3d"], "name_mot": ["ja", "jd"]}

@@ -25,7 +25,7 @@ import pkm.core.forward as fwd
 import pkm.core.home as home_mod
 import pkm.core.native as native
 from pkm.errors import JointLimitError, PkmWarning, UnreachableError
-from tests.closed_fixtures import _joint, _link, _robot, load, write
+from tests.closed_fixtures import _joint, _link, _robot, load, skew_joints, write
 
 if not native.AVAILABLE:
     if os.environ.get("PKM_REQUIRE_NATIVE") == "1":
@@ -52,12 +52,7 @@ def mixed_robot(folder: Path):
     parts = [_link(n) for n in ("base_link", "a", "b", "c", "tool", "d", "e", "g0", "g1", "g2", "wA")]
     parts += [_link(n) for n in ("h1", "h2", "h3", "h4")]
     parts += [
-        _joint("ja", "revolute", "base_link", "a", (0.1, 0.2, 0.3), (0.3, -0.2, 0.5), axis=(0.6, 0, 0.8)),
-        _joint("jb", "prismatic", "a", "b", (0.4, 0, 0), (0.1, 0.7, -0.4), axis=(0, 0.6, 0.8), limits=(-1, 1)),
-        _joint("jc", "revolute", "b", "c", (0, 0.3, 0), (0.2, 0.0, 0.1), axis=(1, 0, 0)),
-        _joint("jtool", "fixed", "c", "tool", (0.2, 0.1, -0.05), (0.4, 0.3, 0.2)),
-        _joint("jd", "revolute", "base_link", "d", (0.5, 0, 0)),
-        _joint("je", "revolute", "d", "e", (0.3, 0, 0), (0.0, 0.2, 0.0), axis=(0, 1, 0)),
+        *skew_joints(),
         _joint("m2", "revolute", "base_link", "g0", (0.0, 0.8, 0.0)),
         _joint("g1", "revolute", "g0", "g1", (0.3, 0.0, 0.1), axis=(1, 0, 0)),
         _joint("g2", "prismatic", "g1", "g2", (0.2, 0.1, 0.0), axis=(0, 0.6, 0.8), limits=(-1, 1)),
