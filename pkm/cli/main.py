@@ -47,8 +47,8 @@ EXIT_INTERNAL = 1
 _SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
 
 
-def _raise_interrupted(signum, frame):
-    interrupt(signum, frame)
+#: the CLI's handler of SIGINT, SIGTERM and SIGHUP (records the signal, then raises)
+_raise_interrupted = interrupt
 
 
 @contextlib.contextmanager

@@ -37,6 +37,7 @@ __all__ = [
     "GramWork",
     "PassivePlan",
     "gram_solve",
+    "jlog6_rows",
     "passive_plan",
     "zero_rows_vanish",
 ]
@@ -108,6 +109,14 @@ class PassivePlan:
 #: passive solve: the SVD would cut them anyway (4e-16 on the planar '6d' loops of the
 #: community 5-bar and Delta). The load uses the same threshold to classify the rows.
 ZERO_ROW_TOL = 1e-12
+
+
+def jlog6_rows(cd, J6: np.ndarray) -> np.ndarray:
+    """A '6d' closure's exact rows as the forward solver takes them: ``Jlog6(c2Mc1) J_c``
+    (:func:`pkm.core.forward._attempt`), ``J6`` its constraint Jacobian J_c (after the
+    constraint data ``cd``'s ``calc``). At a relative rotation of pi this is the other side of
+    log's cut from :meth:`ConstraintStack.residual_jacobian`'s ``Jlog6(c1Mc2) Ad(c2Mc1)``."""
+    return pin.Jlog6(cd.c1Mc2.inverse()).dot(J6)
 
 
 def zero_rows_vanish(plan: PassivePlan, J: np.ndarray) -> bool:

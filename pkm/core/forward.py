@@ -41,7 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.core import hooks
-from pkm.core.constraints import RANK_RTOL, GramWork, gram_solve, passive_plan, zero_rows_vanish
+from pkm.core.constraints import RANK_RTOL, GramWork, gram_solve, jlog6_rows, passive_plan, zero_rows_vanish
 from pkm.core.native import forward_lane
 from pkm.errors import PkmError, UnreachableError
 from pkm.util.text import brief
@@ -413,7 +413,7 @@ def _fill(terms, model, data, exact: bool) -> None:
         if J6.ndim == 1:  # eigenpy returns (rows,) when nv = 1
             J6 = J6.reshape(-1, 1)
         if six and exact:
-            J6 = pin.Jlog6(cd.c1Mc2.inverse()).dot(J6)
+            J6 = jlog6_rows(cd, J6)
         if cols is None:
             Jv[...] = J6
         else:

@@ -43,7 +43,7 @@ from types import ModuleType
 import numpy as np
 import pinocchio as pin
 
-from pkm.core.constraints import passive_plan
+from pkm.core.constraints import jlog6_rows, passive_plan
 
 __all__ = [
     "AVAILABLE",
@@ -401,26 +401,24 @@ def _closures_agree(lane: ForwardLane, robot) -> bool:
     '6d' closures the exact derivative too (``Jlog6(c2Mc1)`` times it, as
     :func:`pkm.core.forward._fill` takes it above ``_EXACT_ABOVE``), at two
     configurations; on scratch buffers (the lane is made inside a caller's solve)."""
+    cons, b = robot.constraints, robot._new_buffers()
     rows = robot.constraint_rows
-    order = np.concatenate([rows, np.setdiff1d(np.arange(robot.constraints.size), rows)])
-    scratch = robot._new_buffers()
-    nrow = robot.constraints.size
-    six = "6d" in robot.constraints.kinds
+    order = np.concatenate([rows, np.setdiff1d(np.arange(cons.size), rows)])
+    six = "6d" in cons.kinds
     for q in _checked_at(robot, 1):
         for exact in (False, True) if six else (False,):
-            F = np.empty(nrow)
-            G = np.empty((nrow, lane.nv))
+            F = np.empty(cons.size)  # new each time: an entry the plan does not write is not the last one's
+            G = np.empty((cons.size, lane.nv))
             if six:
                 _native.evaluate6(lane.plan, q, F, G, exact)
             else:
                 _native.evaluate(lane.plan, q, np.zeros(0), F, G)
-            r, J = robot.constraints.new_arrays()
-            cons, b = robot.constraints, scratch
+            r, J = cons.new_arrays()
             cons.residual_jacobian(robot.model, b.data, b.constraint_datas, q, r, J, exact=False)
-            if exact:  # what pkm.core.forward._fill takes (at a rotation of pi: Jlog6's side of the cut)
+            if exact:  # what pkm.core.forward._fill takes (at a rotation of pi: its side of log's cut)
                 for sl, cd, kind in zip(cons.slices, b.constraint_datas, cons.kinds, strict=True):
                     if kind == "6d":
-                        J[sl] = pin.Jlog6(cd.c1Mc2.inverse()).dot(J[sl])
+                        J[sl] = jlog6_rows(cd, J[sl])
             if not (_same(F, r[order]) and _same(G, J[order])):
                 return False
     return True

@@ -300,17 +300,22 @@ def _drop_stages(held: list) -> None:
     for d in held:
         for _ in range(3):
             try:
-                try:
-                    mine = _ours(d) == os.getpid() or _unmarked(d)
-                except OSError:
-                    break
-                if mine:
-                    shutil.rmtree(d, ignore_errors=True)
+                _drop_stage(d)
                 break
             except BaseException as exc:  # noqa: BLE001 - re-raised below
                 pending = pending or exc
     if pending is not None:
         raise pending
+
+
+def _drop_stage(d: Path) -> None:
+    """Remove ``d`` if this process made it (:func:`_drop_stages`)."""
+    try:
+        mine = _ours(d) == os.getpid() or _unmarked(d)
+    except OSError:
+        return
+    if mine:
+        shutil.rmtree(d, ignore_errors=True)
 
 
 def _rollback(out: Path, journal: dict) -> None:
