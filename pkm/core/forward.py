@@ -42,6 +42,7 @@ import pinocchio as pin
 
 from pkm.core import hooks
 from pkm.core.constraints import RANK_RTOL, GramWork, gram_solve, jlog6_rows, passive_plan, zero_rows_vanish
+from pkm.core.joints import REVOLUTE
 from pkm.core.native import forward_lane
 from pkm.errors import PkmError, UnreachableError
 from pkm.util.text import brief
@@ -62,7 +63,6 @@ _STALL_DECREASE = 1e-3  # least relative decrease of |r|^2 over a window
 #: Jacobians (quadratic convergence expected to reach tol there: see _iterate2). Time only.
 _PLACE_ONLY = 1e-2
 _RESTART_SPREAD = (0.3, 1.0, 2.0, 3.0, 3.0, 3.0)  # rad or m, std of the restart perturbations
-_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _TWO_PI = 2.0 * math.pi
 #: |r|^2 (m^2) above which the '6d' rows use the exact derivative of log6 in the step;
 #: below, Pinocchio's constraint Jacobian (its rows times Jlog6^-1 = I + O(|r|): the same
@@ -103,7 +103,7 @@ def passive_limits(robot) -> tuple:
         lo, hi = float(m.lowerPositionLimit[jm.idx_q]), float(m.upperPositionLimit[jm.idx_q])
         if lo == hi or not (math.isfinite(lo) and math.isfinite(hi)):
             continue
-        found.append((jm.idx_q, lo, hi, jm.shortname() in _REVOLUTE, m.names[j]))
+        found.append((jm.idx_q, lo, hi, jm.shortname() in REVOLUTE, m.names[j]))
     robot.__dict__["_passive_limits"] = out = tuple(found)
     return out
 

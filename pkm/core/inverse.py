@@ -73,6 +73,7 @@ from scipy.linalg.lapack import dgetrs as _getrs
 from pkm.core.constraints import RANK_RTOL
 from pkm.core.forward import wrap_into
 from pkm.core.home import check_moves
+from pkm.core.joints import REVOLUTE
 from pkm.core.lipschitz import residual_bound
 from pkm.core.native import build_lane
 from pkm.core.task import Task
@@ -88,7 +89,6 @@ _NEWTON_ITER = 12  # Newton iterations per continuation step
 _MIN_FRACTION = 1.0 / 4096  # smallest continuation step (fraction of the segment)
 _CONTRACTION = 0.5  # a second Newton step larger than this times the first: step rejected
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _TWO_PI = 2.0 * math.pi
 
 
@@ -440,7 +440,7 @@ def _limits(robot, free_mask: np.ndarray) -> list:
         lo, hi = float(m.lowerPositionLimit[jm.idx_q]), float(m.upperPositionLimit[jm.idx_q])
         if lo == hi or not (math.isfinite(lo) and math.isfinite(hi)):
             continue
-        out.append((jm.idx_q, jm.idx_v, lo, hi, jm.shortname() in _REVOLUTE, m.names[j]))
+        out.append((jm.idx_q, jm.idx_v, lo, hi, jm.shortname() in REVOLUTE, m.names[j]))
     return out
 
 

@@ -33,10 +33,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ResidualBound", "residual_bound"]
+from pkm.core.joints import PRISMATIC, REVOLUTE
 
-_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
-_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+__all__ = ["ResidualBound", "residual_bound"]
 
 
 class ResidualBound:
@@ -100,9 +99,9 @@ def residual_bound(robot, frame_id: int | None, free=None) -> ResidualBound | No
         name = jm.shortname()
         if jm.nq != 1 or jm.nv != 1 or jm.idx_q != jm.idx_v:
             return None
-        if name in _PRISMATIC:
+        if name in PRISMATIC:
             prismatic.add(j)
-        elif name not in _REVOLUTE:
+        elif name not in REVOLUTE:
             return None
     moves = np.zeros(m.nv, dtype=bool)
     moves[np.arange(m.nv) if free is None else np.asarray(free, dtype=int)] = True

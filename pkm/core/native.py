@@ -44,6 +44,7 @@ import numpy as np
 import pinocchio as pin
 
 from pkm.core.constraints import jlog6_rows, passive_plan
+from pkm.core.joints import PRISMATIC, REVOLUTE
 
 __all__ = [
     "AVAILABLE",
@@ -109,8 +110,6 @@ AVAILABLE = _native is not None
 #: Why :data:`AVAILABLE` is False (not built, or built from another version of :data:`SOURCE`); None when True.
 UNAVAILABLE_REASON: str | None = _reason
 
-_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
-_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 _CHECK_TOL = 1e-12  # largest |F - F_pin|, |G - G_pin| (relative to 1 + |.|) of an accepted plan
 #: The lane takes tolerances >= this times (1 + the robot's size, m): twice the machine
 #: epsilon (at tol 1e-16 on the five-bar, 3 targets in 150 converged in the lane but not
@@ -159,9 +158,9 @@ def _joint_rows(m: pin.Model):
     for j in range(1, m.njoints):
         jm = m.joints[j]
         name = jm.shortname()
-        if name in _REVOLUTE:
+        if name in REVOLUTE:
             kind = 0
-        elif name in _PRISMATIC:
+        elif name in PRISMATIC:
             kind = 1
         else:
             return None
